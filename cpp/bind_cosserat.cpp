@@ -1,0 +1,78 @@
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "ctrforce/cosserat.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace ctrforce::python {
+
+namespace {
+/// (N, 3) copy of a (3, N) column matrix: numpy users expect one row per sample.
+Eigen::MatrixXd rows(const Eigen::Matrix3Xd& m) { return m.transpose(); }
+}  // namespace
+
+void bind_cosserat(py::module_& m) {
+  py::class_<CosseratOptions>(m, "CosseratOptions")
+      .def(py::init<>())
+      .def_readwrite("relative_tolerance", &CosseratOptions::relative_tolerance)
+      .def_readwrite("absolute_tolerance", &CosseratOptions::absolute_tolerance)
+      .def_readwrite("residual_tolerance", &CosseratOptions::residual_tolerance)
+      .def_readwrite("max_iterations", &CosseratOptions::max_iterations)
+      .def_readwrite("continuation", &CosseratOptions::continuation)
+      .def_readwrite("max_continuation_steps", &CosseratOptions::max_continuation_steps)
+      .def_readwrite("output_spacing", &CosseratOptions::output_spacing)
+      .def_readwrite("reuse_jacobian", &CosseratOptions::reuse_jacobian)
+      .def_readwrite("max_ode_steps", &CosseratOptions::max_ode_steps)
+      .def("validate", &CosseratOptions::validate);
+
+  py::class_<CosseratResult>(m, "CosseratResult", "A solved backbone; arrays are copies.")
+      .def("converged", &CosseratResult::converged)
+      .def_readonly("message", &CosseratResult::message)
+      .def_readonly("iterations", &CosseratResult::iterations)
+      .def_readonly("continuation_steps", &CosseratResult::continuation_steps)
+      .def_readonly("jacobian_evaluations", &CosseratResult::jacobian_evaluations)
+      .def_readonly("residual", &CosseratResult::residual)
+      .def_readonly("s", &CosseratResult::s, "(N,) arc length, m")
+      .def_property_readonly("positions", [](const CosseratResult& r) { return rows(r.position); },
+                             "(N, 3) backbone positions, base frame, m")
+      .def_property_readonly("rotations", [](const CosseratResult& r) { return r.rotation; },
+                             "list of N (3, 3) Bishop frames R_base_bishop")
+      .def_property_readonly("torsion", [](const CosseratResult& r) { return Eigen::MatrixXd(r.torsion.transpose()); },
+                             "(N, n) u_iz, 1/m, NaN where tube i is absent")
+      .def_property_readonly("twist", [](const CosseratResult& r) { return Eigen::MatrixXd(r.twist.transpose()); },
+                             "(N, n) theta_i about the Bishop frame, rad, NaN where absent")
+      .def_property_readonly("moments", [](const CosseratResult& r) { return rows(r.moment_world); },
+                             "(N, 3) internal moment, base frame, N m")
+      .def_property_readonly("forces", [](const CosseratResult& r) { return rows(r.force_world); },
+                             "(N, 3) internal force, base frame, N")
+      .def_readonly("unknowns", &CosseratResult::unknowns, "shooting unknowns (warm start)")
+      .def_property_readonly("tip_position", &CosseratResult::tip_position)
+      .def_property_readonly("tip_rotation", &CosseratResult::tip_rotation);
+
+  py::class_<CosseratSolver>(m, "CosseratSolver",
+                             "Exact Cosserat CTR solver (Rucker 2010). Not thread-safe: one per thread.")
+      .def(py::init<Robot, CosseratOptions>(), "robot"_a, "options"_a = CosseratOptions{})
+      .def_property_readonly("robot", &CosseratSolver::robot)
+      .def_property_readonly("unknown_count", &CosseratSolver::unknown_count)
+      .def(
+          "solve",
+          [](CosseratSolver& s, const Actuation& q, const Loads& loads, const std::optional<Eigen::VectorXd>& guess) {
+            return guess ? s.solve(q, loads, *guess) : s.solve(q, loads);
+          },
+          "actuation"_a, "loads"_a = Loads{}, "guess"_a = py::none(), py::call_guard<py::gil_scoped_release>(),
+          "Solve; raises ConvergenceError with the residual if no equilibrium is found.")
+      .def(
+          "try_solve",
+          [](CosseratSolver& s, const Actuation& q, const Loads& loads, const std::optional<Eigen::VectorXd>& guess) {
+            return s.try_solve(q, loads, guess ? *guess : Eigen::VectorXd::Zero(s.unknown_count()));
+          },
+          "actuation"_a, "loads"_a = Loads{}, "guess"_a = py::none(), py::call_guard<py::gil_scoped_release>())
+      .def("shooting_residual", &CosseratSolver::shooting_residual, "actuation"_a, "loads"_a, "unknowns"_a,
+           py::call_guard<py::gil_scoped_release>());
+}
+
+}  // namespace ctrforce::python

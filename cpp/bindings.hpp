@@ -1,0 +1,8 @@
+// Declarations shared by the binding translation units (one per concept).
+#pragma once
+#include <pybind11/pybind11.h>
+
+namespace ctrforce::python {
+void bind_robot(pybind11::module_& m);
+void bind_cosserat(pybind11::module_& m);
+}  // namespace ctrforce::python

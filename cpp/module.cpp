@@ -1,0 +1,17 @@
+// ctrforce._core: the Python extension. Translation only, no numerics (STYLE.md 5).
+#include <pybind11/pybind11.h>
+
+#include "bindings.hpp"
+#include "ctrforce/errors.hpp"
+#include "ctrforce/version.hpp"
+
+namespace py = pybind11;
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "ctrforce core (C++): robot model, exact Cosserat solver";
+  m.attr("__version__") = ctrforce::version();
+  py::register_exception<ctrforce::InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<ctrforce::ConvergenceError>(m, "ConvergenceError", PyExc_RuntimeError);
+  ctrforce::python::bind_robot(m);
+  ctrforce::python::bind_cosserat(m);
+}

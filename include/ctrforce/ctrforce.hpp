@@ -1,0 +1,9 @@
+// ctrforce — umbrella header.
+#pragma once
+
+#include "ctrforce/cosserat.hpp"
+#include "ctrforce/errors.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/loads.hpp"
+#include "ctrforce/robot.hpp"
+#include "ctrforce/version.hpp"
