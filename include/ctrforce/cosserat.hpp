@@ -41,13 +41,13 @@ namespace ctrforce {
 
 struct CosseratOptions {
   /// CVODE relative tolerance.
-  double relative_tolerance = 1e-8;
+  double relative_tolerance = 1e-7;
   /// CVODE absolute tolerance on positions (m) and angles (rad); moments use it times sum E I.
-  double absolute_tolerance = 1e-10;
+  double absolute_tolerance = 1e-9;
   /// Converged when every scaled shooting residual is below this. Residuals are moments in
   /// curvature units (1/m): tip bending moment / E_1 I_1 and end torsional moments
   /// G_i J_i u_iz(beta_i) / E_1 I_1. Keep it above the integration noise (~ rtol * |u|).
-  double residual_tolerance = 1e-7;
+  double residual_tolerance = 1e-6;
   /// Newton iterations per solve attempt (also per continuation step).
   int max_iterations = 30;
   /// Try load continuation (load steps from the unloaded solution) when Newton fails.

@@ -30,7 +30,7 @@ Eigen::Vector3d arc_tip(double ux, double uy, double s) {
 TEST(Cosserat, OneCurvedTubeIsACircularArc) {
   const double kappa = 6.46;
   const Robot r = one_tube(0.10, 0.15, kappa);
-  CosseratSolver solver(r);
+  CosseratSolver solver(r, ctrforce::test::tight_options());
   for (double alpha : {0.0, 0.7, kPi / 2}) {
     const double beta = 0.12;  // the curved part (distal 0.15 m) covers the whole exterior
     const CosseratResult res = solver.solve(make_q({alpha}, {beta}), Loads::none());
@@ -90,7 +90,7 @@ TEST_P(Elastica, CantileverTipMatchesEllipticIntegrals) {
   const Robot r = one_tube(L, 0.0, 0.0);
   const double EI = r.tubes[0].bending_stiffness();
   const double P = PL2_EI * EI / (L * L);
-  CosseratSolver solver(r);
+  CosseratSolver solver(r, ctrforce::test::tight_options());
   const auto res = solver.solve(make_q({0.3}, {L}), Loads::tip(Eigen::Vector3d(P, 0, 0), L));
   const auto [x, z] = elastica_tip(PL2_EI);
   EXPECT_LT(std::abs(res.tip_position().x() / L - x) / x, 1e-6) << "x/L " << res.tip_position().x() / L << " vs " << x;
@@ -104,13 +104,12 @@ TEST(Cosserat, MidPointForceMatchesSmallDeflectionBeamTheory) {
   const double L = 0.2;
   const Robot r = one_tube(L, 0.0, 0.0);
   const double EI = r.tubes[0].bending_stiffness();
-  CosseratOptions tight;  // this checks the model's small-load limit, not default accuracy
-  tight.relative_tolerance = 1e-12;
-  tight.absolute_tolerance = 1e-14;
-  tight.residual_tolerance = 1e-11;
-  CosseratSolver solver(r, tight);
+  CosseratOptions o = ctrforce::test::tight_options();
+  o.residual_tolerance = 1e-13;  // small loads: small moments
+  CosseratSolver solver(r, o);
   double previous = 1.0;
-  for (double a : {1e-2, 1e-3, 1e-4}) {  // a = P L^2 / EI
+  // a = P L^2 / EI; below ~1e-4 the O(a^2) nonlinearity drops under the integration noise.
+  for (double a : {1e-1, 1e-2, 1e-3}) {
     const double P = a * EI / (L * L);
     Loads loads;
     loads.point_forces.push_back({L / 2, Eigen::Vector3d(0, P, 0)});
@@ -128,7 +127,7 @@ TEST(Cosserat, TorsionallyRigidLimitIsStiffnessWeightedCurvature) {
   Robot r;
   const double G = 26.31e9 * 1e6;
   r.tubes = {tube(0.515e-3, 0.385e-3, 0.10, 0.15, 6.46, 70e9, G), tube(0.76e-3, 0.55e-3, 0.10, 0.15, 6.2, 70e9, G)};
-  CosseratSolver solver(r);
+  CosseratSolver solver(r, ctrforce::test::tight_options());
   const double a1 = 0.3, a2 = 1.9, beta = 0.12;
   const auto res = solver.solve(make_q({a1, a2}, {beta, beta}), Loads::none());
   const double E1 = r.tubes[0].bending_stiffness(), E2 = r.tubes[1].bending_stiffness();
@@ -167,6 +166,16 @@ TEST(Cosserat, MomentTorsionInvariantAndBoundaryConditions) {
   EXPECT_NEAR(res.position.col(0).norm(), 0.0, 0.0);
 }
 
+TEST(Cosserat, DefaultTolerancesGiveTheDocumentedTipAccuracy) {
+  // BENCHMARKS.md quotes the default solve times with the tip within 1e-7 m of a tight solve.
+  const Robot r = ctrforce::test::table2_robot();
+  CosseratSolver fast(r), tight(r, ctrforce::test::tight_options());
+  for (const Actuation& q : {make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06}), make_q({kPi / 3, kPi / 5, -kPi / 3}, {0.21, 0.14, 0.07})}) {
+    const Loads l = Loads::tip(Eigen::Vector3d(0, 0.02, 0), q.robot_length());
+    EXPECT_LT((fast.solve(q, l).tip_position() - tight.solve(q, l).tip_position()).norm(), 1e-7);
+  }
+}
+
 TEST(Cosserat, RotatingAllAlphaRotatesTheUnloadedShapeAboutZ) {
   const Robot r = ctrforce::test::table2_robot();
   CosseratSolver solver(r);
@@ -175,7 +184,8 @@ TEST(Cosserat, RotatingAllAlphaRotatesTheUnloadedShapeAboutZ) {
   const auto b = solver.solve(make_q({kPi / 4 + d, 0.3 + d, -0.5 + d}, {0.2, 0.12, 0.06}), Loads::none());
   const Eigen::Matrix3d Rz = Eigen::AngleAxisd(d, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   ASSERT_EQ(a.s.size(), b.s.size());
-  for (Eigen::Index k = 0; k < a.s.size(); ++k) EXPECT_LT((Rz * a.position.col(k) - b.position.col(k)).norm(), 1e-8);
+  for (Eigen::Index k = 0; k < a.s.size(); ++k)  // independent solves: agree to the solver's accuracy
+    EXPECT_LT((Rz * a.position.col(k) - b.position.col(k)).norm(), 1e-7);
 }
 
 TEST(Cosserat, WarmStartConvergesToTheSameSolution) {

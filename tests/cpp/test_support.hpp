@@ -3,6 +3,7 @@
 #pragma once
 #include <cmath>
 
+#include "ctrforce/cosserat.hpp"
 #include "ctrforce/robot.hpp"
 
 namespace ctrforce::test {
@@ -26,6 +27,16 @@ inline Actuation make_q(std::initializer_list<double> alpha, std::initializer_li
   i = 0;
   for (double v : beta) b(i++) = v;
   return Actuation(a, b);
+}
+
+/// Solver options for comparisons with analytic references: these tests check the model, so
+/// integration error must be far below the tolerances they assert.
+inline CosseratOptions tight_options() {
+  CosseratOptions o;
+  o.relative_tolerance = 1e-11;
+  o.absolute_tolerance = 1e-13;
+  o.residual_tolerance = 1e-10;
+  return o;
 }
 
 }  // namespace ctrforce::test

@@ -1,0 +1,84 @@
+// Cosserat solve times on the paper's Table 2 robot (issue 2, item 6).
+//   build/test/bench_cosserat --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <cmath>
+
+#include <benchmark/benchmark.h>
+
+#include "ctrforce/cosserat.hpp"
+#include "ctrforce/io.hpp"
+
+using namespace ctrforce;
+
+namespace {
+
+Robot robot() { return load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml"); }
+
+Actuation start() {
+  Eigen::VectorXd q(6);
+  q << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
+  return Actuation::from_q(q);
+}
+
+/// The paper's simulation path: linear from q0 to q1 (sec. 5.2), `samples` points.
+Actuation path(int k, int samples) {
+  Eigen::VectorXd q0(6), q1(6);
+  q0 << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
+  q1 << kPi / 3, kPi / 5, -kPi / 3, 0.21, 0.14, 0.07;
+  return Actuation::from_q(q0 + (q1 - q0) * (double(k) / (samples - 1)));
+}
+
+Loads load_for(const Actuation& q, double fy) {
+  return fy == 0.0 ? Loads::none() : Loads::tip(Eigen::Vector3d(0, fy, 0), q.robot_length());
+}
+
+double tip_error_vs_tight(const Actuation& q, const Loads& l, const Eigen::Vector3d& tip) {
+  CosseratOptions tight;
+  tight.relative_tolerance = 1e-12;
+  tight.absolute_tolerance = 1e-14;
+  tight.residual_tolerance = 1e-11;
+  CosseratSolver ref(robot(), tight);
+  return (ref.solve(q, l).tip_position() - tip).norm();
+}
+
+void BM_CosseratCold(benchmark::State& state) {
+  const double fy = state.range(0) / 1000.0;
+  CosseratSolver solver(robot());
+  const Actuation q = start();
+  const Loads l = load_for(q, fy);
+  CosseratResult r;
+  for (auto _ : state) {
+    r = solver.solve(q, l);  // zero guess every time
+    benchmark::DoNotOptimize(r.position.data());
+  }
+  state.counters["iterations"] = r.iterations;
+  state.counters["tip_err_m"] = tip_error_vs_tight(q, l, r.tip_position());
+}
+
+void BM_CosseratWarmPath(benchmark::State& state) {
+  const double fy = state.range(0) / 1000.0;
+  const int samples = 400;  // paper-like sampling density along the path
+  CosseratSolver solver(robot());
+  CosseratResult r = solver.solve(path(0, samples), load_for(path(0, samples), fy));
+  int k = 0, dir = 1;
+  double iters = 0, n = 0, err = 0;
+  for (auto _ : state) {
+    k += dir;
+    if (k == samples - 1 || k == 0) dir = -dir;
+    const Actuation q = path(k, samples);
+    r = solver.solve(q, load_for(q, fy), r.unknowns);
+    iters += r.iterations;
+    n += 1;
+    benchmark::DoNotOptimize(r.position.data());
+  }
+  const Actuation q = path(k, samples);  // after the timed loop
+  err = tip_error_vs_tight(q, load_for(q, fy), r.tip_position());
+  state.counters["iterations"] = iters / n;
+  state.counters["tip_err_m"] = err;
+}
+
+}  // namespace
+
+// Argument: tip force y-component in mN (0 = unloaded, 20 = the issue's [0, 0.02, 0] N).
+BENCHMARK(BM_CosseratCold)->Arg(0)->Arg(20)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CosseratWarmPath)->Arg(0)->Arg(20)->Unit(benchmark::kMicrosecond);
+BENCHMARK_MAIN();

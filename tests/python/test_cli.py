@@ -1,0 +1,65 @@
+import subprocess
+
+import numpy as np
+
+import ctrforce
+
+
+def run(cli, *args, stdin=None):
+    return subprocess.run([cli, *args], capture_output=True, text=True, input=stdin, timeout=120)
+
+
+def test_shape_to_stdout_matches_python(cli, table2_path):
+    p = run(cli, "shape", "--robot", table2_path, "--alpha", "0.785398163397,0,0", "--beta", "0.2,0.12,0.06",
+            "--tip-force", "0,0.02,0")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.strip().splitlines()
+    assert lines[0] == "s,x,y,z"
+    data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert data[0, 0] == 0 and abs(data[-1, 0] - 0.2) < 1e-12
+    assert np.all(np.diff(data[:, 0]) <= 1e-3 + 1e-12)
+    solver = ctrforce.CosseratSolver(ctrforce.load_robot(table2_path))
+    res = solver.solve(ctrforce.Actuation([0.785398163397, 0, 0], [0.2, 0.12, 0.06]), ctrforce.Loads.tip([0, 0.02, 0], 0.2))
+    assert np.allclose(data[-1, 1:], res.tip_position, atol=1e-9)
+    assert p.stderr.startswith("tip [m]:")
+
+
+def test_shape_to_file_and_point_and_distributed_forces(cli, table2_path, tmp_path):
+    out = tmp_path / "shape.csv"
+    p = run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.12,0.06",
+            "--point-force", "0.1,0,0.01,0", "--point-force", "0.15,0.01,0,0",
+            "--distributed-force", "0.05,0.2,0,0,-0.05", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("tip [m]:")
+    assert out.read_text().startswith("s,x,y,z\n")
+
+
+def one_line_error(p):
+    assert p.returncode != 0
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith("error: ")
+    return lines[0]
+
+
+def test_shape_errors(cli, table2_path, tmp_path):
+    assert "cannot open file" in one_line_error(run(cli, "shape", "--robot", "/no/such.toml", "--alpha", "0", "--beta", "0.1"))
+    assert "--alpha: expected 3 values, got 2" in one_line_error(
+        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0", "--beta", "0.2,0.12,0.06"))
+    assert "beta_2 = 0.25 exceeds" in one_line_error(
+        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.25,0.06"))
+    assert "--tip-force: 'x' is not a number" in one_line_error(
+        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.12,0.06", "--tip-force", "0,x,0"))
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[[tube]]\nouter_diameter = 1e-3\n")
+    assert f"{bad}: tube 1: missing key 'inner_diameter'" in one_line_error(
+        run(cli, "shape", "--robot", str(bad), "--alpha", "0", "--beta", "0.1"))
+    assert one_line_error(run(cli, "shape", "--robot", table2_path))  # missing required options
+    assert one_line_error(run(cli, "frobnicate"))
+
+
+def test_help_and_version(cli):
+    p = run(cli, "shape", "--help")
+    assert p.returncode == 0 and "--tip-force" in p.stdout
+    p = run(cli, "--version")
+    assert p.returncode == 0 and ctrforce.__version__ in p.stdout

@@ -1,0 +1,46 @@
+import math
+
+import numpy as np
+import pytest
+
+import ctrforce
+
+
+def test_load_shipped_robot(table2_path):
+    r = ctrforce.load_robot(table2_path)
+    assert r.tube_count == 3
+    assert r.tubes[0].precurvature == pytest.approx(6.46)
+    i1 = math.pi / 64 * (0.515e-3**4 - 0.385e-3**4)
+    assert r.tubes[0].bending_stiffness == pytest.approx(70e9 * i1, rel=1e-12)
+    assert r.sensor_fractions == [1.0]
+
+
+def test_toml_errors_are_value_errors_with_context():
+    text = """
+[[tube]]
+outer_diameter = 0.5e-3
+inner_diameter = 0.6e-3
+straight_length = 0.1
+curved_length = 0.1
+youngs_modulus = 70e9
+shear_modulus = 26e9
+precurvature = 5
+"""
+    with pytest.raises(ctrforce.InputError, match=r"bad.toml: tube 1: inner_diameter = 0.0006 must be < outer_diameter"):
+        ctrforce.parse_robot_toml(text, "bad.toml")
+    with pytest.raises(ValueError):  # InputError is a ValueError
+        ctrforce.parse_robot_toml(text.replace("precurvature = 5", "precurvature = 5\nfoo = 1"), "bad.toml")
+
+
+def test_actuation_validation(table2_path):
+    r = ctrforce.load_robot(table2_path)
+    q = ctrforce.Actuation([0, 0, 0], [0.1, 0.12, 0.05])
+    with pytest.raises(ctrforce.InputError, match="beta_2 = 0.12 exceeds beta_1 = 0.1"):
+        q.validate(r)
+    assert np.allclose(ctrforce.Actuation([1, 2, 3], [0.2, 0.1, 0.05]).q, [1, 2, 3, 0.2, 0.1, 0.05])
+
+
+def test_transition_points(table2_path):
+    r = ctrforce.load_robot(table2_path)
+    t = ctrforce.transition_points(r, ctrforce.Actuation([0, 0, 0], [0.2, 0.12, 0.06]))
+    assert np.allclose(t, [0, 0.01, 0.06, 0.07, 0.1, 0.12, 0.2])
