@@ -5,5 +5,7 @@
 #include "ctrforce/errors.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/loads.hpp"
+#include "ctrforce/lyapunov.hpp"
+#include "ctrforce/pcs.hpp"
 #include "ctrforce/robot.hpp"
 #include "ctrforce/version.hpp"
