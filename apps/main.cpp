@@ -36,6 +36,26 @@ Loads make_loads(const ShapeArgs& a, double robot_length) {
   return loads;
 }
 
+template <typename ShapeT>
+int report_shape(const ShapeArgs& a, const ShapeT& shape, const Eigen::Vector3d& tip, double residual,
+                 const char* residual_name) {
+  std::ostream* tip_stream = &std::cout;
+  if (a.out.empty()) {
+    write_shape_csv(std::cout, shape);
+    tip_stream = &std::cerr;  // keep stdout pure CSV
+  } else {
+    std::ofstream f(a.out);
+    if (!f) throw InputError(a.out + ": cannot open for writing");
+    write_shape_csv(f, shape);
+    if (!f) throw InputError(a.out + ": write failed");
+  }
+  char line[200];
+  std::snprintf(line, sizeof line, "tip [m]: %.9f %.9f %.9f  (model %s, %s %.1e)", tip.x(), tip.y(), tip.z(),
+                a.model.c_str(), residual_name, residual);
+  *tip_stream << line << '\n';
+  return 0;
+}
+
 int run_shape(const ShapeArgs& a) {
   const Robot robot = load_robot(a.robot);
   const int n = robot.tube_count();
@@ -45,25 +65,13 @@ int run_shape(const ShapeArgs& a) {
   const Loads loads = make_loads(a, q.robot_length());
   loads.validate(q.robot_length(), "loads");
 
-  CosseratSolver solver(robot);
-  const CosseratResult result = solver.solve(q, loads);
-  const Eigen::Vector3d tip = result.tip_position();
-
-  std::ostream* tip_stream = &std::cout;
-  if (a.out.empty()) {
-    write_shape_csv(std::cout, result);
-    tip_stream = &std::cerr;  // keep stdout pure CSV
-  } else {
-    std::ofstream f(a.out);
-    if (!f) throw InputError(a.out + ": cannot open for writing");
-    write_shape_csv(f, result);
-    if (!f) throw InputError(a.out + ": write failed");
+  if (a.model == "cosserat") {
+    CosseratSolver solver(robot);
+    const CosseratResult r = solver.solve(q, loads);
+    return report_shape(a, r, r.tip_position(), r.residual, "residual");
   }
-  char line[160];
-  std::snprintf(line, sizeof line, "tip [m]: %.9f %.9f %.9f  (model %s, residual %.1e)", tip.x(), tip.y(), tip.z(),
-                a.model.c_str(), result.residual);
-  *tip_stream << line << '\n';
-  return 0;
+  const PcsState r = a.model == "pcs" ? pcs_shape(robot, q, loads) : pcc_shape(robot, q, loads);
+  return report_shape(a, r, r.tip, r.tau_L.size() ? r.tau_L.lpNorm<Eigen::Infinity>() : 0.0, "distal torsion");
 }
 
 }  // namespace
@@ -82,7 +90,8 @@ int main(int argc, char** argv) {
   cmd_shape->add_option("--point-force", shape.point_forces, "Point force s,fx,fy,fz (m, N); repeatable");
   cmd_shape->add_option("--distributed-force", shape.distributed_forces,
                         "Uniform force s0,s1,wx,wy,wz (m, N/m) on [s0,s1]; repeatable");
-  cmd_shape->add_option("--model", shape.model, "Mechanics model")->check(CLI::IsMember({"cosserat"}));
+  cmd_shape->add_option("--model", shape.model, "cosserat (exact), pcs (paper sec. 3) or pcc (unloaded baseline)")
+      ->check(CLI::IsMember({"cosserat", "pcs", "pcc"}));
   cmd_shape->add_option("--out", shape.out, "Shape CSV file (default: stdout)");
 
   try {

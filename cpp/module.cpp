@@ -14,4 +14,5 @@ PYBIND11_MODULE(_core, m) {
   py::register_exception<ctrforce::ConvergenceError>(m, "ConvergenceError", PyExc_RuntimeError);
   ctrforce::python::bind_robot(m);
   ctrforce::python::bind_cosserat(m);
+  ctrforce::python::bind_pcs(m);
 }

@@ -26,6 +26,7 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/errors.hpp"
+#include "ctrforce/loads.hpp"
 #include "ctrforce/robot.hpp"
 
 namespace ctrforce {
@@ -485,5 +486,33 @@ class PcsModel {
   PcsOptions options_;
   Eigen::VectorXd EI_, EI_over_GJ_;
 };
+
+/// PCS shape under point loads (torsion solved so the distal torsions vanish). PCS models point
+/// forces only (paper assumption A3): distributed loads are an InputError.
+inline PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& loads, const PcsOptions& options = {}) {
+  q.validate(robot);
+  loads.validate(q.robot_length());
+  if (!loads.distributed_forces.empty())
+    throw InputError("model pcs: distributed forces are not supported (paper assumption A3: point forces only); "
+                     "use model cosserat");
+  std::vector<double> fractions;
+  Eigen::Matrix3Xd F(3, static_cast<Eigen::Index>(loads.point_forces.size()));
+  for (std::size_t k = 0; k < loads.point_forces.size(); ++k) {
+    if (!(loads.point_forces[k].s > 0.0))
+      throw InputError("model pcs: point force " + std::to_string(k + 1) + " at s = 0 acts on the base (no effect)");
+    fractions.push_back(loads.point_forces[k].s / q.robot_length());
+    F.col(static_cast<Eigen::Index>(k)) = loads.point_forces[k].force_world;
+  }
+  PcsModel model(robot, fractions, {}, options);
+  Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(robot.tube_count());
+  return model.solve(q, F, tau0, true);
+}
+
+/// The unloaded, torsionally rigid PCC baseline; loads are an InputError (it has none).
+inline PcsState pcc_shape(const Robot& robot, const Actuation& q, const Loads& loads = {}, const PcsOptions& options = {}) {
+  if (!loads.empty())
+    throw InputError("model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
+  return PcsModel(robot, {}, {}, options).pcc(q);
+}
 
 }  // namespace ctrforce

@@ -19,6 +19,15 @@ from ._core import (  # noqa: F401
     load_robot,
     parse_robot_toml,
     transition_points,
+    ObserverGain,
+    PcsJacobians,
+    PcsModel,
+    PcsOptions,
+    PcsState,
+    observer_gain,
+    pcc_shape,
+    pcs_shape,
+    solve_lyapunov,
 )
 
 __all__ = [
@@ -35,4 +44,13 @@ __all__ = [
     "load_robot",
     "parse_robot_toml",
     "transition_points",
+    "ObserverGain",
+    "PcsJacobians",
+    "PcsModel",
+    "PcsOptions",
+    "PcsState",
+    "observer_gain",
+    "pcc_shape",
+    "pcs_shape",
+    "solve_lyapunov",
 ]

@@ -63,3 +63,18 @@ def test_help_and_version(cli):
     assert p.returncode == 0 and "--tip-force" in p.stdout
     p = run(cli, "--version")
     assert p.returncode == 0 and ctrforce.__version__ in p.stdout
+
+
+def test_shape_models_agree_and_pcc_is_unloaded(cli, table2_path):
+    common = ["shape", "--robot", table2_path, "--alpha", "0.785398163397,0,0", "--beta", "0.2,0.12,0.06"]
+    tips = {}
+    for model in ("cosserat", "pcs"):
+        p = run(cli, *common, "--tip-force", "0,0.02,0", "--model", model)
+        assert p.returncode == 0, p.stderr
+        tips[model] = np.array([float(v) for v in p.stdout.strip().splitlines()[-1].split(",")[1:]])
+    assert np.linalg.norm(tips["pcs"] - tips["cosserat"]) < 0.005 * 0.2  # default h: within 0.5 % of beta_1
+    p = run(cli, *common, "--model", "pcc")
+    assert p.returncode == 0, p.stderr
+    assert "pcc is the unloaded" in one_line_error(run(cli, *common, "--model", "pcc", "--tip-force", "0,0.02,0"))
+    assert "distributed forces are not supported" in one_line_error(
+        run(cli, *common, "--model", "pcs", "--distributed-force", "0,0.2,0,0.1,0"))
