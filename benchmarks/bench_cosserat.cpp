@@ -5,27 +5,17 @@
 #include <benchmark/benchmark.h>
 
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/io.hpp"
+#include "bench_support.hpp"
 
 using namespace ctrforce;
 
 namespace {
 
-Robot robot() { return load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml"); }
-
-Actuation start() {
-  Eigen::VectorXd q(6);
-  q << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
-  return Actuation::from_q(q);
-}
-
-/// The paper's simulation path: linear from q0 to q1 (sec. 5.2), `samples` points.
-Actuation path(int k, int samples) {
-  Eigen::VectorXd q0(6), q1(6);
-  q0 << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
-  q1 << kPi / 3, kPi / 5, -kPi / 3, 0.21, 0.14, 0.07;
-  return Actuation::from_q(q0 + (q1 - q0) * (double(k) / (samples - 1)));
-}
+using bench::paper_path;
+Robot robot() { return bench::table2_robot(); }
+Actuation start() { return paper_path(0.0); }
+/// The paper's simulation path (sec. 5.2) sampled at `samples` points.
+Actuation path(int k, int samples) { return paper_path(double(k) / (samples - 1)); }
 
 Loads load_for(const Actuation& q, double fy) {
   return fy == 0.0 ? Loads::none() : Loads::tip(Eigen::Vector3d(0, fy, 0), q.robot_length());

@@ -3,18 +3,14 @@
 #include <benchmark/benchmark.h>
 
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/io.hpp"
+#include "bench_support.hpp"
 #include "ctrforce/pcs.hpp"
 
 using namespace ctrforce;
 
 namespace {
-Robot robot() { return load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml"); }
-Actuation q_start() {
-  Eigen::VectorXd q(6);
-  q << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
-  return Actuation::from_q(q);
-}
+Robot robot() { return bench::table2_robot(); }
+Actuation q_start() { return bench::paper_path(0.0); }
 std::vector<double> fractions(int k) {
   std::vector<double> f;
   for (int i = 1; i <= k; ++i) f.push_back(double(i) / k);
@@ -51,9 +47,7 @@ void BM_PcsConvergence(benchmark::State& state) {
   PcsOptions o;
   o.pieces_per_section = static_cast<int>(state.range(0));
   o.midpoint = state.range(1) == 1;
-  Eigen::VectorXd qv(6);
-  qv << kPi / 3, kPi / 5, -kPi / 3, 0.21, 0.14, 0.07;
-  const Actuation q = Actuation::from_q(qv);
+  const Actuation q = bench::paper_path(1.0);
   PcsModel m(robot(), {1.0}, {1.0}, o);
   Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(3);
   PcsState st;
