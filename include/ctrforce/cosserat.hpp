@@ -562,13 +562,10 @@ class CosseratSolver {
       st.last_failure = std::move(why);
       return false;
     };
-    bool fresh = false;
-    if (reuse && integrate(x, r, none)) {
-      fresh = false;
-    } else {
+    bool fresh = !(reuse && integrate(x, r, none));  // warm: residual only, cached Jacobian
+    if (fresh) {
       ++st.jacobians;
       if (!integrate(x, r, &J_)) return fail("ODE failed at the initial guess");
-      fresh = true;
     }
     jacobian_valid_ = true;
     double rn = norm(r);
