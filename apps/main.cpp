@@ -2,6 +2,9 @@
 // write files. No numerics here.
 #include <cstdio>
 #include <fstream>
+#include <memory>
+
+#include <unistd.h>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -74,6 +77,64 @@ int run_shape(const ShapeArgs& a) {
   return report_shape(a, r, r.tip, r.tau_L.size() ? r.tau_L.lpNorm<Eigen::Infinity>() : 0.0, "distal torsion");
 }
 
+struct EstimateArgs {
+  std::string robot, log, sensors, forces = "tip", config, out, shape_out;
+};
+
+std::ofstream open_out(const std::string& path) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path + ": cannot open for writing");
+  return f;
+}
+
+int run_estimate(const EstimateArgs& a) {
+  const Robot robot = load_robot(a.robot);
+  const std::vector<double> sensors = a.sensors.empty() ? robot.sensor_fractions : parse_locations(a.sensors, "--sensors");
+  if (sensors.empty())
+    throw InputError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in " + a.robot);
+  const std::vector<double> forces = parse_locations(a.forces, "--forces");
+  ObserverOptions obs;
+  PcsOptions pcs;
+  if (!a.config.empty()) parse_observer_toml(read_text_file(a.config), a.config, obs, pcs);
+  Estimator estimator(robot, forces, sensors, obs, pcs);
+
+  std::ifstream file;
+  const bool live = a.log == "-";
+  if (!live) {
+    file.open(a.log);
+    if (!file) throw InputError(a.log + ": cannot open file");
+  }
+  std::istream& in = live ? std::cin : file;
+  TrackerLogReader reader(in, live ? "<stdin>" : a.log, robot, static_cast<int>(sensors.size()));
+
+  std::ofstream out_file, shape_file;
+  if (!a.out.empty()) out_file = open_out(a.out);
+  std::ostream& out = a.out.empty() ? std::cout : out_file;
+  if (!a.shape_out.empty()) {
+    shape_file = open_out(a.shape_out);
+    shape_file << "t,s,x,y,z\n";
+  }
+  write_estimates_header(out, estimator.model().force_count());
+  const bool progress = isatty(fileno(stderr)) && !live;
+  TrackerSample sample;
+  long count = 0;
+  while (reader.next(sample)) {
+    Estimate e;
+    try {
+      e = estimator.update(sample.t, sample.q, sample.positions);
+    } catch (const std::exception& ex) {
+      throw std::runtime_error(reader.where() + ": " + ex.what());
+    }
+    write_estimate_row(out, e);
+    if (shape_file.is_open()) write_shape_rows(shape_file, e.t, estimator.shape());
+    if (live) out.flush();  // behind a tracker: every estimate as soon as it exists
+    if (progress && ++count % 100 == 0) std::cerr << "\rsample " << count << std::flush;
+  }
+  if (progress) std::cerr << "\rsamples: " << count << "\n";
+  if (!out) throw InputError((a.out.empty() ? std::string("stdout") : a.out) + ": write failed");
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -94,6 +155,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"cosserat", "pcs", "pcc"}));
   cmd_shape->add_option("--out", shape.out, "Shape CSV file (default: stdout)");
 
+  EstimateArgs est;
+  CLI::App* cmd_est = app.add_subcommand("estimate", "Estimate contact forces and shape from a tracker log (CSV)");
+  cmd_est->add_option("--robot", est.robot, "Robot TOML file")->required();
+  cmd_est->add_option("--log", est.log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)")->required();
+  cmd_est->add_option("--sensors", est.sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
+  cmd_est->add_option("--forces", est.forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
+  cmd_est->add_option("--config", est.config, "Observer TOML (gamma, pi, omega_F, theta, dwell_samples, ...)");
+  cmd_est->add_option("--out", est.out, "Estimates CSV (default: stdout)");
+  cmd_est->add_option("--shape-out", est.shape_out, "Estimated backbones, long form t,s,x,y,z");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -108,6 +179,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*cmd_shape) return run_shape(shape);
+    if (*cmd_est) return run_estimate(est);
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << '\n';
     return 1;

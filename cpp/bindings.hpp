@@ -6,4 +6,5 @@ namespace ctrforce::python {
 void bind_robot(pybind11::module_& m);
 void bind_cosserat(pybind11::module_& m);
 void bind_pcs(pybind11::module_& m);
+void bind_observer(pybind11::module_& m);
 }  // namespace ctrforce::python

@@ -8,11 +8,12 @@
 namespace py = pybind11;
 
 PYBIND11_MODULE(_core, m) {
-  m.doc() = "ctrforce core (C++): robot model, exact Cosserat solver";
+  m.doc() = "ctrforce core (C++): robot model, Cosserat and PCS models, KPCS observer";
   m.attr("__version__") = ctrforce::version();
   py::register_exception<ctrforce::InputError>(m, "InputError", PyExc_ValueError);
   py::register_exception<ctrforce::ConvergenceError>(m, "ConvergenceError", PyExc_RuntimeError);
   ctrforce::python::bind_robot(m);
   ctrforce::python::bind_cosserat(m);
   ctrforce::python::bind_pcs(m);
+  ctrforce::python::bind_observer(m);
 }

@@ -6,6 +6,7 @@
 #include "ctrforce/io.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/lyapunov.hpp"
+#include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
 #include "ctrforce/robot.hpp"
 #include "ctrforce/version.hpp"

@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <istream>
+#include <map>
 #include <vector>
 #include <fstream>
 #include <iomanip>
@@ -14,6 +16,7 @@
 #include <toml++/toml.h>
 
 #include "ctrforce/errors.hpp"
+#include "ctrforce/observer.hpp"
 #include "ctrforce/robot.hpp"
 
 namespace ctrforce {
@@ -140,6 +143,195 @@ inline std::vector<double> parse_number_list(const std::string& text, const std:
 
 inline Eigen::VectorXd to_vector(const std::vector<double>& v) {
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+/// Force or sensor locations as fractions of beta_1: "tip" -> {1}; an integer N -> k/N,
+/// k = 1..N (N equally spaced points ending at the tip); else a list "f1,f2,..".
+inline std::vector<double> parse_locations(const std::string& spec, const std::string& what) {
+  if (spec == "tip") return {1.0};
+  const bool integer = !spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos;
+  if (integer) {
+    const long n = std::strtol(spec.c_str(), nullptr, 10);
+    if (n < 1 || n > 1000) throw InputError(what + ": " + spec + " points: need 1..1000");
+    std::vector<double> f;
+    for (long k = 1; k <= n; ++k) f.push_back(double(k) / double(n));
+    return f;
+  }
+  std::vector<double> f = parse_number_list(spec, what);
+  for (double v : f)
+    if (!(v > 0.0 && v <= 1.0)) throw InputError(what + ": fraction " + Robot::num(v) + " must be in (0, 1]");
+  return f;
+}
+
+/// Observer and PCS parameters from a TOML file (all keys optional; unknown keys are errors).
+inline void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs, PcsOptions& pcs) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
+    throw InputError(os.str());
+  }
+  const std::map<std::string, double*> numbers = {
+      {"gamma", &obs.gamma}, {"pi", &obs.pi}, {"omega_F", &obs.omega_F}, {"theta", &obs.theta},
+      {"state_switch_threshold", &obs.state_switch_threshold}, {"position_noise", &obs.position_noise},
+      {"torsion_scale", &obs.torsion_scale}, {"force_scale", &obs.force_scale}, {"default_dt", &obs.default_dt},
+      {"max_force_step", &obs.max_force_step}, {"force_regularization", &obs.force_regularization},
+      {"fixed_point_tolerance", &pcs.fixed_point_tolerance}};
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    const std::string where = detail::toml_where(source, node.source());
+    if (auto it = numbers.find(k); it != numbers.end()) {
+      *it->second = detail::toml_number(root, k, source);
+    } else if (k == "dwell_samples" || k == "pieces_per_section") {
+      auto v = node.value<int64_t>();
+      if (!v || !node.is_integer()) throw InputError(where + ": key '" + k + "' must be an integer");
+      (k == "dwell_samples" ? obs.dwell_samples : pcs.pieces_per_section) = static_cast<int>(*v);
+    } else if (k == "switching") {
+      auto v = node.value<std::string>();
+      if (!v || (*v != "dwell" && *v != "state"))
+        throw InputError(where + ": key 'switching' must be \"dwell\" or \"state\"");
+      obs.switching = *v == "dwell" ? Switching::Dwell : Switching::State;
+    } else if (k == "midpoint") {
+      auto v = node.value<bool>();
+      if (!v) throw InputError(where + ": key 'midpoint' must be true or false");
+      pcs.midpoint = *v;
+    } else {
+      throw InputError(where + ": unknown key '" + k + "'");
+    }
+  }
+  obs.validate(source);
+  pcs.validate();
+}
+
+/// One row of a tracker log (DESIGN §2).
+struct TrackerSample {
+  double t = 0.0;
+  Actuation q;
+  Eigen::Matrix3Xd positions;  ///< (3, NS) measured sensor positions, base frame, m
+  long line = 0;               ///< 1-based line number in the log
+};
+
+/// Streaming reader of tracker logs: header required, columns by name, extra columns ignored.
+/// Every malformed row is an InputError naming the file and line.
+class TrackerLogReader {
+ public:
+  TrackerLogReader(std::istream& in, std::string source, const Robot& robot, int sensors)
+      : in_(in), source_(std::move(source)), robot_(robot), sensors_(sensors) {
+    std::string header;
+    if (!next_line(header)) throw InputError(source_ + ": empty log (a header row is required)");
+    const auto names = split(header);
+    std::map<std::string, int> index;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (index.count(names[i])) throw InputError(where() + ": duplicate column '" + names[i] + "'");
+      index[names[i]] = static_cast<int>(i);
+    }
+    columns_ = static_cast<int>(names.size());
+    const int n = robot.tube_count();
+    std::vector<std::string> want{"t"};
+    for (int i = 1; i <= n; ++i) want.push_back("alpha_" + std::to_string(i));
+    for (int i = 1; i <= n; ++i) want.push_back("beta_" + std::to_string(i));
+    for (int k = 1; k <= sensors; ++k)
+      for (const char* c : {"x_", "y_", "z_"}) want.push_back(c + std::to_string(k));
+    for (const auto& w : want) {
+      auto it = index.find(w);
+      if (it == index.end())
+        throw InputError(where() + ": missing column '" + w + "' (need t, alpha_1..alpha_" + std::to_string(n) +
+                         ", beta_1..beta_" + std::to_string(n) + " and x_k,y_k,z_k for " + std::to_string(sensors) +
+                         " sensor(s))");
+      want_index_.push_back(it->second);
+      want_name_.push_back(w);
+    }
+  }
+
+  /// Next sample; false at the end of the log.
+  bool next(TrackerSample& out) {
+    std::string text;
+    do {
+      if (!next_line(text)) return false;
+    } while (text.find_first_not_of(" \t\r") == std::string::npos);  // blank lines carry no row
+    const auto fields = split(text);
+    if (static_cast<int>(fields.size()) != columns_)
+      throw InputError(where() + ": expected " + std::to_string(columns_) + " fields, got " + std::to_string(fields.size()));
+    std::vector<double> v(want_index_.size());
+    for (std::size_t j = 0; j < want_index_.size(); ++j) {
+      const std::string& f = fields[want_index_[j]];
+      char* end = nullptr;
+      const double x = f.empty() ? 0.0 : std::strtod(f.c_str(), &end);
+      if (f.empty() || end != f.c_str() + f.size())
+        throw InputError(where() + ": column '" + want_name_[j] + "': '" + f + "' is not a number");
+      if (!std::isfinite(x)) throw InputError(where() + ": column '" + want_name_[j] + "' is not finite");
+      v[j] = x;
+    }
+    const int n = robot_.tube_count();
+    out.t = v[0];
+    if (have_previous_ && out.t < previous_t_)
+      throw InputError(where() + ": time " + Robot::num(out.t) + " goes backwards (previous row " + Robot::num(previous_t_) + ")");
+    out.q = Actuation(Eigen::Map<const Eigen::VectorXd>(v.data() + 1, n), Eigen::Map<const Eigen::VectorXd>(v.data() + 1 + n, n));
+    out.q.validate(robot_, where());
+    out.positions = Eigen::Map<const Eigen::Matrix3Xd>(v.data() + 1 + 2 * n, 3, sensors_);
+    out.line = line_;
+    previous_t_ = out.t;
+    have_previous_ = true;
+    return true;
+  }
+
+  std::string where() const { return source_ + ":" + std::to_string(line_); }
+
+ private:
+  bool next_line(std::string& text) {
+    if (!std::getline(in_, text)) return false;
+    ++line_;
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    return true;
+  }
+  static std::vector<std::string> split(const std::string& text) {
+    std::vector<std::string> out;
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = text.find(',', start);
+      std::string f = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const auto b = f.find_first_not_of(" \t"), e = f.find_last_not_of(" \t");
+      out.push_back(b == std::string::npos ? std::string() : f.substr(b, e - b + 1));
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    return out;
+  }
+
+  std::istream& in_;
+  std::string source_;
+  const Robot& robot_;
+  int sensors_ = 0, columns_ = 0;
+  long line_ = 0;
+  std::vector<int> want_index_;
+  std::vector<std::string> want_name_;
+  double previous_t_ = 0.0;
+  bool have_previous_ = false;
+};
+
+/// Estimates CSV header (DESIGN §2): t, fx_k, fy_k, fz_k..., tip_x, tip_y, tip_z, residual.
+inline void write_estimates_header(std::ostream& os, int forces) {
+  os << 't';
+  for (int k = 1; k <= forces; ++k) os << ",fx_" << k << ",fy_" << k << ",fz_" << k;
+  os << ",tip_x,tip_y,tip_z,residual\n";
+}
+
+inline void write_estimate_row(std::ostream& os, const Estimate& e) {
+  os << std::setprecision(12) << e.t;
+  for (Eigen::Index k = 0; k < e.forces.cols(); ++k)
+    os << ',' << e.forces(0, k) << ',' << e.forces(1, k) << ',' << e.forces(2, k);
+  os << ',' << e.tip.x() << ',' << e.tip.y() << ',' << e.tip.z() << ',' << e.residual << '\n';
+}
+
+/// Long-form shapes (`t,s,x,y,z`), one block of rows per sample.
+template <typename ShapeT>
+void write_shape_rows(std::ostream& os, double t, const ShapeT& shape) {
+  os << std::setprecision(12);
+  for (Eigen::Index k = 0; k < shape.s.size(); ++k)
+    os << t << ',' << shape.s(k) << ',' << shape.position(0, k) << ',' << shape.position(1, k) << ','
+       << shape.position(2, k) << '\n';
 }
 
 /// Shape CSV (DESIGN §2): `s,x,y,z`, full double precision.

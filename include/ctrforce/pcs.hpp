@@ -82,6 +82,8 @@ struct PcsJacobians {
   Eigen::MatrixXd J_tauF, J_tautau, J_tauq;
   Eigen::MatrixXd J_PF, J_Ptau, J_Pq;   ///< sensor positions Y
   Eigen::MatrixXd Gamma;                ///< d chi/dP (I - d xi/dP)^{-1}, (n, 3 NF)
+  /// (I - d xi/dP)^{-1}, (3 NF, 3 NF): a chord for the P fixed point near this point.
+  Eigen::MatrixXd fixed_point_inverse;
 };
 
 class PcsModel {
@@ -122,12 +124,14 @@ class PcsModel {
     return out;
   }
 
-  /// PCS shape with the P fixed point solved (Fig. 3). `P_guess` (3, NF) speeds it up.
+  /// PCS shape with the P fixed point solved (Fig. 3). `P_guess` (3, NF) speeds it up, and so
+  /// does `chord` = (I - d xi/dP)^{-1} from a nearby PcsJacobians (simplified Newton).
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                    const Eigen::Matrix3Xd* P_guess = nullptr, bool record = false) const {
+                    const Eigen::Matrix3Xd* P_guess = nullptr, bool record = false,
+                    const Eigen::MatrixXd* chord = nullptr) const {
     check_inputs(q, F, tau0);
     const Grid g = grid(q);
-    return fixed_point(q, g, F, tau0, P_guess, record);
+    return fixed_point(q, g, F, tau0, P_guess, record, chord);
   }
 
   /// Proximal torsions with vanishing distal torsions (Theorem 1's goal) by Newton on tau0,
@@ -162,7 +166,9 @@ class PcsModel {
 
   /// Paper eq. 15 by central differences of the explicit pass (P held fixed) assembled
   /// through the fixed point: Gamma = chi_P (I - xi_P)^{-1}, J_zF = chi_F + Gamma xi_F, ...
-  PcsJacobians jacobians(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const {
+  /// `with_q = false` skips J_tauq and J_Pq (left empty): the observer does not need them.
+  PcsJacobians jacobians(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                         bool with_q = true) const {
     check_inputs(q, F, tau0);
     const int n = robot_.tube_count(), nf = force_count(), ns = sensor_count();
     const PcsState base = evaluate(q, F, tau0);
@@ -192,12 +198,12 @@ class PcsModel {
       tt(c) += sg * hT;
       return explicit_out(q, F, tt, P);
     }) / (2 * hT);
-    Eigen::MatrixXd dQ = diff(2 * n, [&](int c, int sg) {
+    Eigen::MatrixXd dQ = diff(with_q ? 2 * n : 0, [&](int c, int sg) {
       Eigen::VectorXd qq = q.q();
       qq(c) += sg * (c < n ? hA : hB);
       return explicit_out(Actuation::from_q(qq), F, tau0, P);
     });
-    for (int c = 0; c < 2 * n; ++c) dQ.col(c) /= 2 * (c < n ? hA : hB);
+    for (int c = 0; c < dQ.cols(); ++c) dQ.col(c) /= 2 * (c < n ? hA : hB);
     Eigen::MatrixXd dP = diff(3 * nf, [&](int c, int sg) {
       Eigen::Matrix3Xd PP = P;
       PP.data()[c] += sg * hP;
@@ -216,8 +222,9 @@ class PcsModel {
     };
     total(dF, J.J_tauF, J.J_PF);
     total(dT, J.J_tautau, J.J_Ptau);
-    total(dQ, J.J_tauq, J.J_Pq);
-    J.Gamma = nf ? Eigen::MatrixXd(dP.topRows(n) * lu.inverse()) : Eigen::MatrixXd::Zero(n, 0);
+    if (with_q) total(dQ, J.J_tauq, J.J_Pq);
+    J.fixed_point_inverse = nf ? Eigen::MatrixXd(lu.inverse()) : Eigen::MatrixXd::Zero(0, 0);
+    J.Gamma = dP.topRows(n) * J.fixed_point_inverse;
     return J;
   }
 
@@ -296,7 +303,7 @@ class PcsModel {
   }
 
   PcsState fixed_point(const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                       const Eigen::Matrix3Xd* P_guess, bool record) const {
+                       const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord = nullptr) const {
     PcsState out;
     Eigen::Matrix3Xd P;
     if (P_guess && P_guess->cols() == force_count()) {
@@ -311,8 +318,11 @@ class PcsModel {
       out.converged = true;
       return out;
     }
-    // Plain iteration while it contracts; damped Newton on G(P) = xi(P) - P when it does not
-    // (large loads make xi_P expansive).
+    // Iterate P <- P + K (xi(P) - P) while it contracts: K = chord if given (simplified Newton),
+    // else I (plain iteration, Fig. 3). Then damped Newton on G(P) = xi(P) - P (large loads
+    // make xi_P expansive).
+    const int nf3 = 3 * force_count();
+    const bool use_chord = chord && chord->rows() == nf3 && chord->cols() == nf3;
     double previous = std::numeric_limits<double>::infinity();
     int it = 0;
     for (; it < options_.max_fixed_point_iterations; ++it) {
@@ -327,9 +337,14 @@ class PcsModel {
       }
       if (out.fixed_point_change > 0.5 * previous) break;  // not contracting: switch to Newton
       previous = out.fixed_point_change;
-      P = out.force_points;
+      if (use_chord) {
+        const Eigen::Matrix3Xd d = out.force_points - P;
+        const Eigen::VectorXd step = *chord * Eigen::Map<const Eigen::VectorXd>(d.data(), nf3);
+        P += Eigen::Map<const Eigen::Matrix3Xd>(step.data(), 3, force_count());
+      } else {
+        P = out.force_points;
+      }
     }
-    const int nf3 = 3 * force_count();
     for (; !out.converged && it < options_.max_fixed_point_iterations; ++it) {
       auto G = [&](const Eigen::Matrix3Xd& PP, PcsState& st) {
         pass(q, g, F, tau0, PP, false, false, st);
@@ -395,11 +410,19 @@ class PcsModel {
     };
     at_corner(0);
     const double tol = 1e-12 * std::max(1.0, q.beta(0));
+    Eigen::VectorXd tau_piece(n), theta_mid(n), sn(n), cs(n);  // per-piece work, allocated once
     for (std::size_t j = 0; j < g.pieces.size(); ++j) {
       const Piece& pc = g.pieces[j];
       // Moment of the distal forces about a point (eq. 1): sum (p_k - p) x f_k, and the
-      // curvature it bends the tube stack to (eq. 4), in the Bishop frame.
-      auto curvature = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& pcur, const Eigen::VectorXd& th) {
+      // curvature it bends the tube stack to (eq. 4), in the Bishop frame; sn/cs hold
+      // sin/cos of the twist angles the curvature is evaluated at.
+      auto trig = [&](const Eigen::VectorXd& th) {
+        for (int i = 0; i < pc.tube_count; ++i) {
+          sn(i) = std::sin(th(i));
+          cs(i) = std::cos(th(i));
+        }
+      };
+      auto curvature = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& pcur) {
         Eigen::Vector3d m = Eigen::Vector3d::Zero();
         for (int k = 0; k < nf; ++k)
           if (g.force_s[k] > pc.s0 + tol) m += (P.col(k) - pcur).cross(F.col(k));
@@ -407,28 +430,29 @@ class PcsModel {
         double ux = mB.x(), uy = mB.y(), sumEI = 0.0;
         for (int i = 0; i < pc.tube_count; ++i) {
           const double kk = EI_(i) * pc.section->precurvature(i);
-          ux -= kk * std::sin(th(i));
-          uy += kk * std::cos(th(i));
+          ux -= kk * sn(i);
+          uy += kk * cs(i);
           sumEI += EI_(i);
         }
         return Eigen::Vector2d(ux / sumEI, uy / sumEI);
       };
-      auto dtau = [&](int i, const Eigen::VectorXd& th, const Eigen::Vector2d& u) {  // Rucker torsion eq.
-        return EI_over_GJ_(i) * pc.section->precurvature(i) * (std::cos(th(i)) * u.x() + std::sin(th(i)) * u.y());
+      auto dtau = [&](int i, const Eigen::Vector2d& u) {  // Rucker's torsion equation
+        return EI_over_GJ_(i) * pc.section->precurvature(i) * (cs(i) * u.x() + sn(i) * u.y());
       };
       const double l = pc.len;
-      Eigen::Vector2d u = curvature(R, p, theta);
-      Eigen::VectorXd tau_piece = tau, theta_mid = theta;
+      trig(theta);
+      Eigen::Vector2d u = curvature(R, p);
+      for (int i = 0; i < pc.tube_count; ++i) tau_piece(i) = tau(i);
       if (options_.midpoint) {
         Eigen::Matrix3d Rh = R;
         Eigen::Vector3d ph = p;
         advance(Rh, ph, u, 0.5 * l);
-        if (!rigid)
-          for (int i = 0; i < pc.tube_count; ++i) {
-            theta_mid(i) = theta(i) + 0.5 * l * tau(i);
-            tau_piece(i) = tau(i) + 0.5 * l * dtau(i, theta, u);
-          }
-        u = curvature(Rh, ph, theta_mid);
+        for (int i = 0; i < pc.tube_count; ++i) {
+          theta_mid(i) = rigid ? theta(i) : theta(i) + 0.5 * l * tau(i);
+          if (!rigid) tau_piece(i) = tau(i) + 0.5 * l * dtau(i, u);
+        }
+        trig(theta_mid);
+        u = curvature(Rh, ph);
       }
       if (record) {
         const int sub = std::max(1, static_cast<int>(std::ceil(l / options_.output_spacing - 1e-9)));
@@ -443,7 +467,7 @@ class PcsModel {
       advance(R, p, u, l);  // g_j+1 = g_j exp(zeta_j l_j), eq. 8
       if (!rigid)            // eq. 5-6 (midpoint variant: strain and torsion at the piece middle)
         for (int i = 0; i < pc.tube_count; ++i) {
-          tau(i) += l * dtau(i, theta_mid, u);
+          tau(i) += l * dtau(i, u);  // sn/cs are at theta_mid (midpoint) or theta (paper)
           theta(i) += l * tau_piece(i);
         }
       const double s_end = pc.s0 + l;

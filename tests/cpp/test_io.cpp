@@ -1,6 +1,8 @@
 // Robot TOML parsing and errors (DESIGN §2), number lists, the shipped robot files.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include "ctrforce/io.hpp"
 
 using namespace ctrforce;
@@ -90,4 +92,90 @@ TEST(NumberList, ParsesAndReports) {
   }
   EXPECT_THROW(parse_number_list("1,,2", "--x"), InputError);
   EXPECT_THROW(parse_number_list("nan", "--x"), InputError);
+}
+
+namespace {
+Robot two_tubes() {
+  Robot r;
+  r.tubes = {Tube{0.515e-3, 0.385e-3, 0.165, 0.125, 70e9, 26.3e9, 6.46}, Tube{0.76e-3, 0.55e-3, 0.105, 0.065, 70e9, 26.3e9, 6.2}};
+  return r;
+}
+std::string log_error(const std::string& text, int sensors = 1) {
+  std::istringstream in(text);
+  const Robot r = two_tubes();
+  try {
+    TrackerLogReader reader(in, "log.csv", r, sensors);
+    TrackerSample s;
+    while (reader.next(s)) {
+    }
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+const char* kHeader = "t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,extra\n";
+}  // namespace
+
+TEST(TrackerLog, ReadsColumnsByNameInAnyOrder) {
+  std::istringstream in("z_1,t,beta_2,alpha_1,x_1,beta_1,y_1,alpha_2\n0.2,0.5,0.1,0.3,0.01,0.19,0.02,0.4\r\n\n");
+  const Robot r = two_tubes();
+  TrackerLogReader reader(in, "log.csv", r, 1);
+  TrackerSample s;
+  ASSERT_TRUE(reader.next(s));
+  EXPECT_DOUBLE_EQ(s.t, 0.5);
+  EXPECT_DOUBLE_EQ(s.q.alpha(1), 0.4);
+  EXPECT_DOUBLE_EQ(s.q.beta(0), 0.19);
+  EXPECT_TRUE(s.positions.col(0).isApprox(Eigen::Vector3d(0.01, 0.02, 0.2)));
+  EXPECT_EQ(s.line, 2);
+  EXPECT_FALSE(reader.next(s));
+}
+
+TEST(TrackerLog, MalformedRowsNameFileAndLine) {
+  const std::string h = kHeader;
+  const std::string ok = "0,0,0,0.19,0.1,0,0,0.18,junk\n";
+  EXPECT_EQ(log_error(h + ok + ok), "<no error>");
+  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,nan,0.18,x\n"), "log.csv:3: column 'y_1' is not finite");
+  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,abc,0.18,x\n"), "log.csv:3: column 'y_1': 'abc' is not a number");
+  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,,0.18,x\n"), "log.csv:3: column 'y_1': '' is not a number");
+  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,0.18\n"), "log.csv:3: expected 9 fields, got 7");
+  EXPECT_EQ(log_error(h + "1,0,0,0.19,0.1,0,0,0.18,x\n" + ok), "log.csv:3: time 0 goes backwards (previous row 1)");
+  EXPECT_EQ(log_error(h + "0,0,0,0.1,0.12,0,0,0.18,x\n"),
+            "log.csv:2: beta_2 = 0.12 exceeds beta_1 = 0.1 (need beta_1 >= beta_2 >= ... > 0)");
+  EXPECT_NE(log_error(h + ok, 2).find("log.csv:1: missing column 'x_2'"), std::string::npos);
+  EXPECT_EQ(log_error(""), "log.csv: empty log (a header row is required)");
+  EXPECT_EQ(log_error("t,t\n"), "log.csv:1: duplicate column 't'");
+}
+
+TEST(ObserverToml, ParsesKnownKeysAndRejectsOthers) {
+  ObserverOptions o;
+  PcsOptions p;
+  parse_observer_toml("gamma = 5\ntheta = 30.0\ndwell_samples = 20\nswitching = \"state\"\npieces_per_section = 8\nmidpoint = false\n", "obs.toml", o, p);
+  EXPECT_DOUBLE_EQ(o.gamma, 5.0);
+  EXPECT_DOUBLE_EQ(o.theta, 30.0);
+  EXPECT_EQ(o.dwell_samples, 20);
+  EXPECT_EQ(o.switching, Switching::State);
+  EXPECT_EQ(p.pieces_per_section, 8);
+  EXPECT_FALSE(p.midpoint);
+  auto err = [](const std::string& text) {
+    ObserverOptions oo;
+    PcsOptions pp;
+    try {
+      parse_observer_toml(text, "obs.toml", oo, pp);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no error>");
+  };
+  EXPECT_EQ(err("gama = 1\n"), "obs.toml:1: unknown key 'gama'");
+  EXPECT_EQ(err("theta = -2\n"), "obs.toml: theta = -2 must be a finite number > 0");
+  EXPECT_EQ(err("dwell_samples = 2.5\n"), "obs.toml:1: key 'dwell_samples' must be an integer");
+  EXPECT_EQ(err("switching = \"sometimes\"\n"), "obs.toml:1: key 'switching' must be \"dwell\" or \"state\"");
+}
+
+TEST(Locations, TipCountOrFractions) {
+  EXPECT_EQ(parse_locations("tip", "--forces"), (std::vector<double>{1.0}));
+  EXPECT_EQ(parse_locations("4", "--forces"), (std::vector<double>{0.25, 0.5, 0.75, 1.0}));
+  EXPECT_EQ(parse_locations("0.5,1", "--sensors"), (std::vector<double>{0.5, 1.0}));
+  EXPECT_THROW(parse_locations("0", "--forces"), InputError);
+  EXPECT_THROW(parse_locations("0.5,1.5", "--sensors"), InputError);
 }

@@ -1,0 +1,80 @@
+// Estimator time per sample on the paper's path (issue 3, item 7): (forces, sensors) =
+// (1 tip, 1 tip), (3, 3), (15, 15) at k/N of the robot length. Truth: Cosserat, tip force
+// [0, 0.03, 0] N for (1, 1); a uniform distributed force [0, 0.1, 0] N/m over the exterior for
+// the others. The truth is made once; the timed loop is Estimator::update only.
+//   build/test/bench_observer --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <map>
+
+#include <benchmark/benchmark.h>
+
+#include "bench_support.hpp"
+#include "ctrforce/cosserat.hpp"
+#include "ctrforce/observer.hpp"
+
+using namespace ctrforce;
+
+namespace {
+
+struct Sample {
+  Actuation q;
+  Eigen::Matrix3Xd measured;
+};
+
+std::vector<double> fractions(int k) {
+  std::vector<double> f;
+  for (int i = 1; i <= k; ++i) f.push_back(double(i) / k);
+  return f;
+}
+
+std::vector<Sample> truth(int points, int samples) {
+  CosseratSolver solver(bench::table2_robot());
+  std::vector<Sample> out;
+  Eigen::VectorXd guess = Eigen::VectorXd::Zero(solver.unknown_count());
+  for (int k = 0; k < samples; ++k) {
+    const Actuation q = bench::paper_path(double(k) / (samples - 1));
+    Loads loads;
+    if (points == 1)
+      loads = Loads::tip(Eigen::Vector3d(0, 0.03, 0), q.robot_length());
+    else
+      loads.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.1, 0)});
+    const CosseratResult r = solver.solve(q, loads, guess);
+    guess = r.unknowns;
+    Sample s{q, Eigen::Matrix3Xd(3, points)};
+    for (int j = 0; j < points; ++j) {
+      Eigen::Index idx = 0;
+      (r.s.array() - q.robot_length() * (j + 1) / points).abs().minCoeff(&idx);
+      s.measured.col(j) = r.position.col(idx);
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+void BM_EstimatorUpdate(benchmark::State& state) {
+  const int points = static_cast<int>(state.range(0));
+  const int samples = 400;
+  static std::map<int, std::vector<Sample>> cache;
+  if (!cache.count(points)) cache[points] = truth(points, samples);
+  const auto& data = cache[points];
+  Estimator est(bench::table2_robot(), fractions(points), fractions(points));
+  int k = 0;
+  double t = 0.0;
+  for (auto _ : state) {
+    if (k == samples) {  // run the path again from a force-free start
+      state.PauseTiming();
+      est.reset();
+      k = 0;
+      t = 0.0;
+      state.ResumeTiming();
+    }
+    benchmark::DoNotOptimize(est.update(t, data[k].q, data[k].measured).tip.data());
+    ++k;
+    t += 0.01;
+  }
+  state.counters["modes"] = est.mode().index + 1;
+}
+
+}  // namespace
+
+BENCHMARK(BM_EstimatorUpdate)->Arg(1)->Arg(3)->Arg(15)->Unit(benchmark::kMicrosecond)->Iterations(2000);
+BENCHMARK_MAIN();

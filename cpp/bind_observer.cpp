@@ -1,0 +1,104 @@
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "ctrforce/observer.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace ctrforce::python {
+
+void bind_observer(py::module_& m) {
+  py::enum_<Switching>(m, "Switching").value("Dwell", Switching::Dwell).value("State", Switching::State);
+
+  py::class_<ObserverOptions>(m, "ObserverOptions")
+      .def(py::init<>())
+      .def_readwrite("gamma", &ObserverOptions::gamma)
+      .def_readwrite("pi", &ObserverOptions::pi)
+      .def_readwrite("omega_F", &ObserverOptions::omega_F)
+      .def_readwrite("theta", &ObserverOptions::theta)
+      .def_readwrite("dwell_samples", &ObserverOptions::dwell_samples)
+      .def_readwrite("switching", &ObserverOptions::switching)
+      .def_readwrite("state_switch_threshold", &ObserverOptions::state_switch_threshold)
+      .def_readwrite("position_noise", &ObserverOptions::position_noise)
+      .def_readwrite("torsion_scale", &ObserverOptions::torsion_scale)
+      .def_readwrite("force_scale", &ObserverOptions::force_scale)
+      .def_readwrite("default_dt", &ObserverOptions::default_dt)
+      .def_readwrite("max_force_step", &ObserverOptions::max_force_step)
+      .def_readwrite("force_regularization", &ObserverOptions::force_regularization)
+      .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
+
+  py::class_<ObserverMode>(m, "ObserverMode")
+      .def_readonly("index", &ObserverMode::index)
+      .def_readonly("first_sample", &ObserverMode::first_sample)
+      .def_readonly("A", &ObserverMode::A)
+      .def_readonly("C", &ObserverMode::C)
+      .def_readonly("L", &ObserverMode::L)
+      .def_readonly("theta", &ObserverMode::theta)
+      .def_readonly("max_real_eig_closed_loop", &ObserverMode::max_real_eig_closed_loop)
+      .def_readonly("theorem3_k", &ObserverMode::theorem3_k)
+      .def_readonly("theorem3_rhs", &ObserverMode::theorem3_rhs);
+
+  py::class_<Estimate>(m, "Estimate")
+      .def_readonly("t", &Estimate::t)
+      .def_readonly("sample", &Estimate::sample)
+      .def_property_readonly("forces", [](const Estimate& e) { return Eigen::MatrixXd(e.forces.transpose()); },
+                             "(NF, 3) estimated forces, base frame, N")
+      .def_readonly("tau0", &Estimate::tau0)
+      .def_readonly("tip", &Estimate::tip)
+      .def_property_readonly("sensors", [](const Estimate& e) { return Eigen::MatrixXd(e.sensors.transpose()); },
+                             "(NS, 3) estimated sensor positions, m")
+      .def_readonly("residual", &Estimate::residual)
+      .def_readonly("distal_torsion", &Estimate::distal_torsion)
+      .def_readonly("force_diffusion", &Estimate::force_diffusion)
+      .def_readonly("mode", &Estimate::mode);
+
+  py::class_<Estimator>(m, "Estimator", "Streaming KPCS force and shape estimator (one per thread).")
+      .def(py::init<Robot, std::vector<double>, std::vector<double>, ObserverOptions, PcsOptions>(), "robot"_a,
+           "force_fractions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{}, "pcs_options"_a = PcsOptions{})
+      .def(
+          "update",
+          [](Estimator& e, double t, const Actuation& q, const Eigen::MatrixXd& measured) {
+            return e.update(t, q, measured.transpose());
+          },
+          "t"_a, "actuation"_a, "measured"_a, py::call_guard<py::gil_scoped_release>(),
+          "One sample: measured is (NS, 3) in the base frame (m).")
+      .def(
+          "run",
+          [](Estimator& e, const Eigen::VectorXd& t, const Eigen::MatrixXd& q, const Eigen::MatrixXd& measured) {
+            const Eigen::Index N = t.size(), nf = e.model().force_count(), ns = e.model().sensor_count();
+            if (q.rows() != N || measured.rows() != N || measured.cols() != 3 * ns)
+              throw InputError("Estimator.run: expected t (N,), q (N, 2n) and measured (N, 3*NS) with NS = " +
+                               std::to_string(ns));
+            Eigen::MatrixXd forces(N, 3 * nf), tips(N, 3);
+            Eigen::VectorXd residual(N);
+            {
+              py::gil_scoped_release release;
+              for (Eigen::Index k = 0; k < N; ++k) {
+                const Eigen::VectorXd row = measured.row(k).transpose();
+                const Estimate est = e.update(t(k), Actuation::from_q(q.row(k).transpose()),
+                                              Eigen::Map<const Eigen::Matrix3Xd>(row.data(), 3, ns));
+                forces.row(k) = Eigen::Map<const Eigen::RowVectorXd>(est.forces.data(), 3 * nf);
+                tips.row(k) = est.tip.transpose();
+                residual(k) = est.residual;
+              }
+            }
+            py::dict out;
+            out["forces"] = forces;
+            out["tip"] = tips;
+            out["residual"] = residual;
+            return out;
+          },
+          "t"_a, "q"_a, "measured"_a,
+          "All samples in C++: t (N,), q (N, 2n), measured (N, 3*NS) as x_1,y_1,z_1,x_2,...; returns a dict "
+          "with forces (N, 3*NF), tip (N, 3), residual (N,).")
+      .def("shape", &Estimator::shape, "Dense estimated backbone at the last sample.")
+      .def("reset", &Estimator::reset)
+      .def_property_readonly("mode", &Estimator::mode)
+      .def_property_readonly("samples", &Estimator::samples);
+}
+
+}  // namespace ctrforce::python

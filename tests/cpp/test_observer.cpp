@@ -1,0 +1,152 @@
+// KPCS observer round trips (issue 3, item 6): Cosserat truth -> Estimator -> compare.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "ctrforce/cosserat.hpp"
+#include "ctrforce/observer.hpp"
+#include "ctrforce/pcs.hpp"
+#include "test_support.hpp"
+
+using namespace ctrforce;
+using namespace ctrforce::test;
+
+namespace {
+
+const Eigen::Vector3d kTipForce(0, 0.03, 0);  // PCC tip error 25-35 % of beta_1 on this path
+
+Loads tip_load(const Actuation& q, double) { return Loads::tip(kTipForce, q.robot_length()); }
+
+double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.dot(b) / (a.norm() * b.norm()), -1.0, 1.0)) * 180 / kPi;
+}
+
+std::vector<Estimate> run(Estimator& est, const std::vector<SimSample>& sim) {
+  std::vector<Estimate> out;
+  for (const auto& s : sim) out.push_back(est.update(s.t, s.q, s.measured));
+  return out;
+}
+
+}  // namespace
+
+TEST(Observer, ScenarioHasThePapersUnloadedModelError) {
+  const auto sim = simulate(table2_robot(), 50, 0.01, tip_load, {1.0});
+  const PcsModel pcc(table2_robot(), {}, {1.0});
+  double mean = 0;
+  for (const auto& s : sim) mean += (pcc.pcc(s.q, false).tip - s.truth.tip_position()).norm() / s.q.robot_length();
+  mean /= sim.size();
+  EXPECT_GT(mean, 0.25);  // paper Fig. 4(a): 25-35 % of the robot length
+  EXPECT_LT(mean, 0.35);
+}
+
+TEST(Observer, ConstantTipForceFromTipSensorWithoutNoise) {
+  const auto sim = simulate(table2_robot(), 400, 0.01, tip_load, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0});
+  const auto e = run(est, sim);
+  for (std::size_t k = 200; k < e.size(); ++k) {  // after convergence
+    const Eigen::Vector3d F = e[k].forces.col(0);
+    EXPECT_LT(std::abs(F.norm() - kTipForce.norm()) / kTipForce.norm(), 0.05) << k;
+    EXPECT_LT(angle_deg(F, kTipForce), 5.0) << k;
+    EXPECT_LT((e[k].tip - sim[k].truth.tip_position()).norm(), 0.005 * sim[k].q.robot_length()) << k;
+  }
+  // Force-free start: the first estimate is one trust-region step away from zero.
+  EXPECT_LE(e[0].forces.col(0).lpNorm<Eigen::Infinity>(), est.options().max_force_step * (1 + 1e-12));
+}
+
+TEST(Observer, TipForceWithHalfMillimetreNoise) {
+  const auto sim = simulate(table2_robot(), 400, 0.01, tip_load, {1.0}, 0.5e-3, 42);
+  Estimator est(table2_robot(), {1.0}, {1.0});
+  const auto e = run(est, sim);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (std::size_t k = 200; k < e.size(); ++k, ++n) mean += e[k].forces.col(0);
+  mean /= n;
+  EXPECT_LT((mean - kTipForce).norm() / kTipForce.norm(), 0.15);
+  EXPECT_TRUE(std::all_of(e.begin(), e.end(), [](const Estimate& x) { return x.forces.allFinite(); }));
+}
+
+TEST(Observer, SlowlyVaryingTipForceIsTracked) {
+  auto force = [](double t) { return Eigen::Vector3d(0.005, 0.025 + 0.01 * std::sin(2 * kPi * t / 4.0), 0.0); };
+  const auto sim = simulate(table2_robot(), 400, 0.01,
+                            [&](const Actuation& q, double t) { return Loads::tip(force(t), q.robot_length()); }, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0});
+  const auto e = run(est, sim);
+  double worst = 0;
+  for (std::size_t k = 150; k < e.size(); ++k) worst = std::max(worst, (e[k].forces.col(0) - force(sim[k].t)).norm());
+  EXPECT_LT(worst, 0.1 * 0.035);  // within 10 % of the peak force while it moves
+}
+
+class ObserverDistributed : public ::testing::TestWithParam<int> {};
+
+TEST_P(ObserverDistributed, ShapeErrorAlongTheBackboneBelowPaperFigure) {
+  const int k = GetParam();  // k point forces from k sensors at j/k of the length
+  std::vector<double> f;
+  for (int j = 1; j <= k; ++j) f.push_back(double(j) / k);
+  auto load = [](const Actuation& q, double) {
+    Loads l;
+    l.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.4, 0)});  // PCC error ~10 %
+    return l;
+  };
+  const auto sim = simulate(table2_robot(), 300, 0.01, load, f);
+  Estimator est(table2_robot(), f, f);
+  double mean = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < sim.size(); ++i) {
+    est.update(sim[i].t, sim[i].q, sim[i].measured);
+    if (i >= sim.size() / 2) {
+      const PcsState shape = est.shape();
+      mean += mean_shape_error(shape.s, shape.position, sim[i].truth.s, sim[i].truth.position, sim[i].q.robot_length()) /
+              sim[i].q.robot_length();
+      ++n;
+    }
+  }
+  EXPECT_LT(mean / n, 0.025);  // paper Fig. 9: ~2.5 % of the length
+}
+
+INSTANTIATE_TEST_SUITE_P(Points, ObserverDistributed, ::testing::Values(3, 15));
+
+TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
+  const auto sim = simulate(table2_robot(), 90, 0.01, tip_load, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0});
+  for (const auto& s : sim) {
+    est.update(s.t, s.q, s.measured);
+    const ObserverMode& m = est.mode();
+    const Eigen::VectorXcd eig = (m.A - m.L * m.C).eigenvalues();
+    EXPECT_LE(eig.real().maxCoeff(), -m.theta * (1 - 1e-6));
+    EXPECT_GE(m.theta, est.options().theta);
+    EXPECT_GT(m.theorem3_rhs, 0.5);
+  }
+  EXPECT_EQ(est.mode().index, 2);  // dwell time 40: modes at samples 1, 41, 81
+}
+
+TEST(Observer, StateSwitchingOption) {
+  const auto sim = simulate(table2_robot(), 200, 0.01, tip_load, {1.0});
+  ObserverOptions o;
+  o.switching = Switching::State;
+  o.dwell_samples = 1000;  // only state-based switches
+  Estimator est(table2_robot(), {1.0}, {1.0}, o);
+  const auto e = run(est, sim);
+  EXPECT_GT(est.mode().index, 0);
+  EXPECT_LT((e.back().forces.col(0) - kTipForce).norm(), 0.05 * kTipForce.norm());
+}
+
+TEST(Observer, BadSamplesAndOptionsAreErrors) {
+  Estimator est(table2_robot(), {1.0}, {1.0});
+  const Actuation q = paper_path(0.0);
+  Eigen::Matrix3Xd two(3, 2);
+  two.setZero();
+  EXPECT_THROW(est.update(0.0, q, two), InputError);
+  Eigen::Matrix3Xd one(3, 1);
+  one << 0.05, 0.01, 0.18;
+  est.update(1.0, q, one);
+  try {
+    est.update(0.5, q, one);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("goes backwards"), std::string::npos);
+  }
+  ObserverOptions bad;
+  bad.theta = -1;
+  EXPECT_THROW(Estimator(table2_robot(), {1.0}, {1.0}, bad), InputError);
+  EXPECT_THROW(Estimator(table2_robot(), {}, {1.0}), InputError);
+}

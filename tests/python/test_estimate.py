@@ -1,0 +1,118 @@
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+import ctrforce
+
+TIP_FORCE = np.array([0.0, 0.03, 0.0])
+
+
+def paper_path(u):
+    q0 = np.array([math.pi / 4, 0, 0, 0.2, 0.12, 0.06])
+    q1 = np.array([math.pi / 3, math.pi / 5, -math.pi / 3, 0.21, 0.14, 0.07])
+    return q0 + (q1 - q0) * u
+
+
+@pytest.fixture(scope="module")
+def tip_log(table2_path):
+    """(t, q, tip) of a Cosserat simulation of the paper path with a constant tip force."""
+    solver = ctrforce.CosseratSolver(ctrforce.load_robot(table2_path))
+    n = 300
+    t = np.arange(n) * 0.01
+    q = np.array([paper_path(k / (n - 1)) for k in range(n)])
+    tips, guess = [], None
+    for row in q:
+        act = ctrforce.Actuation.from_q(row)
+        res = solver.solve(act, ctrforce.Loads.tip(TIP_FORCE, act.beta[0]), guess=guess)
+        guess = res.unknowns
+        tips.append(res.tip_position)
+    return t, q, np.array(tips)
+
+
+def write_log(path, t, q, tips):
+    with open(path, "w") as f:
+        f.write("t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3,x_1,y_1,z_1,note\n")
+        for k in range(len(t)):
+            f.write(",".join(f"{v:.15g}" for v in [t[k], *q[k], *tips[k]]) + ",sim\n")
+
+
+def read_csv(text):
+    lines = text.strip().splitlines()
+    return lines[0].split(","), np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+
+
+def run(cli, *args, stdin=None):
+    return subprocess.run([cli, *args], capture_output=True, text=True, input=stdin, timeout=300)
+
+
+def test_estimate_cli_round_trip(cli, table2_path, tip_log, tmp_path):
+    t, q, tips = tip_log
+    log = tmp_path / "log.csv"
+    write_log(log, t, q, tips)
+    out, shapes = tmp_path / "est.csv", tmp_path / "shapes.csv"
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(out), "--shape-out", str(shapes))
+    assert p.returncode == 0, p.stderr
+    header, data = read_csv(out.read_text())
+    assert header == ["t", "fx_1", "fy_1", "fz_1", "tip_x", "tip_y", "tip_z", "residual"]
+    assert data.shape == (len(t), 8)  # one row per input row, same order
+    assert np.allclose(data[:, 0], t)
+    f = data[150:, 1:4]
+    assert np.all(np.abs(np.linalg.norm(f, axis=1) - 0.03) / 0.03 < 0.05)
+    assert np.all(np.linalg.norm(data[150:, 4:7] - tips[150:], axis=1) < 0.005 * q[150:, 3])
+    sh_header, sh = read_csv(shapes.read_text())
+    assert sh_header == ["t", "s", "x", "y", "z"]
+    assert len(np.unique(sh[:, 0])) == len(t)
+    last = sh[sh[:, 0] == t[-1]]
+    assert np.all(np.diff(last[:, 1]) <= 1e-3 + 1e-12)
+    assert np.allclose(last[-1, 2:], data[-1, 4:7], atol=1e-9)
+
+
+def test_estimate_from_stdin_streams(cli, table2_path, tip_log, tmp_path):
+    t, q, tips = tip_log
+    log = tmp_path / "log.csv"
+    write_log(log, t[:60], q[:60], tips[:60])
+    p = run(cli, "estimate", "--robot", table2_path, "--log", "-", "--forces", "tip", "--sensors", "1.0",
+            stdin=log.read_text())
+    assert p.returncode == 0, p.stderr
+    _, data = read_csv(p.stdout)
+    assert data.shape == (60, 8)
+
+
+def test_estimate_errors(cli, table2_path, tip_log, tmp_path):
+    t, q, tips = tip_log
+    log = tmp_path / "log.csv"
+    write_log(log, t[:5], q[:5], tips[:5])
+    lines = log.read_text().splitlines()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(lines[:3] + [lines[3].replace(lines[3].split(",")[8], "nan", 1)] + lines[4:]) + "\n")
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(bad), "--out", str(tmp_path / "e.csv"))
+    assert p.returncode != 0
+    assert p.stderr.strip() == f"error: {bad}:4: column 'y_1' is not finite"
+    assert len((tmp_path / "e.csv").read_text().strip().splitlines()) == 1 + 2  # rows before the error are kept
+    cfg = tmp_path / "obs.toml"
+    cfg.write_text("theta = 10\nlambda = 3\n")
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--config", str(cfg))
+    assert p.returncode != 0 and "obs.toml:2: unknown key 'lambda'" in p.stderr
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--sensors", "0.5,1")
+    assert p.returncode != 0 and "missing column 'x_2'" in p.stderr
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(tmp_path / "none.csv"))
+    assert p.returncode != 0 and "cannot open file" in p.stderr
+
+
+def test_python_estimator_stream_and_batch(table2_path, tip_log):
+    t, q, tips = tip_log
+    robot = ctrforce.load_robot(table2_path)
+    est = ctrforce.Estimator(robot, [1.0], [1.0])
+    streamed = [est.update(t[k], ctrforce.Actuation.from_q(q[k]), tips[k][None, :]) for k in range(len(t))]
+    assert streamed[-1].forces.shape == (1, 3)
+    assert np.linalg.norm(streamed[-1].forces[0] - TIP_FORCE) < 0.05 * 0.03
+    assert est.mode.max_real_eig_closed_loop <= -est.mode.theta * (1 - 1e-6)
+    shape = est.shape()
+    assert shape.positions.shape[1] == 3
+    batch = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, tips)
+    assert batch["forces"].shape == (len(t), 3)
+    assert np.allclose(batch["forces"][-1], streamed[-1].forces[0])
+    with pytest.raises(ctrforce.InputError):
+        ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, tips[:, :2])
