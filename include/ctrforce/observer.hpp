@@ -138,6 +138,8 @@ class Estimator {
     z_ = Eigen::VectorXd::Zero(3 * nf_ + n_);
     mode_ = ObserverMode{};
     P_.resize(3, 0);
+    have_output_ = false;
+    last_q_ = Actuation{};
   }
 
   /// Process one sample: time t (s, non-decreasing), actuation q, measured sensor positions
@@ -164,14 +166,28 @@ class Estimator {
                               (q.q() - mode_.q_lin).norm() > 0.05));
     if (switch_now) linearise(q, mode_.index + 1);
 
-    // Nonlinear model at the current estimate.
-    const PcsState st = evaluate(q, z_);
+    // Model output h(x, q) at the current estimate for the new q. Right after the previous
+    // sample it is that sample's (nonlinear) output plus the first-order step in q, with the
+    // mode's J_tauq and J_Pq (error O(dq^2); the paper's eq. 18 uses the linear C x). After a
+    // mode switch, or on the first sample, the nonlinear model is evaluated.
+    Eigen::VectorXd tau_L(n_), Y(3 * ns_);
+    if (have_output_ && !switch_now) {
+      const Eigen::VectorXd dq = q.q() - last_q_.q();
+      tau_L = last_tau_L_ + J_tauq_ * dq;
+      Y = last_Y_ + J_Pq_ * dq;
+      predict_P(Jfp_q_ * dq);
+    } else {
+      if (P_.cols() && last_q_.alpha.size()) predict_P(Jfp_q_ * (q.q() - last_q_.q()));
+      const PcsState st = evaluate(q, z_);
+      tau_L = st.tau_L;
+      Y = Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), 3 * ns_);
+    }
     Eigen::VectorXd nu(mode_.C.rows());  // scaled innovation y - h(x)
-    nu.head(n_) = -st.tau_L / opt_.torsion_scale;
-    for (int k = 0; k < ns_; ++k) nu.segment<3>(n_ + 3 * k) = (measured.col(k) - st.sensor_points.col(k)) / opt_.position_noise;
+    nu.head(n_) = -tau_L / opt_.torsion_scale;
+    nu.segment(n_, 3 * ns_) = (Eigen::Map<const Eigen::VectorXd>(measured.data(), 3 * ns_) - Y) / opt_.position_noise;
     if (nu.size() > n_ + 3 * ns_) nu.tail(3 * nf_) = -opt_.force_regularization * z_.head(3 * nf_);
     Eigen::VectorXd f = Eigen::VectorXd::Zero(z_.size());  // eq. 14, scaled: dtau0 = -gamma J^T Pi tau_L
-    f.tail(n_) = -opt_.gamma * opt_.pi * (J_tautau_.transpose() * st.tau_L);
+    f.tail(n_) = -opt_.gamma * opt_.pi * (J_tautau_.transpose() * tau_L);
     if (dt > 0.0) {
       if (std::abs(dt - mode_.dt_M) > 1e-9 * std::max(1.0, dt)) {
         const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(z_.size(), z_.size());
@@ -186,8 +202,11 @@ class Estimator {
     }
     // The model at the updated state; halve the step if its fixed point fails there.
     PcsState after;
+    const Eigen::Matrix3Xd P_before = P_;
     for (int tries = 0;; ++tries) {
       try {
+        P_ = P_before;
+        predict_P(Jfp_F_ * dz_.head(3 * nf_) * opt_.force_scale + Jfp_tau_ * dz_.tail(n_));
         after = evaluate(q, z_ + dz_);
         break;
       } catch (const ConvergenceError&) {
@@ -196,6 +215,9 @@ class Estimator {
       }
     }
     z_ += dz_;
+    last_tau_L_ = after.tau_L;
+    last_Y_ = Eigen::Map<const Eigen::VectorXd>(after.sensor_points.data(), 3 * ns_);
+    have_output_ = true;
     last_q_ = q;
     Estimate e;
     e.t = t;
@@ -220,6 +242,11 @@ class Estimator {
  private:
   Eigen::Matrix3Xd forces_of(const Eigen::VectorXd& z) const {
     return Eigen::Map<const Eigen::Matrix3Xd>(z.data(), 3, nf_) * opt_.force_scale;
+  }
+
+  /// First-order prediction of the force points (a guess for the fixed point only).
+  void predict_P(const Eigen::VectorXd& dP) {
+    if (dP.size() == 3 * nf_ && dP.allFinite()) P_ += Eigen::Map<const Eigen::Matrix3Xd>(dP.data(), 3, nf_);
   }
 
   PcsState evaluate(const Actuation& q, const Eigen::VectorXd& z) {
@@ -249,10 +276,15 @@ class Estimator {
 
   void linearise(const Actuation& q, int index) {
     const Eigen::VectorXd tau0 = z_.tail(n_);
-    const PcsJacobians J = model_.jacobians(q, forces_of(z_), tau0, false);
+    const PcsJacobians J = model_.jacobians(q, forces_of(z_), tau0, true, /*central=*/false);
     J_tauF_ = J.J_tauF;
     J_tautau_ = J.J_tautau;
+    J_tauq_ = J.J_tauq;
+    J_Pq_ = J.J_Pq;
     chord_ = J.fixed_point_inverse;
+    Jfp_F_ = J.J_forcepoints_F;
+    Jfp_tau_ = J.J_forcepoints_tau;
+    Jfp_q_ = J.J_forcepoints_q;
     const int nx = 3 * nf_ + n_, ny = n_ + 3 * ns_;
     // Scalings: x = Sx z, y = Sy ys.
     Eigen::VectorXd sx(nx), sy(ny);
@@ -296,7 +328,9 @@ class Estimator {
   double t_ = 0.0;
   Eigen::VectorXd z_, dz_;
   Eigen::Matrix3Xd P_;
-  Eigen::MatrixXd J_tauF_, J_tautau_, chord_;
+  Eigen::MatrixXd J_tauF_, J_tautau_, J_tauq_, J_Pq_, chord_, Jfp_F_, Jfp_tau_, Jfp_q_;
+  Eigen::VectorXd last_tau_L_, last_Y_;  // nonlinear output at (z_, last_q_)
+  bool have_output_ = false;
   ObserverMode mode_;
   Actuation last_q_;
 };

@@ -35,7 +35,7 @@ struct PcsOptions {
   /// Pieces per section (h). Default from the convergence study in BENCHMARKS.md.
   int pieces_per_section = 5;
   /// Force-point fixed point (Fig. 3): stop when positions move less than this (m).
-  double fixed_point_tolerance = 1e-10;
+  double fixed_point_tolerance = 1e-9;
   int max_fixed_point_iterations = 200;
   /// Torsion solve (distal torsions = 0): Newton tolerance (1/m) and iteration limit.
   double torsion_tolerance = 1e-9;
@@ -84,6 +84,8 @@ struct PcsJacobians {
   Eigen::MatrixXd Gamma;                ///< d chi/dP (I - d xi/dP)^{-1}, (n, 3 NF)
   /// (I - d xi/dP)^{-1}, (3 NF, 3 NF): a chord for the P fixed point near this point.
   Eigen::MatrixXd fixed_point_inverse;
+  /// Total derivatives of the force-point positions P (3 NF) w.r.t. F, tau0 and q: predict P.
+  Eigen::MatrixXd J_forcepoints_F, J_forcepoints_tau, J_forcepoints_q;
 };
 
 class PcsModel {
@@ -166,9 +168,10 @@ class PcsModel {
 
   /// Paper eq. 15 by central differences of the explicit pass (P held fixed) assembled
   /// through the fixed point: Gamma = chi_P (I - xi_P)^{-1}, J_zF = chi_F + Gamma xi_F, ...
-  /// `with_q = false` skips J_tauq and J_Pq (left empty): the observer does not need them.
+  /// `with_q = false` skips J_tauq and J_Pq (left empty). `central = false` uses forward
+  /// differences: half the passes, O(h) ~ 1e-6 relative error (enough for observer gains).
   PcsJacobians jacobians(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                         bool with_q = true) const {
+                         bool with_q = true, bool central = true) const {
     check_inputs(q, F, tau0);
     const int n = robot_.tube_count(), nf = force_count(), ns = sensor_count();
     const PcsState base = evaluate(q, F, tau0);
@@ -182,9 +185,12 @@ class PcsModel {
           Eigen::Map<const Eigen::VectorXd>(s.sensor_points.data(), 3 * ns);
       return y;
     };
+    const Eigen::VectorXd y0 = central ? Eigen::VectorXd() : explicit_out(q, F, tau0, P);
+    // Differences scaled so that dividing by 2h gives the derivative in both schemes.
     auto diff = [&](int cols, auto perturbed) {
       Eigen::MatrixXd D(ny, cols);
-      for (int c = 0; c < cols; ++c) D.col(c) = (perturbed(c, +1) - perturbed(c, -1));
+      for (int c = 0; c < cols; ++c) D.col(c) = central ? Eigen::VectorXd(perturbed(c, +1) - perturbed(c, -1))
+                                                        : Eigen::VectorXd(2.0 * (perturbed(c, +1) - y0));
       return D;
     };
     const double hF = 1e-6, hT = 1e-6, hA = 1e-7, hB = 1e-8, hP = 1e-8;
@@ -215,14 +221,15 @@ class PcsModel {
     if (nf > 0 && lu.rank() < 3 * nf)
       throw ConvergenceError("PCS Jacobians: I - d xi/dP is singular (the fixed point of Fig. 3 is degenerate)", 0, 0);
     PcsJacobians J;
-    auto total = [&](const Eigen::MatrixXd& d, Eigen::MatrixXd& Jtau, Eigen::MatrixXd& JY) {
+    auto total = [&](const Eigen::MatrixXd& d, Eigen::MatrixXd& Jtau, Eigen::MatrixXd& JY, Eigen::MatrixXd& JP) {
       const Eigen::MatrixXd dPdz = nf ? Eigen::MatrixXd(lu.solve(d.middleRows(n, 3 * nf))) : Eigen::MatrixXd::Zero(0, d.cols());
+      JP = dPdz;
       Jtau = d.topRows(n) + (nf ? Eigen::MatrixXd(dP.topRows(n) * dPdz) : Eigen::MatrixXd::Zero(n, d.cols()));
       JY = d.bottomRows(3 * ns) + (nf ? Eigen::MatrixXd(dP.bottomRows(3 * ns) * dPdz) : Eigen::MatrixXd::Zero(3 * ns, d.cols()));
     };
-    total(dF, J.J_tauF, J.J_PF);
-    total(dT, J.J_tautau, J.J_Ptau);
-    if (with_q) total(dQ, J.J_tauq, J.J_Pq);
+    total(dF, J.J_tauF, J.J_PF, J.J_forcepoints_F);
+    total(dT, J.J_tautau, J.J_Ptau, J.J_forcepoints_tau);
+    if (with_q) total(dQ, J.J_tauq, J.J_Pq, J.J_forcepoints_q);
     J.fixed_point_inverse = nf ? Eigen::MatrixXd(lu.inverse()) : Eigen::MatrixXd::Zero(0, 0);
     J.Gamma = dP.topRows(n) * J.fixed_point_inverse;
     return J;
@@ -323,6 +330,8 @@ class PcsModel {
     // make xi_P expansive).
     const int nf3 = 3 * force_count();
     const bool use_chord = chord && chord->rows() == nf3 && chord->cols() == nf3;
+    Eigen::MatrixXd K = use_chord ? *chord : Eigen::MatrixXd();  // ~ (I - xi_P)^{-1}, Broyden-updated
+    Eigen::VectorXd g_prev, s_prev;
     double previous = std::numeric_limits<double>::infinity();
     int it = 0;
     for (; it < options_.max_fixed_point_iterations; ++it) {
@@ -335,12 +344,22 @@ class PcsModel {
         ++it;
         break;
       }
-      if (out.fixed_point_change > 0.5 * previous) break;  // not contracting: switch to Newton
+      // Not contracting: switch to Newton. Broyden steps on a chord may start slowly (a stale
+      // chord); plain iteration must contract by half.
+      if (out.fixed_point_change > (use_chord ? 1.0 : 0.5) * previous) break;
       previous = out.fixed_point_change;
       if (use_chord) {
         const Eigen::Matrix3Xd d = out.force_points - P;
-        const Eigen::VectorXd step = *chord * Eigen::Map<const Eigen::VectorXd>(d.data(), nf3);
-        P += Eigen::Map<const Eigen::Matrix3Xd>(step.data(), 3, force_count());
+        const Eigen::VectorXd gk = Eigen::Map<const Eigen::VectorXd>(d.data(), nf3);  // G(P) = xi(P) - P
+        if (it > 0) {
+          // Broyden update of K = -J_G^{-1} (Sherman-Morrison): K s-secant with y = G_k - G_{k-1}.
+          const Eigen::VectorXd y = gk - g_prev, Ky = K * y;
+          const double denom = s_prev.dot(Ky);
+          if (std::abs(denom) > 1e-300) K -= (s_prev + Ky) * (s_prev.transpose() * K) / denom;
+        }
+        s_prev = K * gk;
+        g_prev = gk;
+        P += Eigen::Map<const Eigen::Matrix3Xd>(s_prev.data(), 3, force_count());
       } else {
         P = out.force_points;
       }

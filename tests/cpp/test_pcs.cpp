@@ -122,3 +122,18 @@ TEST(PcsJacobians, MatchFiniteDifferencesOfTheFullModel) {
   EXPECT_EQ(J.Gamma.rows(), 3);
   EXPECT_EQ(J.Gamma.cols(), 6);
 }
+
+TEST(PcsJacobians, ForwardDifferencesAgreeWithCentralAwayFromKinks) {
+  // The observer's variant. Sensors off the tube ends: a sensor exactly at beta_2 is a kink in
+  // beta_2 where one-sided derivatives differ.
+  PcsModel m(ctrforce::test::table2_robot(), {0.5, 1.0}, {0.65, 1.0});
+  const Actuation q = make_q({kPi / 4, 0.3, -0.2}, {0.2, 0.12, 0.06});
+  Eigen::Matrix3Xd F(3, 2);
+  F << 0.01, -0.005, 0.0, 0.02, 0.0, 0.01;
+  const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
+  const PcsJacobians J = m.jacobians(q, F, tau0), Jf = m.jacobians(q, F, tau0, true, false);
+  for (const auto& [a, b] : {std::pair{&J.J_tauF, &Jf.J_tauF}, {&J.J_tautau, &Jf.J_tautau}, {&J.J_tauq, &Jf.J_tauq},
+                             {&J.J_PF, &Jf.J_PF}, {&J.J_Ptau, &Jf.J_Ptau}, {&J.J_Pq, &Jf.J_Pq},
+                             {&J.J_forcepoints_F, &Jf.J_forcepoints_F}, {&J.J_forcepoints_q, &Jf.J_forcepoints_q}})
+    EXPECT_LT((*a - *b).norm(), 1e-4 * std::max(1.0, a->norm())) << *a << "\n---\n" << *b;
+}
