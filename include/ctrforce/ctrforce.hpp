@@ -9,4 +9,5 @@
 #include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/simulate.hpp"
 #include "ctrforce/version.hpp"

@@ -18,6 +18,7 @@
 #include "ctrforce/errors.hpp"
 #include "ctrforce/observer.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/simulate.hpp"
 
 namespace ctrforce {
 
@@ -332,6 +333,140 @@ void write_shape_rows(std::ostream& os, double t, const ShapeT& shape) {
   for (Eigen::Index k = 0; k < shape.s.size(); ++k)
     os << t << ',' << shape.s(k) << ',' << shape.position(0, k) << ',' << shape.position(1, k) << ','
        << shape.position(2, k) << '\n';
+}
+
+namespace detail {
+
+inline std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key, int expected = -1) {
+  const toml::array* a = node.as_array();
+  if (!a) throw InputError(where + ": key '" + key + "' must be an array of numbers");
+  std::vector<double> out;
+  for (const toml::node& x : *a) {
+    auto v = x.value<double>();
+    if (!v || !std::isfinite(*v)) throw InputError(where + ": key '" + key + "' must hold finite numbers");
+    out.push_back(*v);
+  }
+  if (expected >= 0 && static_cast<int>(out.size()) != expected)
+    throw InputError(where + ": key '" + key + "' needs " + std::to_string(expected) + " values, got " + std::to_string(out.size()));
+  return out;
+}
+
+inline Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& where, const std::string& key) {
+  const auto v = toml_array(node, where, key, 3);
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+}  // namespace detail
+
+/// Parse a scenario (see scenarios/*.toml): path, loads, sensors, tracker noise.
+inline Scenario parse_scenario_toml(const std::string& text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
+    throw InputError(os.str());
+  }
+  Scenario sc;
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    const std::string where = detail::toml_where(source, node.source());
+    if (k == "name") {
+      if (!node.is_string()) throw InputError(where + ": key 'name' must be a string");
+      sc.name = *node.value<std::string>();
+    } else if (k == "dt") {
+      sc.dt = detail::toml_number(root, k, source);
+    } else if (k == "samples") {
+      if (!node.is_integer()) throw InputError(where + ": key 'samples' must be an integer");
+      sc.samples = static_cast<int>(*node.value<int64_t>());
+    } else if (k == "sensors") {
+      sc.sensors = detail::toml_array(node, where, k);
+    } else if (k == "noise_rms") {
+      sc.noise_rms = detail::toml_number(root, k, source);
+    } else if (k == "noise_seed") {
+      if (!node.is_integer()) throw InputError(where + ": key 'noise_seed' must be an integer");
+      sc.noise_seed = static_cast<unsigned>(*node.value<int64_t>());
+    } else if (k == "path") {
+      const toml::table* t = node.as_table();
+      if (!t) throw InputError(where + ": [path] must be a table");
+      for (const auto& [pk, pn] : *t) {
+        const std::string key2(pk.str());
+        const std::string w2 = detail::toml_where(source, pn.source());
+        if (key2 == "waypoints") {
+          const toml::array* a = pn.as_array();
+          if (!a) throw InputError(w2 + ": path.waypoints must be an array of arrays");
+          for (const toml::node& wp : *a) sc.waypoints.push_back(to_vector(detail::toml_array(wp, w2, "path.waypoints")));
+        } else if (key2 == "step") {
+          sc.step = to_vector(detail::toml_array(pn, w2, "path.step"));
+        } else {
+          throw InputError(w2 + ": unknown key 'path." + key2 + "' (expected waypoints, step)");
+        }
+      }
+    } else if (k == "load") {
+      const toml::array* a = node.as_array();
+      if (!a) throw InputError(where + ": 'load' must be an array of tables [[load]]");
+      int index = 0;
+      for (const toml::node& ln : *a) {
+        ++index;
+        const toml::table* t = ln.as_table();
+        const std::string w = source + ": load " + std::to_string(index);
+        if (!t) throw InputError(w + ": must be a table");
+        LoadSpec l;
+        auto type = (*t)["type"].value<std::string>();
+        if (!type) throw InputError(w + ": missing key 'type' (tip, wiener, sinusoid, ramp, distributed, mass)");
+        const std::map<std::string, LoadSpec::Kind> kinds = {
+            {"tip", LoadSpec::Kind::Tip}, {"wiener", LoadSpec::Kind::Wiener}, {"sinusoid", LoadSpec::Kind::Sinusoid},
+            {"ramp", LoadSpec::Kind::Ramp}, {"distributed", LoadSpec::Kind::Distributed}, {"mass", LoadSpec::Kind::Mass}};
+        if (!kinds.count(*type)) throw InputError(w + ": unknown type '" + *type + "' (tip, wiener, sinusoid, ramp, distributed, mass)");
+        l.kind = kinds.at(*type);
+        for (const auto& [lk, lv] : *t) {
+          const std::string key3(lk.str());
+          if (key3 == "type") continue;
+          if (key3 == "force") l.force = detail::toml_vec3(lv, w, key3);
+          else if (key3 == "force_end") l.force_end = detail::toml_vec3(lv, w, key3);
+          else if (key3 == "amplitude") l.amplitude = detail::toml_vec3(lv, w, key3);
+          else if (key3 == "per_length") l.per_length = detail::toml_vec3(lv, w, key3);
+          else if (key3 == "gravity") l.gravity = detail::toml_vec3(lv, w, key3);
+          else if (key3 == "period") l.period = detail::toml_number(*t, key3, w);
+          else if (key3 == "sigma") l.sigma = detail::toml_number(*t, key3, w);
+          else if (key3 == "mass") l.mass = detail::toml_number(*t, key3, w);
+          else if (key3 == "s_begin") l.s_begin_fraction = detail::toml_number(*t, key3, w);
+          else if (key3 == "s_end") l.s_end_fraction = detail::toml_number(*t, key3, w);
+          else if (key3 == "seed" && lv.is_integer()) l.seed = static_cast<unsigned>(*lv.value<int64_t>());
+          else throw InputError(w + ": unknown key '" + key3 + "'");
+        }
+        sc.loads.push_back(l);
+      }
+    } else {
+      throw InputError(where + ": unknown key '" + k + "'");
+    }
+  }
+  return sc;
+}
+
+/// Simulated log (DESIGN §2 columns + ground truth): t, alpha_i, beta_i, x_k,y_k,z_k, then
+/// true_fx,true_fy,true_fz (resultant of all loads), true_tip_x..z, true_x_k,true_y_k,true_z_k.
+inline void write_simulated_header(std::ostream& os, int tubes, int sensors) {
+  os << 't';
+  for (int i = 1; i <= tubes; ++i) os << ",alpha_" << i;
+  for (int i = 1; i <= tubes; ++i) os << ",beta_" << i;
+  for (int k = 1; k <= sensors; ++k) os << ",x_" << k << ",y_" << k << ",z_" << k;
+  os << ",true_fx,true_fy,true_fz,true_tip_x,true_tip_y,true_tip_z";
+  for (int k = 1; k <= sensors; ++k) os << ",true_x_" << k << ",true_y_" << k << ",true_z_" << k;
+  os << '\n';
+}
+
+inline void write_simulated_row(std::ostream& os, const SimulatedSample& s) {
+  os << std::setprecision(15) << s.t;
+  for (Eigen::Index i = 0; i < s.q.alpha.size(); ++i) os << ',' << s.q.alpha(i);
+  for (Eigen::Index i = 0; i < s.q.beta.size(); ++i) os << ',' << s.q.beta(i);
+  for (Eigen::Index k = 0; k < s.measured.cols(); ++k) os << ',' << s.measured(0, k) << ',' << s.measured(1, k) << ',' << s.measured(2, k);
+  os << ',' << s.true_force.x() << ',' << s.true_force.y() << ',' << s.true_force.z();
+  os << ',' << s.true_tip.x() << ',' << s.true_tip.y() << ',' << s.true_tip.z();
+  for (Eigen::Index k = 0; k < s.true_sensors.cols(); ++k)
+    os << ',' << s.true_sensors(0, k) << ',' << s.true_sensors(1, k) << ',' << s.true_sensors(2, k);
+  os << '\n';
 }
 
 /// Shape CSV (DESIGN §2): `s,x,y,z`, full double precision.
