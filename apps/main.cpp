@@ -4,6 +4,9 @@
 #include <fstream>
 #include <memory>
 
+#include <cerrno>
+
+#include <sys/stat.h>
 #include <unistd.h>
 #include <iostream>
 #include <string>
@@ -135,6 +138,54 @@ int run_estimate(const EstimateArgs& a) {
   return 0;
 }
 
+struct SimulateArgs {
+  std::string robot, truth_robot, scenario, out;
+};
+
+int run_simulate(const SimulateArgs& a) {
+  const Robot robot = load_robot(a.robot);
+  const Robot truth = a.truth_robot.empty() ? robot : load_robot(a.truth_robot);
+  if (truth.tube_count() != robot.tube_count())
+    throw InputError(a.truth_robot + ": has " + std::to_string(truth.tube_count()) + " tubes, " + a.robot + " has " +
+                     std::to_string(robot.tube_count()));
+  const Scenario sc = parse_scenario_toml(read_text_file(a.scenario), a.scenario);
+  sc.validate(robot, a.scenario);
+  std::ofstream file;
+  if (!a.out.empty()) file = open_out(a.out);
+  std::ostream& out = a.out.empty() ? std::cout : file;
+  write_simulated_header(out, robot.tube_count(), static_cast<int>(sc.sensors.size()));
+  const long total = static_cast<long>(sc.path().size());
+  const bool progress = isatty(fileno(stderr));
+  long count = 0;
+  simulate(truth, sc, [&](const SimulatedSample& s) {
+    write_simulated_row(out, s);
+    out.flush();  // a failure later keeps every row written so far
+    if (progress && ++count % 20 == 0) std::cerr << "\rsample " << count << " / " << total << std::flush;
+  });
+  if (progress) std::cerr << "\r" << total << " samples simulated\n";
+  return 0;
+}
+
+int run_demo_command(const std::string& out_dir) {
+  if (mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) throw InputError(out_dir + ": cannot create directory");
+  const bool progress = isatty(fileno(stderr));
+  const DemoSummary d = run_demo(out_dir, [&](long k, long n) {
+    if (progress && k % 20 == 0) std::cerr << "\rsample " << k << " / " << n << std::flush;
+  });
+  if (progress) std::cerr << "\r";
+  std::printf("ctrforce demo: the paper's constant-tip-force simulation (Table 2 robot, %ld samples, tip sensor)\n",
+              d.samples);
+  std::printf("  %-44s %10.4f %10.4f %10.4f  N\n", "true tip force", d.true_force.x(), d.true_force.y(), d.true_force.z());
+  std::printf("  %-44s %10.4f %10.4f %10.4f  N\n", "estimated (mean of the last quarter)", d.estimated_force.x(),
+              d.estimated_force.y(), d.estimated_force.z());
+  std::printf("  %-44s %9.2f %%   direction %.2f deg\n", "force magnitude error", d.force_error_pct, d.force_angle_deg);
+  std::printf("  %-44s %9.2f %%   (paper Fig. 4a: 25-35 %%)\n", "tip error, unloaded PCC model (of beta_1)", d.pcc_tip_error_pct);
+  std::printf("  %-44s %9.3f %%   (second half of the path)\n", "tip error, KPCS estimate (of beta_1)", d.kpcs_tip_error_pct);
+  std::printf("  %-44s %9.1f us (paper: 3.8 ms)\n", "estimator time per sample (median)", d.us_per_sample_median);
+  std::printf("  wrote %s and %s\n", d.log_path.c_str(), d.estimates_path.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,6 +216,17 @@ int main(int argc, char** argv) {
   cmd_est->add_option("--out", est.out, "Estimates CSV (default: stdout)");
   cmd_est->add_option("--shape-out", est.shape_out, "Estimated backbones, long form t,s,x,y,z");
 
+  SimulateArgs sim;
+  CLI::App* cmd_sim = app.add_subcommand("simulate", "Make a tracker log with Cosserat ground truth from a scenario");
+  cmd_sim->add_option("--robot", sim.robot, "Robot TOML file (log columns follow it)")->required();
+  cmd_sim->add_option("--scenario", sim.scenario, "Scenario TOML (path, loads, sensors, noise)")->required();
+  cmd_sim->add_option("--truth-robot", sim.truth_robot, "Robot used for the physics (model mismatch); default --robot");
+  cmd_sim->add_option("--out", sim.out, "Log CSV (default: stdout)");
+
+  std::string demo_dir = "ctrforce-demo";
+  CLI::App* cmd_demo = app.add_subcommand("demo", "The paper's constant-tip-force simulation end to end (no files needed)");
+  cmd_demo->add_option("--out-dir", demo_dir, "Where log.csv and estimates.csv go (default ./ctrforce-demo)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -180,6 +242,8 @@ int main(int argc, char** argv) {
   try {
     if (*cmd_shape) return run_shape(shape);
     if (*cmd_est) return run_estimate(est);
+    if (*cmd_sim) return run_simulate(sim);
+    if (*cmd_demo) return run_demo_command(demo_dir);
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << '\n';
     return 1;

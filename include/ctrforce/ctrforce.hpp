@@ -2,6 +2,7 @@
 #pragma once
 
 #include "ctrforce/cosserat.hpp"
+#include "ctrforce/demo.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/loads.hpp"

@@ -1,0 +1,106 @@
+// Scenarios, simulated logs and the built-in demo (issue 4).
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "ctrforce/demo.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/simulate.hpp"
+#include "test_support.hpp"
+
+using namespace ctrforce;
+
+namespace {
+std::string scenario_error(const std::string& text) {
+  try {
+    const Scenario sc = parse_scenario_toml(text, "s.toml");
+    sc.validate(ctrforce::test::table2_robot(), "s.toml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+const char* kPath = "[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12, 0.06], [0.2, 0, 0, 0.21, 0.12, 0.06]]\n";
+}  // namespace
+
+TEST(Scenario, ParsesAndReportsErrors) {
+  const std::string p = kPath;
+  EXPECT_EQ(scenario_error("samples = 10\n" + p), "<no error>");
+  EXPECT_EQ(scenario_error("sample = 10\n" + p), "s.toml:1: unknown key 'sample'");
+  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"push\"\n"),
+            "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, distributed, mass)");
+  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"), "s.toml: load 1: key 'force' needs 3 values, got 2");
+  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"), "s.toml: load 1: unknown key 'froce'");
+  EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12, 0.06]]\n"), "s.toml: path needs at least 2 waypoints");
+  EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12], [0, 0, 0, 0.2, 0.1, 0.05]]\n"),
+            "s.toml: waypoint 1 has 5 values, expected 6 (alpha_1..alpha_n, beta_1..beta_n)");
+  EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0, 0, 0, 0.2, 0.12, 0.06], [0, 0, 0, 0.2, 0.13, 0.14]]\n"),
+            "s.toml: waypoint 2: beta_3 = 0.14 exceeds the length of tube 3 (0.135 m)");
+  EXPECT_EQ(scenario_error("sensors = [1.5]\n" + p), "s.toml: sensor fraction 1.5 must be in (0, 1]");
+}
+
+TEST(Scenario, PerSampleStepsLikeThePapersTable3) {
+  Scenario sc;
+  Eigen::VectorXd a(6), b(6), st(6);
+  a << 0, 0, 0, 0.10, 0.06, 0.03;
+  b << 1.0, 0.5, 0, 0.12, 0.06, 0.03;
+  st << 0.1, 0.1, 0, 0.005, 0, 0;
+  sc.waypoints = {a, b};
+  sc.step = st;
+  const auto path = sc.path();
+  ASSERT_EQ(path.size(), 11u);  // alpha_1 needs 10 steps; the others stop at their end values
+  EXPECT_NEAR(path.back().alpha(0), 1.0, 1e-12);
+  EXPECT_NEAR(path[6].alpha(1), 0.5, 1e-12);
+  EXPECT_NEAR(path.back().beta(0), 0.12, 1e-12);
+}
+
+TEST(Simulate, GroundTruthAndSeededNoise) {
+  Scenario sc = parse_scenario_toml(std::string("samples = 5\nnoise_rms = 0.5e-3\nnoise_seed = 3\nsensors = [0.5, 1.0]\n") + kPath +
+                                        "[[load]]\ntype = \"wiener\"\nforce = [0, 0.01, 0]\nsigma = 0.01\nseed = 9\n"
+                                        "[[load]]\ntype = \"distributed\"\nper_length = [0, 0, -0.1]\n",
+                                    "s.toml");
+  std::vector<SimulatedSample> a, b;
+  simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) { a.push_back(s); });
+  simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) { b.push_back(s); });
+  ASSERT_EQ(a.size(), 5u);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].measured, b[k].measured);  // seeded
+    EXPECT_TRUE(a[k].true_sensors.col(1).isApprox(a[k].true_tip, 1e-12));
+    const double noise = (a[k].measured - a[k].true_sensors).norm();
+    EXPECT_GT(noise, 0.0);
+    EXPECT_LT(noise, 5e-3);
+    // resultant = Wiener tip force + distributed [0, 0, -0.1] N/m over the exterior
+    ASSERT_EQ(a[k].loads.point_forces.size(), 1u);
+    EXPECT_NEAR(a[k].true_force.z() - a[k].loads.point_forces[0].force_world.z(), -0.1 * a[k].q.robot_length(), 1e-12);
+  }
+  EXPECT_EQ(a[0].true_force.y(), 0.01);  // W(0) = 0
+  EXPECT_NE(a[4].true_force.y(), 0.01);
+  std::ostringstream os;
+  write_simulated_header(os, 3, 2);
+  write_simulated_row(os, a[0]);
+  EXPECT_EQ(os.str().substr(0, 58), "t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3,x_1,y_1,z_1");
+}
+
+TEST(Simulate, HungMassIsItsWeightAtTheTip) {
+  Scenario sc = parse_scenario_toml(std::string("samples = 2\n") + kPath + "[[load]]\ntype = \"mass\"\nmass = 0.002\n", "s.toml");
+  simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) {
+    ASSERT_EQ(s.loads.point_forces.size(), 1u);
+    EXPECT_DOUBLE_EQ(s.loads.point_forces[0].s, s.q.robot_length());
+    EXPECT_TRUE(s.true_force.isApprox(Eigen::Vector3d(-0.002 * 9.81, 0, 0)));
+  });
+}
+
+TEST(Demo, BuiltInRobotMatchesTheShippedFile) {
+  const Robot a = parse_robot_toml(builtin_table2_robot_toml(), "<built-in>");
+  const Robot b = load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml");
+  ASSERT_EQ(a.tube_count(), b.tube_count());
+  for (int i = 0; i < a.tube_count(); ++i) {
+    EXPECT_EQ(a.tubes[i].outer_diameter, b.tubes[i].outer_diameter);
+    EXPECT_EQ(a.tubes[i].inner_diameter, b.tubes[i].inner_diameter);
+    EXPECT_EQ(a.tubes[i].length(), b.tubes[i].length());
+    EXPECT_EQ(a.tubes[i].curved_length, b.tubes[i].curved_length);
+    EXPECT_EQ(a.tubes[i].precurvature, b.tubes[i].precurvature);
+    EXPECT_EQ(a.tubes[i].shear_modulus, b.tubes[i].shear_modulus);
+  }
+  EXPECT_EQ(a.sensor_fractions, b.sensor_fractions);
+}

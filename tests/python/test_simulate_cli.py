@@ -1,0 +1,67 @@
+import subprocess
+
+import numpy as np
+
+
+def run(cli, *args, cwd=None):
+    return subprocess.run([cli, *args], capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+SCENARIO = """name = "reduced constant tip force"
+samples = 120
+dt = 0.01
+sensors = [1.0]
+[path]
+waypoints = [[0.7853981633974483, 0.0, 0.0, 0.2, 0.12, 0.06],
+             [1.0471975511965976, 0.6283185307179586, -1.0471975511965976, 0.21, 0.14, 0.07]]
+[[load]]
+type = "tip"
+force = [0.0, 0.03, 0.0]
+"""
+
+
+def test_simulate_then_estimate_round_trip(cli, table2_path, tmp_path):
+    sc = tmp_path / "s.toml"
+    sc.write_text(SCENARIO)
+    log = tmp_path / "log.csv"
+    p = run(cli, "simulate", "--robot", table2_path, "--scenario", str(sc), "--out", str(log))
+    assert p.returncode == 0, p.stderr
+    lines = log.read_text().strip().splitlines()
+    header = lines[0].split(",")
+    assert header[:10] == ["t", "alpha_1", "alpha_2", "alpha_3", "beta_1", "beta_2", "beta_3", "x_1", "y_1", "z_1"]
+    assert "true_fy" in header and "true_tip_x" in header
+    assert len(lines) == 121
+    est = tmp_path / "est.csv"
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(est))
+    assert p.returncode == 0, p.stderr
+    data = np.array([[float(v) for v in line.split(",")] for line in est.read_text().strip().splitlines()[1:]])
+    truth = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert data.shape[0] == 120
+    assert np.linalg.norm(data[-1, 1:4] - [0, 0.03, 0]) < 0.05 * 0.03
+    tip_true = truth[:, header.index("true_tip_x"):header.index("true_tip_x") + 3]
+    assert np.linalg.norm(data[-1, 4:7] - tip_true[-1]) < 0.005 * 0.21
+
+
+def test_simulate_errors(cli, table2_path, table1_path, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SCENARIO.replace("samples = 120", "smaples = 120"))
+    p = run(cli, "simulate", "--robot", table2_path, "--scenario", str(bad))
+    assert p.returncode != 0 and p.stderr.strip() == f"error: {bad}:2: unknown key 'smaples'"
+    good = tmp_path / "s.toml"
+    good.write_text(SCENARIO)
+    p = run(cli, "simulate", "--robot", table1_path, "--scenario", str(good))
+    assert p.returncode != 0 and "waypoint 1 has 6 values, expected 4" in p.stderr
+
+
+def test_demo_runs_without_files(cli, tmp_path):
+    p = run(cli, "demo", "--out-dir", str(tmp_path / "d"), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    out = p.stdout
+    assert "true tip force" in out and "estimated (mean of the last quarter)" in out
+    pcc = float(out.split("tip error, unloaded PCC model (of beta_1)")[1].split("%")[0])
+    kpcs = float(out.split("tip error, KPCS estimate (of beta_1)")[1].split("%")[0])
+    err = float(out.split("force magnitude error")[1].split("%")[0])
+    assert 25 < pcc < 35 and kpcs < 0.5 and err < 5
+    assert (tmp_path / "d" / "log.csv").exists() and (tmp_path / "d" / "estimates.csv").exists()
+    p = run(cli, "demo", cwd=tmp_path)  # default ./ctrforce-demo
+    assert p.returncode == 0 and (tmp_path / "ctrforce-demo" / "estimates.csv").exists()
