@@ -1,4 +1,5 @@
 // Scenarios, simulated logs and the built-in demo (issue 4).
+#include <filesystem>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -103,4 +104,45 @@ TEST(Demo, BuiltInRobotMatchesTheShippedFile) {
     EXPECT_EQ(a.tubes[i].shear_modulus, b.tubes[i].shear_modulus);
   }
   EXPECT_EQ(a.sensor_fractions, b.sensor_fractions);
+}
+
+TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
+  namespace fs = std::filesystem;
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot table1 = load_robot(root + "/robots/paper_table1.toml");
+  const Robot table2 = load_robot(root + "/robots/paper_table2.toml");
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(root + "/scenarios")) {
+    if (entry.path().extension() != ".toml") continue;
+    const std::string path = entry.path().string();
+    Scenario sc = parse_scenario_toml(read_text_file(path), path);
+    const Robot& robot = entry.path().filename().string().rfind("experiment", 0) == 0 ? table1 : table2;
+    sc.validate(robot, path);
+    EXPECT_FALSE(sc.name.empty()) << path;
+    EXPECT_GE(sc.path().size(), 100u) << path;
+    // The first samples simulate (the whole paths run in the report).
+    const std::vector<Actuation> full = sc.path();
+    sc.waypoints = {full[0].q(), full[2].q()};
+    sc.step.resize(0);
+    sc.samples = 3;
+    int n = 0;
+    simulate(robot, sc, [&](const SimulatedSample& s) { EXPECT_TRUE(s.truth.converged()) << path; ++n; });
+    EXPECT_EQ(n, 3) << path;
+    ++count;
+  }
+  EXPECT_EQ(count, 16);
+}
+
+TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {
+  const Scenario a = parse_scenario_toml(builtin_constant_tip_scenario_toml(), "<built-in>");
+  const std::string path = std::string(CTRFORCE_SOURCE_DIR) + "/scenarios/paper_constant_tip.toml";
+  const Scenario b = parse_scenario_toml(read_text_file(path), path);
+  EXPECT_EQ(a.samples, b.samples);
+  EXPECT_EQ(a.dt, b.dt);
+  EXPECT_EQ(a.sensors, b.sensors);
+  ASSERT_EQ(a.waypoints.size(), b.waypoints.size());
+  for (std::size_t k = 0; k < a.waypoints.size(); ++k) EXPECT_EQ(a.waypoints[k], b.waypoints[k]);
+  ASSERT_EQ(a.loads.size(), 1u);
+  ASSERT_EQ(b.loads.size(), 1u);
+  EXPECT_EQ(a.loads[0].force, b.loads[0].force);
 }
