@@ -63,10 +63,14 @@ if(CTRFORCE_BUILD_PYTHON)
   set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${_stage})
   add_custom_target(ctrforce_python_stage ALL
     COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/python/ctrforce ${_stage}
+    COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/robots ${_stage}/data/robots
+    COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/scenarios ${_stage}/data/scenarios
     COMMENT "Staging the ctrforce Python package")
   add_dependencies(_core ctrforce_python_stage)
   if(DEFINED SKBUILD)
     install(TARGETS _core LIBRARY DESTINATION ctrforce)
+    # Shipped robots and scenarios, for the report and notebooks (ctrforce.data_dir()).
+    install(DIRECTORY robots scenarios DESTINATION ctrforce/data)
   endif()
 endif()
 

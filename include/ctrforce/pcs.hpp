@@ -142,7 +142,9 @@ class PcsModel {
     check_inputs(q, F, tau0);
     const Grid g = grid(q);
     const int n = robot_.tube_count();
-    PcsState st = fixed_point(q, g, F, tau0, nullptr, false);
+    // Newton differentiates through the fixed point: converge it far below the FD step.
+    const double tight = std::min(options_.fixed_point_tolerance, 1e-12);
+    PcsState st = fixed_point(q, g, F, tau0, nullptr, false, nullptr, tight);
     for (int it = 0; it < options_.max_torsion_iterations; ++it) {
       if (st.tau_L.lpNorm<Eigen::Infinity>() <= options_.torsion_tolerance) break;
       Eigen::MatrixXd J(n, n);
@@ -150,10 +152,10 @@ class PcsModel {
         Eigen::VectorXd tp = tau0;
         const double h = 1e-6 * std::max(1.0, std::abs(tau0(i)));
         tp(i) += h;
-        J.col(i) = (fixed_point(q, g, F, tp, &st.force_points, false).tau_L - st.tau_L) / h;
+        J.col(i) = (fixed_point(q, g, F, tp, &st.force_points, false, nullptr, tight).tau_L - st.tau_L) / h;
       }
       tau0 -= J.fullPivLu().solve(st.tau_L);
-      st = fixed_point(q, g, F, tau0, &st.force_points, false);
+      st = fixed_point(q, g, F, tau0, &st.force_points, false, nullptr, tight);
     }
     if (!(st.tau_L.lpNorm<Eigen::Infinity>() <= 10 * options_.torsion_tolerance) || !st.converged) {
       std::ostringstream os;
@@ -163,7 +165,7 @@ class PcsModel {
          << ", beta = " << detail::format_vector(q.beta);
       throw ConvergenceError(os.str(), st.tau_L.lpNorm<Eigen::Infinity>(), options_.max_torsion_iterations);
     }
-    return record ? fixed_point(q, g, F, tau0, &st.force_points, true) : st;
+    return record ? fixed_point(q, g, F, tau0, &st.force_points, true, nullptr, tight) : st;
   }
 
   /// Paper eq. 15 by central differences of the explicit pass (P held fixed) assembled
@@ -310,7 +312,9 @@ class PcsModel {
   }
 
   PcsState fixed_point(const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                       const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord = nullptr) const {
+                       const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord = nullptr,
+                       double tolerance = -1.0) const {
+    const double tol_P = tolerance > 0 ? tolerance : options_.fixed_point_tolerance;
     PcsState out;
     Eigen::Matrix3Xd P;
     if (P_guess && P_guess->cols() == force_count()) {
@@ -338,7 +342,7 @@ class PcsModel {
       pass(q, g, F, tau0, P, false, false, out);
       out.fixed_point_change = (out.force_points - P).colwise().norm().maxCoeff();
       if (!std::isfinite(out.fixed_point_change)) break;
-      if (out.fixed_point_change <= options_.fixed_point_tolerance) {
+      if (out.fixed_point_change <= tol_P) {
         P = out.force_points;
         out.converged = true;
         ++it;
@@ -387,7 +391,7 @@ class PcsModel {
       }
       out.fixed_point_change = (Pn - P).colwise().norm().maxCoeff();
       P = Pn;
-      if (out.fixed_point_change <= options_.fixed_point_tolerance || G(P, out).norm() <= options_.fixed_point_tolerance) {
+      if (out.fixed_point_change <= tol_P || G(P, out).norm() <= tol_P) {
         out.converged = true;
         ++it;
         break;

@@ -19,6 +19,11 @@ from ._core import (  # noqa: F401
     load_robot,
     parse_robot_toml,
     transition_points,
+    Scenario,
+    SimulatedSample,
+    load_scenario,
+    parse_scenario_toml,
+    simulate,
     Estimate,
     Estimator,
     ObserverMode,
@@ -35,7 +40,22 @@ from ._core import (  # noqa: F401
     solve_lyapunov,
 )
 
+
+
+def data_dir():
+    """Folder with the shipped ``robots/`` and ``scenarios/`` (inside the package when installed,
+    the repository when run from a source tree)."""
+    import pathlib
+
+    here = pathlib.Path(__file__).resolve().parent
+    for candidate in (here / "data", here.parents[1]):
+        if (candidate / "robots").is_dir() and (candidate / "scenarios").is_dir():
+            return candidate
+    raise FileNotFoundError("ctrforce: shipped robots/ and scenarios/ not found")
+
+
 __all__ = [
+    "data_dir",
     "Actuation",
     "ConvergenceError",
     "CosseratOptions",
@@ -49,6 +69,11 @@ __all__ = [
     "load_robot",
     "parse_robot_toml",
     "transition_points",
+    "Scenario",
+    "SimulatedSample",
+    "load_scenario",
+    "parse_scenario_toml",
+    "simulate",
     "Estimate",
     "Estimator",
     "ObserverMode",

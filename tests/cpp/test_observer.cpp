@@ -84,7 +84,9 @@ TEST_P(ObserverDistributed, ShapeErrorAlongTheBackboneBelowPaperFigure) {
   for (int j = 1; j <= k; ++j) f.push_back(double(j) / k);
   auto load = [](const Actuation& q, double) {
     Loads l;
-    l.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.4, 0)});  // PCC error ~10 %
+    // 0.4 N/m: the unloaded PCC model's tip error is ~28 % of beta_1 (mean shape error ~10 %),
+    // a harder case than the paper's Fig. 4c (~10 % tip error, scenarios/paper_distributed_*.toml).
+    l.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.4, 0)});
     return l;
   };
   const auto sim = simulate(table2_robot(), 300, 0.01, load, f);

@@ -1,0 +1,54 @@
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/simulate.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace ctrforce::python {
+
+void bind_simulate(py::module_& m) {
+  py::class_<Scenario>(m, "Scenario", "Actuator path, loads, sensors and tracker noise (scenarios/*.toml).")
+      .def_readwrite("name", &Scenario::name)
+      .def_readwrite("samples", &Scenario::samples)
+      .def_readwrite("dt", &Scenario::dt)
+      .def_readwrite("sensors", &Scenario::sensors)
+      .def_readwrite("noise_rms", &Scenario::noise_rms)
+      .def_readwrite("noise_seed", &Scenario::noise_seed)
+      .def_readwrite("waypoints", &Scenario::waypoints)
+      .def("path", &Scenario::path)
+      .def("validate", &Scenario::validate, "robot"_a, "source"_a = "scenario");
+  m.def("parse_scenario_toml", &parse_scenario_toml, "text"_a, "source"_a = "<string>");
+  m.def(
+      "load_scenario", [](const std::string& path) { return parse_scenario_toml(read_text_file(path), path); }, "path"_a);
+
+  py::class_<SimulatedSample>(m, "SimulatedSample")
+      .def_readonly("t", &SimulatedSample::t)
+      .def_readonly("q", &SimulatedSample::q)
+      .def_property_readonly("measured", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
+                             "(NS, 3) measured sensor positions (with noise), m")
+      .def_property_readonly("true_sensors", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.true_sensors.transpose()); })
+      .def_readonly("true_tip", &SimulatedSample::true_tip)
+      .def_readonly("true_force", &SimulatedSample::true_force, "resultant of all loads, N")
+      .def_readonly("loads", &SimulatedSample::loads)
+      .def_readonly("truth", &SimulatedSample::truth, "the Cosserat solution (CosseratResult)");
+
+  m.def(
+      "simulate",
+      [](const Robot& truth_robot, const Scenario& sc, const CosseratOptions& options) {
+        std::vector<SimulatedSample> out;
+        {
+          py::gil_scoped_release release;
+          simulate(truth_robot, sc, [&](const SimulatedSample& s) { out.push_back(s); }, options);
+        }
+        return out;
+      },
+      "truth_robot"_a, "scenario"_a, "options"_a = CosseratOptions{},
+      "Cosserat ground truth for every sample of the scenario (list of SimulatedSample).");
+}
+
+}  // namespace ctrforce::python

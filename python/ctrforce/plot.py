@@ -1,0 +1,110 @@
+"""Plotting helpers for notebooks and the report (matplotlib; pass an Axes or get a new figure).
+
+Every function takes numpy arrays in SI units and returns the matplotlib Figure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _axes(ax=None, projection=None):
+    import matplotlib.pyplot as plt
+
+    if ax is not None:
+        return ax.figure, ax
+    fig = plt.figure(figsize=(6.4, 4.2))
+    return fig, fig.add_subplot(111, projection=projection)
+
+
+def error_along_backbone(fraction, errors, ax=None, title="", label="", color="C0"):
+    """Mean and spread (min-max band, +-1 std) of position errors along the backbone.
+
+    fraction: (M,) arc length / beta_1; errors: (N_samples, M) distances in m.
+    """
+    fig, ax = _axes(ax)
+    mm = 1e3 * np.asarray(errors)
+    mean, std = mm.mean(axis=0), mm.std(axis=0)
+    ax.fill_between(fraction, mm.min(axis=0), mm.max(axis=0), color=color, alpha=0.15, lw=0)
+    ax.fill_between(fraction, mean - std, mean + std, color=color, alpha=0.3, lw=0)
+    ax.plot(fraction, mean, color=color, label=label or "mean")
+    ax.set_xlabel("arc length / robot length")
+    ax.set_ylabel("position error (mm)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if label:
+        ax.legend()
+    return fig
+
+
+def forces_vs_time(t, estimated, true=None, ax=None, title=""):
+    """Estimated force components (solid) against the truth (dashed). (N, 3) arrays in N."""
+    fig, ax = _axes(ax)
+    for c, name in enumerate("xyz"):
+        ax.plot(t, estimated[:, c], color=f"C{c}", label=f"f{name} estimated")
+        if true is not None:
+            ax.plot(t, true[:, c], color=f"C{c}", ls="--", label=f"f{name} true")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("force (N)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=3, fontsize=7)
+    return fig
+
+
+def shapes_3d(shapes, forces=None, ax=None, title="", scale=1.0):
+    """Backbones in 3-D with force arrows.
+
+    shapes: list of (N_i, 3) positions (m); forces: list of (points (K, 3), forces (K, 3) in N)
+    per shape, drawn as arrows of length scale * |f| (m per N).
+    """
+    fig, ax = _axes(ax, projection="3d")
+    for i, p in enumerate(shapes):
+        p = 1e3 * np.asarray(p)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=f"C{i % 10}")
+        if forces is not None and forces[i] is not None:
+            pts, f = forces[i]
+            pts, f = 1e3 * np.asarray(pts), 1e3 * scale * np.asarray(f)
+            ax.quiver(pts[:, 0], pts[:, 1], pts[:, 2], f[:, 0], f[:, 1], f[:, 2], color="r", arrow_length_ratio=0.2)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    ax.set_title(title)
+    return fig
+
+
+def tip_error_vs_sample(errors_by_label, ax=None, title=""):
+    """Tip position error per sample for several estimates: dict label -> (N,) in m."""
+    fig, ax = _axes(ax)
+    for i, (label, e) in enumerate(errors_by_label.items()):
+        ax.plot(1e3 * np.asarray(e), color=f"C{i}", label=label)
+    ax.set_xlabel("sample")
+    ax.set_ylabel("tip position error (mm)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def je_boxes(groups, ax=None, title=""):
+    """J_e distributions: dict group label -> dict series label -> (N,) values (fractions)."""
+    fig, ax = _axes(ax)
+    labels = list(groups)
+    series = list(next(iter(groups.values())))
+    width = 0.8 / len(series)
+    for j, name in enumerate(series):
+        data = [100 * np.asarray(groups[g][name]) for g in labels]
+        pos = np.arange(len(labels)) + (j - (len(series) - 1) / 2) * width
+        bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=False)
+        for b in bp["boxes"]:
+            b.set_facecolor(f"C{j}")
+            b.set_alpha(0.6)
+        ax.plot([], [], color=f"C{j}", lw=6, alpha=0.6, label=name)
+    ax.set_xticks(np.arange(len(labels)))
+    ax.set_xticklabels(labels, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("J_e (% of robot length)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend()
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,23 @@
+import re
+
+import pytest
+
+pytest.importorskip("matplotlib")
+
+import ctrforce.report as report  # noqa: E402
+
+
+def test_report_at_reduced_size(tmp_path):
+    assert report.main(["--out", str(tmp_path), "--quick"]) == 0
+    for name in ["fig4_constant_tip", "fig4_distributed_3", "fig5_constant_tip", "fig6_variable_tip", "fig7_constant_tip",
+                 "fig9_distributed_3", "fig9_distributed_15", "fig11_shapes", "fig12_tip_error", "fig14_force", "fig15_je"]:
+        png = tmp_path / f"{name}.png"
+        assert png.exists() and png.stat().st_size > 5000, name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (tmp_path / "report.md").read_text()
+    assert "| constant tip force |" in md and "| distributed force, 15 sensors |" in md
+    assert "| 1 | 20 g |" in md
+    # The constant-tip-force row carries the accuracy figures.
+    row = next(line for line in md.splitlines() if line.startswith("| constant tip force |"))
+    pcc, shape, tip, force = (float(v) for v in re.findall(r"\|\s*([0-9.]+)", row)[:4])
+    assert 25 < pcc < 35 and tip < 0.5 and force < 5
