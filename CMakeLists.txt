@@ -56,7 +56,7 @@ if(CTRFORCE_BUILD_PYTHON)
   file(GLOB _bind_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cpp)
   pybind11_add_module(_core ${_bind_sources})
   target_link_libraries(_core PRIVATE ctrforce_core)
-  target_compile_options(_core PRIVATE -Wall -Wextra)
+  target_link_libraries(_core PRIVATE ctrforce_warnings)  # same strictness as the CLI and tests
   # Stage an importable package in the build tree (pure-Python files + the extension) so
   # ctest can run pytest without installing.
   set(_stage ${CMAKE_BINARY_DIR}/python/ctrforce)
