@@ -31,6 +31,17 @@ inline std::string toml_where(const std::string& file, const toml::source_region
   return os.str();
 }
 
+/// Parse TOML text; a syntax error becomes an InputError naming `source` and the line.
+inline toml::table parse_toml(const std::string& text, const std::string& source) {
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
+    throw InputError(os.str());
+  }
+}
+
 /// A finite number from a TOML table entry; integers are accepted as numbers.
 inline double toml_number(const toml::table& t, const std::string& key, const std::string& where) {
   const toml::node* node = t.get(key);
@@ -46,14 +57,7 @@ inline double toml_number(const toml::table& t, const std::string& key, const st
 
 /// Parse a robot description (DESIGN §2). `source` names the file in error messages.
 inline Robot parse_robot_toml(const std::string& text, const std::string& source) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
-    throw InputError(os.str());
-  }
+  const toml::table root = detail::parse_toml(text, source);
   Robot robot;
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
@@ -166,14 +170,7 @@ inline std::vector<double> parse_locations(const std::string& spec, const std::s
 
 /// Observer and PCS parameters from a TOML file (all keys optional; unknown keys are errors).
 inline void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs, PcsOptions& pcs) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
-    throw InputError(os.str());
-  }
+  const toml::table root = detail::parse_toml(text, source);
   const std::map<std::string, double*> numbers = {
       {"gamma", &obs.gamma}, {"pi", &obs.pi}, {"omega_F", &obs.omega_F}, {"theta", &obs.theta},
       {"state_switch_threshold", &obs.state_switch_threshold}, {"position_noise", &obs.position_noise},
@@ -360,14 +357,7 @@ inline Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& wher
 
 /// Parse a scenario (see scenarios/*.toml): path, loads, sensors, tracker noise.
 inline Scenario parse_scenario_toml(const std::string& text, const std::string& source) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
-    throw InputError(os.str());
-  }
+  const toml::table root = detail::parse_toml(text, source);
   Scenario sc;
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
