@@ -24,7 +24,7 @@ option(CTRFORCE_WERROR "Treat warnings in ctrforce's own code as errors" ${CTRFO
 option(CTRFORCE_SANITIZE "Build with ASan + UBSan" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(SUNDIALS 6.0 REQUIRED COMPONENTS cvode nvecserial)
+find_package(SUNDIALS 6.0 REQUIRED COMPONENTS arkode cvode nvecserial)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 
@@ -33,7 +33,7 @@ add_library(ctrforce_core INTERFACE)
 add_library(ctrforce::core ALIAS ctrforce_core)
 target_include_directories(ctrforce_core INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_link_libraries(ctrforce_core INTERFACE Eigen3::Eigen SUNDIALS::cvode SUNDIALS::nvecserial
+target_link_libraries(ctrforce_core INTERFACE Eigen3::Eigen SUNDIALS::arkode SUNDIALS::cvode SUNDIALS::nvecserial
   tomlplusplus::tomlplusplus)
 target_compile_definitions(ctrforce_core INTERFACE CTRFORCE_VERSION="${PROJECT_VERSION}")
 

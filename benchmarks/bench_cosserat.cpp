@@ -21,8 +21,10 @@ Loads load_for(const Actuation& q, double fy) {
   return fy == 0.0 ? Loads::none() : Loads::tip(Eigen::Vector3d(0, fy, 0), q.robot_length());
 }
 
+/// Reference: tight tolerances and CVODE Adams, i.e. independent of the default Runge-Kutta.
 double tip_error_vs_tight(const Actuation& q, const Loads& l, const Eigen::Vector3d& tip) {
   CosseratOptions tight;
+  tight.integrator = CosseratIntegrator::Adams;
   tight.relative_tolerance = 1e-12;
   tight.absolute_tolerance = 1e-14;
   tight.residual_tolerance = 1e-11;
@@ -30,9 +32,15 @@ double tip_error_vs_tight(const Actuation& q, const Loads& l, const Eigen::Vecto
   return (ref.solve(q, l).tip_position() - tip).norm();
 }
 
+CosseratOptions options_for(const benchmark::State& state) {
+  CosseratOptions o;
+  o.integrator = state.range(1) == 1 ? CosseratIntegrator::Adams : CosseratIntegrator::RungeKutta;
+  return o;
+}
+
 void BM_CosseratCold(benchmark::State& state) {
   const double fy = state.range(0) / 1000.0;
-  CosseratSolver solver(robot());
+  CosseratSolver solver(robot(), options_for(state));
   const Actuation q = start();
   const Loads l = load_for(q, fy);
   CosseratResult r;
@@ -47,7 +55,7 @@ void BM_CosseratCold(benchmark::State& state) {
 void BM_CosseratWarmPath(benchmark::State& state) {
   const double fy = state.range(0) / 1000.0;
   const int samples = 400;  // paper-like sampling density along the path
-  CosseratSolver solver(robot());
+  CosseratSolver solver(robot(), options_for(state));
   CosseratResult r = solver.solve(path(0, samples), load_for(path(0, samples), fy));
   int k = 0, dir = 1;
   double iters = 0, n = 0, err = 0;
@@ -68,7 +76,8 @@ void BM_CosseratWarmPath(benchmark::State& state) {
 
 }  // namespace
 
-// Argument: tip force y-component in mN (0 = unloaded, 20 = the issue's [0, 0.02, 0] N).
-BENCHMARK(BM_CosseratCold)->Arg(0)->Arg(20)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_CosseratWarmPath)->Arg(0)->Arg(20)->Unit(benchmark::kMicrosecond);
+// Arguments: tip force y-component in mN (0 = unloaded, 20 = the issue's [0, 0.02, 0] N);
+// integrator (0 = Runge-Kutta, the default; 1 = CVODE Adams).
+BENCHMARK(BM_CosseratCold)->ArgsProduct({{0, 20}, {0, 1}})->ArgNames({"mN", "adams"})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CosseratWarmPath)->ArgsProduct({{0, 20}, {0, 1}})->ArgNames({"mN", "adams"})->Unit(benchmark::kMicrosecond);
 BENCHMARK_MAIN();

@@ -16,8 +16,13 @@ Eigen::MatrixXd rows(const Eigen::Matrix3Xd& m) { return m.transpose(); }
 }  // namespace
 
 void bind_cosserat(py::module_& m) {
+  py::enum_<CosseratIntegrator>(m, "CosseratIntegrator", "ODE method for the rod equations (both SUNDIALS).")
+      .value("RungeKutta", CosseratIntegrator::RungeKutta, "ARKODE ERKStep, Dormand-Prince 5(4) (default)")
+      .value("Adams", CosseratIntegrator::Adams, "CVODE Adams-Moulton");
+
   py::class_<CosseratOptions>(m, "CosseratOptions")
       .def(py::init<>())
+      .def_readwrite("integrator", &CosseratOptions::integrator)
       .def_readwrite("relative_tolerance", &CosseratOptions::relative_tolerance)
       .def_readwrite("absolute_tolerance", &CosseratOptions::absolute_tolerance)
       .def_readwrite("residual_tolerance", &CosseratOptions::residual_tolerance)
@@ -27,6 +32,7 @@ void bind_cosserat(py::module_& m) {
       .def_readwrite("output_spacing", &CosseratOptions::output_spacing)
       .def_readwrite("reuse_jacobian", &CosseratOptions::reuse_jacobian)
       .def_readwrite("max_ode_steps", &CosseratOptions::max_ode_steps)
+      .def_readwrite("max_step", &CosseratOptions::max_step)
       .def("validate", &CosseratOptions::validate);
 
   py::class_<CosseratResult>(m, "CosseratResult", "A solved backbone; arrays are copies.")

@@ -1,5 +1,6 @@
 // ctrforce — exact Cosserat-rod model of an externally loaded CTR (Rucker, Jones & Webster,
-// IEEE T-RO 26(5) 2010), integrated with SUNDIALS CVODE and solved by shooting.
+// IEEE T-RO 26(5) 2010), integrated with SUNDIALS (ARKODE explicit RK or CVODE Adams) and
+// solved by shooting.
 //
 // Formulation. The reference frame R(s) is a Bishop (rotation-minimising) frame of the shared
 // backbone: R' = R [u_B]x with u_B = [u_x, u_y, 0]. Tube i's material frame is R Rz(theta_i),
@@ -28,6 +29,7 @@
 #include <Eigen/Core>
 #include <Eigen/Dense>
 
+#include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -36,13 +38,23 @@
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/sundials_vector.hpp"
 
 namespace ctrforce {
 
+/// ODE method for the rod equations (both SUNDIALS). The right-hand side jumps at every
+/// transition point, so the integrator restarts there: a one-step method restarts at full order
+/// with the step it had, while a multistep method climbs back up from order 1 each time.
+enum class CosseratIntegrator {
+  RungeKutta,  ///< ARKODE ERKStep, Dormand-Prince 5(4) with cubic Hermite dense output (default)
+  Adams,       ///< CVODE variable-order Adams-Moulton with fixed-point iteration
+};
+
 struct CosseratOptions {
-  /// CVODE relative tolerance.
+  CosseratIntegrator integrator = CosseratIntegrator::RungeKutta;
+  /// Integrator relative tolerance.
   double relative_tolerance = 1e-7;
-  /// CVODE absolute tolerance on positions (m) and angles (rad); moments use it times sum E I.
+  /// Integrator absolute tolerance on positions (m) and angles (rad); moments use it times sum E I.
   double absolute_tolerance = 1e-9;
   /// Converged when every scaled shooting residual is below this. Residuals are moments in
   /// curvature units (1/m): tip bending moment / E_1 I_1 and end torsional moments
@@ -58,8 +70,11 @@ struct CosseratOptions {
   double output_spacing = 1e-3;
   /// Reuse the last Jacobian (Broyden updates) when warm-started: fast along paths.
   bool reuse_jacobian = true;
-  /// CVODE step limit per section.
+  /// Integrator step limit per section.
   long max_ode_steps = 50000;
+  /// Largest integration step (m) while the backbone samples are recorded: it bounds the error
+  /// of the dense-output interpolation between steps (~ h^4 kappa^3 / 384).
+  double max_step = 0.01;
 
   void validate() const {
     auto check = [](bool ok, const char* field, double v, const char* rule) {
@@ -75,6 +90,7 @@ struct CosseratOptions {
     check(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1");
     check(max_continuation_steps >= 1, "max_continuation_steps", max_continuation_steps, "must be >= 1");
     check(output_spacing > 0 && std::isfinite(output_spacing), "output_spacing", output_spacing, "must be > 0");
+    check(max_step > 0 && std::isfinite(max_step), "max_step", max_step, "must be > 0");
     check(max_ode_steps >= 100, "max_ode_steps", static_cast<double>(max_ode_steps), "must be >= 100");
   }
 };
@@ -139,7 +155,7 @@ struct RhsData {
 };
 
 /// Right-hand side of one copy: reads like Rucker 2010 (see the file header).
-inline void cosserat_rhs(const RhsData& d, double s, const double* y, double* dy) {
+inline void rod_rhs(const RhsData& d, double s, const double* y, double* dy) {
   const CosseratLayout& L = d.layout;
   const SectionData& sec = *d.section;
   Eigen::Map<const Eigen::Matrix3d> R(y + L.R);
@@ -177,79 +193,148 @@ inline void cosserat_rhs(const RhsData& d, double s, const double* y, double* dy
   }
 }
 
-inline int cvode_rhs(sunrealtype s, N_Vector y, N_Vector ydot, void* user) {
+inline int sundials_rhs(sunrealtype s, N_Vector y, N_Vector ydot, void* user) {
   const auto& d = *static_cast<const RhsData*>(user);
   const double* yy = N_VGetArrayPointer(y);
   double* dd = N_VGetArrayPointer(ydot);
   const int dim = d.layout.size();
-  for (int c = 0; c < d.copies; ++c) cosserat_rhs(d, s, yy + c * dim, dd + c * dim);
+  for (int c = 0; c < d.copies; ++c) rod_rhs(d, s, yy + c * dim, dd + c * dim);
   return 0;
 }
 
-inline void cvode_silent(int, const char*, const char*, char*, void*) {}
+inline void sundials_silent(int, const char*, const char*, char*, void*) {}
 
-/// RAII CVODE integrator for a fixed state size (Adams + fixed-point: the rod ODE is not stiff).
-class CvodeIntegrator {
+/// One ODE integrator over a fixed state size: restart at a section boundary, then advance
+/// (or interpolate) to output points inside the section.
+class OdeIntegrator {
  public:
-  CvodeIntegrator(int size, RhsData* data, const CosseratOptions& opt, const Eigen::VectorXd& abstol)
-      : size_(size) {
+  virtual ~OdeIntegrator() = default;
+  double* state() { return N_VGetArrayPointer(y_); }
+  int size() const { return size_; }
+  /// Restart at s0 from the current state, integrating no further than s_stop. `record`:
+  /// outputs will be interpolated inside the section (the step is capped at max_step).
+  virtual bool restart(double s0, double s_stop, bool record) = 0;
+  /// Advance (or interpolate) to s_out; false on integrator failure.
+  virtual bool advance(double s_out) = 0;
+  /// Call at s = 0 of every integration.
+  virtual void begin() {}
+
+ protected:
+  OdeIntegrator(int size, const Eigen::VectorXd& abstol) : size_(size) {
     if (SUNContext_Create(nullptr, &ctx_) != 0) throw std::runtime_error("SUNContext_Create failed");
-    y_ = N_VNew_Serial(size, ctx_);
-    atol_ = N_VNew_Serial(size, ctx_);
-    for (int i = 0; i < size; ++i) NV_Ith_S(atol_, i) = abstol(i % abstol.size());
-    mem_ = CVodeCreate(CV_ADAMS, ctx_);
-    if (!mem_ || !y_ || !atol_) throw std::runtime_error("CVODE allocation failed");
+    y_ = nvec::make(size, ctx_);
+    atol_ = nvec::make(size, ctx_);
+    if (!y_ || !atol_) throw std::runtime_error("N_Vector allocation failed");
     N_VConst(0.0, y_);
-    check(CVodeInit(mem_, cvode_rhs, 0.0, y_), "CVodeInit");
-    check(CVodeSVtolerances(mem_, opt.relative_tolerance, atol_), "CVodeSVtolerances");
-    nls_ = SUNNonlinSol_FixedPoint(y_, 0, ctx_);
-    check(CVodeSetNonlinearSolver(mem_, nls_), "CVodeSetNonlinearSolver");
-    check(CVodeSetUserData(mem_, data), "CVodeSetUserData");
-    check(CVodeSetMaxNumSteps(mem_, opt.max_ode_steps), "CVodeSetMaxNumSteps");
-    check(CVodeSetErrHandlerFn(mem_, cvode_silent, nullptr), "CVodeSetErrHandlerFn");
+    for (int i = 0; i < size; ++i) NV_Ith_S(atol_, i) = abstol(i % abstol.size());
   }
-  ~CvodeIntegrator() {
-    if (mem_) CVodeFree(&mem_);
-    if (nls_) SUNNonlinSolFree(nls_);
+  void release() {
     if (y_) N_VDestroy(y_);
     if (atol_) N_VDestroy(atol_);
     if (ctx_) SUNContext_Free(&ctx_);
+    y_ = atol_ = nullptr;
   }
-  CvodeIntegrator(const CvodeIntegrator&) = delete;
-  CvodeIntegrator& operator=(const CvodeIntegrator&) = delete;
-
-  double* state() { return N_VGetArrayPointer(y_); }
-  int size() const { return size_; }
-
-  /// Restart at s0 from the current state (the RHS is discontinuous at section boundaries).
-  bool restart(double s0, double s_stop) {
-    return CVodeReInit(mem_, s0, y_) == CV_SUCCESS && CVodeSetStopTime(mem_, s_stop) == CV_SUCCESS;
-  }
-  /// Advance (or interpolate) to s_out; false on CVODE failure.
-  bool advance(double s_out) {
-    sunrealtype t = 0;
-    const int flag = CVode(mem_, s_out, y_, &t, CV_NORMAL);
-    last_flag_ = flag;
-    return flag >= 0;
-  }
-  int last_flag() const { return last_flag_; }
-
- private:
   static void check(int flag, const char* what) {
-    if (flag != 0) throw std::runtime_error(std::string("CVODE setup failed in ") + what);
+    if (flag != 0) throw std::runtime_error(std::string("SUNDIALS setup failed in ") + what);
   }
   int size_ = 0;
   SUNContext ctx_ = nullptr;
   N_Vector y_ = nullptr;
   N_Vector atol_ = nullptr;
+};
+
+/// ARKODE explicit Runge-Kutta (Dormand-Prince 5(4), FSAL). Restarting it at a transition point
+/// costs nothing beyond the step it takes: the previous section's step size is the first guess.
+class ErkIntegrator final : public OdeIntegrator {
+ public:
+  ErkIntegrator(int size, RhsData* data, const CosseratOptions& opt, const Eigen::VectorXd& abstol)
+      : OdeIntegrator(size, abstol), max_step_(opt.max_step) {
+    mem_ = ERKStepCreate(sundials_rhs, 0.0, y_, ctx_);
+    if (!mem_) throw std::runtime_error("ARKODE allocation failed");
+    check(ERKStepSVtolerances(mem_, opt.relative_tolerance, atol_), "ERKStepSVtolerances");
+    check(ERKStepSetTableNum(mem_, ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
+    // Cubic Hermite from the step's end values and slopes: exact FSAL data, no extra RHS calls.
+    check(ERKStepSetInterpolantDegree(mem_, 3), "ERKStepSetInterpolantDegree");
+    check(ERKStepSetUserData(mem_, data), "ERKStepSetUserData");
+    check(ERKStepSetMaxNumSteps(mem_, opt.max_ode_steps), "ERKStepSetMaxNumSteps");
+    check(ERKStepSetErrHandlerFn(mem_, sundials_silent, nullptr), "ERKStepSetErrHandlerFn");
+  }
+  ~ErkIntegrator() override {
+    if (mem_) ERKStepFree(&mem_);
+    release();
+  }
+  bool restart(double s0, double s_stop, bool record) override {
+    // The step the controller would take next carries over to the next section; the first
+    // section starts from what the previous integration's first section ended with.
+    double h = 0.0;
+    if (section_ > 0 && ERKStepGetCurrentStep(mem_, &h) != ARK_SUCCESS) h = 0.0;
+    if (section_ == 1) first_step_ = h;
+    if (section_ == 0) h = first_step_;
+    ++section_;
+    if (ERKStepReset(mem_, s0, y_) != ARK_SUCCESS) return false;
+    const double cap = record ? max_step_ : 0.0;  // 0: no limit
+    double h0 = std::min(h, s_stop - s0);
+    if (cap > 0.0) h0 = std::min(h0, cap);
+    return ERKStepSetMaxStep(mem_, cap) == ARK_SUCCESS && ERKStepSetInitStep(mem_, std::max(h0, 0.0)) == ARK_SUCCESS &&
+           ERKStepSetStopTime(mem_, s_stop) == ARK_SUCCESS;
+  }
+  void begin() override { section_ = 0; }
+  bool advance(double s_out) override {
+    sunrealtype t = 0;
+    return ERKStepEvolve(mem_, s_out, y_, &t, ARK_NORMAL) >= 0;
+  }
+
+ private:
+  void* mem_ = nullptr;
+  double max_step_ = 0.0;
+  int section_ = 0;
+  double first_step_ = 0.0;  // 0: let ARKODE estimate
+};
+
+/// CVODE Adams-Moulton + fixed-point iteration (the rod ODE is not stiff).
+class AdamsIntegrator final : public OdeIntegrator {
+ public:
+  AdamsIntegrator(int size, RhsData* data, const CosseratOptions& opt, const Eigen::VectorXd& abstol)
+      : OdeIntegrator(size, abstol), max_step_(opt.max_step) {
+    mem_ = CVodeCreate(CV_ADAMS, ctx_);
+    if (!mem_) throw std::runtime_error("CVODE allocation failed");
+    check(CVodeInit(mem_, sundials_rhs, 0.0, y_), "CVodeInit");
+    check(CVodeSVtolerances(mem_, opt.relative_tolerance, atol_), "CVodeSVtolerances");
+    nls_ = SUNNonlinSol_FixedPoint(y_, 0, ctx_);
+    check(CVodeSetNonlinearSolver(mem_, nls_), "CVodeSetNonlinearSolver");
+    check(CVodeSetUserData(mem_, data), "CVodeSetUserData");
+    check(CVodeSetMaxNumSteps(mem_, opt.max_ode_steps), "CVodeSetMaxNumSteps");
+    check(CVodeSetErrHandlerFn(mem_, sundials_silent, nullptr), "CVodeSetErrHandlerFn");
+  }
+  ~AdamsIntegrator() override {
+    if (mem_) CVodeFree(&mem_);
+    if (nls_) SUNNonlinSolFree(nls_);
+    release();
+  }
+  bool restart(double s0, double s_stop, bool record) override {
+    return CVodeReInit(mem_, s0, y_) == CV_SUCCESS && CVodeSetMaxStep(mem_, record ? max_step_ : 0.0) == CV_SUCCESS &&
+           CVodeSetStopTime(mem_, s_stop) == CV_SUCCESS;
+  }
+  bool advance(double s_out) override {
+    sunrealtype t = 0;
+    return CVode(mem_, s_out, y_, &t, CV_NORMAL) >= 0;
+  }
+
+ private:
   void* mem_ = nullptr;
   SUNNonlinearSolver nls_ = nullptr;
-  int last_flag_ = 0;
+  double max_step_ = 0.0;
 };
+
+inline std::unique_ptr<OdeIntegrator> make_integrator(int size, RhsData* data, const CosseratOptions& opt,
+                                                      const Eigen::VectorXd& abstol) {
+  if (opt.integrator == CosseratIntegrator::Adams) return std::make_unique<AdamsIntegrator>(size, data, opt, abstol);
+  return std::make_unique<ErkIntegrator>(size, data, opt, abstol);
+}
 
 }  // namespace detail
 
-/// Exact loaded-CTR solver for one robot. Holds its CVODE workspaces: one instance per thread.
+/// Exact loaded-CTR solver for one robot. Holds its SUNDIALS workspaces: one instance per thread.
 class CosseratSolver {
  public:
   explicit CosseratSolver(Robot robot, CosseratOptions options = {})
@@ -271,9 +356,8 @@ class CosseratSolver {
     abstol.segment<3>(layout_.m).setConstant(options_.absolute_tolerance * moment_scale_);
     for (int i = 0; i < n; ++i)  // torsion error weighted by its moment, like the residual
       abstol(layout_.uz() + i) = options_.absolute_tolerance * tip_moment_scale_ / robot_.tubes[i].torsional_stiffness();
-    single_ = std::make_unique<detail::CvodeIntegrator>(layout_.size(), &data_, options_, abstol);
-    stacked_ = std::make_unique<detail::CvodeIntegrator>(layout_.size() * (unknown_count() + 1), &data_,
-                                                          options_, abstol);
+    single_ = detail::make_integrator(layout_.size(), &data_, options_, abstol);
+    stacked_ = detail::make_integrator(layout_.size() * (unknown_count() + 1), &data_, options_, abstol);
   }
 
   const Robot& robot() const { return robot_; }
@@ -304,8 +388,8 @@ class CosseratSolver {
       throw InputError("Cosserat warm start: expected " + std::to_string(unknown_count()) +
                        " finite unknowns, got " + std::to_string(initial_unknowns.size()));
     const bool warm = initial_unknowns.squaredNorm() > 0.0;
-    Eigen::VectorXd x = to_scaled(initial_unknowns);
     Stats stats;
+    Eigen::VectorXd x = warm || loads.empty() ? to_scaled(initial_unknowns) : load_moment_guess(q, loads);
     prepare(q, loads, 1.0);
     bool ok = newton(x, warm && options_.reuse_jacobian && jacobian_valid_, stats);
     int steps = 0;
@@ -435,17 +519,52 @@ class CosseratSolver {
     for (int i = 0; i < layout_.n; ++i) r(2 + i) = robot_.tubes[i].torsional_stiffness() * uz_end(i) / tip_moment_scale_;
   }
 
+  /// Cold start under load: the base moment the loads exert on the unloaded, untwisted backbone
+  /// (m(0) = sum p_k x f_k + int p x w ds, one plain integration) instead of zero. Splits its
+  /// axial part over the tubes in proportion to G_i J_i. Falls back to zero on ODE failure.
+  Eigen::VectorXd load_moment_guess(const Actuation& q, const Loads& loads) {
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(unknown_count());
+    prepare(q, loads, 0.0);
+    Eigen::VectorXd r;
+    if (!integrate(x, r, nullptr)) return x;
+    const int dim = layout_.size();
+    auto position = [&](double s) {  // linear between samples; loads sit on samples anyway
+      const auto it = std::lower_bound(rec_s_.begin(), rec_s_.end(), s);
+      const std::size_t k = std::min<std::size_t>(it - rec_s_.begin(), rec_s_.size() - 1);
+      Eigen::Map<const Eigen::Vector3d> pk(rec_y_.data() + k * dim + layout_.p);
+      if (k == 0 || rec_s_[k] - s <= 0.0) return Eigen::Vector3d(pk);
+      Eigen::Map<const Eigen::Vector3d> pj(rec_y_.data() + (k - 1) * dim + layout_.p);
+      const double t = (s - rec_s_[k - 1]) / (rec_s_[k] - rec_s_[k - 1]);
+      return Eigen::Vector3d((1 - t) * pj + t * pk);
+    };
+    Eigen::Vector3d m0 = Eigen::Vector3d::Zero();
+    for (const auto& f : loads.point_forces) m0 += position(f.s).cross(f.force_world);
+    for (const auto& d : loads.distributed_forces)
+      for (std::size_t k = 1; k < rec_s_.size(); ++k) {
+        const double a = std::max(rec_s_[k - 1], d.s_begin), b = std::min(rec_s_[k], d.s_end);
+        if (b > a) m0 += (b - a) * (0.5 * (position(a) + position(b))).cross(d.force_per_length_world);
+      }
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(unknown_count());
+    u.head<2>() = m0.head<2>();  // R(0) = I: base-frame and Bishop-frame components coincide
+    double GJ = 0.0;
+    for (int i = 0; i < layout_.n; ++i) GJ += robot_.tubes[i].torsional_stiffness();
+    for (int i = 0; i < layout_.n; ++i) u(2 + i) = m0.z() / GJ;
+    x = to_scaled(u);
+    return x.allFinite() ? x : Eigen::VectorXd::Zero(unknown_count());
+  }
+
   /// Integrate from s = 0 to beta_1. With `J` non-null, integrates the nominal copy and one
-  /// perturbed copy per unknown in one CVODE system (internal numerical differentiation: all
-  /// copies share the step sequence, so the difference quotients are smooth and accurate).
-  /// Always records samples of the nominal copy (at transition points and at most
-  /// output_spacing apart) so the last evaluation doubles as the output. False on ODE failure.
+  /// perturbed copy per unknown in one system (internal numerical differentiation: all copies
+  /// share the step sequence, so the difference quotients are smooth and accurate). Without `J`,
+  /// records samples (at transition points and at most output_spacing apart) so that the last
+  /// plain evaluation doubles as the output. False on ODE failure.
   bool integrate(const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd* J) {
     capture_valid_ = false;
     const int dim = layout_.size();
     const int nu = unknown_count();
     const int copies = J ? nu + 1 : 1;
-    detail::CvodeIntegrator& ode = J ? *stacked_ : *single_;
+    const bool record = J == nullptr;
+    detail::OdeIntegrator& ode = J ? *stacked_ : *single_;
     data_.copies = copies;
     Eigen::VectorXd delta(nu);
     double* y = ode.state();
@@ -461,23 +580,25 @@ class CosseratSolver {
     rec_s_.clear();
     rec_y_.clear();
     auto capture = [&](double s) {
+      if (!record) return;
       rec_s_.push_back(s);
       rec_y_.insert(rec_y_.end(), y, y + dim);
     };
     capture(0.0);
+    ode.begin();
     const double beta1 = q_.beta(0);
     for (std::size_t k = 0; k < sections_.size(); ++k) {
       const Section& g = sections_geom_[k];
       data_.section = &sections_[k];
       const double len = g.length();
       if (len < 1e-9) {
-        // Too short for CVODE: one explicit Euler step is exact to O(len^2).
+        // Too short for the integrator: one explicit Euler step is exact to O(len^2).
         Eigen::VectorXd dy(ode.size());
-        for (int c = 0; c < copies; ++c) detail::cosserat_rhs(data_, g.s_begin, y + c * dim, dy.data() + c * dim);
+        for (int c = 0; c < copies; ++c) detail::rod_rhs(data_, g.s_begin, y + c * dim, dy.data() + c * dim);
         for (int i = 0; i < ode.size(); ++i) y[i] += len * dy(i);
       } else {
-        if (!ode.restart(g.s_begin, g.s_end)) return false;
-        const int pieces = std::max(1, static_cast<int>(std::ceil(len / options_.output_spacing - 1e-9)));
+        if (!ode.restart(g.s_begin, g.s_end, record)) return false;
+        const int pieces = record ? std::max(1, static_cast<int>(std::ceil(len / options_.output_spacing - 1e-9))) : 1;
         for (int p = 1; p <= pieces; ++p) {
           const double s_out = p == pieces ? g.s_end : g.s_begin + len * p / pieces;
           if (!ode.advance(s_out)) return false;
@@ -506,9 +627,9 @@ class CosseratSolver {
       }
     }
     last_x_ = x;
-    capture_valid_ = r.allFinite();
+    capture_valid_ = record && r.allFinite();
     last_residual_ = norm(r);
-    return capture_valid_;
+    return r.allFinite();
   }
 
   void fill_result(CosseratResult& out) const {
@@ -549,14 +670,13 @@ class CosseratSolver {
 
   double norm(const Eigen::VectorXd& r) const { return r.allFinite() ? r.lpNorm<Eigen::Infinity>() : std::numeric_limits<double>::infinity(); }
 
-  /// Damped Newton (Armijo backtracking) on the scaled unknowns. Cold: a full Newton step per
-  /// iteration, where one stacked integration at the trial point yields both its residual and
-  /// its Jacobian. Warm (`reuse`): Broyden updates of the cached Jacobian, one plain integration
-  /// per iteration, and a fresh Jacobian whenever progress stalls.
+  /// Quasi-Newton (Broyden) with Armijo backtracking on the scaled unknowns: one stacked
+  /// integration gives a Jacobian, then each iteration costs one plain integration (a fifth of
+  /// a stacked one for three tubes) with Broyden's update, and the Jacobian is recomputed
+  /// whenever progress stalls. `reuse`: start from the cached Jacobian (warm starts).
   bool newton(Eigen::VectorXd& x, bool reuse, Stats& st) {
     const int nu = unknown_count();
     Eigen::VectorXd r(nu), rn_vec(nu);
-    Eigen::MatrixXd J_trial(nu, nu);
     Eigen::MatrixXd* none = nullptr;
     auto fail = [&](std::string why) {
       st.last_failure = std::move(why);
@@ -581,16 +701,19 @@ class CosseratSolver {
         rn = norm(r);
         continue;
       }
-      const Eigen::VectorXd dx = -lu.solve(r);
-      const bool full_newton = !reuse;
+      Eigen::VectorXd dx = -lu.solve(r);
+      // Trust region: the scaled unknowns are curvatures (1/m). A step beyond one full turn over
+      // the robot's length (or the current size) leads to coiled trial shapes whose
+      // integration alone costs more than the whole solve; shorten it and let Newton continue.
+      const double radius = std::max(2.0 * kPi / q_.beta(0), x.lpNorm<Eigen::Infinity>());
+      const double step_size = dx.lpNorm<Eigen::Infinity>();
+      if (step_size > radius) dx *= radius / step_size;
       double t = 1.0, rn_new = std::numeric_limits<double>::infinity();
-      bool accepted = false, have_J = false;
+      bool accepted = false;
       Eigen::VectorXd xn;
       for (int ls = 0; ls < 12 && !accepted; ++ls, t *= 0.5) {
         xn = x + t * dx;
-        have_J = full_newton && ls == 0;
-        if (have_J) ++st.jacobians;
-        if (integrate(xn, rn_vec, have_J ? &J_trial : none)) rn_new = norm(rn_vec);
+        if (integrate(xn, rn_vec, none)) rn_new = norm(rn_vec);
         accepted = rn_new <= (1.0 - 1e-4 * t) * rn;
         if (accepted) break;
       }
@@ -612,10 +735,7 @@ class CosseratSolver {
       x = xn;
       r = rn_vec;
       rn = rn_new;
-      if (have_J) {
-        J_ = J_trial;
-        fresh = true;
-      } else if (rn <= options_.residual_tolerance) {
+      if (rn <= options_.residual_tolerance) {
         return true;
       } else if (t < 1.0 || rn > 0.1 * previous) {
         ++st.jacobians;  // slow progress: a fresh Jacobian here
@@ -677,7 +797,7 @@ class CosseratSolver {
   detail::RhsData data_;
   double moment_scale_ = 1.0;
   double tip_moment_scale_ = 1.0;
-  std::unique_ptr<detail::CvodeIntegrator> single_, stacked_;
+  std::unique_ptr<detail::OdeIntegrator> single_, stacked_;
   Actuation q_;
   std::vector<detail::SectionData> sections_;
   std::vector<Section> sections_geom_;

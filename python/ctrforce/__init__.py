@@ -8,6 +8,7 @@ length, tubes innermost first).
 from ._core import (  # noqa: F401
     Actuation,
     ConvergenceError,
+    CosseratIntegrator,
     CosseratOptions,
     CosseratResult,
     CosseratSolver,
@@ -58,6 +59,7 @@ __all__ = [
     "data_dir",
     "Actuation",
     "ConvergenceError",
+    "CosseratIntegrator",
     "CosseratOptions",
     "CosseratResult",
     "CosseratSolver",

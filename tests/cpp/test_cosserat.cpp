@@ -25,12 +25,19 @@ Eigen::Vector3d arc_tip(double ux, double uy, double s) {
   return Eigen::Vector3d(ay * (1 - std::cos(k * s)) / k, -ax * (1 - std::cos(k * s)) / k, std::sin(k * s) / k);
 }
 
+/// The analytic references run under both SUNDIALS integrators.
+class ByIntegrator : public ::testing::TestWithParam<CosseratIntegrator> {};
+std::string integrator_name(const ::testing::TestParamInfo<CosseratIntegrator>& info) {
+  return info.param == CosseratIntegrator::Adams ? "Adams" : "RungeKutta";
+}
+const auto kIntegrators = ::testing::Values(CosseratIntegrator::RungeKutta, CosseratIntegrator::Adams);
+
 }  // namespace
 
-TEST(Cosserat, OneCurvedTubeIsACircularArc) {
+TEST_P(ByIntegrator, OneCurvedTubeIsACircularArc) {
   const double kappa = 6.46;
   const Robot r = one_tube(0.10, 0.15, kappa);
-  CosseratSolver solver(r, ctrforce::test::tight_options());
+  CosseratSolver solver(r, ctrforce::test::tight_options(GetParam()));
   for (double alpha : {0.0, 0.7, kPi / 2}) {
     const double beta = 0.12;  // the curved part (distal 0.15 m) covers the whole exterior
     const CosseratResult res = solver.solve(make_q({alpha}, {beta}), Loads::none());
@@ -82,15 +89,15 @@ std::pair<double, double> elastica_tip(double alpha) {
   return {x, z};
 }
 
-class Elastica : public ::testing::TestWithParam<double> {};
+class Elastica : public ::testing::TestWithParam<std::tuple<double, CosseratIntegrator>> {};
 
 TEST_P(Elastica, CantileverTipMatchesEllipticIntegrals) {
-  const double PL2_EI = GetParam();
+  const double PL2_EI = std::get<0>(GetParam());
   const double L = 0.15;
   const Robot r = one_tube(L, 0.0, 0.0);
   const double EI = r.tubes[0].bending_stiffness();
   const double P = PL2_EI * EI / (L * L);
-  CosseratSolver solver(r, ctrforce::test::tight_options());
+  CosseratSolver solver(r, ctrforce::test::tight_options(std::get<1>(GetParam())));
   const auto res = solver.solve(make_q({0.3}, {L}), Loads::tip(Eigen::Vector3d(P, 0, 0), L));
   const auto [x, z] = elastica_tip(PL2_EI);
   EXPECT_LT(std::abs(res.tip_position().x() / L - x) / x, 1e-6) << "x/L " << res.tip_position().x() / L << " vs " << x;
@@ -98,13 +105,18 @@ TEST_P(Elastica, CantileverTipMatchesEllipticIntegrals) {
   EXPECT_NEAR(res.tip_position().y(), 0.0, 1e-12);
 }
 
-INSTANTIATE_TEST_SUITE_P(PL2overEI, Elastica, ::testing::Values(0.5, 1.0, 2.0, 5.0, 10.0));
+INSTANTIATE_TEST_SUITE_P(PL2overEI, Elastica, ::testing::Combine(::testing::Values(0.5, 1.0, 2.0, 5.0, 10.0), kIntegrators),
+                         [](const auto& info) {
+                           const int load = static_cast<int>(std::get<0>(info.param) * 10);
+                           return "PL2_EI_x10_" + std::to_string(load) +
+                                  (std::get<1>(info.param) == CosseratIntegrator::Adams ? "_Adams" : "_RungeKutta");
+                         });
 
-TEST(Cosserat, MidPointForceMatchesSmallDeflectionBeamTheory) {
+TEST_P(ByIntegrator, MidPointForceMatchesSmallDeflectionBeamTheory) {
   const double L = 0.2;
   const Robot r = one_tube(L, 0.0, 0.0);
   const double EI = r.tubes[0].bending_stiffness();
-  CosseratOptions o = ctrforce::test::tight_options();
+  CosseratOptions o = ctrforce::test::tight_options(GetParam());
   o.residual_tolerance = 1e-13;  // small loads: small moments
   CosseratSolver solver(r, o);
   double previous = 1.0;
@@ -123,11 +135,11 @@ TEST(Cosserat, MidPointForceMatchesSmallDeflectionBeamTheory) {
   EXPECT_LT(previous, 1e-6);
 }
 
-TEST(Cosserat, TorsionallyRigidLimitIsStiffnessWeightedCurvature) {
+TEST_P(ByIntegrator, TorsionallyRigidLimitIsStiffnessWeightedCurvature) {
   Robot r;
   const double G = 26.31e9 * 1e6;
   r.tubes = {tube(0.515e-3, 0.385e-3, 0.10, 0.15, 6.46, 70e9, G), tube(0.76e-3, 0.55e-3, 0.10, 0.15, 6.2, 70e9, G)};
-  CosseratSolver solver(r, ctrforce::test::tight_options());
+  CosseratSolver solver(r, ctrforce::test::tight_options(GetParam()));
   const double a1 = 0.3, a2 = 1.9, beta = 0.12;
   const auto res = solver.solve(make_q({a1, a2}, {beta, beta}), Loads::none());
   const double E1 = r.tubes[0].bending_stiffness(), E2 = r.tubes[1].bending_stiffness();
@@ -166,13 +178,24 @@ TEST(Cosserat, MomentTorsionInvariantAndBoundaryConditions) {
   EXPECT_NEAR(res.position.col(0).norm(), 0.0, 0.0);
 }
 
-TEST(Cosserat, DefaultTolerancesGiveTheDocumentedTipAccuracy) {
-  // BENCHMARKS.md quotes the default solve times with the tip within 1e-7 m of a tight solve.
+TEST_P(ByIntegrator, DefaultTolerancesGiveTheDocumentedAccuracy) {
+  // BENCHMARKS.md quotes the default solve times with the tip within 1e-7 m of a tight solve;
+  // the reference uses the other integrator, so the two SUNDIALS methods check each other.
   const Robot r = ctrforce::test::table2_robot();
-  CosseratSolver fast(r), tight(r, ctrforce::test::tight_options());
+  CosseratOptions defaults;
+  defaults.integrator = GetParam();
+  const CosseratIntegrator other =
+      GetParam() == CosseratIntegrator::Adams ? CosseratIntegrator::RungeKutta : CosseratIntegrator::Adams;
+  CosseratSolver fast(r, defaults), tight(r, ctrforce::test::tight_options(other));
   for (const Actuation& q : {make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06}), make_q({kPi / 3, kPi / 5, -kPi / 3}, {0.21, 0.14, 0.07})}) {
-    const Loads l = Loads::tip(Eigen::Vector3d(0, 0.02, 0), q.robot_length());
-    EXPECT_LT((fast.solve(q, l).tip_position() - tight.solve(q, l).tip_position()).norm(), 1e-7);
+    for (const Loads& l : {Loads::none(), Loads::tip(Eigen::Vector3d(0, 0.02, 0), q.robot_length())}) {
+      const auto a = fast.solve(q, l), b = tight.solve(q, l);
+      EXPECT_LT((a.tip_position() - b.tip_position()).norm(), 1e-7);
+      ASSERT_EQ(a.s.size(), b.s.size());
+      double worst = 0.0;  // every backbone sample, i.e. the dense output between steps too
+      for (Eigen::Index k = 0; k < a.s.size(); ++k) worst = std::max(worst, (a.position.col(k) - b.position.col(k)).norm());
+      EXPECT_LT(worst, 2e-7);
+    }
   }
 }
 
@@ -264,3 +287,5 @@ TEST(Cosserat, OptionsValidateNamesTheField) {
     EXPECT_NE(std::string(e.what()).find("output_spacing"), std::string::npos);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Cosserat, ByIntegrator, kIntegrators, integrator_name);

@@ -31,8 +31,9 @@ inline Actuation make_q(std::initializer_list<double> alpha, std::initializer_li
 
 /// Solver options for comparisons with analytic references: these tests check the model, so
 /// integration error must be far below the tolerances they assert.
-inline CosseratOptions tight_options() {
+inline CosseratOptions tight_options(CosseratIntegrator integrator = CosseratIntegrator::RungeKutta) {
   CosseratOptions o;
+  o.integrator = integrator;
   o.relative_tolerance = 1e-11;
   o.absolute_tolerance = 1e-13;
   o.residual_tolerance = 1e-10;

@@ -8,9 +8,13 @@ from scipy.integrate import solve_bvp
 import ctrforce
 
 
-def tight():
+INTEGRATORS = [ctrforce.CosseratIntegrator.RungeKutta, ctrforce.CosseratIntegrator.Adams]
+
+
+def tight(integrator=ctrforce.CosseratIntegrator.RungeKutta):
     """Options for analytic comparisons: integration error far below the asserted tolerance."""
     o = ctrforce.CosseratOptions()
+    o.integrator = integrator
     o.relative_tolerance, o.absolute_tolerance, o.residual_tolerance = 1e-11, 1e-13, 1e-10
     return o
 
@@ -31,7 +35,8 @@ def test_single_tube_arc_through_python():
     assert np.allclose(res.tip_position, res.positions[-1])
 
 
-def test_two_tube_relative_twist_matches_independent_torsion_bvp():
+@pytest.mark.parametrize("integrator", INTEGRATORS, ids=["RungeKutta", "Adams"])
+def test_two_tube_relative_twist_matches_independent_torsion_bvp(integrator):
     """Unloaded, fully overlapped curved tubes: psi = theta_2 - theta_1 obeys
     psi'' = c (1/GJ1 + 1/GJ2) sin psi, c = EI1 EI2 k1 k2 / (EI1 + EI2), psi'(beta) = 0 and the
     transmission (Robin) condition psi(0) = dalpha + psi'(0) [GJ1 (L2-b) + GJ2 (L1-b)] / (GJ1+GJ2)."""
@@ -39,7 +44,7 @@ def test_two_tube_relative_twist_matches_independent_torsion_bvp():
     t2 = ctrforce.Tube(0.76e-3, 0.55e-3, 0.10, 0.12, 70e9, 26.31e9, 6.2)
     robot = ctrforce.Robot([t1, t2])
     beta, a1, a2 = 0.11, 0.2, 2.2
-    res = ctrforce.CosseratSolver(robot, tight()).solve(ctrforce.Actuation([a1, a2], [beta, beta]))
+    res = ctrforce.CosseratSolver(robot, tight(integrator)).solve(ctrforce.Actuation([a1, a2], [beta, beta]))
     psi_model = res.twist[:, 1] - res.twist[:, 0]
 
     EI1, EI2 = t1.bending_stiffness, t2.bending_stiffness
