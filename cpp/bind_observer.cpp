@@ -22,13 +22,15 @@ void bind_observer(py::module_& m) {
       .def_readwrite("theta", &ObserverOptions::theta)
       .def_readwrite("dwell_samples", &ObserverOptions::dwell_samples)
       .def_readwrite("switching", &ObserverOptions::switching)
-      .def_readwrite("state_switch_threshold", &ObserverOptions::state_switch_threshold)
+      .def_readwrite("state_switch_force", &ObserverOptions::state_switch_force)
       .def_readwrite("position_noise", &ObserverOptions::position_noise)
       .def_readwrite("torsion_scale", &ObserverOptions::torsion_scale)
       .def_readwrite("force_scale", &ObserverOptions::force_scale)
       .def_readwrite("default_dt", &ObserverOptions::default_dt)
       .def_readwrite("max_force_step", &ObserverOptions::max_force_step)
       .def_readwrite("force_regularization", &ObserverOptions::force_regularization)
+      .def_readwrite("force_damping", &ObserverOptions::force_damping)
+      .def_readwrite("adaptive_force_step", &ObserverOptions::adaptive_force_step)
       .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
 
   py::class_<ObserverMode>(m, "ObserverMode")
@@ -38,6 +40,7 @@ void bind_observer(py::module_& m) {
       .def_readonly("C", &ObserverMode::C)
       .def_readonly("L", &ObserverMode::L)
       .def_readonly("theta", &ObserverMode::theta)
+      .def_readonly("max_real_eig_design", &ObserverMode::max_real_eig_design)
       .def_readonly("max_real_eig_closed_loop", &ObserverMode::max_real_eig_closed_loop)
       .def_readonly("theorem3_k", &ObserverMode::theorem3_k)
       .def_readonly("theorem3_rhs", &ObserverMode::theorem3_rhs);

@@ -1,3 +1,4 @@
+#include <optional>
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -57,12 +58,14 @@ void bind_pcs(py::module_& m) {
           "actuation"_a, "forces"_a, "tau0"_a, py::call_guard<py::gil_scoped_release>())
       .def(
           "solve",
-          [](const PcsModel& p, const Actuation& q, const Eigen::MatrixXd& F) {
-            Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(p.robot().tube_count());
+          [](const PcsModel& p, const Actuation& q, const Eigen::MatrixXd& F, std::optional<Eigen::VectorXd> guess) {
+            Eigen::VectorXd tau0 = guess ? *guess : Eigen::VectorXd::Zero(p.robot().tube_count());
             PcsState s = p.solve(q, F.transpose(), tau0, true);
             return py::make_tuple(s, tau0);
           },
-          "actuation"_a, "forces"_a, "Returns (state, tau0) with the distal torsions driven to zero.")
+          "actuation"_a, "forces"_a, "tau0"_a = py::none(),
+          "Returns (state, tau0) with the distal torsions driven to zero; tau0: optional starting guess "
+          "(e.g. the previous sample's).")
       .def(
           "jacobians",
           [](const PcsModel& p, const Actuation& q, const Eigen::MatrixXd& F, const Eigen::VectorXd& tau0) {

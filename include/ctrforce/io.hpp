@@ -173,9 +173,10 @@ inline void parse_observer_toml(const std::string& text, const std::string& sour
   const toml::table root = detail::parse_toml(text, source);
   const std::map<std::string, double*> numbers = {
       {"gamma", &obs.gamma}, {"pi", &obs.pi}, {"omega_F", &obs.omega_F}, {"theta", &obs.theta},
-      {"state_switch_threshold", &obs.state_switch_threshold}, {"position_noise", &obs.position_noise},
+      {"state_switch_force", &obs.state_switch_force}, {"position_noise", &obs.position_noise},
       {"torsion_scale", &obs.torsion_scale}, {"force_scale", &obs.force_scale}, {"default_dt", &obs.default_dt},
       {"max_force_step", &obs.max_force_step}, {"force_regularization", &obs.force_regularization},
+      {"force_damping", &obs.force_damping},
       {"fixed_point_tolerance", &pcs.fixed_point_tolerance}};
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
@@ -191,10 +192,10 @@ inline void parse_observer_toml(const std::string& text, const std::string& sour
       if (!v || (*v != "dwell" && *v != "state"))
         throw InputError(where + ": key 'switching' must be \"dwell\" or \"state\"");
       obs.switching = *v == "dwell" ? Switching::Dwell : Switching::State;
-    } else if (k == "midpoint") {
+    } else if (k == "midpoint" || k == "adaptive_force_step") {
       auto v = node.value<bool>();
-      if (!v) throw InputError(where + ": key 'midpoint' must be true or false");
-      pcs.midpoint = *v;
+      if (!v) throw InputError(where + ": key '" + k + "' must be true or false");
+      (k == "midpoint" ? pcs.midpoint : obs.adaptive_force_step) = *v;
     } else {
       throw InputError(where + ": unknown key '" + k + "'");
     }

@@ -37,9 +37,12 @@ struct ObserverOptions {
   double omega_F = 1.0;           ///< eq. 12 diffusion scale (reported per sample)
   double theta = 20.0;            ///< decay rate of the estimation error, 1/s
   int dwell_samples = 40;         ///< re-linearise every dwell time (paper: 40 samples)
-  Switching switching = Switching::Dwell;
-  /// State switching: re-linearise once the scaled state moved this far from the mode's point.
-  double state_switch_threshold = 0.5;
+  Switching switching = Switching::State;
+  /// State switching (the paper's suggested improvement, sec. 5.5; default): besides every
+  /// dwell time, re-linearise as soon as any force component moved this far (N) from the
+  /// mode's linearisation point, or the actuation by 0.2 (rad, m). Large load transients get
+  /// fresh Jacobians when they need them; steady tracking keeps the dwell time's cost.
+  double state_switch_force = 0.02;
   double position_noise = 1e-3;   ///< sensor position scale (m) weighting the measurements
   double torsion_scale = 0.1;     ///< tau_L pseudo-measurement scale (1/m)
   double force_scale = 0.01;      ///< force scale (N) for the state scaling
@@ -47,7 +50,13 @@ struct ObserverOptions {
   /// Trust region: the largest change of any force component in one sample (N). Forces are
   /// quasi-static (assumption A6); this keeps weakly observable directions (equivalent force
   /// sets) from amplifying the innovation far outside the linearisation.
-  double max_force_step = 0.002;
+  double max_force_step = 0.05;
+  /// Adaptive trust region: after each update the nonlinear model is re-evaluated at the same
+  /// sample, and the achieved reduction of the innovation is compared with the linear
+  /// prediction (ratio rho). A step that makes it worse is retried shorter; the radius grows
+  /// (x2, up to max_force_step) after good steps that hit it and shrinks after poor ones.
+  /// false: a fixed radius max_force_step (every step accepted).
+  bool adaptive_force_step = true;
   /// Ridge prior on the forces (weight epsilon in scaled units, i.e. per force_scale against
   /// measurements per position_noise): pseudo-measurements F = 0 next to tau_L = 0 and the
   /// positions. Well-observed directions are biased by ~ (eps / sigma)^2 (0.2 % on the paper's tip force);
@@ -55,6 +64,15 @@ struct ObserverOptions {
   /// instead of drifting. The gain is designed for the augmented C, so eig(A - L C_aug) <=
   /// -theta holds exactly. 0 disables it (exact DESIGN §5 design on C).
   double force_regularization = 0.03;
+  /// Levenberg-Marquardt damping of the force update (weight in the same scaled units): rows
+  /// eps (F - F_hat) = 0, whose innovation is always zero, so it biases nothing. It turns the
+  /// gain from the Gauss-Newton direction towards the gradient direction in the directions the
+  /// sensors see weakly, where a linearisation far from the current load points the wrong way
+  /// (large loads: the chord in sensor space from the unloaded to the loaded shape needs
+  /// forces that do not exist on the way). Those directions then converge more slowly; the
+  /// achieved rate is reported per mode (ObserverMode::max_real_eig_closed_loop, real C).
+  /// 0 disables it.
+  double force_damping = 3.0;
 
   void validate(const std::string& source = "observer options") const {
     auto pos = [&](const char* key, double v) {
@@ -68,7 +86,7 @@ struct ObserverOptions {
     pos("pi", pi);
     pos("omega_F", omega_F);
     pos("theta", theta);
-    pos("state_switch_threshold", state_switch_threshold);
+    pos("state_switch_force", state_switch_force);
     pos("position_noise", position_noise);
     pos("torsion_scale", torsion_scale);
     pos("force_scale", force_scale);
@@ -76,6 +94,8 @@ struct ObserverOptions {
     pos("max_force_step", max_force_step);
     if (!(force_regularization >= 0.0) || !std::isfinite(force_regularization))
       throw InputError(source + ": force_regularization = " + Robot::num(force_regularization) + " must be >= 0");
+    if (!(force_damping >= 0.0) || !std::isfinite(force_damping))
+      throw InputError(source + ": force_damping = " + Robot::num(force_damping) + " must be >= 0");
     if (dwell_samples < 1) throw InputError(source + ": dwell_samples = " + std::to_string(dwell_samples) + " must be >= 1");
   }
 };
@@ -88,7 +108,12 @@ struct ObserverMode {
   Eigen::VectorXd q_lin;
   Eigen::MatrixXd A, C, L;        ///< scaled coordinates; C includes the force-prior rows
   double theta = 0.0;             ///< theta used (raised above -min Re eig(A) when needed)
-  double max_real_eig_closed_loop = 0.0;  ///< max Re eig(A - L C), <= -theta
+  /// max Re eig(A - L C) of the design (C with every pseudo-measurement row): <= -theta.
+  double max_real_eig_design = 0.0;
+  /// max Re eig of the error dynamics the estimator actually has (the damping rows carry no
+  /// information): equal to the design value without force_damping, else slower in the
+  /// directions the sensors see weakly. Always < 0.
+  double max_real_eig_closed_loop = 0.0;
   /// Theorem 3: the bound a_11 + k a_21 < rhs must hold, with k = ||L^T W|| / lambda_max(W)
   /// and rhs = 0.5 + theta lambda_min(W) / lambda_max(W).
   double theorem3_k = 0.0, theorem3_rhs = 0.0;
@@ -138,6 +163,7 @@ class Estimator {
     z_ = Eigen::VectorXd::Zero(3 * nf_ + n_);
     mode_ = ObserverMode{};
     P_.resize(3, 0);
+    anchor_P_.resize(3, 0);
     have_output_ = false;
     last_q_ = Actuation{};
   }
@@ -162,8 +188,9 @@ class Estimator {
 
     const bool switch_now = sample_ - mode_.first_sample >= opt_.dwell_samples ||
                             (opt_.switching == Switching::State &&
-                             ((z_ - mode_.z_lin).norm() > opt_.state_switch_threshold * std::max(1.0, mode_.z_lin.norm()) ||
-                              (q.q() - mode_.q_lin).norm() > 0.05));
+                             ((z_ - mode_.z_lin).head(3 * nf_).lpNorm<Eigen::Infinity>() * opt_.force_scale >
+                                  opt_.state_switch_force ||
+                              (q.q() - mode_.q_lin).norm() > 0.2));
     if (switch_now) linearise(q, mode_.index + 1);
 
     // Model output h(x, q) at the current estimate for the new q. Right after the previous
@@ -182,38 +209,56 @@ class Estimator {
       tau_L = st.tau_L;
       Y = Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), 3 * ns_);
     }
-    Eigen::VectorXd nu(mode_.C.rows());  // scaled innovation y - h(x)
-    nu.head(n_) = -tau_L / opt_.torsion_scale;
-    nu.segment(n_, 3 * ns_) = (Eigen::Map<const Eigen::VectorXd>(measured.data(), 3 * ns_) - Y) / opt_.position_noise;
-    if (nu.size() > n_ + 3 * ns_) nu.tail(3 * nf_) = -opt_.force_regularization * z_.head(3 * nf_);
+    const Eigen::VectorXd nu = innovation(measured, tau_L, Y, z_);  // scaled y - h(x)
     Eigen::VectorXd f = Eigen::VectorXd::Zero(z_.size());  // eq. 14, scaled: dtau0 = -gamma J^T Pi tau_L
     f.tail(n_) = -opt_.gamma * opt_.pi * (J_tautau_.transpose() * tau_L);
+    Eigen::VectorXd step = Eigen::VectorXd::Zero(z_.size());
     if (dt > 0.0) {
       if (std::abs(dt - mode_.dt_M) > 1e-9 * std::max(1.0, dt)) {
         const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(z_.size(), z_.size());
         mode_.M = (I - dt * (mode_.A - mode_.L * mode_.C)).partialPivLu().solve(dt * I);
         mode_.dt_M = dt;
       }
-      dz_ = mode_.M * (f + mode_.L * nu);
-      const double force_step = dz_.head(3 * nf_).lpNorm<Eigen::Infinity>() * opt_.force_scale;
-      if (force_step > opt_.max_force_step) dz_ *= opt_.max_force_step / force_step;
-    } else {
-      dz_.setZero(z_.size());
+      step = mode_.M * (f + mode_.L * nu);
     }
-    // The model at the updated state; halve the step if its fixed point fails there.
+    // Clip to the trust radius, evaluate the model there, and (adaptive) check the step against
+    // the linear prediction; shorter retries when the model fails or the innovation grows.
+    const double full = step.head(3 * nf_).lpNorm<Eigen::Infinity>() * opt_.force_scale;
+    const double floor = opt_.max_force_step / 1024.0;
+    double radius = opt_.adaptive_force_step ? radius_ : opt_.max_force_step;
     PcsState after;
     const Eigen::Matrix3Xd P_before = P_;
     for (int tries = 0;; ++tries) {
+      dz_ = full > radius ? Eigen::VectorXd(step * (radius / full)) : step;
+      bool ok = true;
       try {
         P_ = P_before;
         predict_P(Jfp_F_ * dz_.head(3 * nf_) * opt_.force_scale + Jfp_tau_ * dz_.tail(n_));
         after = evaluate(q, z_ + dz_);
-        break;
       } catch (const ConvergenceError&) {
-        if (tries == 6) throw;
-        dz_ *= 0.5;
+        if (tries == 8 || dz_.isZero(0.0)) throw;
+        ok = false;
       }
+      if (ok && !opt_.adaptive_force_step) break;
+      if (ok) {
+        const Eigen::Index rows = real_rows();
+        const Eigen::VectorXd nu_after = innovation(measured, after.tau_L,
+            Eigen::Map<const Eigen::VectorXd>(after.sensor_points.data(), 3 * ns_), z_ + dz_);
+        const double before = nu.head(rows).squaredNorm();
+        const double predicted = before - (nu - mode_.C * dz_).head(rows).squaredNorm();
+        const double achieved = before - nu_after.head(rows).squaredNorm();
+        const double rho = predicted > 0.0 ? achieved / predicted : 1.0;
+        const bool at_radius = full > radius;
+        if (rho >= 0.0 || tries == 8 || dz_.isZero(0.0)) {
+          if (rho > 0.75 && at_radius) radius = std::min(2.0 * radius, opt_.max_force_step);
+          else if (rho < 0.25) radius = std::max(0.5 * radius, floor);
+          break;
+        }
+      }
+      radius = std::max(0.25 * std::min(radius, full), floor);  // worse or no equilibrium: shorter
+      if (radius <= floor && tries >= 4) radius = 0.0;            // last resort: hold the estimate
     }
+    radius_ = std::max(radius, floor);
     z_ += dz_;
     last_tau_L_ = after.tau_L;
     last_Y_ = Eigen::Map<const Eigen::VectorXd>(after.sensor_points.data(), 3 * ns_);
@@ -244,6 +289,19 @@ class Estimator {
     return Eigen::Map<const Eigen::Matrix3Xd>(z.data(), 3, nf_) * opt_.force_scale;
   }
 
+  /// Scaled innovation: [-tau_L / torsion_scale; (y - Y) / position_noise; prior rows
+  /// -eps_R F; damping rows 0 (eps_D (F - F_hat) at F_hat)], in the row order of mode_.C.
+  Eigen::VectorXd innovation(const Eigen::Matrix3Xd& measured, const Eigen::VectorXd& tau_L, const Eigen::VectorXd& Y,
+                             const Eigen::VectorXd& z) const {
+    Eigen::VectorXd nu = Eigen::VectorXd::Zero(mode_.C.rows());
+    nu.head(n_) = -tau_L / opt_.torsion_scale;
+    nu.segment(n_, 3 * ns_) = (Eigen::Map<const Eigen::VectorXd>(measured.data(), 3 * ns_) - Y) / opt_.position_noise;
+    if (opt_.force_regularization > 0) nu.segment(n_ + 3 * ns_, 3 * nf_) = -opt_.force_regularization * z.head(3 * nf_);
+    return nu;
+  }
+  /// Rows of mode_.C that are measurements or the prior (not the damping rows).
+  Eigen::Index real_rows() const { return opt_.force_damping > 0 ? mode_.C.rows() - 3 * nf_ : mode_.C.rows(); }
+
   /// First-order prediction of the force points (a guess for the fixed point only).
   void predict_P(const Eigen::VectorXd& dP) {
     if (dP.size() == 3 * nf_ && dP.allFinite()) P_ += Eigen::Map<const Eigen::Matrix3Xd>(dP.data(), 3, nf_);
@@ -251,6 +309,7 @@ class Estimator {
 
   PcsState evaluate(const Actuation& q, const Eigen::VectorXd& z) {
     PcsState st = model_.evaluate(q, forces_of(z), z.tail(n_), P_.cols() ? &P_ : nullptr, false, &chord_);
+    if ((!st.converged || !st.tau_L.allFinite()) && anchor_P_.cols() == nf_ && nf_ > 0) st = homotopy(q, z);
     if (!st.converged || !st.tau_L.allFinite()) {
       std::ostringstream os;
       os.precision(3);
@@ -260,6 +319,29 @@ class Estimator {
       throw ConvergenceError(os.str(), st.fixed_point_change, st.fixed_point_iterations);
     }
     P_ = st.force_points;
+    anchor_q_ = q;
+    anchor_z_ = z;
+    anchor_P_ = P_;
+    return st;
+  }
+
+  /// Large loads: the P fixed point at (q, z) can fail from any single start although the
+  /// model has an equilibrium there (and at every point on the way). Walk to it from the last
+  /// converged evaluation in 4, then 16, equal steps of (q, z), each warm-started.
+  PcsState homotopy(const Actuation& q, const Eigen::VectorXd& z) const {
+    PcsState st;
+    const Eigen::VectorXd q0 = anchor_q_.q(), dq = q.q() - q0, dz = z - anchor_z_;
+    for (int steps : {4, 16}) {
+      Eigen::Matrix3Xd P = anchor_P_;
+      for (int i = 1; i <= steps; ++i) {
+        const double l = double(i) / steps;
+        const Eigen::VectorXd zl = anchor_z_ + l * dz;
+        st = model_.evaluate(Actuation::from_q(q0 + l * dq), forces_of(zl), zl.tail(n_), &P, false, nullptr);
+        if (!st.converged || !st.tau_L.allFinite()) break;
+        P = st.force_points;
+      }
+      if (st.converged && st.tau_L.allFinite()) return st;
+    }
     return st;
   }
 
@@ -269,6 +351,7 @@ class Estimator {
     model_.solve(q, Eigen::Matrix3Xd::Zero(3, nf_), tau0, false);
     z_.setZero();
     z_.tail(n_) = tau0;
+    radius_ = opt_.max_force_step;
     started_ = true;
     started_once_ = false;
     linearise(q, 0);
@@ -304,15 +387,22 @@ class Estimator {
     m.C = sy.asDiagonal().inverse() * C * sx.asDiagonal();
     const double min_re = m.A.eigenvalues().real().minCoeff();
     m.theta = std::max(opt_.theta, -min_re * 1.05 + 1e-9);
-    if (opt_.force_regularization > 0) {  // ridge pseudo-measurements eps F = 0
-      Eigen::MatrixXd C_aug = Eigen::MatrixXd::Zero(ny + 3 * nf_, nx);
-      C_aug.topRows(ny) = m.C;
-      C_aug.bottomLeftCorner(3 * nf_, 3 * nf_).diagonal().setConstant(opt_.force_regularization);
+    // Pseudo-measurement rows on the forces: the ridge prior eps_R F = 0, then the damping
+    // eps_D (F - F_hat) = 0 (see ObserverOptions).
+    for (double eps : {opt_.force_regularization, opt_.force_damping}) {
+      if (!(eps > 0)) continue;
+      Eigen::MatrixXd C_aug = Eigen::MatrixXd::Zero(m.C.rows() + 3 * nf_, nx);
+      C_aug.topRows(m.C.rows()) = m.C;
+      C_aug.bottomLeftCorner(3 * nf_, 3 * nf_).diagonal().setConstant(eps);
       m.C = C_aug;
     }
     const ObserverGain g = observer_gain(m.A, m.C, m.theta);
     m.L = g.L;
-    m.max_real_eig_closed_loop = (m.A - m.L * m.C).eigenvalues().real().maxCoeff();
+    // The error dynamics see the real measurements and the prior, not the damping rows.
+    const Eigen::Index rows_real = opt_.force_damping > 0 ? m.C.rows() - 3 * nf_ : m.C.rows();  // real_rows() for m
+    m.max_real_eig_design = (m.A - m.L * m.C).eigenvalues().real().maxCoeff();
+    m.max_real_eig_closed_loop =
+        (m.A - m.L.leftCols(rows_real) * m.C.topRows(rows_real)).eigenvalues().real().maxCoeff();
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(g.W);
     const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
     m.theorem3_k = (m.L.transpose() * g.W).norm() / lmax;
@@ -327,7 +417,11 @@ class Estimator {
   long sample_ = 0;
   double t_ = 0.0;
   Eigen::VectorXd z_, dz_;
+  double radius_ = 0.0;  // adaptive trust radius (N)
   Eigen::Matrix3Xd P_;
+  Actuation anchor_q_;  // the last converged model evaluation (homotopy start)
+  Eigen::VectorXd anchor_z_;
+  Eigen::Matrix3Xd anchor_P_;
   Eigen::MatrixXd J_tauF_, J_tautau_, J_tauq_, J_Pq_, chord_, Jfp_F_, Jfp_tau_, Jfp_q_;
   Eigen::VectorXd last_tau_L_, last_Y_;  // nonlinear output at (z_, last_q_)
   bool have_output_ = false;

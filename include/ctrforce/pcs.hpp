@@ -136,28 +136,28 @@ class PcsModel {
     return fixed_point(q, g, F, tau0, P_guess, record, chord);
   }
 
-  /// Proximal torsions with vanishing distal torsions (Theorem 1's goal) by Newton on tau0,
-  /// then the shape. Throws ConvergenceError naming the residual if it fails.
+  /// Proximal torsions with vanishing distal torsions (Theorem 1's goal) by damped Newton on
+  /// tau0 (in: the guess), then the shape. If that fails under a large load, continues from
+  /// the unloaded state in 4, then 16, load steps. Throws ConvergenceError naming the residual.
   PcsState solve(const Actuation& q, const Eigen::Matrix3Xd& F, Eigen::VectorXd& tau0, bool record = true) const {
     check_inputs(q, F, tau0);
     const Grid g = grid(q);
-    const int n = robot_.tube_count();
     // Newton differentiates through the fixed point: converge it far below the FD step.
     const double tight = std::min(options_.fixed_point_tolerance, 1e-12);
-    PcsState st = fixed_point(q, g, F, tau0, nullptr, false, nullptr, tight);
-    for (int it = 0; it < options_.max_torsion_iterations; ++it) {
-      if (st.tau_L.lpNorm<Eigen::Infinity>() <= options_.torsion_tolerance) break;
-      Eigen::MatrixXd J(n, n);
-      for (int i = 0; i < n; ++i) {
-        Eigen::VectorXd tp = tau0;
-        const double h = 1e-6 * std::max(1.0, std::abs(tau0(i)));
-        tp(i) += h;
-        J.col(i) = (fixed_point(q, g, F, tp, &st.force_points, false, nullptr, tight).tau_L - st.tau_L) / h;
+    Eigen::VectorXd t = tau0;
+    PcsState st;
+    bool ok = solve_torsion(q, g, F, t, nullptr, tight, st);
+    for (int steps : {4, 16}) {
+      if (ok || F.isZero(0.0)) break;
+      t = tau0;
+      ok = true;
+      Eigen::Matrix3Xd P;
+      for (int i = 0; i <= steps && ok; ++i) {
+        ok = solve_torsion(q, g, F * (double(i) / steps), t, i ? &P : nullptr, tight, st);
+        P = st.force_points;
       }
-      tau0 -= J.fullPivLu().solve(st.tau_L);
-      st = fixed_point(q, g, F, tau0, &st.force_points, false, nullptr, tight);
     }
-    if (!(st.tau_L.lpNorm<Eigen::Infinity>() <= 10 * options_.torsion_tolerance) || !st.converged) {
+    if (!ok) {
       std::ostringstream os;
       os.precision(3);
       os << "PCS torsion solve did not converge: distal torsion " << st.tau_L.lpNorm<Eigen::Infinity>()
@@ -165,6 +165,7 @@ class PcsModel {
          << ", beta = " << detail::format_vector(q.beta);
       throw ConvergenceError(os.str(), st.tau_L.lpNorm<Eigen::Infinity>(), options_.max_torsion_iterations);
     }
+    tau0 = t;
     return record ? fixed_point(q, g, F, tau0, &st.force_points, true, nullptr, tight) : st;
   }
 
@@ -311,9 +312,52 @@ class PcsModel {
     return g;
   }
 
+  /// Damped Newton on tau0 for tau_L = 0 at fixed (q, F); `st` holds the last state. True if
+  /// the distal torsions and the fixed point converged.
+  bool solve_torsion(const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F, Eigen::VectorXd& tau0,
+                     const Eigen::Matrix3Xd* P_guess, double tight, PcsState& st) const {
+    const int n = robot_.tube_count();
+    st = fixed_point(q, g, F, tau0, P_guess, false, nullptr, tight);
+    for (int it = 0; it < options_.max_torsion_iterations && st.converged; ++it) {
+      const double r = st.tau_L.lpNorm<Eigen::Infinity>();
+      if (r <= options_.torsion_tolerance) break;
+      Eigen::MatrixXd J(n, n);
+      for (int i = 0; i < n; ++i) {
+        Eigen::VectorXd tp = tau0;
+        const double h = 1e-6 * std::max(1.0, std::abs(tau0(i)));
+        tp(i) += h;
+        J.col(i) = (fixed_point(q, g, F, tp, &st.force_points, false, nullptr, tight).tau_L - st.tau_L) / h;
+      }
+      const Eigen::VectorXd step = J.fullPivLu().solve(st.tau_L);
+      PcsState trial;
+      Eigen::VectorXd next = tau0;
+      for (int ls = 0; ls < 8; ++ls) {  // backtrack while the distal torsion grows
+        next = tau0 - std::ldexp(1.0, -ls) * step;
+        trial = fixed_point(q, g, F, next, &st.force_points, false, nullptr, tight);
+        if (trial.converged && trial.tau_L.allFinite() && trial.tau_L.lpNorm<Eigen::Infinity>() < r) break;
+      }
+      if (!trial.converged || !trial.tau_L.allFinite()) return false;
+      tau0 = next;
+      st = trial;
+    }
+    return st.converged && st.tau_L.lpNorm<Eigen::Infinity>() <= 10 * options_.torsion_tolerance;
+  }
+
+  /// The P fixed point from `P_guess`; if that start fails (under large loads a guess can lie
+  /// outside the basin of the solution), once more from the unloaded shape.
   PcsState fixed_point(const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                        const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord = nullptr,
                        double tolerance = -1.0) const {
+    PcsState st = fixed_point_from(q, g, F, tau0, P_guess, record, chord, tolerance);
+    if (st.converged || !P_guess) return st;
+    PcsState cold = fixed_point_from(q, g, F, tau0, nullptr, record, nullptr, tolerance);
+    cold.fixed_point_iterations += st.fixed_point_iterations;
+    return cold.converged ? cold : st;
+  }
+
+  PcsState fixed_point_from(const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                            const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord,
+                            double tolerance) const {
     const double tol_P = tolerance > 0 ? tolerance : options_.fixed_point_tolerance;
     PcsState out;
     Eigen::Matrix3Xd P;

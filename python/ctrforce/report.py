@@ -87,6 +87,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
     """Paper sec. 5.4 analogue: J_e with the known weight vs with the estimated force."""
     samples = ctrforce.simulate(truth_robot, scenario)
     est = ctrforce.Estimator(robot, [1.0], [1.0])
+    known_model, tau0 = ctrforce.PcsModel(robot, [1.0], [1.0]), None  # known weight, tracked along the path
     je_known, je_est, forces, true_forces, tips = [], [], [], [], []
     failures, stopped = 0, ""
     for k, s in enumerate(samples):
@@ -97,11 +98,11 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
             break
         beta1 = s.q.beta[0]
         try:
-            known = ctrforce.pcs_shape(robot, s.q, ctrforce.Loads.tip(s.true_force, beta1))
+            known, tau0 = known_model.solve(s.q, s.true_force[None, :], tau0)
             je_known.append(np.linalg.norm(known.tip_position - s.true_tip) / beta1)
         except ctrforce.ConvergenceError:  # the known-weight PCS model found no equilibrium here
             je_known.append(np.nan)
-            failures += 1
+            failures, tau0 = failures + 1, None
         je_est.append(np.linalg.norm(e.tip - s.true_tip) / beta1)
         forces.append(e.forces[0])
         true_forces.append(s.true_force)

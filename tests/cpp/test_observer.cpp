@@ -109,16 +109,25 @@ INSTANTIATE_TEST_SUITE_P(Points, ObserverDistributed, ::testing::Values(3, 15));
 
 TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
   const auto sim = simulate(table2_robot(), 90, 0.01, tip_load, {1.0});
-  Estimator est(table2_robot(), {1.0}, {1.0});
-  for (const auto& s : sim) {
-    est.update(s.t, s.q, s.measured);
-    const ObserverMode& m = est.mode();
-    const Eigen::VectorXcd eig = (m.A - m.L * m.C).eigenvalues();
-    EXPECT_LE(eig.real().maxCoeff(), -m.theta * (1 - 1e-6));
-    EXPECT_GE(m.theta, est.options().theta);
-    EXPECT_GT(m.theorem3_rhs, 0.5);
+  for (double damping : {0.0, 3.0}) {
+    ObserverOptions o;
+    o.switching = Switching::Dwell;
+    o.force_damping = damping;
+    Estimator est(table2_robot(), {1.0}, {1.0}, o);
+    for (const auto& s : sim) {
+      est.update(s.t, s.q, s.measured);
+      const ObserverMode& m = est.mode();
+      const Eigen::VectorXcd eig = (m.A - m.L * m.C).eigenvalues();  // the design, all rows
+      EXPECT_LE(eig.real().maxCoeff(), -m.theta * (1 - 1e-6));
+      EXPECT_NEAR(m.max_real_eig_design, eig.real().maxCoeff(), 1e-9 * m.theta);
+      EXPECT_GE(m.theta, est.options().theta);
+      EXPECT_GT(m.theorem3_rhs, 0.5);
+      EXPECT_LT(m.max_real_eig_closed_loop, 0.0);
+      if (damping == 0.0) EXPECT_NEAR(m.max_real_eig_closed_loop, m.max_real_eig_design, 1e-9 * m.theta);
+      else EXPECT_GT(m.max_real_eig_closed_loop, m.max_real_eig_design);  // damped: slower, never faster
+    }
+    EXPECT_EQ(est.mode().index, 2);  // dwell time 40: modes at samples 1, 41, 81
   }
-  EXPECT_EQ(est.mode().index, 2);  // dwell time 40: modes at samples 1, 41, 81
 }
 
 TEST(Observer, StateSwitchingOption) {

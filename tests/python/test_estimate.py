@@ -108,7 +108,8 @@ def test_python_estimator_stream_and_batch(table2_path, tip_log):
     streamed = [est.update(t[k], ctrforce.Actuation.from_q(q[k]), tips[k][None, :]) for k in range(len(t))]
     assert streamed[-1].forces.shape == (1, 3)
     assert np.linalg.norm(streamed[-1].forces[0] - TIP_FORCE) < 0.05 * 0.03
-    assert est.mode.max_real_eig_closed_loop <= -est.mode.theta * (1 - 1e-6)
+    assert est.mode.max_real_eig_design <= -est.mode.theta * (1 - 1e-6)
+    assert est.mode.max_real_eig_closed_loop < 0  # slower than theta: the damped directions
     shape = est.shape()
     assert shape.positions.shape[1] == 3
     batch = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, tips)
