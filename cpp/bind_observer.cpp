@@ -30,6 +30,7 @@ void bind_observer(py::module_& m) {
       .def_readwrite("max_force_step", &ObserverOptions::max_force_step)
       .def_readwrite("force_regularization", &ObserverOptions::force_regularization)
       .def_readwrite("force_damping", &ObserverOptions::force_damping)
+      .def_readwrite("force_damping_innovation", &ObserverOptions::force_damping_innovation)
       .def_readwrite("adaptive_force_step", &ObserverOptions::adaptive_force_step)
       .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
 
@@ -40,6 +41,7 @@ void bind_observer(py::module_& m) {
       .def_readonly("C", &ObserverMode::C)
       .def_readonly("L", &ObserverMode::L)
       .def_readonly("theta", &ObserverMode::theta)
+      .def_readonly("force_damping", &ObserverMode::force_damping)
       .def_readonly("max_real_eig_design", &ObserverMode::max_real_eig_design)
       .def_readonly("max_real_eig_closed_loop", &ObserverMode::max_real_eig_closed_loop)
       .def_readonly("theorem3_k", &ObserverMode::theorem3_k)

@@ -176,7 +176,7 @@ inline void parse_observer_toml(const std::string& text, const std::string& sour
       {"state_switch_force", &obs.state_switch_force}, {"position_noise", &obs.position_noise},
       {"torsion_scale", &obs.torsion_scale}, {"force_scale", &obs.force_scale}, {"default_dt", &obs.default_dt},
       {"max_force_step", &obs.max_force_step}, {"force_regularization", &obs.force_regularization},
-      {"force_damping", &obs.force_damping},
+      {"force_damping", &obs.force_damping}, {"force_damping_innovation", &obs.force_damping_innovation},
       {"fixed_point_tolerance", &pcs.fixed_point_tolerance}};
   for (const auto& [key, node] : root) {
     const std::string k(key.str());

@@ -71,8 +71,12 @@ struct ObserverOptions {
   /// (large loads: the chord in sensor space from the unloaded to the loaded shape needs
   /// forces that do not exist on the way). Those directions then converge more slowly; the
   /// achieved rate is reported per mode (ObserverMode::max_real_eig_closed_loop, real C).
-  /// 0 disables it.
+  /// It is scheduled on the innovation (Levenberg-Marquardt with mu ~ |residual|, which keeps
+  /// the final convergence fast): each linearisation uses
+  /// force_damping * min(1, |innovation|_inf / force_damping_innovation), the innovation in
+  /// position_noise units at the previous sample. 0 disables it.
   double force_damping = 3.0;
+  double force_damping_innovation = 10.0;
 
   void validate(const std::string& source = "observer options") const {
     auto pos = [&](const char* key, double v) {
@@ -96,6 +100,7 @@ struct ObserverOptions {
       throw InputError(source + ": force_regularization = " + Robot::num(force_regularization) + " must be >= 0");
     if (!(force_damping >= 0.0) || !std::isfinite(force_damping))
       throw InputError(source + ": force_damping = " + Robot::num(force_damping) + " must be >= 0");
+    pos("force_damping_innovation", force_damping_innovation);
     if (dwell_samples < 1) throw InputError(source + ": dwell_samples = " + std::to_string(dwell_samples) + " must be >= 1");
   }
 };
@@ -108,6 +113,7 @@ struct ObserverMode {
   Eigen::VectorXd q_lin;
   Eigen::MatrixXd A, C, L;        ///< scaled coordinates; C includes the force-prior rows
   double theta = 0.0;             ///< theta used (raised above -min Re eig(A) when needed)
+  double force_damping = 0.0;  ///< damping weight used by this mode (scheduled, see ObserverOptions)
   /// max Re eig(A - L C) of the design (C with every pseudo-measurement row): <= -theta.
   double max_real_eig_design = 0.0;
   /// max Re eig of the error dynamics the estimator actually has (the damping rows carry no
@@ -210,6 +216,7 @@ class Estimator {
       Y = Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), 3 * ns_);
     }
     const Eigen::VectorXd nu = innovation(measured, tau_L, Y, z_);  // scaled y - h(x)
+    innovation_scale_ = nu.segment(n_, 3 * ns_).lpNorm<Eigen::Infinity>();
     Eigen::VectorXd f = Eigen::VectorXd::Zero(z_.size());  // eq. 14, scaled: dtau0 = -gamma J^T Pi tau_L
     f.tail(n_) = -opt_.gamma * opt_.pi * (J_tautau_.transpose() * tau_L);
     Eigen::VectorXd step = Eigen::VectorXd::Zero(z_.size());
@@ -352,6 +359,7 @@ class Estimator {
     z_.setZero();
     z_.tail(n_) = tau0;
     radius_ = opt_.max_force_step;
+    innovation_scale_ = std::numeric_limits<double>::infinity();  // unknown: full damping
     started_ = true;
     started_once_ = false;
     linearise(q, 0);
@@ -389,7 +397,8 @@ class Estimator {
     m.theta = std::max(opt_.theta, -min_re * 1.05 + 1e-9);
     // Pseudo-measurement rows on the forces: the ridge prior eps_R F = 0, then the damping
     // eps_D (F - F_hat) = 0 (see ObserverOptions).
-    for (double eps : {opt_.force_regularization, opt_.force_damping}) {
+    m.force_damping = opt_.force_damping * std::min(1.0, innovation_scale_ / opt_.force_damping_innovation);
+    for (double eps : {opt_.force_regularization, opt_.force_damping > 0 ? std::max(m.force_damping, 1e-12) : 0.0}) {
       if (!(eps > 0)) continue;
       Eigen::MatrixXd C_aug = Eigen::MatrixXd::Zero(m.C.rows() + 3 * nf_, nx);
       C_aug.topRows(m.C.rows()) = m.C;
@@ -418,6 +427,7 @@ class Estimator {
   double t_ = 0.0;
   Eigen::VectorXd z_, dz_;
   double radius_ = 0.0;  // adaptive trust radius (N)
+  double innovation_scale_ = std::numeric_limits<double>::infinity();  // |nu_positions|_inf, last sample
   Eigen::Matrix3Xd P_;
   Actuation anchor_q_;  // the last converged model evaluation (homotopy start)
   Eigen::VectorXd anchor_z_;

@@ -206,9 +206,11 @@ def main(argv=None):
                 sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
             r = run_experiment(table1, sc, truth_robot)
             groups[f"path {p}, {m} g"] = {"known weight": r["je_known"], "estimated force": r["je_est"]}
-            exp_rows.append((p, m, 100 * r["je_known"].mean(), 100 * r["je_est"].mean() if len(r["je_est"]) else np.nan,
-                             r["known_failures"], r["stopped"] or "ran to the end"))
-            if first is None:
+            med = lambda a: 100 * np.median(a) if len(a) else np.nan  # noqa: E731
+            exp_rows.append((p, m, 100 * r["je_known"].mean() if len(r["je_known"]) else np.nan,
+                             100 * r["je_est"].mean() if len(r["je_est"]) else np.nan, med(r["je_known"]),
+                             med(r["je_est"]), r["known_failures"], r["stopped"] or "ran to the end"))
+            if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
                 first = (p, m, r)
     fig = plot.je_boxes(groups, title="Fig. 15: J_e with the known weight vs with the estimated force")
     fig.savefig(out / "fig15_je.png", dpi=110)
@@ -227,23 +229,29 @@ def main(argv=None):
            "The truth is Cosserat on the two-tube robot with precurvatures +5 % and 0.5 mm tracker "
            "noise. The estimator and the known-weight model use the nominal robot. The first 15 samples "
            "of each path are skipped, as in the paper. J_e = |tip error| / robot length.", "",
-           "| path | mass | J_e, known weight (%) | J_e, estimated force (%) | ratio | known-weight PCS without equilibrium (samples) | estimator |",
-           "|---|---|---|---|---|---|---|"]
-    for p, m, k, e, fails, status in exp_rows:
-        md.append(f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {fails} | {status} |")
-    complete = [r for r in exp_rows if r[5] == "ran to the end"]
-    mean_k = np.mean([r[2] for r in complete]) if complete else np.nan
-    mean_e = np.mean([r[3] for r in complete]) if complete else np.nan
-    if complete:
-        verdict = "halves it (or better)" if mean_e <= 0.5 * mean_k else "does not halve it"
-        summary = (f"Mean over the {len(complete)} of {len(exp_rows)} runs the estimator completed: known weight "
-                   f"{mean_k:.2f} %, estimated force {mean_e:.2f} %. Here, estimation {verdict}.")
-    else:
-        summary = "The estimator completed none of these runs, so this report cannot answer the Fig. 15 question."
-    md += ["", summary + " The paper reports that estimation cuts the error to less than half, about 1.5 % "
-           "of the length on average (Fig. 15). A run the estimator did not complete means its force estimate "
-           "left the region where the PCS model has an equilibrium. That is a known limitation of this "
-           "implementation for heavy hung weights; the table shows where each run stopped.",
+           "| path | mass | J_e known weight, mean (%) | J_e estimated force, mean (%) | ratio of means "
+           "| medians, known / estimated (%) | known-weight PCS without equilibrium (samples) | estimator |",
+           "|---|---|---|---|---|---|---|---|"]
+    for p, m, k, e, mk, me, fails, status in exp_rows:
+        md.append(f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {mk:.2f} / {me:.2f} | {fails} | {status} |")
+    lines = []
+    for m in masses:
+        rows = [r for r in exp_rows if r[1] == m and r[7] == "ran to the end"]
+        if not rows:
+            lines.append(f"- {m} g: the estimator completed none of the runs.")
+            continue
+        k, e = np.mean([r[2] for r in rows]), np.mean([r[3] for r in rows])
+        verdict = "halves it" if e <= 0.5 * k else ("reduces it, but not by half" if e < k else "does not reduce it")
+        lines.append(f"- {m} g ({len(rows)} of {len(paths)} paths completed): known weight {k:.2f} %, "
+                     f"estimated force {e:.2f} % (mean of the path means): estimation {verdict}.")
+    md += ["", "Does estimation halve J_e (the paper's Fig. 15 claim: below half, about 1.5 % of the length)?", ""]
+    md += lines
+    md += ["", "The means include each run's load transient after the 15 skipped samples: the estimator "
+           "starts force-free, 0.1-0.4 N (3-12 cm of tip deflection) away from the truth. A run the "
+           "estimator did not complete stopped where its PCS model found no equilibrium at the "
+           "estimated force (the message names the sample). The known-weight model is the nominal PCS "
+           "with the true weight, its torsion tracked along the path; at 40 g it often sits on another "
+           "equilibrium branch than the truth, or has none.",
            "Caveat: the simulator follows the equilibrium branch it starts on (a zero initial guess); "
            "DESIGN.md §6 notes that for heavy hung weights this branch can be unstable.", "",
            "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)", ""]

@@ -3,7 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "ctrforce/cosserat.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/simulate.hpp"
 #include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
 #include "test_support.hpp"
@@ -160,4 +164,77 @@ TEST(Observer, BadSamplesAndOptionsAreErrors) {
   bad.theta = -1;
   EXPECT_THROW(Estimator(table2_robot(), {1.0}, {1.0}, bad), InputError);
   EXPECT_THROW(Estimator(table2_robot(), {}, {1.0}), InputError);
+}
+
+namespace {
+
+Robot with_precurvature_scaled(Robot r, double factor) {
+  for (auto& t : r.tubes) t.precurvature *= factor;
+  return r;
+}
+
+struct HeavyRun {
+  std::size_t samples = 0;
+  double median_force_error = 0.0;  // |F - F_true| / |F_true|
+  double median_je_est = 0.0, median_je_known = 0.0;
+};
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Paper sec. 5.4 analogue: the two-tube prototype carrying a hung weight on Table 3's path 1
+// (first 200 samples). The estimator has the nominal robot and starts force-free (20 g: 0.2 N,
+// a 6 cm tip deflection, away from the truth); statistics after the load transient (sample 100).
+HeavyRun heavy_run(const std::string& scenario, double precurvature_factor, double noise_rms) {
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot nominal = load_robot(root + "/robots/paper_table1.toml");
+  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/" + scenario), scenario);
+  sc.noise_rms = noise_rms;
+  sc.noise_seed = 120;
+  sc.waypoints = {sc.waypoints[0], sc.path()[199].q()};
+  std::vector<SimulatedSample> sim;
+  simulate(with_precurvature_scaled(nominal, precurvature_factor), sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  Estimator est(nominal, {1.0}, {1.0});
+  PcsModel known(nominal, {1.0}, {1.0});
+  Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(2);
+  std::vector<double> force_error, je_est, je_known;
+  HeavyRun out;
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    const SimulatedSample& s = sim[k];
+    const Estimate e = est.update(s.t, s.q, s.measured);  // throws if the estimator gives up
+    const PcsState kn = known.solve(s.q, s.true_force, tau0, false);  // the known weight, tracked
+    ++out.samples;
+    if (k < 100) continue;
+    const double L = s.q.robot_length();
+    force_error.push_back((e.forces.col(0) - s.true_force).norm() / s.true_force.norm());
+    je_est.push_back((e.tip - s.true_tip).norm() / L);
+    je_known.push_back((kn.tip - s.true_tip).norm() / L);
+  }
+  out.median_force_error = median(force_error);
+  out.median_je_est = median(je_est);
+  out.median_je_known = median(je_known);
+  return out;
+}
+
+}  // namespace
+
+TEST(Observer, HeavyHungWeightIsRecovered) {
+  // 10 g: one equilibrium branch along these samples (with 20 g the truth snaps at sample 91).
+  const HeavyRun r = heavy_run("experiment_path1_10g.toml", 1.0, 0.0);
+  EXPECT_EQ(r.samples, 200u);
+  EXPECT_LT(r.median_force_error, 0.03);
+  EXPECT_LT(r.median_je_est, 0.001);  // 0.1 mm on a 0.1 m robot
+}
+
+TEST(Observer, HeavyHungWeightWithModelMismatchAndNoise) {
+  // Truth: precurvatures +5 % and 0.5 mm tracker noise. The force absorbs part of the model
+  // error (paper sec. 5.4: "unexpected forces ... compensate for some of the uncertainties"),
+  // so the shape gets better than with the known weight while the force is off by ~10 %.
+  const HeavyRun r = heavy_run("experiment_path1_20g.toml", 1.05, 0.5e-3);
+  EXPECT_EQ(r.samples, 200u);
+  EXPECT_LT(r.median_force_error, 0.15);
+  EXPECT_LT(r.median_je_est, 0.01);
+  EXPECT_LT(r.median_je_est, 0.8 * r.median_je_known) << r.median_je_est << " vs " << r.median_je_known;
 }

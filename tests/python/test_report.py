@@ -17,6 +17,7 @@ def test_report_at_reduced_size(tmp_path):
     md = (tmp_path / "report.md").read_text()
     assert "| constant tip force |" in md and "| distributed force, 15 sensors |" in md
     assert "| 1 | 20 g |" in md
+    assert "Does estimation halve J_e" in md and "- 20 g (" in md  # the Fig. 15 question, answered per mass
     # The constant-tip-force row carries the accuracy figures.
     row = next(line for line in md.splitlines() if line.startswith("| constant tip force |"))
     pcc, shape, tip, force = (float(v) for v in re.findall(r"\|\s*([0-9.]+)", row)[:4])
