@@ -160,7 +160,11 @@ int run_simulate(const SimulateArgs& a) {
   simulate(truth, sc, [&](const SimulatedSample& s) {
     write_simulated_row(out, s);
     out.flush();  // a failure later keeps every row written so far
-    if (progress && ++count % 20 == 0) std::cerr << "\rsample " << count << " / " << total << std::flush;
+    ++count;
+    if (s.snapped)  // DESIGN §6: say which branch the simulation follows
+      std::cerr << (progress ? "\r" : "") << "note: sample " << count << " (t = " << s.t << "): the equilibrium snapped (tip moved "
+                << s.tip_jump_m * 1e3 << " mm); the simulation continues on the new branch\n";
+    if (progress && count % 20 == 0) std::cerr << "\rsample " << count << " / " << total << std::flush;
   });
   if (progress) std::cerr << "\r" << total << " samples simulated\n";
   return 0;

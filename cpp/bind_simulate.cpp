@@ -35,7 +35,10 @@ void bind_simulate(py::module_& m) {
       .def_readonly("true_tip", &SimulatedSample::true_tip)
       .def_readonly("true_force", &SimulatedSample::true_force, "resultant of all loads, N")
       .def_readonly("loads", &SimulatedSample::loads)
-      .def_readonly("truth", &SimulatedSample::truth, "the Cosserat solution (CosseratResult)");
+      .def_readonly("truth", &SimulatedSample::truth, "the Cosserat solution (CosseratResult)")
+      .def_readonly("tip_jump_m", &SimulatedSample::tip_jump_m, "tip displacement from the previous sample, m")
+      .def_readonly("snapped", &SimulatedSample::snapped,
+                    "the followed equilibrium branch ended here and the solver landed on another one");
 
   m.def(
       "simulate",

@@ -116,6 +116,11 @@ struct SimulatedSample {
   Eigen::Vector3d true_force = Eigen::Vector3d::Zero();  ///< resultant of all loads (N)
   Loads loads;
   CosseratResult truth;
+  /// Tip displacement from the previous sample (m), and whether it was a snap: the branch the
+  /// warm-started solver followed ended, and it landed on another equilibrium (the jump is
+  /// over 20 times the previous step and over 2 mm).
+  double tip_jump_m = 0.0;
+  bool snapped = false;
 };
 
 /// Cosserat ground truth along a scenario, sample by sample (warm-started). `truth_robot`
@@ -133,6 +138,8 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc, const std::fu
   std::vector<Eigen::Vector3d> wiener(sc.loads.size(), Eigen::Vector3d::Zero());
   for (const auto& l : sc.loads) load_rng.emplace_back(l.seed);
   Eigen::VectorXd guess = Eigen::VectorXd::Zero(solver.unknown_count());
+  Eigen::Vector3d previous_tip = Eigen::Vector3d::Zero();
+  double previous_jump = 0.0;
   for (std::size_t k = 0; k < path.size(); ++k) {
     SimulatedSample s;
     s.t = k * sc.dt;
@@ -169,6 +176,12 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc, const std::fu
     }
     guess = s.truth.unknowns;
     s.true_tip = s.truth.tip_position();
+    if (k > 0) {
+      s.tip_jump_m = (s.true_tip - previous_tip).norm();
+      s.snapped = s.tip_jump_m > 2e-3 && s.tip_jump_m > 20.0 * previous_jump;
+      previous_jump = s.tip_jump_m;
+    }
+    previous_tip = s.true_tip;
     const auto ns = static_cast<Eigen::Index>(sc.sensors.size());
     s.true_sensors.resize(3, ns);
     for (Eigen::Index j = 0; j < ns; ++j) {

@@ -110,6 +110,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
     known = np.array(je_known[skip:])
     n = len(je_est)
     return {
+        "snaps": [k + 1 for k, s in enumerate(samples) if s.snapped],
         "stopped": stopped,
         "known_failures": failures,
         "je_known": known[np.isfinite(known)],
@@ -209,7 +210,8 @@ def main(argv=None):
             med = lambda a: 100 * np.median(a) if len(a) else np.nan  # noqa: E731
             exp_rows.append((p, m, 100 * r["je_known"].mean() if len(r["je_known"]) else np.nan,
                              100 * r["je_est"].mean() if len(r["je_est"]) else np.nan, med(r["je_known"]),
-                             med(r["je_est"]), r["known_failures"], r["stopped"] or "ran to the end"))
+                             med(r["je_est"]), r["known_failures"], r["stopped"] or "ran to the end",
+                             ", ".join(map(str, r["snaps"])) or "none"))
             if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
                 first = (p, m, r)
     fig = plot.je_boxes(groups, title="Fig. 15: J_e with the known weight vs with the estimated force")
@@ -230,13 +232,14 @@ def main(argv=None):
            "noise. The estimator and the known-weight model use the nominal robot. The first 15 samples "
            "of each path are skipped, as in the paper. J_e = |tip error| / robot length.", "",
            "| path | mass | J_e known weight, mean (%) | J_e estimated force, mean (%) | ratio of means "
-           "| medians, known / estimated (%) | known-weight PCS without equilibrium (samples) | estimator |",
-           "|---|---|---|---|---|---|---|---|"]
-    for p, m, k, e, mk, me, fails, status in exp_rows:
-        md.append(f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {mk:.2f} / {me:.2f} | {fails} | {status} |")
+           "| medians, known / estimated (%) | known-weight PCS without equilibrium (samples) | truth snaps at sample "
+           "| estimator |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for p, m, k, e, mk, me, fails, status, snaps in exp_rows:
+        md.append(f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {mk:.2f} / {me:.2f} | {fails} | {snaps} | {status} |")
     lines = []
     for m in masses:
-        rows = [r for r in exp_rows if r[1] == m and r[7] == "ran to the end"]
+        rows = [r for r in exp_rows if r[1] == m and r[7] == "ran to the end"]  # r[7]: estimator status
         if not rows:
             lines.append(f"- {m} g: the estimator completed none of the runs.")
             continue
@@ -252,8 +255,10 @@ def main(argv=None):
            "estimated force (the message names the sample). The known-weight model is the nominal PCS "
            "with the true weight, its torsion tracked along the path; at 40 g it often sits on another "
            "equilibrium branch than the truth, or has none.",
-           "Caveat: the simulator follows the equilibrium branch it starts on (a zero initial guess); "
-           "DESIGN.md §6 notes that for heavy hung weights this branch can be unstable.", "",
+           "Caveat: the simulator follows the equilibrium branch it starts on (a zero initial guess) and "
+           "reports where that branch ends and it snaps to another (column 'truth snaps'); it does not "
+           "test stability, and DESIGN.md §6 notes that for heavy hung weights the followed branch can be "
+           "unstable.", "",
            "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)", ""]
     (out / "report.md").write_text("\n".join(md) + "\n")
     print(f"report written to {out / 'report.md'}")

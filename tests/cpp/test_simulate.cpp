@@ -146,3 +146,27 @@ TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {
   ASSERT_EQ(b.loads.size(), 1u);
   EXPECT_EQ(a.loads[0].force, b.loads[0].force);
 }
+
+TEST(Simulate, SaysWhereTheFollowedEquilibriumSnaps) {
+  // DESIGN §6: the two-tube prototype with 20 g on Table 3's path 1 is multi-stable; the
+  // warm-started branch ends near sample 92 and the tip jumps by more than a centimetre.
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot r = load_robot(root + "/robots/paper_table1.toml");
+  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_20g.toml"), "path 1, 20 g");
+  sc.waypoints = {sc.waypoints[0], sc.path()[119].q()};
+  std::vector<SimulatedSample> sim;
+  simulate(r, sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  std::vector<std::size_t> snaps;
+  for (std::size_t k = 0; k < sim.size(); ++k)
+    if (sim[k].snapped) snaps.push_back(k);
+  ASSERT_EQ(snaps.size(), 1u);
+  EXPECT_NEAR(static_cast<double>(snaps[0]), 91.0, 3.0);
+  EXPECT_GT(sim[snaps[0]].tip_jump_m, 0.01);
+  EXPECT_LT(sim[snaps[0] + 1].tip_jump_m, 1e-3);  // then smooth again, on the new branch
+  // The 10 g weight on the same samples stays on one branch.
+  Scenario light = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_10g.toml"), "path 1, 10 g");
+  light.waypoints = sc.waypoints;
+  bool any = false;
+  simulate(r, light, [&](const SimulatedSample& s) { any = any || s.snapped; });
+  EXPECT_FALSE(any);
+}
