@@ -209,6 +209,8 @@ inline void sundials_silent(int, const char*, const char*, char*, void*) {}
 class OdeIntegrator {
  public:
   virtual ~OdeIntegrator() = default;
+  OdeIntegrator(const OdeIntegrator&) = delete;  // owns SUNDIALS memory
+  OdeIntegrator& operator=(const OdeIntegrator&) = delete;
   double* state() { return N_VGetArrayPointer(y_); }
   int size() const { return size_; }
   /// Restart at s0 from the current state, integrating no further than s_stop. `record`:
@@ -220,7 +222,8 @@ class OdeIntegrator {
   virtual void begin() {}
 
  protected:
-  OdeIntegrator(int size, const Eigen::VectorXd& abstol) : size_(size) {
+  OdeIntegrator(int size, const CosseratOptions& opt, const Eigen::VectorXd& abstol)
+      : size_(size), max_step_(opt.max_step) {
     if (SUNContext_Create(nullptr, &ctx_) != 0) throw std::runtime_error("SUNContext_Create failed");
     y_ = nvec::make(size, ctx_);
     atol_ = nvec::make(size, ctx_);
@@ -238,6 +241,7 @@ class OdeIntegrator {
     if (flag != 0) throw std::runtime_error(std::string("SUNDIALS setup failed in ") + what);
   }
   int size_ = 0;
+  double max_step_ = 0.0;  // step cap while recording (CosseratOptions::max_step)
   SUNContext ctx_ = nullptr;
   N_Vector y_ = nullptr;
   N_Vector atol_ = nullptr;
@@ -248,7 +252,7 @@ class OdeIntegrator {
 class ErkIntegrator final : public OdeIntegrator {
  public:
   ErkIntegrator(int size, RhsData* data, const CosseratOptions& opt, const Eigen::VectorXd& abstol)
-      : OdeIntegrator(size, abstol), max_step_(opt.max_step) {
+      : OdeIntegrator(size, opt, abstol) {
     mem_ = ERKStepCreate(sundials_rhs, 0.0, y_, ctx_);
     if (!mem_) throw std::runtime_error("ARKODE allocation failed");
     check(ERKStepSVtolerances(mem_, opt.relative_tolerance, atol_), "ERKStepSVtolerances");
@@ -275,7 +279,7 @@ class ErkIntegrator final : public OdeIntegrator {
     const double cap = record ? max_step_ : 0.0;  // 0: no limit
     double h0 = std::min(h, s_stop - s0);
     if (cap > 0.0) h0 = std::min(h0, cap);
-    return ERKStepSetMaxStep(mem_, cap) == ARK_SUCCESS && ERKStepSetInitStep(mem_, std::max(h0, 0.0)) == ARK_SUCCESS &&
+    return ERKStepSetMaxStep(mem_, cap) == ARK_SUCCESS && ERKStepSetInitStep(mem_, h0) == ARK_SUCCESS &&
            ERKStepSetStopTime(mem_, s_stop) == ARK_SUCCESS;
   }
   void begin() override { section_ = 0; }
@@ -286,7 +290,6 @@ class ErkIntegrator final : public OdeIntegrator {
 
  private:
   void* mem_ = nullptr;
-  double max_step_ = 0.0;
   int section_ = 0;
   double first_step_ = 0.0;  // 0: let ARKODE estimate
 };
@@ -295,7 +298,7 @@ class ErkIntegrator final : public OdeIntegrator {
 class AdamsIntegrator final : public OdeIntegrator {
  public:
   AdamsIntegrator(int size, RhsData* data, const CosseratOptions& opt, const Eigen::VectorXd& abstol)
-      : OdeIntegrator(size, abstol), max_step_(opt.max_step) {
+      : OdeIntegrator(size, opt, abstol) {
     mem_ = CVodeCreate(CV_ADAMS, ctx_);
     if (!mem_) throw std::runtime_error("CVODE allocation failed");
     check(CVodeInit(mem_, sundials_rhs, 0.0, y_), "CVodeInit");
@@ -323,7 +326,6 @@ class AdamsIntegrator final : public OdeIntegrator {
  private:
   void* mem_ = nullptr;
   SUNNonlinearSolver nls_ = nullptr;
-  double max_step_ = 0.0;
 };
 
 inline std::unique_ptr<OdeIntegrator> make_integrator(int size, RhsData* data, const CosseratOptions& opt,

@@ -248,7 +248,7 @@ class Estimator {
       }
       if (ok && !opt_.adaptive_force_step) break;
       if (ok) {
-        const Eigen::Index rows = real_rows();
+        const Eigen::Index rows = real_rows(mode_);
         const Eigen::VectorXd nu_after = innovation(measured, after.tau_L,
             Eigen::Map<const Eigen::VectorXd>(after.sensor_points.data(), 3 * ns_), z_ + dz_);
         const double before = nu.head(rows).squaredNorm();
@@ -306,8 +306,8 @@ class Estimator {
     if (opt_.force_regularization > 0) nu.segment(n_ + 3 * ns_, 3 * nf_) = -opt_.force_regularization * z.head(3 * nf_);
     return nu;
   }
-  /// Rows of mode_.C that are measurements or the prior (not the damping rows).
-  Eigen::Index real_rows() const { return opt_.force_damping > 0 ? mode_.C.rows() - 3 * nf_ : mode_.C.rows(); }
+  /// Rows of m.C that are measurements or the prior (not the damping rows, which come last).
+  Eigen::Index real_rows(const ObserverMode& m) const { return opt_.force_damping > 0 ? m.C.rows() - 3 * nf_ : m.C.rows(); }
 
   /// First-order prediction of the force points (a guess for the fixed point only).
   void predict_P(const Eigen::VectorXd& dP) {
@@ -408,7 +408,7 @@ class Estimator {
     const ObserverGain g = observer_gain(m.A, m.C, m.theta);
     m.L = g.L;
     // The error dynamics see the real measurements and the prior, not the damping rows.
-    const Eigen::Index rows_real = opt_.force_damping > 0 ? m.C.rows() - 3 * nf_ : m.C.rows();  // real_rows() for m
+    const Eigen::Index rows_real = real_rows(m);
     m.max_real_eig_design = (m.A - m.L * m.C).eigenvalues().real().maxCoeff();
     m.max_real_eig_closed_loop =
         (m.A - m.L.leftCols(rows_real) * m.C.topRows(rows_real)).eigenvalues().real().maxCoeff();

@@ -74,6 +74,11 @@ def run_simulation(robot, scenario, forces):
     return out
 
 
+def _percent(stat, a):
+    """stat(a) in %, NaN for an empty run."""
+    return 100 * stat(a) if len(a) else np.nan
+
+
 def perturbed(robot, factor):
     tubes = [
         ctrforce.Tube(t.outer_diameter, t.inner_diameter, t.straight_length, t.curved_length, t.youngs_modulus,
@@ -207,10 +212,9 @@ def main(argv=None):
                 sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
             r = run_experiment(table1, sc, truth_robot)
             groups[f"path {p}, {m} g"] = {"known weight": r["je_known"], "estimated force": r["je_est"]}
-            med = lambda a: 100 * np.median(a) if len(a) else np.nan  # noqa: E731
-            exp_rows.append((p, m, 100 * r["je_known"].mean() if len(r["je_known"]) else np.nan,
-                             100 * r["je_est"].mean() if len(r["je_est"]) else np.nan, med(r["je_known"]),
-                             med(r["je_est"]), r["known_failures"], r["stopped"] or "ran to the end",
+            k, e = r["je_known"], r["je_est"]
+            exp_rows.append((p, m, _percent(np.mean, k), _percent(np.mean, e), _percent(np.median, k),
+                             _percent(np.median, e), r["known_failures"], r["stopped"] or "ran to the end",
                              ", ".join(map(str, r["snaps"])) or "none"))
             if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
                 first = (p, m, r)
