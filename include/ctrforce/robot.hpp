@@ -119,7 +119,13 @@ struct Actuation {
     out << alpha, beta;
     return out;
   }
-  static Actuation from_q(const Eigen::VectorXd& q) {
+  /// Split a stacked q = [alpha; beta]. Throws InputError for an odd length, or for a length
+  /// other than 2 `tube_count` when that is given (>= 0).
+  static Actuation from_q(const Eigen::VectorXd& q, int tube_count = -1) {
+    if (q.size() % 2 != 0 || (tube_count >= 0 && q.size() != 2 * tube_count))
+      throw InputError("actuation q: expected " +
+                       (tube_count >= 0 ? std::to_string(2 * tube_count) : std::string("an even number of")) +
+                       " values [alpha_1..alpha_n, beta_1..beta_n], got " + std::to_string(q.size()));
     const Eigen::Index n = q.size() / 2;
     return Actuation(q.head(n), q.tail(n));
   }
