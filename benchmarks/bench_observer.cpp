@@ -37,7 +37,7 @@ std::vector<Sample> truth(int points, int samples) {
       loads = Loads::tip(Eigen::Vector3d(0, 0.03, 0), q.robot_length());
     else
       loads.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.1, 0)});
-    const CosseratResult r = solver.solve(q, loads, guess);
+    const CosseratResult r = k == 0 ? solver.solve(q, loads) : solver.solve(q, loads, guess);
     guess = r.unknowns;
     Sample s{q, Eigen::Matrix3Xd(3, points)};
     for (int j = 0; j < points; ++j) {

@@ -74,7 +74,7 @@ void bind_cosserat(py::module_& m) {
       .def(
           "try_solve",
           [](CosseratSolver& s, const Actuation& q, const Loads& loads, const std::optional<Eigen::VectorXd>& guess) {
-            return s.try_solve(q, loads, guess ? *guess : Eigen::VectorXd::Zero(s.unknown_count()));
+            return guess ? s.try_solve(q, loads, *guess) : s.try_solve(q, loads);
           },
           "actuation"_a, "loads"_a = Loads{}, "guess"_a = py::none(), py::call_guard<py::gil_scoped_release>())
       .def("shooting_residual", &CosseratSolver::shooting_residual, "actuation"_a, "loads"_a, "unknowns"_a,

@@ -55,7 +55,8 @@ void bind_robot(py::module_& m) {
       .def_readwrite("alpha", &Actuation::alpha)
       .def_readwrite("beta", &Actuation::beta)
       .def_property_readonly("q", &Actuation::q)
-      .def_static("from_q", &Actuation::from_q, "q"_a)
+      .def_static("from_q", &Actuation::from_q, "q"_a, "tube_count"_a = -1,
+                  "Split q = [alpha; beta] (2n,); tube_count >= 0 also checks the length.")
       .def("validate", &Actuation::validate, "robot"_a, "source"_a = "actuation");
 
   m.def("transition_points", &transition_points, "robot"_a, "actuation"_a,

@@ -169,7 +169,7 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc, const std::fu
       s.true_force += f;
     }
     try {
-      s.truth = solver.solve(s.q, s.loads, guess);
+      s.truth = k == 0 ? solver.solve(s.q, s.loads) : solver.solve(s.q, s.loads, guess);
     } catch (const ConvergenceError& e) {
       throw ConvergenceError("sample " + std::to_string(k + 1) + " (t = " + Robot::num(s.t) + "): " + e.what(), e.residual(),
                              e.iterations());

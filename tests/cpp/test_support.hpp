@@ -80,7 +80,7 @@ inline std::vector<SimSample> simulate(const Robot& robot, int samples, double d
     SimSample s;
     s.t = k * dt;
     s.q = paper_path(double(k) / (samples - 1));
-    s.truth = solver.solve(s.q, loads(s.q, s.t), guess);
+    s.truth = k == 0 ? solver.solve(s.q, loads(s.q, s.t)) : solver.solve(s.q, loads(s.q, s.t), guess);
     guess = s.truth.unknowns;
     s.measured.resize(3, static_cast<Eigen::Index>(sensors.size()));
     for (std::size_t j = 0; j < sensors.size(); ++j) {

@@ -1,0 +1,89 @@
+// ctrforce — the rod equations of a loaded CTR (Rucker, Jones & Webster 2010) in a Bishop
+// frame: the state layout and the right-hand side (see cosserat.hpp for the formulation).
+#pragma once
+
+#include <cmath>
+
+#include <Eigen/Core>
+
+#include <sundials/sundials_nvector.h>
+#include <nvector/nvector_serial.h>
+
+namespace ctrforce::detail {
+
+/// Index map of the ODE state of one backbone copy (no magic offsets in the math).
+struct CosseratLayout {
+  int n = 0;
+  static constexpr int p = 0, R = 3, m = 12, theta = 15;
+  int uz() const { return theta + n; }
+  int size() const { return theta + 2 * n; }
+};
+
+/// Per-section constants used by the right-hand side.
+struct SectionData {
+  int tube_count = 0;
+  Eigen::VectorXd kappa;       // precurvature per tube, 1/m
+  double sum_EI = 0.0;
+  Eigen::Vector3d n_mid = Eigen::Vector3d::Zero();  // internal force at the section midpoint
+  Eigen::Vector3d w = Eigen::Vector3d::Zero();      // distributed force per length on the section
+  double s_mid = 0.0;
+};
+
+struct RhsData {
+  CosseratLayout layout;
+  int copies = 1;
+  const SectionData* section = nullptr;
+  Eigen::VectorXd EI, EI_over_GJ;
+};
+
+/// Right-hand side of one copy: reads like Rucker 2010 (see the file header).
+inline void rod_rhs(const RhsData& d, double s, const double* y, double* dy) {
+  const CosseratLayout& L = d.layout;
+  const SectionData& sec = *d.section;
+  Eigen::Map<const Eigen::Matrix3d> R(y + L.R);
+  Eigen::Map<const Eigen::Vector3d> m(y + L.m);
+  const double* theta = y + L.theta;
+  const double* uz = y + L.uz();
+
+  const Eigen::Vector3d mB = R.transpose() * m;
+  double ux = mB.x(), uy = mB.y();
+  for (int i = 0; i < sec.tube_count; ++i) {
+    const double k = d.EI(i) * sec.kappa(i);
+    ux -= k * std::sin(theta[i]);
+    uy += k * std::cos(theta[i]);
+  }
+  ux /= sec.sum_EI;
+  uy /= sec.sum_EI;
+
+  const Eigen::Vector3d n = sec.n_mid + (sec.s_mid - s) * sec.w;
+  const Eigen::Vector3d e3 = R.col(2);
+  Eigen::Map<Eigen::Vector3d>(dy + L.p) = e3;
+  Eigen::Map<Eigen::Matrix3d> dR(dy + L.R);
+  dR.col(0) = -uy * e3;
+  dR.col(1) = ux * e3;
+  dR.col(2) = uy * R.col(0) - ux * R.col(1);
+  Eigen::Map<Eigen::Vector3d>(dy + L.m) = -e3.cross(n);
+  for (int i = 0; i < L.n; ++i) {
+    if (i < sec.tube_count) {
+      dy[L.theta + i] = uz[i];
+      const double uix = std::cos(theta[i]) * ux + std::sin(theta[i]) * uy;
+      dy[L.uz() + i] = d.EI_over_GJ(i) * sec.kappa(i) * uix;
+    } else {
+      dy[L.theta + i] = 0.0;
+      dy[L.uz() + i] = 0.0;
+    }
+  }
+}
+
+inline int sundials_rhs(sunrealtype s, N_Vector y, N_Vector ydot, void* user) {
+  const auto& d = *static_cast<const RhsData*>(user);
+  const double* yy = N_VGetArrayPointer(y);
+  double* dd = N_VGetArrayPointer(ydot);
+  const int dim = d.layout.size();
+  for (int c = 0; c < d.copies; ++c) rod_rhs(d, s, yy + c * dim, dd + c * dim);
+  return 0;
+}
+
+inline void sundials_silent(int, const char*, const char*, char*, void*) {}
+
+}  // namespace ctrforce::detail

@@ -1,0 +1,337 @@
+// ctrforce — Cosserat shooting: the immutable model (robot, options, scalings), the per-solve
+// workspace (SUNDIALS integrators, sections, samples, the cached Jacobian) and one shooting
+// evaluation r(x) (with its Jacobian by internal numerical differentiation).
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "ctrforce/cosserat/integrator.hpp"
+#include "ctrforce/cosserat/rod.hpp"
+#include "ctrforce/cosserat/types.hpp"
+#include "ctrforce/loads.hpp"
+#include "ctrforce/robot.hpp"
+#include "ctrforce/solver/newton.hpp"
+#include "ctrforce/solver/num_diff.hpp"
+
+namespace ctrforce {
+
+/// Relative difference step of the stacked shooting Jacobian (scaled unknowns are O(1/m)).
+constexpr double kShootingDifferenceStep = 1e-7;
+
+/// The immutable part of the exact model: robot, options, stiffnesses, scalings. Cheap to share
+/// between threads; each thread solves with its own CosseratWorkspace.
+class CosseratModel {
+ public:
+  CosseratModel(Robot robot, CosseratOptions options) : robot_(std::move(robot)), options_(options) {
+    robot_.validate();
+    options_.validate();
+    const int n = robot_.tube_count();
+    layout_.n = n;
+    EI_.resize(n);
+    EI_over_GJ_.resize(n);
+    GJ_.resize(n);
+    for (int i = 0; i < n; ++i) {
+      EI_(i) = robot_.tubes[i].bending_stiffness();
+      GJ_(i) = robot_.tubes[i].torsional_stiffness();
+      EI_over_GJ_(i) = EI_(i) / GJ_(i);
+    }
+    moment_scale_ = EI_.sum();
+    tip_moment_scale_ = EI_(0);
+    abstol_ = Eigen::VectorXd::Constant(layout_.size(), options_.absolute_tolerance);
+    abstol_.segment<3>(layout_.m).setConstant(options_.absolute_tolerance * moment_scale_);
+    for (int i = 0; i < n; ++i)  // torsion error weighted by its moment, like the residual
+      abstol_(layout_.uz() + i) = options_.absolute_tolerance * tip_moment_scale_ / GJ_(i);
+  }
+
+  const Robot& robot() const { return robot_; }
+  const CosseratOptions& options() const { return options_; }
+  const detail::CosseratLayout& layout() const { return layout_; }
+  int unknown_count() const { return robot_.tube_count() + 2; }
+  const Eigen::VectorXd& EI() const { return EI_; }
+  const Eigen::VectorXd& GJ() const { return GJ_; }
+  const Eigen::VectorXd& EI_over_GJ() const { return EI_over_GJ_; }
+  const Eigen::VectorXd& absolute_tolerances() const { return abstol_; }
+  double tip_moment_scale() const { return tip_moment_scale_; }
+
+  // Scaled unknowns are moments in curvature units: bending (R^T m)_xy(0) / sum EI and
+  // torsional G_i J_i u_iz(0) / sum EI. Posing torsion as a moment keeps the shooting Jacobian
+  // well conditioned even when G_i J_i >> E_i I_i (torsionally rigid tubes).
+  Eigen::VectorXd to_scaled(const Eigen::VectorXd& u) const {
+    Eigen::VectorXd x = u;
+    x.head<2>() /= moment_scale_;
+    for (int i = 0; i < layout_.n; ++i) x(2 + i) *= GJ_(i) / moment_scale_;
+    return x;
+  }
+  Eigen::VectorXd from_scaled(const Eigen::VectorXd& x) const {
+    Eigen::VectorXd u = x;
+    u.head<2>() *= moment_scale_;
+    for (int i = 0; i < layout_.n; ++i) u(2 + i) *= moment_scale_ / GJ_(i);
+    return u;
+  }
+  double moment_scale() const { return moment_scale_; }
+
+ private:
+  Robot robot_;
+  CosseratOptions options_;
+  detail::CosseratLayout layout_;
+  Eigen::VectorXd EI_, GJ_, EI_over_GJ_, abstol_;
+  double moment_scale_ = 1.0, tip_moment_scale_ = 1.0;
+};
+
+/// Mutable per-solve state of the shooting method for one model: integrators, the sections of
+/// the current actuation and load, the samples of the last integration and the Jacobian
+/// reused along warm-started paths. One per thread; neither copyable nor movable (the
+/// integrators point at its right-hand-side data).
+class CosseratWorkspace {
+ public:
+  explicit CosseratWorkspace(const CosseratModel& model) {
+    const auto& L = model.layout();
+    data_.layout = L;
+    data_.EI = model.EI();
+    data_.EI_over_GJ = model.EI_over_GJ();
+    single_ = detail::make_integrator(L.size(), &data_, model.options(), model.absolute_tolerances());
+    stacked_ = detail::make_integrator(L.size() * (model.unknown_count() + 1), &data_, model.options(),
+                                       model.absolute_tolerances());
+  }
+  CosseratWorkspace(const CosseratWorkspace&) = delete;
+  CosseratWorkspace& operator=(const CosseratWorkspace&) = delete;
+
+  detail::RhsData data_;
+  std::unique_ptr<detail::OdeIntegrator> single_, stacked_;
+  Actuation q_;
+  std::vector<detail::SectionData> sections_;
+  std::vector<Section> sections_geom_;
+  std::vector<double> rec_s_, rec_y_;  // samples of the last plain integration
+  Eigen::VectorXd last_x_;
+  double last_residual_ = std::numeric_limits<double>::infinity();
+  bool capture_valid_ = false;
+  double prepared_scale_ = 1.0;
+  solver::JacobianCache jacobian;
+  std::atomic<bool> in_use{false};  // a workspace serves one solve at a time
+};
+
+namespace detail {
+
+/// One shooting evaluation of `model` in `ws`: prepare the sections for (q, loads x scale),
+/// integrate, and form the scaled boundary residual.
+class Shooting {
+ public:
+  Shooting(const CosseratModel& model, CosseratWorkspace& ws) : m_(model), w_(ws), L_(model.layout()) {}
+
+  /// Sections and their constant data for this actuation and load.
+  void prepare(const Actuation& q, const Loads& loads_unscaled, double scale) {
+    const Loads loads = loads_unscaled.scaled(scale);
+    w_.prepared_scale_ = scale;
+    w_.capture_valid_ = false;
+    w_.q_ = q;
+    w_.sections_geom_ = segment(m_.robot(), q, loads.breakpoints());
+    w_.sections_.clear();
+    for (const auto& sec : w_.sections_geom_) {
+      SectionData d;
+      d.tube_count = sec.tube_count;
+      d.kappa = sec.precurvature;
+      d.sum_EI = m_.EI().head(sec.tube_count).sum();
+      d.s_mid = 0.5 * (sec.s_begin + sec.s_end);
+      d.n_mid = loads.internal_force(d.s_mid);
+      for (const auto& df : loads.distributed_forces)
+        if (df.s_begin <= d.s_mid && d.s_mid <= df.s_end) d.w += df.force_per_length_world;
+      w_.sections_.push_back(d);
+    }
+  }
+
+  void initial_state(const Eigen::VectorXd& x, double* y) const {
+    const int n = L_.n;
+    std::fill(y, y + L_.size(), 0.0);
+    Eigen::Map<Eigen::Matrix3d>(y + L_.R).setIdentity();
+    const Eigen::VectorXd uz = m_.from_scaled(x).tail(n);
+    double mz = 0.0;
+    for (int i = 0; i < n; ++i) {
+      mz += m_.GJ()(i) * uz(i);
+      y[L_.theta + i] = w_.q_.alpha(i) + (m_.robot().tubes[i].length() - w_.q_.beta(i)) * uz(i);  // eq. 7
+      y[L_.uz() + i] = uz(i);
+    }
+    y[L_.m + 0] = x(0) * m_.moment_scale();
+    y[L_.m + 1] = x(1) * m_.moment_scale();
+    y[L_.m + 2] = mz;
+  }
+
+  /// Scaled boundary residual of one copy's state at the tip, with the end torsions captured
+  /// where each tube ended.
+  void boundary_residual(const double* y_tip, const Eigen::VectorXd& uz_end, Eigen::Ref<Eigen::VectorXd> r) const {
+    Eigen::Map<const Eigen::Matrix3d> R(y_tip + L_.R);
+    Eigen::Map<const Eigen::Vector3d> m(y_tip + L_.m);
+    const Eigen::Vector3d mB = R.transpose() * m;
+    r(0) = mB.x() / m_.tip_moment_scale();
+    r(1) = mB.y() / m_.tip_moment_scale();
+    for (int i = 0; i < L_.n; ++i) r(2 + i) = m_.GJ()(i) * uz_end(i) / m_.tip_moment_scale();
+  }
+
+  /// Integrate from s = 0 to beta_1. With `J` non-null, integrates the nominal copy and one
+  /// perturbed copy per unknown in one system (internal numerical differentiation: all copies
+  /// share the step sequence, so the difference quotients are smooth and accurate). Without `J`,
+  /// records samples (at transition points and at most output_spacing apart) so that the last
+  /// plain evaluation doubles as the output. False on ODE failure.
+  bool integrate(const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd* J) {
+    w_.capture_valid_ = false;
+    const int dim = L_.size();
+    const int nu = m_.unknown_count();
+    const int copies = J ? nu + 1 : 1;
+    const bool record = J == nullptr;
+    OdeIntegrator& ode = J ? *w_.stacked_ : *w_.single_;
+    w_.data_.copies = copies;
+    solver::NumDiffOptions nd;
+    nd.relative_step = nd.absolute_step = kShootingDifferenceStep;
+    Eigen::VectorXd delta(nu);
+    double* y = ode.state();
+    initial_state(x, y);
+    for (int j = 0; j < copies - 1; ++j) {
+      delta(j) = nd.step(x(j));
+      Eigen::VectorXd xp = x;
+      xp(j) += delta(j);
+      initial_state(xp, y + (j + 1) * dim);
+    }
+    Eigen::MatrixXd uz_end = Eigen::MatrixXd::Constant(L_.n, copies, std::numeric_limits<double>::quiet_NaN());
+    w_.rec_s_.clear();
+    w_.rec_y_.clear();
+    auto capture = [&](double s) {
+      if (!record) return;
+      w_.rec_s_.push_back(s);
+      w_.rec_y_.insert(w_.rec_y_.end(), y, y + dim);
+    };
+    capture(0.0);
+    ode.begin();
+    const double beta1 = w_.q_.beta(0);
+    const double spacing = m_.options().output_spacing;
+    for (std::size_t k = 0; k < w_.sections_.size(); ++k) {
+      const Section& g = w_.sections_geom_[k];
+      w_.data_.section = &w_.sections_[k];
+      const double len = g.length();
+      if (len < 1e-9) {
+        // Too short for the integrator: one explicit Euler step is exact to O(len^2).
+        Eigen::VectorXd dy(ode.size());
+        for (int c = 0; c < copies; ++c) rod_rhs(w_.data_, g.s_begin, y + c * dim, dy.data() + c * dim);
+        for (int i = 0; i < ode.size(); ++i) y[i] += len * dy(i);
+      } else {
+        if (!ode.restart(g.s_begin, g.s_end, record)) return false;
+        const int pieces = record ? std::max(1, static_cast<int>(std::ceil(len / spacing - 1e-9))) : 1;
+        for (int p = 1; p <= pieces; ++p) {
+          const double s_out = p == pieces ? g.s_end : g.s_begin + len * p / pieces;
+          if (!ode.advance(s_out)) return false;
+          if (p < pieces) capture(s_out);
+        }
+      }
+      for (int c = 0; c < copies; ++c) {
+        const double* yc = y + c * dim;
+        if (!Eigen::Map<const Eigen::VectorXd>(yc, dim).allFinite()) return false;
+        for (int i = 0; i < L_.n; ++i)
+          if (std::abs(w_.q_.beta(i) - g.s_end) <= 1e-12 * std::max(1.0, beta1)) uz_end(i, c) = yc[L_.uz() + i];
+      }
+      capture(g.s_end);
+    }
+    for (int i = 0; i < L_.n; ++i)
+      for (int c = 0; c < copies; ++c)
+        if (std::isnan(uz_end(i, c))) uz_end(i, c) = y[c * dim + L_.uz() + i];  // beta_i == beta_1 merged
+    r.resize(nu);
+    boundary_residual(y, uz_end.col(0), r);
+    if (J) {
+      J->resize(nu, nu);
+      Eigen::VectorXd rp(nu);
+      for (int j = 0; j < nu; ++j) {
+        boundary_residual(y + (j + 1) * dim, uz_end.col(j + 1), rp);
+        J->col(j) = (rp - r) / delta(j);
+      }
+    }
+    w_.last_x_ = x;
+    w_.capture_valid_ = record && r.allFinite();
+    w_.last_residual_ = solver::norm_of(r, solver::Norm::Infinity);
+    return r.allFinite();
+  }
+
+  /// Cold start under load: the base moment the loads exert on the unloaded, untwisted backbone
+  /// (m(0) = sum p_k x f_k + int p x w ds, one plain integration) instead of zero. Splits its
+  /// axial part over the tubes in proportion to G_i J_i. Falls back to zero on ODE failure.
+  Eigen::VectorXd load_moment_guess(const Actuation& q, const Loads& loads) {
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(m_.unknown_count());
+    prepare(q, loads, 0.0);
+    Eigen::VectorXd r;
+    if (!integrate(x, r, nullptr)) return x;
+    const int dim = L_.size();
+    const auto& rs = w_.rec_s_;
+    const auto& ry = w_.rec_y_;
+    auto position = [&](double s) {  // linear between samples; loads sit on samples anyway
+      const auto it = std::lower_bound(rs.begin(), rs.end(), s);
+      const std::size_t k = std::min<std::size_t>(it - rs.begin(), rs.size() - 1);
+      Eigen::Map<const Eigen::Vector3d> pk(ry.data() + k * dim + L_.p);
+      if (k == 0 || rs[k] - s <= 0.0) return Eigen::Vector3d(pk);
+      Eigen::Map<const Eigen::Vector3d> pj(ry.data() + (k - 1) * dim + L_.p);
+      const double t = (s - rs[k - 1]) / (rs[k] - rs[k - 1]);
+      return Eigen::Vector3d((1 - t) * pj + t * pk);
+    };
+    Eigen::Vector3d m0 = Eigen::Vector3d::Zero();
+    for (const auto& f : loads.point_forces) m0 += position(f.s).cross(f.force_world);
+    for (const auto& d : loads.distributed_forces)
+      for (std::size_t k = 1; k < rs.size(); ++k) {
+        const double a = std::max(rs[k - 1], d.s_begin), b = std::min(rs[k], d.s_end);
+        if (b > a) m0 += (b - a) * (0.5 * (position(a) + position(b))).cross(d.force_per_length_world);
+      }
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(m_.unknown_count());
+    u.head<2>() = m0.head<2>();  // R(0) = I: base-frame and Bishop-frame components coincide
+    const double GJ = m_.GJ().sum();
+    for (int i = 0; i < L_.n; ++i) u(2 + i) = m0.z() / GJ;
+    x = m_.to_scaled(u);
+    return x.allFinite() ? x : Eigen::VectorXd::Zero(m_.unknown_count());
+  }
+
+  /// The recorded samples of the last plain integration as a result.
+  void fill_result(CosseratResult& out) const {
+    const std::vector<double>& s = w_.rec_s_;
+    const int N = static_cast<int>(s.size());
+    const int n = L_.n;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    out.s.resize(N);
+    out.position.resize(3, N);
+    out.rotation.resize(N);
+    out.torsion.resize(n, N);
+    out.twist.resize(n, N);
+    out.moment_world.resize(3, N);
+    out.force_world.resize(3, N);
+    const double tol = 1e-12 * std::max(1.0, w_.q_.beta(0));
+    for (int k = 0; k < N; ++k) {
+      Eigen::Map<const Eigen::VectorXd> y(w_.rec_y_.data() + k * L_.size(), L_.size());
+      out.s(k) = s[k];
+      out.position.col(k) = y.segment<3>(L_.p);
+      out.rotation[k] = Eigen::Map<const Eigen::Matrix3d>(y.data() + L_.R);
+      out.moment_world.col(k) = y.segment<3>(L_.m);
+      out.force_world.col(k) = internal_force_at(s[k]);
+      for (int i = 0; i < n; ++i) {
+        const bool present = s[k] <= w_.q_.beta(i) + tol;
+        out.torsion(i, k) = present ? y(L_.uz() + i) : nan;
+        out.twist(i, k) = present ? y(L_.theta + i) : nan;
+      }
+    }
+  }
+
+ private:
+  Eigen::Vector3d internal_force_at(double s) const {
+    // Sections hold the force in closed form; pick the section containing s (the proximal one
+    // at a boundary, i.e. the value just before a distal point force).
+    const auto& secs = w_.sections_;
+    for (std::size_t k = 0; k < secs.size(); ++k)
+      if (s <= w_.sections_geom_[k].s_end || k + 1 == secs.size()) return secs[k].n_mid + (secs[k].s_mid - s) * secs[k].w;
+    return Eigen::Vector3d::Zero();
+  }
+
+  const CosseratModel& m_;
+  CosseratWorkspace& w_;
+  const CosseratLayout& L_;
+};
+
+}  // namespace detail
+}  // namespace ctrforce
