@@ -1,0 +1,70 @@
+// ctrforce — one mode of the paper's switched observer: the eq. 16 linearisation in scaled
+// coordinates and its gain from a Lyapunov solve (DESIGN of Theorem 3, see observer.hpp).
+#pragma once
+
+#include <algorithm>
+
+#include <Eigen/Dense>
+
+#include "ctrforce/estimator/types.hpp"
+#include "ctrforce/lyapunov.hpp"
+#include "ctrforce/pcs/types.hpp"
+
+namespace ctrforce {
+
+/// Rows of m.C that are measurements or the force prior (the damping rows come last).
+inline Eigen::Index kpcs_real_rows(const ObserverMode& m, const ObserverOptions& opt, int nf) {
+  return opt.force_damping > 0 ? m.C.rows() - 3 * nf : m.C.rows();
+}
+
+/// The mode linearised at the scaled state z = [F / force_scale; tau0] and actuation q:
+///   A = [0, 0; Q J_tauF, Q J_tautau], Q = -gamma J_tautau^T Pi,   C = [J_tauF J_tautau; J_PF J_Ptau]
+/// scaled by x = Sx z, y = Sy ys, with the force prior and the scheduled damping rows appended;
+/// gain L = W^-1 C^T from (A + theta I)^T W + W (A + theta I) = 2 C^T C. `innovation_scale`:
+/// the last sample's |innovation|_inf in position_noise units (schedules the damping).
+inline ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobians& J, const Eigen::VectorXd& z,
+                                     const Eigen::VectorXd& q, long first_sample, int index, double innovation_scale) {
+  const int n = static_cast<int>(J.J_tautau.rows()), nf = static_cast<int>(J.J_tauF.cols()) / 3;
+  const int ns = static_cast<int>(J.J_PF.rows()) / 3;
+  const int nx = 3 * nf + n, ny = n + 3 * ns;
+  Eigen::VectorXd sx(nx), sy(ny);
+  sx << Eigen::VectorXd::Constant(3 * nf, opt.force_scale), Eigen::VectorXd::Ones(n) /* tau0 is O(1) 1/m */;
+  sy << Eigen::VectorXd::Constant(n, opt.torsion_scale), Eigen::VectorXd::Constant(3 * ns, opt.position_noise);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nx, nx), C(ny, nx);
+  const Eigen::MatrixXd Q = -opt.gamma * opt.pi * J.J_tautau.transpose();  // eq. 16
+  A.bottomLeftCorner(n, 3 * nf) = Q * J.J_tauF;
+  A.bottomRightCorner(n, n) = Q * J.J_tautau;
+  C << J.J_tauF, J.J_tautau, J.J_PF, J.J_Ptau;
+  ObserverMode m;
+  m.index = index;
+  m.first_sample = first_sample;
+  m.z_lin = z;
+  m.q_lin = q;
+  m.A = sx.asDiagonal().inverse() * A * sx.asDiagonal();
+  m.C = sy.asDiagonal().inverse() * C * sx.asDiagonal();
+  const double min_re = m.A.eigenvalues().real().minCoeff();
+  m.theta = std::max(opt.theta, -min_re * 1.05 + 1e-9);
+  // Pseudo-measurement rows on the forces: the ridge prior eps_R F = 0, then the damping
+  // eps_D (F - F_hat) = 0 (see ObserverOptions).
+  m.force_damping = opt.force_damping * std::min(1.0, innovation_scale / opt.force_damping_innovation);
+  for (double eps : {opt.force_regularization, opt.force_damping > 0 ? std::max(m.force_damping, 1e-12) : 0.0}) {
+    if (!(eps > 0)) continue;
+    Eigen::MatrixXd C_aug = Eigen::MatrixXd::Zero(m.C.rows() + 3 * nf, nx);
+    C_aug.topRows(m.C.rows()) = m.C;
+    C_aug.bottomLeftCorner(3 * nf, 3 * nf).diagonal().setConstant(eps);
+    m.C = C_aug;
+  }
+  const ObserverGain g = observer_gain(m.A, m.C, m.theta);
+  m.L = g.L;
+  // The error dynamics see the real measurements and the prior, not the damping rows.
+  const Eigen::Index rows_real = kpcs_real_rows(m, opt, nf);
+  m.max_real_eig_design = (m.A - m.L * m.C).eigenvalues().real().maxCoeff();
+  m.max_real_eig_closed_loop = (m.A - m.L.leftCols(rows_real) * m.C.topRows(rows_real)).eigenvalues().real().maxCoeff();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(g.W);
+  const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
+  m.theorem3_k = (m.L.transpose() * g.W).norm() / lmax;
+  m.theorem3_rhs = 0.5 + m.theta * lmin / lmax;
+  return m;
+}
+
+}  // namespace ctrforce
