@@ -45,7 +45,9 @@ if(CTRFORCE_SANITIZE)
 endif()
 
 # --- command-line tool ---------------------------------------------------------------------
-add_executable(ctrforce_cli apps/main.cpp)
+file(GLOB _cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/main.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/apps/commands/*.cpp)
+add_executable(ctrforce_cli ${_cli_sources})
 set_target_properties(ctrforce_cli PROPERTIES OUTPUT_NAME ctrforce)
 target_link_libraries(ctrforce_cli PRIVATE ctrforce_core CLI11::CLI11 ctrforce_warnings)
 

@@ -2,6 +2,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "bind_options.hpp"
 #include "bindings.hpp"
 #include "ctrforce/cosserat.hpp"
 
@@ -20,20 +21,12 @@ void bind_cosserat(py::module_& m) {
       .value("RungeKutta", CosseratIntegrator::RungeKutta, "ARKODE ERKStep, Dormand-Prince 5(4) (default)")
       .value("Adams", CosseratIntegrator::Adams, "CVODE Adams-Moulton");
 
-  py::class_<CosseratOptions>(m, "CosseratOptions")
+  py::class_<CosseratOptions> cosseratoptions_cls(m, "CosseratOptions", "Options of the exact Cosserat solver (see docs/options.md).");
+  bind_option_fields<CosseratOptions>(cosseratoptions_cls);
+  cosseratoptions_cls
       .def(py::init<>())
       .def_readwrite("integrator", &CosseratOptions::integrator)
-      .def_readwrite("relative_tolerance", &CosseratOptions::relative_tolerance)
-      .def_readwrite("absolute_tolerance", &CosseratOptions::absolute_tolerance)
-      .def_readwrite("residual_tolerance", &CosseratOptions::residual_tolerance)
-      .def_readwrite("max_iterations", &CosseratOptions::max_iterations)
-      .def_readwrite("continuation", &CosseratOptions::continuation)
-      .def_readwrite("max_continuation_steps", &CosseratOptions::max_continuation_steps)
-      .def_readwrite("output_spacing", &CosseratOptions::output_spacing)
-      .def_readwrite("reuse_jacobian", &CosseratOptions::reuse_jacobian)
-      .def_readwrite("max_ode_steps", &CosseratOptions::max_ode_steps)
-      .def_readwrite("max_step", &CosseratOptions::max_step)
-      .def("validate", &CosseratOptions::validate);
+      .def("validate", &CosseratOptions::validate, "source"_a = "CosseratOptions");
 
   py::class_<CosseratResult>(m, "CosseratResult", "A solved backbone; arrays are copies.")
       .def("converged", &CosseratResult::converged)

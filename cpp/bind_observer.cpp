@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "bind_options.hpp"
 #include "bindings.hpp"
 #include "ctrforce/observer.hpp"
 
@@ -14,24 +15,11 @@ namespace ctrforce::python {
 void bind_observer(py::module_& m) {
   py::enum_<Switching>(m, "Switching").value("Dwell", Switching::Dwell).value("State", Switching::State);
 
-  py::class_<ObserverOptions>(m, "ObserverOptions")
+  py::class_<ObserverOptions> observeroptions_cls(m, "ObserverOptions", "Options of the KPCS observer (see docs/options.md).");
+  bind_option_fields<ObserverOptions>(observeroptions_cls);
+  observeroptions_cls
       .def(py::init<>())
-      .def_readwrite("gamma", &ObserverOptions::gamma)
-      .def_readwrite("pi", &ObserverOptions::pi)
-      .def_readwrite("omega_F", &ObserverOptions::omega_F)
-      .def_readwrite("theta", &ObserverOptions::theta)
-      .def_readwrite("dwell_samples", &ObserverOptions::dwell_samples)
-      .def_readwrite("switching", &ObserverOptions::switching)
-      .def_readwrite("state_switch_force", &ObserverOptions::state_switch_force)
-      .def_readwrite("position_noise", &ObserverOptions::position_noise)
-      .def_readwrite("torsion_scale", &ObserverOptions::torsion_scale)
-      .def_readwrite("force_scale", &ObserverOptions::force_scale)
-      .def_readwrite("default_dt", &ObserverOptions::default_dt)
-      .def_readwrite("max_force_step", &ObserverOptions::max_force_step)
-      .def_readwrite("force_regularization", &ObserverOptions::force_regularization)
-      .def_readwrite("force_damping", &ObserverOptions::force_damping)
-      .def_readwrite("force_damping_innovation", &ObserverOptions::force_damping_innovation)
-      .def_readwrite("adaptive_force_step", &ObserverOptions::adaptive_force_step)
+      .def_readwrite("switching", &ObserverOptions::switching, "dwell time only, or also state-based switching")
       .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
 
   py::class_<ObserverMode>(m, "ObserverMode")

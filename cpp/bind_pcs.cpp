@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "bind_options.hpp"
 #include "bindings.hpp"
 #include "ctrforce/lyapunov.hpp"
 #include "ctrforce/pcs.hpp"
@@ -13,16 +14,11 @@ using namespace pybind11::literals;
 namespace ctrforce::python {
 
 void bind_pcs(py::module_& m) {
-  py::class_<PcsOptions>(m, "PcsOptions")
+  py::class_<PcsOptions> pcsoptions_cls(m, "PcsOptions", "Options of the PCS model (see docs/options.md).");
+  bind_option_fields<PcsOptions>(pcsoptions_cls);
+  pcsoptions_cls
       .def(py::init<>())
-      .def_readwrite("pieces_per_section", &PcsOptions::pieces_per_section)
-      .def_readwrite("midpoint", &PcsOptions::midpoint)
-      .def_readwrite("fixed_point_tolerance", &PcsOptions::fixed_point_tolerance)
-      .def_readwrite("max_fixed_point_iterations", &PcsOptions::max_fixed_point_iterations)
-      .def_readwrite("torsion_tolerance", &PcsOptions::torsion_tolerance)
-      .def_readwrite("max_torsion_iterations", &PcsOptions::max_torsion_iterations)
-      .def_readwrite("output_spacing", &PcsOptions::output_spacing)
-      .def("validate", &PcsOptions::validate);
+      .def("validate", &PcsOptions::validate, "source"_a = "PcsOptions");
 
   py::class_<PcsState>(m, "PcsState")
       .def_readonly("tau_L", &PcsState::tau_L, "(n,) distal torsions, 1/m")

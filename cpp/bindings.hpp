@@ -8,4 +8,5 @@ void bind_cosserat(pybind11::module_& m);
 void bind_pcs(pybind11::module_& m);
 void bind_observer(pybind11::module_& m);
 void bind_simulate(pybind11::module_& m);
+void bind_shape(pybind11::module_& m);
 }  // namespace ctrforce::python

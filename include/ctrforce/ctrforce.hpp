@@ -10,5 +10,7 @@
 #include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/scenario.hpp"
+#include "ctrforce/shape.hpp"
 #include "ctrforce/simulate.hpp"
 #include "ctrforce/version.hpp"

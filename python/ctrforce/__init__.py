@@ -1,7 +1,7 @@
 """ctrforce: contact-force and shape estimation for concentric tube robots.
 
 The numerics live in the C++ core (``ctrforce._core``); this package re-exports it.
-Units are SI; frames and actuation follow DESIGN.md (alpha at the proximal end, beta = exterior
+Units are SI; frames and actuation follow docs/conventions.md (alpha at the proximal end, beta = exterior
 length, tubes innermost first).
 """
 
@@ -39,6 +39,10 @@ from ._core import (  # noqa: F401
     pcc_shape,
     pcs_shape,
     solve_lyapunov,
+    ShapeModelKind,
+    ShapeOptions,
+    ShapeResult,
+    shape,
 )
 
 
@@ -57,6 +61,10 @@ def data_dir():
 
 __all__ = [
     "data_dir",
+    "ShapeModelKind",
+    "ShapeOptions",
+    "ShapeResult",
+    "shape",
     "Actuation",
     "ConvergenceError",
     "CosseratIntegrator",

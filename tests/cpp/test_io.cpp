@@ -166,10 +166,10 @@ TEST(ObserverToml, ParsesKnownKeysAndRejectsOthers) {
     }
     return std::string("<no error>");
   };
-  EXPECT_EQ(err("gama = 1\n"), "obs.toml:1: unknown key 'gama'");
-  EXPECT_EQ(err("theta = -2\n"), "obs.toml: theta = -2 must be a finite number > 0");
+  EXPECT_EQ(err("gama = 1\n"), "obs.toml:1: unknown key 'gama' (see ctrforce estimate --print-config)");
+  EXPECT_EQ(err("theta = -2\n"), "obs.toml: theta = -2 must be a number in (0, 1e+06]");
   EXPECT_EQ(err("dwell_samples = 2.5\n"), "obs.toml:1: key 'dwell_samples' must be an integer");
-  EXPECT_EQ(err("switching = \"sometimes\"\n"), "obs.toml:1: key 'switching' must be \"dwell\" or \"state\"");
+  EXPECT_EQ(err("switching = \"sometimes\"\n"), "obs.toml:1: key 'switching' must be one of \"dwell\", \"state\"");
 }
 
 TEST(Locations, TipCountOrFractions) {

@@ -31,7 +31,7 @@ TEST(Scenario, ParsesAndReportsErrors) {
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"push\"\n"),
             "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, distributed, mass)");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"), "s.toml: load 1: key 'force' needs 3 values, got 2");
-  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"), "s.toml: load 1: unknown key 'froce'");
+  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"), "s.toml: load 1: key 'froce' does not apply to load type 'tip'");
   EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12, 0.06]]\n"), "s.toml: path needs at least 2 waypoints");
   EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12], [0, 0, 0, 0.2, 0.1, 0.05]]\n"),
             "s.toml: waypoint 1 has 5 values, expected 6 (alpha_1..alpha_n, beta_1..beta_n)");
@@ -144,7 +144,9 @@ TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {
   for (std::size_t k = 0; k < a.waypoints.size(); ++k) EXPECT_EQ(a.waypoints[k], b.waypoints[k]);
   ASSERT_EQ(a.loads.size(), 1u);
   ASSERT_EQ(b.loads.size(), 1u);
-  EXPECT_EQ(a.loads[0].force, b.loads[0].force);
+  ASSERT_TRUE(std::holds_alternative<TipLoad>(a.loads[0]));
+  ASSERT_TRUE(std::holds_alternative<TipLoad>(b.loads[0]));
+  EXPECT_EQ(std::get<TipLoad>(a.loads[0]).force, std::get<TipLoad>(b.loads[0]).force);
 }
 
 TEST(Simulate, SaysWhereTheFollowedEquilibriumSnaps) {

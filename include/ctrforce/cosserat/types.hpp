@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "ctrforce/errors.hpp"
+#include "ctrforce/schema/options.hpp"
 
 namespace ctrforce {
 
@@ -47,23 +48,8 @@ struct CosseratOptions {
   /// of the dense-output interpolation between steps (~ h^4 kappa^3 / 384).
   double max_step = 0.01;
 
-  void validate() const {
-    auto check = [](bool ok, const char* field, double v, const char* rule) {
-      if (!ok) {
-        std::ostringstream os;
-        os << "CosseratOptions: " << field << " = " << v << " " << rule;
-        throw InputError(os.str());
-      }
-    };
-    check(relative_tolerance > 0 && relative_tolerance < 1e-2, "relative_tolerance", relative_tolerance, "must be in (0, 1e-2)");
-    check(absolute_tolerance > 0, "absolute_tolerance", absolute_tolerance, "must be > 0");
-    check(residual_tolerance > 0, "residual_tolerance", residual_tolerance, "must be > 0");
-    check(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1");
-    check(max_continuation_steps >= 1, "max_continuation_steps", max_continuation_steps, "must be >= 1");
-    check(output_spacing > 0 && std::isfinite(output_spacing), "output_spacing", output_spacing, "must be > 0");
-    check(max_step > 0 && std::isfinite(max_step), "max_step", max_step, "must be > 0");
-    check(max_ode_steps >= 100, "max_ode_steps", static_cast<double>(max_ode_steps), "must be >= 100");
-  }
+  static const std::vector<schema::Field<CosseratOptions>>& fields();
+  void validate(const std::string& source = "CosseratOptions") const { schema::validate_fields(*this, fields(), source); }
 };
 
 /// A solved backbone. Columns are samples along s (at every transition point and at most
@@ -97,5 +83,26 @@ struct CosseratResult {
     return rotation.back() * Rz;
   }
 };
+
+inline const std::vector<schema::Field<CosseratOptions>>& CosseratOptions::fields() {
+  using O = CosseratOptions;
+  using schema::Bound;
+  static const std::vector<schema::Field<O>> table = {
+      {"integrator", schema::Choice<O>{{"runge_kutta", "adams"}, [](const O& o) { return static_cast<int>(o.integrator); },
+                                       [](O& o, int v) { o.integrator = static_cast<CosseratIntegrator>(v); }},
+       {}, "", "ODE method: ARKODE Dormand-Prince 5(4) or CVODE Adams-Moulton"},
+      {"relative_tolerance", &O::relative_tolerance, Bound::open(0.0, 1e-2), "", "integrator relative tolerance"},
+      {"absolute_tolerance", &O::absolute_tolerance, Bound::positive().up_to(1e-2), "m, rad", "integrator absolute tolerance (moments: times sum E I)"},
+      {"residual_tolerance", &O::residual_tolerance, Bound::positive().up_to(1.0), "1/m", "shooting residual (moments in curvature units) to stop at"},
+      {"max_iterations", &O::max_iterations, Bound::at_least(1).up_to(1e6), "", "Newton iterations per attempt (and continuation step)"},
+      {"continuation", &O::continuation, {}, "", "load continuation when Newton fails"},
+      {"max_continuation_steps", &O::max_continuation_steps, Bound::at_least(1).up_to(1e6), "", "load steps (successful or halved) before giving up"},
+      {"output_spacing", &O::output_spacing, Bound::closed(1e-6, 1.0), "m", "largest spacing of the returned backbone samples"},
+      {"reuse_jacobian", &O::reuse_jacobian, {}, "", "reuse the last Jacobian (Broyden) on warm starts"},
+      {"max_ode_steps", &O::max_ode_steps, Bound::at_least(100).up_to(1e9), "", "integrator step limit per section"},
+      {"max_step", &O::max_step, Bound::positive().up_to(1.0), "m", "largest integration step while samples are recorded"},
+  };
+  return table;
+}
 
 }  // namespace ctrforce

@@ -4,11 +4,13 @@
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "ctrforce/errors.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/schema/options.hpp"
 
 namespace ctrforce {
 
@@ -64,33 +66,9 @@ struct ObserverOptions {
   double force_damping = 3.0;
   double force_damping_innovation = 10.0;
 
-  void validate(const std::string& source = "observer options") const {
-    auto pos = [&](const char* key, double v) {
-      if (!(v > 0.0) || !std::isfinite(v)) {
-        std::ostringstream os;
-        os << source << ": " << key << " = " << v << " must be a finite number > 0";
-        throw InputError(os.str());
-      }
-    };
-    pos("gamma", gamma);
-    pos("pi", pi);
-    pos("omega_F", omega_F);
-    pos("theta", theta);
-    pos("state_switch_force", state_switch_force);
-    pos("state_switch_rotation", state_switch_rotation);
-    pos("state_switch_insertion", state_switch_insertion);
-    pos("position_noise", position_noise);
-    pos("torsion_scale", torsion_scale);
-    pos("force_scale", force_scale);
-    pos("default_dt", default_dt);
-    pos("max_force_step", max_force_step);
-    if (!(force_regularization >= 0.0) || !std::isfinite(force_regularization))
-      throw InputError(source + ": force_regularization = " + Robot::num(force_regularization) + " must be >= 0");
-    if (!(force_damping >= 0.0) || !std::isfinite(force_damping))
-      throw InputError(source + ": force_damping = " + Robot::num(force_damping) + " must be >= 0");
-    pos("force_damping_innovation", force_damping_innovation);
-    if (dwell_samples < 1) throw InputError(source + ": dwell_samples = " + std::to_string(dwell_samples) + " must be >= 1");
-  }
+  /// The option table (name, rule, unit, meaning): see schema/options.hpp.
+  static const std::vector<schema::Field<ObserverOptions>>& fields();
+  void validate(const std::string& source = "observer options") const;
 };
 
 /// One linearisation point of the switched system, with its gain and Theorem 3 figures.
@@ -127,5 +105,35 @@ struct Estimate {
   double force_diffusion = 0.0;   ///< ||Omega_F|| (eq. 12) at this sample
   int mode = 0;
 };
+
+inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::fields() {
+  using O = ObserverOptions;
+  using schema::Bound;
+  static const std::vector<schema::Field<O>> table = {
+      {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
+      {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
+      {"omega_F", &O::omega_F, Bound::positive().up_to(1e6), "N/sqrt(s)", "eq. 12 diffusion scale of the Wiener forces (reported per sample)"},
+      {"theta", &O::theta, Bound::positive().up_to(1e6), "1/s", "decay rate of the estimation error (eig(A - L C) <= -theta)"},
+      {"dwell_samples", &O::dwell_samples, Bound::at_least(1).up_to(1e9), "samples", "re-linearise every dwell time (paper: 40 samples)"},
+      {"switching", schema::Choice<O>{{"dwell", "state"}, [](const O& o) { return static_cast<int>(o.switching); },
+                                      [](O& o, int v) { o.switching = static_cast<Switching>(v); }},
+       {}, "", "mode switching: every dwell time, or also on state change (sec. 5.5)"},
+      {"state_switch_force", &O::state_switch_force, Bound::positive(), "N", "state switching: force change from the linearisation point"},
+      {"state_switch_rotation", &O::state_switch_rotation, Bound::positive(), "rad", "state switching: tube rotation change"},
+      {"state_switch_insertion", &O::state_switch_insertion, Bound::positive(), "m", "state switching: exterior length change"},
+      {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0), "m", "sensor position scale weighting the measurements"},
+      {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m", "scale of the tau_L = 0 pseudo-measurement"},
+      {"force_scale", &O::force_scale, Bound::closed(1e-9, 1e3), "N", "force scale of the state scaling"},
+      {"default_dt", &O::default_dt, Bound::positive().up_to(1e3), "s", "step used for the first sample (no previous time)"},
+      {"max_force_step", &O::max_force_step, Bound::positive().up_to(1e3), "N", "trust region: largest force change in one sample"},
+      {"adaptive_force_step", &O::adaptive_force_step, {}, "", "adapt the trust radius to the achieved innovation reduction"},
+      {"force_regularization", &O::force_regularization, Bound::non_negative().up_to(1e6), "", "ridge prior weight on the forces (0: off)"},
+      {"force_damping", &O::force_damping, Bound::non_negative().up_to(1e6), "", "Levenberg-Marquardt damping of the force update (0: off)"},
+      {"force_damping_innovation", &O::force_damping_innovation, Bound::positive(), "", "innovation (position_noise units) at which the damping is full"},
+  };
+  return table;
+}
+
+inline void ObserverOptions::validate(const std::string& source) const { schema::validate_fields(*this, fields(), source); }
 
 }  // namespace ctrforce

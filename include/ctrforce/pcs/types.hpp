@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "ctrforce/errors.hpp"
+#include "ctrforce/schema/options.hpp"
 
 namespace ctrforce {
 
@@ -26,19 +27,8 @@ struct PcsOptions {
   /// instead of at its proximal corner as in the paper's eq. 4-6 (first order).
   bool midpoint = true;
 
-  void validate(const std::string& source = "PcsOptions") const {
-    auto fail = [&](const std::string& f, double v, const char* rule) {
-      std::ostringstream os;
-      os << source << ": " << f << " = " << v << " " << rule;
-      throw InputError(os.str());
-    };
-    if (pieces_per_section < 1) fail("pieces_per_section", pieces_per_section, "must be >= 1");
-    if (!(fixed_point_tolerance > 0)) fail("fixed_point_tolerance", fixed_point_tolerance, "must be > 0");
-    if (max_fixed_point_iterations < 1) fail("max_fixed_point_iterations", max_fixed_point_iterations, "must be >= 1");
-    if (!(torsion_tolerance > 0)) fail("torsion_tolerance", torsion_tolerance, "must be > 0");
-    if (max_torsion_iterations < 1) fail("max_torsion_iterations", max_torsion_iterations, "must be >= 1");
-    if (!(output_spacing > 0)) fail("output_spacing", output_spacing, "must be > 0");
-  }
+  static const std::vector<schema::Field<PcsOptions>>& fields();
+  void validate(const std::string& source = "PcsOptions") const { schema::validate_fields(*this, fields(), source); }
 };
 
 /// One PCS evaluation. Corner arrays have K columns; the dense backbone (`s`, `position`,
@@ -68,5 +58,20 @@ struct PcsJacobians {
   /// Total derivatives of the force-point positions P (3 NF) w.r.t. F, tau0 and q: predict P.
   Eigen::MatrixXd J_forcepoints_F, J_forcepoints_tau, J_forcepoints_q;
 };
+
+inline const std::vector<schema::Field<PcsOptions>>& PcsOptions::fields() {
+  using O = PcsOptions;
+  using schema::Bound;
+  static const std::vector<schema::Field<O>> table = {
+      {"pieces_per_section", &O::pieces_per_section, Bound::at_least(1).up_to(10000), "", "PCS pieces per section (h)"},
+      {"fixed_point_tolerance", &O::fixed_point_tolerance, Bound::positive().up_to(1e-2), "m", "force-point fixed point (Fig. 3): position change to stop at"},
+      {"max_fixed_point_iterations", &O::max_fixed_point_iterations, Bound::at_least(1).up_to(1e6), "", "fixed point iteration limit"},
+      {"torsion_tolerance", &O::torsion_tolerance, Bound::positive().up_to(1.0), "1/m", "torsion solve: distal torsion to stop at"},
+      {"max_torsion_iterations", &O::max_torsion_iterations, Bound::at_least(1).up_to(1e6), "", "torsion solve iteration limit"},
+      {"output_spacing", &O::output_spacing, Bound::closed(1e-6, 1.0), "m", "largest spacing of the returned backbone samples"},
+      {"midpoint", &O::midpoint, {}, "", "strain at each piece's midpoint (2nd order) instead of its proximal corner (paper)"},
+  };
+  return table;
+}
 
 }  // namespace ctrforce

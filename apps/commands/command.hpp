@@ -1,0 +1,58 @@
+// The ctrforce CLI's subcommands: each file under commands/ adds one with its options and the
+// function that runs it. A thin shell: parse, call the library, write files; no numerics.
+#pragma once
+
+#include <functional>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "ctrforce/errors.hpp"
+
+namespace ctrforce::cli {
+
+/// A registered subcommand: its CLI11 parser and what runs when it was chosen.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+using Registrar = Command (*)(CLI::App& parent);
+
+Command register_shape(CLI::App& parent);
+Command register_estimate(CLI::App& parent);
+Command register_simulate(CLI::App& parent);
+Command register_demo(CLI::App& parent);
+
+/// An output stream: `path` (created or truncated), or stdout for "" or "-". Every write is
+/// checked by `check` (non-zero exit naming the file when a write failed).
+class Output {
+ public:
+  explicit Output(const std::string& path) : path_(path.empty() || path == "-" ? "" : path) {
+    if (!path_.empty()) {
+      file_.open(path_);
+      if (!file_) throw InputError(path_ + ": cannot open for writing");
+    }
+  }
+  std::ostream& stream() { return path_.empty() ? std::cout : file_; }
+  bool is_stdout() const { return path_.empty(); }
+  const std::string& name() const { return path_.empty() ? stdout_name() : path_; }
+  /// Flush and throw if any write so far failed (a full disk, a closed pipe).
+  void check() {
+    stream().flush();
+    if (!stream()) throw InputError(name() + ": write failed");
+  }
+
+ private:
+  static const std::string& stdout_name() {
+    static const std::string s = "stdout";
+    return s;
+  }
+  std::string path_;
+  std::ofstream file_;
+};
+
+}  // namespace ctrforce::cli

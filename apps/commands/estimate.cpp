@@ -1,0 +1,93 @@
+// ctrforce estimate: contact forces and shape from a tracker log (CSV file or stdin).
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "command.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/observer.hpp"
+
+namespace ctrforce::cli {
+
+namespace {
+
+struct EstimateArgs {
+  std::string robot, log, sensors, forces = "tip", config, out, shape_out;
+  bool print_config = false;
+};
+
+int run(const EstimateArgs& a) {
+  ObserverOptions obs;
+  PcsOptions pcs;
+  if (!a.config.empty()) parse_observer_toml(read_text_file(a.config), a.config, obs, pcs);
+  if (a.print_config) {
+    std::cout << default_observer_toml(obs, pcs);
+    std::cout.flush();
+    if (!std::cout) throw InputError("stdout: write failed");
+    return 0;
+  }
+  if (a.robot.empty() || a.log.empty()) throw InputError("estimate needs --robot and --log (or --print-config)");
+  const Robot robot = load_robot(a.robot);
+  const std::vector<double> sensors = a.sensors.empty() ? robot.sensor_fractions : parse_locations(a.sensors, "--sensors");
+  if (sensors.empty()) throw InputError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in " + a.robot);
+  const std::vector<double> forces = parse_locations(a.forces, "--forces");
+  Estimator estimator(robot, forces, sensors, obs, pcs);
+
+  std::ifstream file;
+  const bool live = a.log == "-";
+  if (!live) {
+    file.open(a.log);
+    if (!file) throw InputError(a.log + ": cannot open file");
+  }
+  std::istream& in = live ? std::cin : file;
+  TrackerLogReader reader(in, live ? "<stdin>" : a.log, robot, static_cast<int>(sensors.size()));
+
+  Output out(a.out);
+  std::unique_ptr<Output> shapes;
+  if (!a.shape_out.empty()) {
+    shapes = std::make_unique<Output>(a.shape_out);
+    shapes->stream() << "t,s,x,y,z\n";
+  }
+  const CsvColumns<Estimate> columns = estimate_columns(estimator.model().force_count());
+  columns.write_header(out.stream());
+  const bool progress = isatty(fileno(stderr)) && !live;
+  TrackerSample sample;
+  long count = 0;
+  while (reader.next(sample)) {
+    Estimate e;
+    try {
+      e = estimator.update(sample.t, sample.q, sample.positions);
+    } catch (const std::exception& ex) {
+      throw std::runtime_error(reader.where() + ": " + ex.what());
+    }
+    columns.write_row(out.stream(), e, 12);
+    if (shapes) {
+      const PcsState backbone = estimator.shape();
+      write_shape_rows(shapes->stream(), e.t, backbone.s, backbone.position);
+    }
+    if (live) out.check();  // behind a tracker: every estimate as soon as it exists
+    if (progress && ++count % 100 == 0) std::cerr << "\rsample " << count << std::flush;
+  }
+  if (progress) std::cerr << "\rsamples: " << count << "\n";
+  out.check();
+  if (shapes) shapes->check();
+  return 0;
+}
+
+}  // namespace
+
+Command register_estimate(CLI::App& parent) {
+  auto a = std::make_shared<EstimateArgs>();
+  CLI::App* c = parent.add_subcommand("estimate", "Estimate contact forces and shape from a tracker log (CSV)");
+  c->add_option("--robot", a->robot, "Robot TOML file");
+  c->add_option("--log", a->log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)");
+  c->add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
+  c->add_option("--forces", a->forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
+  c->add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
+  c->add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
+  c->add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");
+  c->add_flag("--print-config", a->print_config, "Print every estimator option with its value (defaults, or --config's) as TOML");
+  return {c, [a] { return run(*a); }};
+}
+
+}  // namespace ctrforce::cli

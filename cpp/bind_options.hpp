@@ -1,0 +1,43 @@
+// Binding of an options struct from its option table (schema/options.hpp): every plain field
+// becomes a read-write property whose docstring gives its unit, rule and default. Choice
+// fields are bound next to their enum by the caller.
+#pragma once
+
+#include <deque>
+#include <string>
+#include <variant>
+
+#include <pybind11/pybind11.h>
+
+#include "ctrforce/schema/options.hpp"
+
+namespace ctrforce::python {
+
+template <typename Options, typename Class>
+void bind_option_fields(Class& cls) {
+  static std::deque<std::string> docs;  // pybind11 keeps the pointers
+  const Options defaults{};
+  for (const auto& f : Options::fields()) {
+    std::string allowed = f.is_bool() ? "true or false" : f.bound.describe();
+    docs.push_back(f.doc + (f.unit.empty() ? "" : " [" + f.unit + "]") + "; " + allowed + "; default " +
+                   f.format(defaults));
+    std::visit(
+        [&](const auto& m) {
+          using M = std::decay_t<decltype(m)>;
+          if constexpr (!std::is_same_v<M, schema::Choice<Options>>) cls.def_readwrite(f.name.c_str(), m, docs.back().c_str());
+        },
+        f.member);
+  }
+  cls.def("__repr__", [](const Options& o) {
+    std::string out = pybind11::str(pybind11::type::of(pybind11::cast(o)).attr("__name__"));
+    out += "(";
+    bool first = true;
+    for (const auto& f : Options::fields()) {
+      out += (first ? "" : ", ") + f.name + "=" + f.format(o);
+      first = false;
+    }
+    return out + ")";
+  });
+}
+
+}  // namespace ctrforce::python

@@ -1,0 +1,50 @@
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "ctrforce/shape.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace ctrforce::python {
+
+void bind_shape(py::module_& m) {
+  py::enum_<ShapeModelKind>(m, "ShapeModelKind", "Which model computes a shape.")
+      .value("Cosserat", ShapeModelKind::Cosserat, "exact Cosserat rod (any loads)")
+      .value("Pcs", ShapeModelKind::Pcs, "the paper's PCS model (point forces)")
+      .value("Pcc", ShapeModelKind::Pcc, "unloaded, torsionally rigid PCC baseline (no loads)");
+
+  py::class_<ShapeOptions>(m, "ShapeOptions", "Options of the models behind ctrforce.shape().")
+      .def(py::init<>())
+      .def_readwrite("cosserat", &ShapeOptions::cosserat)
+      .def_readwrite("pcs", &ShapeOptions::pcs);
+
+  py::class_<ShapeResult>(m, "ShapeResult", "A backbone from any model; arrays are copies.")
+      .def_readonly("model", &ShapeResult::model)
+      .def_readonly("s", &ShapeResult::s, "(N,) arc length, m")
+      .def_property_readonly("positions", [](const ShapeResult& r) { return Eigen::MatrixXd(r.positions.transpose()); },
+                             "(N, 3) backbone positions, base frame, m")
+      .def_readonly("rotations", &ShapeResult::rotations, "N (3, 3) Bishop frames R_base_bishop")
+      .def_readonly("tip", &ShapeResult::tip, "(3,) tip position, m")
+      .def_readonly("converged", &ShapeResult::converged)
+      .def_readonly("residual", &ShapeResult::residual,
+                    "equilibrium residual, 1/m (Cosserat shooting residual, PCS distal torsion, 0 for PCC)")
+      .def_readonly("message", &ShapeResult::message)
+      .def("__repr__", [](const ShapeResult& r) {
+        return std::string("ShapeResult(model=") + to_string(r.model) + ", samples=" + std::to_string(r.s.size()) +
+               ", tip=" + detail::format_vector(r.tip) + ", converged=" + (r.converged ? "True" : "False") + ")";
+      });
+
+  m.def(
+      "shape",
+      [](const Robot& robot, const Actuation& q, const Loads& loads, ShapeModelKind model, const ShapeOptions& options) {
+        return compute_shape(model, robot, q, loads, options);
+      },
+      "robot"_a, "actuation"_a, "loads"_a = Loads{}, "model"_a = ShapeModelKind::Cosserat, "options"_a = ShapeOptions{},
+      py::call_guard<py::gil_scoped_release>(),
+      "Shape of the robot at an actuation under loads with the chosen model (ShapeModelKind).");
+}
+
+}  // namespace ctrforce::python

@@ -1,0 +1,61 @@
+// ctrforce — one CSV column schema: a list of (name, value of a row) from which the header and
+// every row are written, so a new output column is one line where its schema is built.
+#pragma once
+
+#include <functional>
+#include <iomanip>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace ctrforce {
+
+template <typename Row>
+class CsvColumns {
+ public:
+  using Value = std::function<double(const Row&)>;
+  CsvColumns& add(std::string name, Value value) {
+    columns_.push_back({std::move(name), std::move(value)});
+    return *this;
+  }
+  /// `prefix_x_y_z("tip_")` style triples: name + {x, y, z} with value(row, c).
+  CsvColumns& add_xyz(const std::string& prefix, const std::string& suffix,
+                      std::function<double(const Row&, int)> value) {
+    const char* axes[] = {"x", "y", "z"};
+    for (int c = 0; c < 3; ++c) add(prefix + axes[c] + suffix, [value, c](const Row& r) { return value(r, c); });
+    return *this;
+  }
+  std::vector<std::string> names() const {
+    std::vector<std::string> out;
+    for (const auto& c : columns_) out.push_back(c.name);
+    return out;
+  }
+  void write_header(std::ostream& os) const {
+    for (std::size_t j = 0; j < columns_.size(); ++j) os << (j ? "," : "") << columns_[j].name;
+    os << '\n';
+  }
+  void write_row(std::ostream& os, const Row& row, int precision) const {
+    os << std::setprecision(precision);
+    for (std::size_t j = 0; j < columns_.size(); ++j) os << (j ? "," : "") << columns_[j].value(row);
+    os << '\n';
+  }
+
+ private:
+  struct Column {
+    std::string name;
+    Value value;
+  };
+  std::vector<Column> columns_;
+};
+
+/// The input columns of a tracker log (DESIGN: t, alpha_i, beta_i, x_k, y_k, z_k).
+inline std::vector<std::string> tracker_log_columns(int tubes, int sensors) {
+  std::vector<std::string> want{"t"};
+  for (int i = 1; i <= tubes; ++i) want.push_back("alpha_" + std::to_string(i));
+  for (int i = 1; i <= tubes; ++i) want.push_back("beta_" + std::to_string(i));
+  for (int k = 1; k <= sensors; ++k)
+    for (const char* c : {"x_", "y_", "z_"}) want.push_back(c + std::to_string(k));
+  return want;
+}
+
+}  // namespace ctrforce

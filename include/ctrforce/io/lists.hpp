@@ -1,0 +1,64 @@
+// ctrforce — number lists and location specs from the command line ("0.1,0.2", "tip", "15").
+#pragma once
+
+#include <cmath>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ctrforce/errors.hpp"
+#include "ctrforce/robot.hpp"
+
+namespace ctrforce {
+
+/// Parse a comma-separated list of finite numbers ("0.1,0.2"). `what` names the option or
+/// field in the error; `expected` >= 0 enforces the count.
+inline std::vector<double> parse_number_list(const std::string& text, const std::string& what, int expected = -1) {
+  std::vector<double> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const auto b = item.find_first_not_of(" \t");
+    const auto e = item.find_last_not_of(" \t\r");
+    item = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
+    char* end = nullptr;
+    const double v = item.empty() ? 0.0 : std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size())
+      throw InputError(what + ": '" + item + "' is not a number (in '" + text + "')");
+    if (!std::isfinite(v)) throw InputError(what + ": '" + item + "' is not finite");
+    out.push_back(v);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (expected >= 0 && static_cast<int>(out.size()) != expected)
+    throw InputError(what + ": expected " + std::to_string(expected) + " values, got " + std::to_string(out.size()) +
+                     " (in '" + text + "')");
+  return out;
+}
+
+inline Eigen::VectorXd to_vector(const std::vector<double>& v) {
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+/// Force or sensor locations as fractions of beta_1: "tip" -> {1}; an integer N -> k/N,
+/// k = 1..N (N equally spaced points ending at the tip); else a list "f1,f2,..".
+inline std::vector<double> parse_locations(const std::string& spec, const std::string& what) {
+  if (spec == "tip") return {1.0};
+  const bool integer = !spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos;
+  if (integer) {
+    const long n = std::strtol(spec.c_str(), nullptr, 10);
+    if (n < 1 || n > 1000) throw InputError(what + ": " + spec + " points: need 1..1000");
+    std::vector<double> f;
+    for (long k = 1; k <= n; ++k) f.push_back(double(k) / double(n));
+    return f;
+  }
+  std::vector<double> f = parse_number_list(spec, what);
+  for (double v : f)
+    if (!(v > 0.0 && v <= 1.0)) throw InputError(what + ": fraction " + Robot::num(v) + " must be in (0, 1]");
+  return f;
+}
+
+}  // namespace ctrforce

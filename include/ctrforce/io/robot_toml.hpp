@@ -1,0 +1,69 @@
+// ctrforce — the robot file (TOML): tubes innermost first, optional sensors.
+#pragma once
+
+#include <set>
+#include <string>
+
+#include "ctrforce/io/toml.hpp"
+#include "ctrforce/robot.hpp"
+
+namespace ctrforce {
+
+/// Parse a robot description (DESIGN §2). `source` names the file in error messages.
+inline Robot parse_robot_toml(const std::string& text, const std::string& source) {
+  const toml::table root = detail::parse_toml(text, source);
+  Robot robot;
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    if (k == "name") {
+      if (!node.is_string()) throw InputError(source + ": key 'name' must be a string");
+      robot.name = *node.value<std::string>();
+    } else if (k != "tube" && k != "sensor") {
+      throw InputError(source + ": unknown key '" + k + "' (expected name, [[tube]], [[sensor]])");
+    }
+  }
+  const toml::array* tubes = root["tube"].as_array();
+  if (!tubes || tubes->empty()) throw InputError(source + ": no [[tube]] entries (need at least one tube)");
+  static const std::set<std::string> tube_keys = {"outer_diameter", "inner_diameter", "straight_length",
+                                                  "curved_length", "youngs_modulus", "shear_modulus",
+                                                  "precurvature"};
+  int index = 0;
+  for (const toml::node& n : *tubes) {
+    ++index;
+    const toml::table* t = n.as_table();
+    const std::string where = source + ": tube " + std::to_string(index);
+    if (!t) throw InputError(where + ": must be a table");
+    for (const auto& [key, value] : *t)
+      if (!tube_keys.count(std::string(key.str())))
+        throw InputError(where + ": unknown key '" + std::string(key.str()) + "'");
+    Tube tube;
+    tube.outer_diameter = detail::toml_number(*t, "outer_diameter", where);
+    tube.inner_diameter = detail::toml_number(*t, "inner_diameter", where);
+    tube.straight_length = detail::toml_number(*t, "straight_length", where);
+    tube.curved_length = detail::toml_number(*t, "curved_length", where);
+    tube.youngs_modulus = detail::toml_number(*t, "youngs_modulus", where);
+    tube.shear_modulus = detail::toml_number(*t, "shear_modulus", where);
+    tube.precurvature = detail::toml_number(*t, "precurvature", where);
+    robot.tubes.push_back(tube);
+  }
+  if (const toml::node* s = root.get("sensor")) {
+    const toml::array* sensors = s->as_array();
+    if (!sensors) throw InputError(source + ": 'sensor' must be an array of tables [[sensor]]");
+    int k = 0;
+    for (const toml::node& n : *sensors) {
+      ++k;
+      const std::string where = source + ": sensor " + std::to_string(k);
+      const toml::table* t = n.as_table();
+      if (!t) throw InputError(where + ": must be a table");
+      for (const auto& [key, value] : *t)
+        if (key.str() != "fraction") throw InputError(where + ": unknown key '" + std::string(key.str()) + "'");
+      robot.sensor_fractions.push_back(detail::toml_number(*t, "fraction", where));
+    }
+  }
+  robot.validate(source);
+  return robot;
+}
+
+inline Robot load_robot(const std::string& path) { return parse_robot_toml(read_text_file(path), path); }
+
+}  // namespace ctrforce

@@ -1,0 +1,35 @@
+// ctrforce — the simulated log: the tracker-log columns plus ground truth (true_fx..z is the
+// resultant of all loads, true_tip_x..z, true_x_k..true_z_k the noise-free sensors).
+#pragma once
+
+#include <ostream>
+
+#include "ctrforce/io/csv_columns.hpp"
+#include "ctrforce/scenario.hpp"
+
+namespace ctrforce {
+
+inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors) {
+  using S = SimulatedSample;
+  CsvColumns<S> c;
+  c.add("t", [](const S& s) { return s.t; });
+  for (int i = 0; i < tubes; ++i) c.add("alpha_" + std::to_string(i + 1), [i](const S& s) { return s.q.alpha(i); });
+  for (int i = 0; i < tubes; ++i) c.add("beta_" + std::to_string(i + 1), [i](const S& s) { return s.q.beta(i); });
+  for (int k = 0; k < sensors; ++k)
+    c.add_xyz("", "_" + std::to_string(k + 1), [k](const S& s, int a) { return s.measured(a, k); });
+  c.add_xyz("true_f", "", [](const S& s, int a) { return s.true_force(a); });
+  c.add_xyz("true_tip_", "", [](const S& s, int a) { return s.true_tip(a); });
+  for (int k = 0; k < sensors; ++k)
+    c.add_xyz("true_", "_" + std::to_string(k + 1), [k](const S& s, int a) { return s.true_sensors(a, k); });
+  return c;
+}
+
+inline void write_simulated_header(std::ostream& os, int tubes, int sensors) {
+  simulated_columns(tubes, sensors).write_header(os);
+}
+
+inline void write_simulated_row(std::ostream& os, const SimulatedSample& s) {
+  simulated_columns(static_cast<int>(s.q.alpha.size()), static_cast<int>(s.measured.cols())).write_row(os, s, 15);
+}
+
+}  // namespace ctrforce

@@ -1,0 +1,92 @@
+// ctrforce — TOML reading helpers: errors name the file, line and key; files read whole.
+#pragma once
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <toml++/toml.h>
+
+#include "ctrforce/errors.hpp"
+
+namespace ctrforce {
+
+namespace detail {
+
+inline std::string toml_where(const std::string& file, const toml::source_region& src) {
+  std::ostringstream os;
+  os << file;
+  if (src.begin.line) os << ':' << src.begin.line;
+  return os.str();
+}
+
+/// Parse TOML text; a syntax error becomes an InputError naming `source` and the line.
+inline toml::table parse_toml(const std::string& text, const std::string& source) {
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
+    throw InputError(os.str());
+  }
+}
+
+/// A finite number from a TOML table entry; integers are accepted as numbers.
+inline double toml_number(const toml::table& t, const std::string& key, const std::string& where) {
+  const toml::node* node = t.get(key);
+  if (!node) throw InputError(where + ": missing key '" + key + "'");
+  if (auto v = node->value<double>()) {
+    if (!std::isfinite(*v)) throw InputError(where + ": key '" + key + "' is not finite");
+    return *v;
+  }
+  throw InputError(where + ": key '" + key + "' must be a number");
+}
+
+}  // namespace detail
+
+namespace detail {
+
+/// An integer in [lo, hi] (checked before narrowing).
+inline long long toml_integer(const toml::node& node, const std::string& where, const std::string& key, long long lo,
+                              long long hi) {
+  auto v = node.value<int64_t>();
+  if (!node.is_integer() || !v) throw InputError(where + ": key '" + key + "' must be an integer");
+  if (*v < lo || *v > hi)
+    throw InputError(where + ": key '" + key + "' = " + std::to_string(*v) + " must be in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]");
+  return *v;
+}
+
+inline std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key, int expected = -1) {
+  const toml::array* a = node.as_array();
+  if (!a) throw InputError(where + ": key '" + key + "' must be an array of numbers");
+  std::vector<double> out;
+  for (const toml::node& x : *a) {
+    auto v = x.value<double>();
+    if (!v || !std::isfinite(*v)) throw InputError(where + ": key '" + key + "' must hold finite numbers");
+    out.push_back(*v);
+  }
+  if (expected >= 0 && static_cast<int>(out.size()) != expected)
+    throw InputError(where + ": key '" + key + "' needs " + std::to_string(expected) + " values, got " + std::to_string(out.size()));
+  return out;
+}
+
+inline Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& where, const std::string& key) {
+  const auto v = toml_array(node, where, key, 3);
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+}  // namespace detail
+
+inline std::string read_text_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace ctrforce

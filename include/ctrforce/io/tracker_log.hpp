@@ -1,0 +1,122 @@
+// ctrforce — the tracker log (CSV): header required, columns by name, every bad row an error with file:line.
+#pragma once
+
+#include <cmath>
+#include <cstdlib>
+#include <istream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ctrforce/errors.hpp"
+#include "ctrforce/io/csv_columns.hpp"
+#include "ctrforce/robot.hpp"
+
+namespace ctrforce {
+
+/// One row of a tracker log (DESIGN §2).
+struct TrackerSample {
+  double t = 0.0;
+  Actuation q;
+  Eigen::Matrix3Xd positions;  ///< (3, NS) measured sensor positions, base frame, m
+  long line = 0;               ///< 1-based line number in the log
+};
+
+/// Streaming reader of tracker logs: header required, columns by name, extra columns ignored.
+/// Every malformed row is an InputError naming the file and line.
+class TrackerLogReader {
+ public:
+  TrackerLogReader(std::istream& in, std::string source, const Robot& robot, int sensors)
+      : in_(in), source_(std::move(source)), robot_(robot), sensors_(sensors) {
+    std::string header;
+    if (!next_line(header)) throw InputError(source_ + ": empty log (a header row is required)");
+    if (header.rfind("\xEF\xBB\xBF", 0) == 0) header.erase(0, 3);  // UTF-8 BOM (spreadsheet exports)
+    const auto names = split(header);
+    std::map<std::string, int> index;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (index.count(names[i])) throw InputError(where() + ": duplicate column '" + names[i] + "'");
+      index[names[i]] = static_cast<int>(i);
+    }
+    columns_ = static_cast<int>(names.size());
+    const int n = robot.tube_count();
+    const std::vector<std::string> want = tracker_log_columns(n, sensors);
+    for (const auto& w : want) {
+      auto it = index.find(w);
+      if (it == index.end())
+        throw InputError(where() + ": missing column '" + w + "' (need t, alpha_1..alpha_" + std::to_string(n) +
+                         ", beta_1..beta_" + std::to_string(n) + " and x_k,y_k,z_k for " + std::to_string(sensors) +
+                         " sensor(s))");
+      want_index_.push_back(it->second);
+      want_name_.push_back(w);
+    }
+  }
+
+  /// Next sample; false at the end of the log.
+  bool next(TrackerSample& out) {
+    std::string text;
+    do {
+      if (!next_line(text)) return false;
+    } while (text.find_first_not_of(" \t\r") == std::string::npos);  // blank lines carry no row
+    const auto fields = split(text);
+    if (static_cast<int>(fields.size()) != columns_)
+      throw InputError(where() + ": expected " + std::to_string(columns_) + " fields, got " + std::to_string(fields.size()));
+    std::vector<double> v(want_index_.size());
+    for (std::size_t j = 0; j < want_index_.size(); ++j) {
+      const std::string& f = fields[want_index_[j]];
+      char* end = nullptr;
+      const double x = f.empty() ? 0.0 : std::strtod(f.c_str(), &end);
+      if (f.empty() || end != f.c_str() + f.size())
+        throw InputError(where() + ": column '" + want_name_[j] + "': '" + f + "' is not a number");
+      if (!std::isfinite(x)) throw InputError(where() + ": column '" + want_name_[j] + "' is not finite");
+      v[j] = x;
+    }
+    const int n = robot_.tube_count();
+    out.t = v[0];
+    if (have_previous_ && out.t < previous_t_)
+      throw InputError(where() + ": time " + Robot::num(out.t) + " goes backwards (previous row " + Robot::num(previous_t_) + ")");
+    out.q = Actuation(Eigen::Map<const Eigen::VectorXd>(v.data() + 1, n), Eigen::Map<const Eigen::VectorXd>(v.data() + 1 + n, n));
+    out.q.validate(robot_, where());
+    out.positions = Eigen::Map<const Eigen::Matrix3Xd>(v.data() + 1 + 2 * n, 3, sensors_);
+    out.line = line_;
+    previous_t_ = out.t;
+    have_previous_ = true;
+    return true;
+  }
+
+  std::string where() const { return source_ + ":" + std::to_string(line_); }
+
+ private:
+  bool next_line(std::string& text) {
+    if (!std::getline(in_, text)) return false;
+    ++line_;
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    return true;
+  }
+  static std::vector<std::string> split(const std::string& text) {
+    std::vector<std::string> out;
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = text.find(',', start);
+      std::string f = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const auto b = f.find_first_not_of(" \t"), e = f.find_last_not_of(" \t");
+      out.push_back(b == std::string::npos ? std::string() : f.substr(b, e - b + 1));
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    return out;
+  }
+
+  std::istream& in_;
+  std::string source_;
+  const Robot& robot_;
+  int sensors_ = 0, columns_ = 0;
+  long line_ = 0;
+  std::vector<int> want_index_;
+  std::vector<std::string> want_name_;
+  double previous_t_ = 0.0;
+  bool have_previous_ = false;
+};
+
+}  // namespace ctrforce

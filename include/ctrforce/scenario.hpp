@@ -1,0 +1,103 @@
+// ctrforce — a simulation scenario: actuator path, loads, sensors, tracker noise (plain data;
+// read by io/scenario_toml.hpp, run by simulate.hpp).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ctrforce/cosserat/types.hpp"
+#include "ctrforce/errors.hpp"
+#include "ctrforce/loads.hpp"
+#include "ctrforce/robot.hpp"
+#include "ctrforce/scenario_loads.hpp"
+
+namespace ctrforce {
+
+/// A simulation: actuator path, loads, sensors, tracker noise.
+struct Scenario {
+  std::string name;
+  /// Actuator path: piecewise linear through `waypoints` (each q = [alpha; beta], 2n) over
+  /// `samples` samples in total; or, if `step` is set, from waypoints[0] to waypoints[1] in
+  /// per-sample increments `step` (the paper's Table 3), each joint stopping at its end value.
+  std::vector<Eigen::VectorXd> waypoints;
+  int samples = 100;
+  Eigen::VectorXd step;
+  double dt = 0.01;  ///< s
+  std::vector<LoadSpec> loads;
+  std::vector<double> sensors{1.0};
+  double noise_rms = 0.0;  ///< m, RMS of the 3-D position error per sensor
+  unsigned noise_seed = 1;
+
+  void validate(const Robot& robot, const std::string& source = "scenario") const {
+    const int n2 = 2 * robot.tube_count();
+    if (waypoints.size() < 2) throw InputError(source + ": path needs at least 2 waypoints");
+    for (std::size_t k = 0; k < waypoints.size(); ++k) {
+      if (waypoints[k].size() != n2)
+        throw InputError(source + ": waypoint " + std::to_string(k + 1) + " has " + std::to_string(waypoints[k].size()) +
+                         " values, expected " + std::to_string(n2) + " (alpha_1..alpha_n, beta_1..beta_n)");
+      Actuation::from_q(waypoints[k]).validate(robot, source + ": waypoint " + std::to_string(k + 1));
+    }
+    if (step.size() && step.size() != n2) throw InputError(source + ": step has " + std::to_string(step.size()) + " values, expected " + std::to_string(n2));
+    if (step.size() && waypoints.size() != 2) throw InputError(source + ": step needs exactly 2 waypoints (start, end)");
+    if (!step.size() && samples < 2) throw InputError(source + ": samples = " + std::to_string(samples) + " must be >= 2");
+    if (!(dt > 0) || !std::isfinite(dt)) throw InputError(source + ": dt must be > 0");
+    if (!(noise_rms >= 0) || !std::isfinite(noise_rms)) throw InputError(source + ": noise_rms must be >= 0");
+    if (sensors.empty()) throw InputError(source + ": sensors: need at least one sensor fraction");
+    for (double f : sensors)
+      if (!(f > 0 && f <= 1)) throw InputError(source + ": sensor fraction " + Robot::num(f) + " must be in (0, 1]");
+    for (std::size_t k = 0; k < loads.size(); ++k)
+      std::visit([&](const auto& l) { l.validate(source + ": load " + std::to_string(k + 1)); }, loads[k]);
+  }
+
+  /// The actuation at every sample.
+  std::vector<Actuation> path() const {
+    std::vector<Eigen::VectorXd> q;
+    if (step.size()) {
+      const Eigen::VectorXd a = waypoints[0], b = waypoints[1];
+      int count = 1;
+      for (Eigen::Index j = 0; j < a.size(); ++j)
+        if (step(j) != 0.0) count = std::max(count, 1 + static_cast<int>(std::ceil(std::abs(b(j) - a(j)) / std::abs(step(j)) - 1e-9)));
+      for (int k = 0; k < count; ++k) {
+        Eigen::VectorXd v = a;
+        for (Eigen::Index j = 0; j < a.size(); ++j) {
+          const double target = a(j) + k * step(j);
+          v(j) = step(j) == 0.0 ? a(j) : (step(j) > 0 ? std::min(target, std::max(a(j), b(j))) : std::max(target, std::min(a(j), b(j))));
+        }
+        q.push_back(v);
+      }
+    } else {
+      const int segs = static_cast<int>(waypoints.size()) - 1;
+      for (int k = 0; k < samples; ++k) {
+        const double u = double(k) / (samples - 1) * segs;
+        const int i = std::min(segs - 1, static_cast<int>(std::floor(u)));
+        q.push_back(waypoints[i] + (waypoints[i + 1] - waypoints[i]) * (u - i));
+      }
+    }
+    std::vector<Actuation> out;
+    for (const auto& v : q) out.push_back(Actuation::from_q(v));
+    return out;
+  }
+};
+
+/// One simulated sample with its ground truth.
+struct SimulatedSample {
+  double t = 0.0;
+  Actuation q;
+  Eigen::Matrix3Xd measured;        ///< (3, NS) with tracker noise
+  Eigen::Matrix3Xd true_sensors;    ///< (3, NS) noise-free
+  Eigen::Vector3d true_tip = Eigen::Vector3d::Zero();
+  Eigen::Vector3d true_force = Eigen::Vector3d::Zero();  ///< resultant of all loads (N)
+  Loads loads;
+  CosseratResult truth;
+  /// Tip displacement from the previous sample (m), and whether it was a snap: the branch the
+  /// warm-started solver followed ended, and it landed on another equilibrium (the jump is
+  /// over 20 times the previous step and over 2 mm).
+  double tip_jump_m = 0.0;
+  bool snapped = false;
+};
+
+}  // namespace ctrforce

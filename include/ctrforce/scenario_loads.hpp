@@ -1,0 +1,191 @@
+// ctrforce — the load kinds of a scenario. Each kind is one small type with its TOML keys
+// (read through a LoadKeys reader that rejects keys the kind does not take), its validation
+// and its evaluation per sample; LoadSpec is the variant of all kinds. Adding a kind is one
+// struct here plus its name in LoadSpec.
+#pragma once
+
+#include <cmath>
+#include <random>
+#include <optional>
+#include <string>
+#include <tuple>
+#include <type_traits>
+#include <variant>
+
+#include <Eigen/Core>
+
+#include "ctrforce/errors.hpp"
+#include "ctrforce/loads.hpp"
+#include "ctrforce/robot.hpp"
+
+namespace ctrforce {
+
+/// What a load sees at one sample.
+struct LoadSample {
+  double t = 0.0;            ///< s
+  long index = 0;            ///< 0-based sample index
+  long count = 1;            ///< samples in the path
+  double dt = 0.01;          ///< s
+  double robot_length = 0;   ///< beta_1, m
+};
+
+/// Per-load state carried along a simulation (random streams).
+struct LoadState {
+  std::mt19937 rng;
+  std::normal_distribution<double> gauss{0.0, 1.0};
+  Eigen::Vector3d walk = Eigen::Vector3d::Zero();
+};
+
+/// Reads one [[load]] table: typed getters with defaults; every key read is recorded so that
+/// the caller can reject the rest. Implemented by the file-format layer (io/scenario_toml.hpp).
+class LoadKeys {
+ public:
+  virtual ~LoadKeys() = default;
+  virtual Eigen::Vector3d vec3(const char* key, const Eigen::Vector3d& fallback) = 0;
+  virtual double number(const char* key, double fallback) = 0;
+  virtual unsigned seed(const char* key, unsigned fallback) = 0;
+};
+
+/// A constant tip force (N, base frame).
+struct TipLoad {
+  static constexpr const char* name = "tip";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  static TipLoad read(LoadKeys& k) { return {k.vec3("force", Eigen::Vector3d::Zero())}; }
+  void validate(const std::string&) const {}
+  Eigen::Vector3d tip_force(const LoadSample&, LoadState&) const { return force; }
+};
+
+/// A tip force ramped linearly from `force` to `force_end` over the path (N).
+struct RampLoad {
+  static constexpr const char* name = "ramp";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero(), force_end = Eigen::Vector3d::Zero();
+  static RampLoad read(LoadKeys& k) {
+    return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("force_end", Eigen::Vector3d::Zero())};
+  }
+  void validate(const std::string&) const {}
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const {
+    const double u = s.count > 1 ? double(s.index) / double(s.count - 1) : 0.0;
+    return force + (force_end - force) * u;
+  }
+};
+
+/// A tip force oscillating about `force` with `amplitude` (N) and `period` (s).
+struct SinusoidLoad {
+  static constexpr const char* name = "sinusoid";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero(), amplitude = Eigen::Vector3d::Zero();
+  double period = 1.0;
+  static SinusoidLoad read(LoadKeys& k) {
+    return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("amplitude", Eigen::Vector3d::Zero()),
+            k.number("period", 1.0)};
+  }
+  void validate(const std::string& where) const {
+    if (!(period > 0)) throw InputError(where + ": period must be > 0");
+  }
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const {
+    return force + amplitude * std::sin(2 * kPi * s.t / period);
+  }
+};
+
+/// Paper eq. 11: F = F0 + sigma W(t), W a standard 3-D Wiener process (sigma in N/sqrt(s)).
+struct WienerLoad {
+  static constexpr const char* name = "wiener";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  double sigma = 0.0;
+  unsigned seed = 1;
+  static WienerLoad read(LoadKeys& k) { return {k.vec3("force", Eigen::Vector3d::Zero()), k.number("sigma", 0.0), k.seed("seed", 1)}; }
+  void validate(const std::string& where) const {
+    if (!(sigma >= 0)) throw InputError(where + ": sigma must be >= 0");
+  }
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState& st) const {
+    if (s.index > 0)
+      for (int c = 0; c < 3; ++c) st.walk(c) += sigma * std::sqrt(s.dt) * st.gauss(st.rng);
+    return force + st.walk;
+  }
+};
+
+/// A hung mass at the tip: its weight mass * gravity (kg, m/s^2; paper: weight along -x).
+struct MassLoad {
+  static constexpr const char* name = "mass";
+  double mass = 0.0;
+  Eigen::Vector3d gravity = Eigen::Vector3d(-9.81, 0, 0);
+  static MassLoad read(LoadKeys& k) { return {k.number("mass", 0.0), k.vec3("gravity", Eigen::Vector3d(-9.81, 0, 0))}; }
+  void validate(const std::string& where) const {
+    if (!(mass >= 0)) throw InputError(where + ": mass must be >= 0");
+  }
+  Eigen::Vector3d tip_force(const LoadSample&, LoadState&) const { return mass * gravity; }
+};
+
+/// A uniform force per length (N/m) on [s_begin, s_end] given as fractions of beta_1.
+struct DistributedLoad {
+  static constexpr const char* name = "distributed";
+  Eigen::Vector3d per_length = Eigen::Vector3d::Zero();
+  double s_begin = 0.0, s_end = 1.0;
+  static DistributedLoad read(LoadKeys& k) {
+    return {k.vec3("per_length", Eigen::Vector3d::Zero()), k.number("s_begin", 0.0), k.number("s_end", 1.0)};
+  }
+  void validate(const std::string& where) const {
+    if (!(0 <= s_begin && s_begin <= s_end && s_end <= 1))
+      throw InputError(where + ": need 0 <= s_begin <= s_end <= 1 (fractions of beta_1)");
+  }
+};
+
+/// Every load kind, once: the registration list.
+using LoadKinds = std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, DistributedLoad, MassLoad>;
+
+namespace detail {
+template <typename Tuple>
+struct VariantOf;
+template <typename... Kinds>
+struct VariantOf<std::tuple<Kinds...>> {
+  using type = std::variant<Kinds...>;
+};
+}  // namespace detail
+
+using LoadSpec = detail::VariantOf<LoadKinds>::type;
+
+/// The names of all load kinds, for messages ("tip, wiener, ...").
+inline std::string load_kind_names() {
+  std::string out;
+  auto add = [&](const char* n) { out += (out.empty() ? "" : ", ") + std::string(n); };
+  std::apply([&](auto... kinds) { (add(decltype(kinds)::name), ...); }, LoadKinds{});
+  return out;
+}
+
+/// Read a load of the kind called `kind`; InputError if there is none.
+inline LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::string& where) {
+  std::optional<LoadSpec> out;
+  auto try_kind = [&](auto tag) {
+    using K = decltype(tag);
+    if (!out && kind == K::name) out = K::read(keys);
+  };
+  std::apply([&](auto... kinds) { (try_kind(kinds), ...); }, LoadKinds{});
+  if (!out) throw InputError(where + ": unknown type '" + kind + "' (" + load_kind_names() + ")");
+  std::visit([&](const auto& l) { l.validate(where); }, *out);
+  return *out;
+}
+
+/// Add this load at one sample to `loads`; returns its resultant (N).
+inline Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSample& s, LoadState& state, Loads& loads) {
+  return std::visit(
+      [&](const auto& l) -> Eigen::Vector3d {
+        using K = std::decay_t<decltype(l)>;
+        if constexpr (std::is_same_v<K, DistributedLoad>) {
+          const double a = l.s_begin * s.robot_length, b = l.s_end * s.robot_length;
+          loads.distributed_forces.push_back({a, b, l.per_length});
+          return (b - a) * l.per_length;
+        } else {
+          const Eigen::Vector3d f = l.tip_force(s, state);
+          loads.point_forces.push_back({s.robot_length, f});
+          return f;
+        }
+      },
+      spec);
+}
+
+/// The seed of a load's random stream (only Wiener loads draw from it).
+inline unsigned load_seed(const LoadSpec& spec) {
+  if (const auto* w = std::get_if<WienerLoad>(&spec)) return w->seed;
+  return 1;
+}
+
+}  // namespace ctrforce

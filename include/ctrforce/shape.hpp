@@ -1,0 +1,151 @@
+// ctrforce — one shape interface over the three models: the exact Cosserat rod, the PCS model
+// of the paper (point loads) and the unloaded PCC baseline, chosen by an enum, with one
+// result type whose field names are the same in C++, Python and the shape CSV.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ctrforce/cosserat/solver.hpp"
+#include "ctrforce/errors.hpp"
+#include "ctrforce/loads.hpp"
+#include "ctrforce/pcs/model.hpp"
+#include "ctrforce/robot.hpp"
+
+namespace ctrforce {
+
+enum class ShapeModelKind {
+  Cosserat,  ///< exact Cosserat rod (Rucker 2010): any loads
+  Pcs,       ///< the paper's PCS model: point forces only
+  Pcc,       ///< unloaded, torsionally rigid piecewise-constant curvature: no loads
+};
+
+inline const char* to_string(ShapeModelKind k) {
+  switch (k) {
+    case ShapeModelKind::Cosserat: return "cosserat";
+    case ShapeModelKind::Pcs: return "pcs";
+    case ShapeModelKind::Pcc: return "pcc";
+  }
+  return "?";
+}
+
+inline ShapeModelKind parse_shape_model(const std::string& name) {
+  for (ShapeModelKind k : {ShapeModelKind::Cosserat, ShapeModelKind::Pcs, ShapeModelKind::Pcc})
+    if (name == to_string(k)) return k;
+  throw InputError("unknown shape model '" + name + "' (cosserat, pcs, pcc)");
+}
+
+/// A backbone from any model. Columns are samples along s (transition points included, at most
+/// the model's output_spacing apart).
+struct ShapeResult {
+  ShapeModelKind model = ShapeModelKind::Cosserat;
+  Eigen::VectorXd s;                       ///< (N) arc length, m
+  Eigen::Matrix3Xd positions;              ///< (3, N) base frame, m
+  std::vector<Eigen::Matrix3d> rotations;  ///< N x R_base_bishop
+  Eigen::Vector3d tip = Eigen::Vector3d::Zero();  ///< m
+  bool converged = false;
+  /// Equilibrium residual (1/m): the scaled shooting residual (Cosserat), the largest distal
+  /// torsion (PCS), 0 (PCC: nothing to solve).
+  double residual = 0.0;
+  std::string message;
+};
+
+struct ShapeOptions {
+  CosseratOptions cosserat;
+  PcsOptions pcs;
+};
+
+/// The interface: one robot, any actuation and loads. Throws InputError on bad input and
+/// ConvergenceError when the model has no equilibrium.
+class ShapeModel {
+ public:
+  virtual ~ShapeModel() = default;
+  virtual ShapeModelKind kind() const = 0;
+  virtual ShapeResult solve(const Actuation& q, const Loads& loads) = 0;
+};
+
+namespace detail {
+
+class CosseratShape final : public ShapeModel {
+ public:
+  CosseratShape(Robot robot, const CosseratOptions& o) : solver_(std::move(robot), o) {}
+  ShapeModelKind kind() const override { return ShapeModelKind::Cosserat; }
+  ShapeResult solve(const Actuation& q, const Loads& loads) override {
+    const CosseratResult r = solver_.solve(q, loads);
+    ShapeResult out;
+    out.model = kind();
+    out.s = r.s;
+    out.positions = r.position;
+    out.rotations = r.rotation;
+    out.tip = r.tip_position();
+    out.converged = r.converged();
+    out.residual = r.residual;
+    out.message = r.message;
+    return out;
+  }
+
+ private:
+  CosseratSolver solver_;
+};
+
+inline ShapeResult from_pcs(ShapeModelKind kind, const PcsState& st) {
+  ShapeResult out;
+  out.model = kind;
+  out.s = st.s;
+  out.positions = st.position;
+  out.rotations = st.rotation;
+  out.tip = st.tip;
+  out.converged = st.converged;
+  out.residual = kind == ShapeModelKind::Pcc || !st.tau_L.size() ? 0.0 : st.tau_L.lpNorm<Eigen::Infinity>();
+  out.message = st.converged ? "converged" : "not converged";
+  return out;
+}
+
+class PcsShape final : public ShapeModel {
+ public:
+  PcsShape(Robot robot, const PcsOptions& o) : robot_(std::move(robot)), options_(o) { robot_.validate(); }
+  ShapeModelKind kind() const override { return ShapeModelKind::Pcs; }
+  ShapeResult solve(const Actuation& q, const Loads& loads) override {
+    return from_pcs(kind(), pcs_shape(robot_, q, loads, options_));
+  }
+
+ private:
+  Robot robot_;
+  PcsOptions options_;
+};
+
+class PccShape final : public ShapeModel {
+ public:
+  PccShape(Robot robot, const PcsOptions& o) : model_(std::move(robot), {}, {}, o) {}
+  ShapeModelKind kind() const override { return ShapeModelKind::Pcc; }
+  ShapeResult solve(const Actuation& q, const Loads& loads) override {
+    if (!loads.empty())
+      throw InputError("model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
+    return from_pcs(kind(), model_.pcc(q));
+  }
+
+ private:
+  PcsModel model_;
+};
+
+}  // namespace detail
+
+inline std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot robot, const ShapeOptions& options = {}) {
+  switch (kind) {
+    case ShapeModelKind::Pcs: return std::make_unique<detail::PcsShape>(std::move(robot), options.pcs);
+    case ShapeModelKind::Pcc: return std::make_unique<detail::PccShape>(std::move(robot), options.pcs);
+    case ShapeModelKind::Cosserat: break;
+  }
+  return std::make_unique<detail::CosseratShape>(std::move(robot), options.cosserat);
+}
+
+/// One shape with a fresh model.
+inline ShapeResult compute_shape(ShapeModelKind kind, const Robot& robot, const Actuation& q, const Loads& loads = {},
+                                 const ShapeOptions& options = {}) {
+  return make_shape_model(kind, robot, options)->solve(q, loads);
+}
+
+}  // namespace ctrforce
