@@ -27,26 +27,15 @@ std::vector<double> fractions(int k) {
 }
 
 std::vector<Sample> truth(int points, int samples) {
-  CosseratSolver solver(bench::table2_robot());
+  auto loads = [points](const Actuation& q, double) {
+    if (points == 1) return Loads::tip(Eigen::Vector3d(0, 0.03, 0), q.robot_length());
+    Loads l;
+    l.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.1, 0)});
+    return l;
+  };
   std::vector<Sample> out;
-  Eigen::VectorXd guess = Eigen::VectorXd::Zero(solver.unknown_count());
-  for (int k = 0; k < samples; ++k) {
-    const Actuation q = bench::paper_path(double(k) / (samples - 1));
-    Loads loads;
-    if (points == 1)
-      loads = Loads::tip(Eigen::Vector3d(0, 0.03, 0), q.robot_length());
-    else
-      loads.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.1, 0)});
-    const CosseratResult r = k == 0 ? solver.solve(q, loads) : solver.solve(q, loads, guess);
-    guess = r.unknowns;
-    Sample s{q, Eigen::Matrix3Xd(3, points)};
-    for (int j = 0; j < points; ++j) {
-      Eigen::Index idx = 0;
-      (r.s.array() - q.robot_length() * (j + 1) / points).abs().minCoeff(&idx);
-      s.measured.col(j) = r.position.col(idx);
-    }
-    out.push_back(s);
-  }
+  for (const auto& s : testing::truth_along(bench::table2_robot(), bench::paper_path, samples, 0.01, loads, fractions(points)))
+    out.push_back({s.q, s.measured});
   return out;
 }
 

@@ -1,20 +1,11 @@
-// Shared benchmark fixtures: the paper's Table 2 robot and its simulation path (sec. 5.2).
+// Shared benchmark fixtures: the test kit's Table 2 robot and paper path (sec. 5.2).
 #pragma once
-#include <string>
 
-#include "ctrforce/io.hpp"
-#include "ctrforce/robot.hpp"
+#include "ctrforce/testing.hpp"
 
 namespace ctrforce::bench {
 
-inline Robot table2_robot() { return load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml"); }
-
-/// Linear from [pi/4, 0, 0, 0.2, 0.12, 0.06] to [pi/3, pi/5, -pi/3, 0.21, 0.14, 0.07]; u in [0, 1].
-inline Actuation paper_path(double u) {
-  Eigen::VectorXd q0(6), q1(6);
-  q0 << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
-  q1 << kPi / 3, kPi / 5, -kPi / 3, 0.21, 0.14, 0.07;
-  return Actuation::from_q(q0 + (q1 - q0) * u);
-}
+inline Robot table2_robot() { return testing::paper_table2_robot(); }
+using testing::paper_path;
 
 }  // namespace ctrforce::bench

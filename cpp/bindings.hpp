@@ -9,4 +9,5 @@ void bind_pcs(pybind11::module_& m);
 void bind_observer(pybind11::module_& m);
 void bind_simulate(pybind11::module_& m);
 void bind_shape(pybind11::module_& m);
+void bind_testing(pybind11::module_& m);
 }  // namespace ctrforce::python

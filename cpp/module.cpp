@@ -18,4 +18,5 @@ PYBIND11_MODULE(_core, m) {
   ctrforce::python::bind_observer(m);
   ctrforce::python::bind_simulate(m);
   ctrforce::python::bind_shape(m);
+  ctrforce::python::bind_testing(m);
 }

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/backbone.hpp"
 #include "ctrforce/cosserat.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
@@ -54,15 +55,8 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc, const std::fu
       previous_jump = s.tip_jump_m;
     }
     previous_tip = s.true_tip;
-    const auto ns = static_cast<Eigen::Index>(sc.sensors.size());
-    s.true_sensors.resize(3, ns);
-    for (Eigen::Index j = 0; j < ns; ++j) {
-      const double sj = sc.sensors[j] * s.q.robot_length();
-      Eigen::Index i = 0;
-      while (i + 2 < s.truth.s.size() && s.truth.s(i + 1) < sj) ++i;
-      const double w = std::clamp((sj - s.truth.s(i)) / (s.truth.s(i + 1) - s.truth.s(i)), 0.0, 1.0);
-      s.true_sensors.col(j) = (1 - w) * s.truth.position.col(i) + w * s.truth.position.col(i + 1);
-    }
+    s.true_sensors = points_at(s.truth.s, s.truth.position, s.q.robot_length(), sc.sensors);
+    const auto ns = s.true_sensors.cols();
     s.measured = s.true_sensors;
     if (sc.noise_rms > 0)
       for (Eigen::Index j = 0; j < ns; ++j)

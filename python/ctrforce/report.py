@@ -170,7 +170,8 @@ def main(argv=None):
         plt.close(fig)
         ferr = np.linalg.norm(r["force"][half:] - r["true_force"][half:], axis=1) / np.linalg.norm(r["true_force"][half:], axis=1)
         rows.append((title, 100 * r["pcc_tip"].mean(), 100 * (r["kpcs_err"][half:].mean(axis=1) / r["beta1"][half:]).mean(),
-                     100 * r["kpcs_tip"][half:].mean(), 100 * ferr.mean(), len(r["estimator_forces"]), r["us_per_sample"]))
+                     100 * r["kpcs_tip"][half:].mean(), 100 * ferr.mean(), len(r["estimator_forces"]),
+                     len(r["samples"][0].measured), r["us_per_sample"]))
 
     s = sims["constant_tip"]["samples"]
     idx = np.linspace(0, len(s) - 1, 4).astype(int)
@@ -185,7 +186,7 @@ def main(argv=None):
            "| resultant force error, 2nd half (%) | forces / sensors | us per sample (this run) |",
            "|---|---|---|---|---|---|---|"]
     for r in rows:
-        md.append(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.3f} | {r[4]:.1f} | {r[5]} / {r[5]} | {r[6]:.0f} |")
+        md.append(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.3f} | {r[4]:.1f} | {r[5]} / {r[6]} | {r[7]:.0f} |")
     md += ["", "The paper reports an unloaded-model tip error of 25-35 % of the length under its tip loads "
            "and ~10 % under the distributed load (Fig. 4). With estimation, its shape error is about 2.5 % "
            "of the length for the distributed load (Fig. 9). It needs 3.8 / 6.2 / 20 ms per sample "

@@ -1,9 +1,12 @@
 // Cosserat model vs analytic references (issue 2, item 5).
+#include <atomic>
 #include <cmath>
+#include <thread>
 
 #include <gtest/gtest.h>
 
 #include "ctrforce/cosserat.hpp"
+#include "ctrforce/testing.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;
@@ -67,28 +70,6 @@ TEST(Cosserat, ShapeSamplesIncludeTransitionsAndAreDense) {
   EXPECT_NEAR(res.s(res.s.size() - 1), 0.2, 1e-15);
 }
 
-/// Closed-form elastica of a straight cantilever with a dead tip force perpendicular to its
-/// axis (Bisshopp & Drucker 1945): returns the tip (deflection, axial position) / L.
-std::pair<double, double> elastica_tip(double alpha) {
-  // L sqrt(P/EI) = K(k) - F(phi0, k), k^2 = (1 + sin thetaL)/2, sin phi0 = 1/(k sqrt 2).
-  auto lhs = [&](double thetaL) {
-    const double k = std::sqrt((1 + std::sin(thetaL)) / 2);
-    const double phi0 = std::asin(1 / (k * std::sqrt(2.0)));
-    return std::comp_ellint_1(k) - std::ellint_1(k, phi0) - std::sqrt(alpha);
-  };
-  double lo = 1e-12, hi = kPi / 2 - 1e-15;
-  for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (lhs(mid) > 0 ? hi : lo) = mid;
-  }
-  const double thetaL = 0.5 * (lo + hi);
-  const double k = std::sqrt((1 + std::sin(thetaL)) / 2);
-  const double phi0 = std::asin(1 / (k * std::sqrt(2.0)));
-  const double x = 1 - 2 * (std::comp_ellint_2(k) - std::ellint_2(k, phi0)) / std::sqrt(alpha);
-  const double z = std::sqrt(2 * std::sin(thetaL) / alpha);
-  return {x, z};
-}
-
 class Elastica : public ::testing::TestWithParam<std::tuple<double, CosseratIntegrator>> {};
 
 TEST_P(Elastica, CantileverTipMatchesEllipticIntegrals) {
@@ -99,7 +80,7 @@ TEST_P(Elastica, CantileverTipMatchesEllipticIntegrals) {
   const double P = PL2_EI * EI / (L * L);
   CosseratSolver solver(r, ctrforce::test::tight_options(std::get<1>(GetParam())));
   const auto res = solver.solve(make_q({0.3}, {L}), Loads::tip(Eigen::Vector3d(P, 0, 0), L));
-  const auto [x, z] = elastica_tip(PL2_EI);
+  const auto [x, z] = ctrforce::testing::elastica_tip(PL2_EI);
   EXPECT_LT(std::abs(res.tip_position().x() / L - x) / x, 1e-6) << "x/L " << res.tip_position().x() / L << " vs " << x;
   EXPECT_LT(std::abs(res.tip_position().z() / L - z), 1e-6);
   EXPECT_NEAR(res.tip_position().y(), 0.0, 1e-12);
@@ -289,3 +270,38 @@ TEST(Cosserat, OptionsValidateNamesTheField) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Cosserat, ByIntegrator, kIntegrators, integrator_name);
+
+TEST(Cosserat, ZeroIsAGenuineWarmStart) {
+  // Regression: a zero warm start used to be taken for a cold start (the load-moment guess).
+  // From zero, the warm path does plain Newton from the straight guess; the cold path starts
+  // from the load moment. Both reach the same equilibrium, by different iterations.
+  CosseratSolver cold(ctrforce::test::table2_robot()), warm(ctrforce::test::table2_robot());
+  const Actuation q = make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06});
+  const Loads loads = Loads::tip(Eigen::Vector3d(0, 0.05, 0), 0.2);
+  const CosseratResult a = cold.solve(q, loads);
+  const CosseratResult b = warm.solve(q, loads, Eigen::VectorXd::Zero(warm.unknown_count()));
+  EXPECT_LT((a.tip_position() - b.tip_position()).norm(), 1e-7);
+  EXPECT_NE(a.iterations, b.iterations);
+}
+
+TEST(Cosserat, ConcurrentUseOfOneSolverIsAnError) {
+  CosseratSolver solver(ctrforce::test::table2_robot());
+  const Actuation q = make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06});
+  std::atomic<int> errors{0}, done{0};
+  auto work = [&] {
+    for (int k = 0; k < 200; ++k) {
+      try {
+        solver.solve(q, Loads::tip(Eigen::Vector3d(0, 0.001 * (k % 7), 0), 0.2));
+        ++done;
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("two threads"), std::string::npos);
+        ++errors;
+      }
+    }
+  };
+  std::thread t1(work), t2(work);
+  t1.join();
+  t2.join();
+  EXPECT_EQ(errors + done, 400);
+  EXPECT_GT(done, 0);
+}

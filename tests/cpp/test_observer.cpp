@@ -1,6 +1,9 @@
 // KPCS observer round trips (issue 3, item 6): Cosserat truth -> Estimator -> compare.
 #include <cmath>
 
+#include <iostream>
+#include <random>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -124,8 +127,12 @@ TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
       const Eigen::VectorXcd eig = (m.A - m.L * m.C).eigenvalues();  // the design, all rows
       EXPECT_LE(eig.real().maxCoeff(), -m.theta * (1 - 1e-6));
       EXPECT_NEAR(m.max_real_eig_design, eig.real().maxCoeff(), 1e-9 * m.theta);
-      EXPECT_GE(m.theta, est.options().theta);
-      EXPECT_GT(m.theorem3_rhs, 0.5);
+      // Theorem 3's W solves its own Lyapunov equation and is positive definite.
+      const Eigen::Index nz = m.A.rows();
+      const Eigen::MatrixXd A0t = m.A - m.L * m.C + m.theorem3_theta * Eigen::MatrixXd::Identity(nz, nz);
+      EXPECT_LT((A0t.transpose() * m.theorem3_W + m.theorem3_W * A0t + 2 * Eigen::MatrixXd::Identity(nz, nz)).norm(),
+                1e-10 * std::max(1.0, A0t.norm() * m.theorem3_W.norm()));
+      EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m.theorem3_W).eigenvalues().minCoeff(), 0.0);
       EXPECT_LT(m.max_real_eig_closed_loop, 0.0);
       if (damping == 0.0) EXPECT_NEAR(m.max_real_eig_closed_loop, m.max_real_eig_design, 1e-9 * m.theta);
       else EXPECT_GT(m.max_real_eig_closed_loop, m.max_real_eig_design);  // damped: slower, never faster
@@ -237,4 +244,59 @@ TEST(Observer, HeavyHungWeightWithModelMismatchAndNoise) {
   EXPECT_LT(r.median_force_error, 0.15);
   EXPECT_LT(r.median_je_est, 0.01);
   EXPECT_LT(r.median_je_est, 0.8 * r.median_je_known) << r.median_je_est << " vs " << r.median_je_known;
+}
+
+TEST(Observer, Theorem3ConditionHoldsForTheModesOfThePapersTipForceRun) {
+  // Theorem 3's condition a_11 + k a_21 < rhs evaluated on the nonlinear model. a_11: the
+  // largest ratio |f(z + e) - f(z) - A e| / |e| of the drift's departure from the mode's
+  // linear model over perturbations e around each mode's linearisation point (up to 0.5 mN
+  // and 5e-3 1/m; scaled coordinates); A is the drift's exact derivative there, so a_11 is
+  // small. a_21: the Lipschitz ratio of the diffusion |g(z + e) - g(z)| / |e| per unit omega_F,
+  // g = omega_F |J_tauF^T tau_L| / force_scale (eq. 12, scaled). The deterministic condition
+  // (a_21 = 0) must hold for every mode, and so must the stochastic one for noise levels
+  // omega_F up to omega_max = (rhs - a_11) / (k a_21) > 0 (printed).
+  const auto sim = simulate(table2_robot(), 160, 0.01, tip_load, {1.0});
+  ObserverOptions o;
+  o.switching = Switching::Dwell;
+  Estimator est(table2_robot(), {1.0}, {1.0}, o);
+  const PcsModel& model = est.model();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  int modes = 0;
+  int last_mode = -1;
+  for (const auto& s : sim) {
+    est.update(s.t, s.q, s.measured);
+    const ObserverMode& m = est.mode();
+    if (m.index == last_mode) continue;
+    last_mode = m.index;
+    ++modes;
+    const Actuation q = Actuation::from_q(m.q_lin, 3);
+    const Eigen::VectorXd z = m.z_lin;
+    const int nx = static_cast<int>(z.size());
+    const PcsJacobians J = model.jacobians(q, Eigen::Map<const Eigen::Matrix3Xd>(z.data(), 3, 1) * o.force_scale,
+                                           z.tail(3), false, true);
+    auto drift_and_diffusion = [&](const Eigen::VectorXd& zz) {
+      const PcsState st = model.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(zz.data(), 3, 1) * o.force_scale, zz.tail(3));
+      Eigen::VectorXd f = Eigen::VectorXd::Zero(nx);
+      f.tail(3) = -o.gamma * o.pi * J.J_tautau.transpose() * st.tau_L;
+      return std::pair<Eigen::VectorXd, double>(f, (J.J_tauF.transpose() * st.tau_L).norm() / o.force_scale);
+    };
+    const auto [f0, g0] = drift_and_diffusion(z);
+    double a11 = 0.0, a21 = 0.0;
+    for (int trial = 0; trial < 20; ++trial) {
+      Eigen::VectorXd e(nx);
+      for (int i = 0; i < nx; ++i) e(i) = (i < 3 ? 0.05 : 0.005) * uni(rng);
+      const auto [f1, g1] = drift_and_diffusion(z + e);
+      a11 = std::max(a11, (f1 - f0 - m.A * e).norm() / e.norm());
+      a21 = std::max(a21, std::abs(g1 - g0) / e.norm());
+    }
+    EXPECT_TRUE(theorem3_holds(m, a11, 0.0)) << "mode " << m.index << ": a11 " << a11 << " vs rhs " << m.theorem3_rhs;
+    const double omega_max = (m.theorem3_rhs - a11) / (m.theorem3_k * a21);
+    EXPECT_GT(omega_max, 0.0);
+    EXPECT_TRUE(theorem3_holds(m, a11, 0.99 * omega_max * a21));
+    EXPECT_FALSE(theorem3_holds(m, a11, 1.01 * omega_max * a21));
+    std::cout << "[ Theorem 3 ] mode " << m.index << ": a11 = " << a11 << ", k = " << m.theorem3_k << ", rhs = "
+              << m.theorem3_rhs << ", a21 / omega_F = " << a21 << ", holds for omega_F < " << omega_max << " N/sqrt(s)\n";
+  }
+  EXPECT_EQ(modes, 4);  // dwell 40 over 160 samples
 }

@@ -1,5 +1,6 @@
 // PCS kinematics (paper sec. 3): convergence to Cosserat, PCC limit, fixed point, Jacobians.
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -136,4 +137,49 @@ TEST(PcsJacobians, ForwardDifferencesAgreeWithCentralAwayFromKinks) {
                              {&J.J_PF, &Jf.J_PF}, {&J.J_Ptau, &Jf.J_Ptau}, {&J.J_Pq, &Jf.J_Pq},
                              {&J.J_forcepoints_F, &Jf.J_forcepoints_F}, {&J.J_forcepoints_q, &Jf.J_forcepoints_q}})
     EXPECT_LT((*a - *b).norm(), 1e-4 * std::max(1.0, a->norm())) << *a << "\n---\n" << *b;
+}
+
+TEST(PcsJacobians, GammaAndForcePointJacobiansMatchIndependentDifferences) {
+  // Gamma = chi_P (I - xi_P)^{-1} against the test's own central differences of the explicit
+  // sweep, and the force-point Jacobians against differences of the full model. References
+  // start as NaN so that a column the test forgets to fill fails.
+  PcsModel m(ctrforce::test::table2_robot(), {0.5, 1.0}, {0.6, 1.0});
+  const Actuation q = make_q({kPi / 4, 0.3, -0.2}, {0.2, 0.12, 0.06});
+  Eigen::Matrix3Xd F(3, 2);
+  F << 0.01, -0.005, 0.0, 0.02, 0.0, 0.01;
+  const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
+  const PcsJacobians J = m.jacobians(q, F, tau0);
+  const Eigen::Matrix3Xd P = m.evaluate(q, F, tau0).force_points;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Eigen::MatrixXd chi_P = Eigen::MatrixXd::Constant(3, 6, nan), xi_P = Eigen::MatrixXd::Constant(6, 6, nan);
+  const double h = 1e-7;
+  for (int c = 0; c < 6; ++c) {
+    Eigen::Matrix3Xd Pp = P, Pm = P;
+    Pp.data()[c] += h;
+    Pm.data()[c] -= h;
+    const PcsState sp = m.explicit_pass(q, F, tau0, Pp), sm = m.explicit_pass(q, F, tau0, Pm);
+    chi_P.col(c) = (sp.tau_L - sm.tau_L) / (2 * h);
+    xi_P.col(c) = Eigen::Map<const Eigen::VectorXd>(Eigen::Matrix3Xd(sp.force_points - sm.force_points).data(), 6) / (2 * h);
+  }
+  const Eigen::MatrixXd Gamma = chi_P * (Eigen::MatrixXd::Identity(6, 6) - xi_P).inverse();
+  ASSERT_TRUE(Gamma.allFinite());
+  EXPECT_LT((J.Gamma - Gamma).norm(), 1e-5 * std::max(1.0, Gamma.norm())) << J.Gamma << "\n---\n" << Gamma;
+
+  auto points = [&](const Actuation& qq, const Eigen::Matrix3Xd& FF, const Eigen::VectorXd& tt) {
+    const Eigen::Matrix3Xd p = m.evaluate(qq, FF, tt).force_points;
+    return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(p.data(), 6));
+  };
+  auto check = [&](const Eigen::MatrixXd& Jp, int cols, auto perturbed, double step, const char* name) {
+    Eigen::MatrixXd D = Eigen::MatrixXd::Constant(6, cols, nan);
+    for (int c = 0; c < cols; ++c) D.col(c) = (perturbed(c, step) - perturbed(c, -step)) / (2 * step);
+    ASSERT_TRUE(D.allFinite());
+    EXPECT_LT((Jp - D).norm(), 1e-4 * std::max(1e-3, D.norm())) << name << "\n" << Jp << "\n---\n" << D;
+  };
+  check(J.J_forcepoints_F, 6, [&](int c, double s) { Eigen::Matrix3Xd FF = F; FF.data()[c] += s; return points(q, FF, tau0); },
+        1e-5, "J_forcepoints_F");
+  check(J.J_forcepoints_tau, 3, [&](int c, double s) { Eigen::VectorXd t = tau0; t(c) += s; return points(q, F, t); }, 1e-5,
+        "J_forcepoints_tau");
+  check(J.J_forcepoints_q, 6, [&](int c, double s) {
+    Eigen::VectorXd qq = q.q(); qq(c) += (c < 3 ? 1.0 : 0.1) * s;
+    return Eigen::VectorXd(points(Actuation::from_q(qq), F, tau0) / (c < 3 ? 1.0 : 0.1)); }, 1e-5, "J_forcepoints_q");
 }

@@ -111,3 +111,9 @@ TEST(Segmentation, SectionsHaveConstantTubeSetsAndCurvatures) {
   EXPECT_EQ(sec[5].tube_count, 1);
   EXPECT_NEAR(sec[5].s_end, 0.15, 1e-15);
 }
+
+TEST(Actuation, FromQRejectsOddOrWrongLengths) {
+  EXPECT_THROW(Actuation::from_q(Eigen::VectorXd::Zero(5)), InputError);
+  EXPECT_THROW(Actuation::from_q(Eigen::VectorXd::Zero(4), 3), InputError);
+  EXPECT_EQ(Actuation::from_q(Eigen::VectorXd::Zero(6), 3).alpha.size(), 3);
+}

@@ -1,33 +1,24 @@
-import math
 import subprocess
 
 import numpy as np
 import pytest
 
 import ctrforce
+import ctrforce.testing
 
 TIP_FORCE = np.array([0.0, 0.03, 0.0])
-
-
-def paper_path(u):
-    q0 = np.array([math.pi / 4, 0, 0, 0.2, 0.12, 0.06])
-    q1 = np.array([math.pi / 3, math.pi / 5, -math.pi / 3, 0.21, 0.14, 0.07])
-    return q0 + (q1 - q0) * u
 
 
 @pytest.fixture(scope="module")
 def tip_log(table2_path):
     """(t, q, tip) of a Cosserat simulation of the paper path with a constant tip force."""
-    solver = ctrforce.CosseratSolver(ctrforce.load_robot(table2_path))
     n = 300
-    t = np.arange(n) * 0.01
-    q = np.array([paper_path(k / (n - 1)) for k in range(n)])
-    tips, guess = [], None
-    for row in q:
-        act = ctrforce.Actuation.from_q(row)
-        res = solver.solve(act, ctrforce.Loads.tip(TIP_FORCE, act.beta[0]), guess=guess)
-        guess = res.unknowns
-        tips.append(res.tip_position)
+    truth = ctrforce.testing.truth_along(
+        ctrforce.load_robot(table2_path), ctrforce.testing.paper_path, n, 0.01,
+        lambda q, t: ctrforce.Loads.tip(TIP_FORCE, q.beta[0]), [1.0])
+    t = np.array([s.t for s in truth])
+    q = np.array([s.q.q for s in truth])
+    tips = [s.truth.tip_position for s in truth]
     return t, q, np.array(tips)
 
 

@@ -22,3 +22,8 @@ def test_report_at_reduced_size(tmp_path):
     row = next(line for line in md.splitlines() if line.startswith("| constant tip force |"))
     pcc, shape, tip, force = (float(v) for v in re.findall(r"\|\s*([0-9.]+)", row)[:4])
     assert 25 < pcc < 35 and tip < 0.5 and force < 5
+    # forces / sensors column: 1 / 1 for the tip force; 3 / 3 and 15 / 15 for the distributed loads
+    # (regression: it printed the force count twice).
+    for title, pair in [("constant tip force", "1 / 1"), ("distributed force, 15 sensors", "15 / 15")]:
+        line = next(x for x in md.splitlines() if x.startswith(f"| {title} |"))
+        assert f"| {pair} |" in line, line

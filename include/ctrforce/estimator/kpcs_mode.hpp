@@ -60,11 +60,24 @@ inline ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobi
   const Eigen::Index rows_real = kpcs_real_rows(m, opt, nf);
   m.max_real_eig_design = (m.A - m.L * m.C).eigenvalues().real().maxCoeff();
   m.max_real_eig_closed_loop = (m.A - m.L.leftCols(rows_real) * m.C.topRows(rows_real)).eigenvalues().real().maxCoeff();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(g.W);
+  // Theorem 3's own W: (A0 + theta I)^T W + W (A0 + theta I) = -2 I with A0 = A - L C. The
+  // theorem needs Re eig(A0) < -theta strictly; the design may place eigenvalues at -theta, so
+  // its theta is taken a hair inside.
+  const Eigen::Index nz = m.A.rows();
+  m.theorem3_theta = std::min(m.theta, -m.max_real_eig_design) * (1.0 - 1e-6);
+  const Eigen::MatrixXd A0t = m.A - m.L * m.C + m.theorem3_theta * Eigen::MatrixXd::Identity(nz, nz);
+  const LyapunovResult ly = solve_lyapunov(A0t, -2.0 * Eigen::MatrixXd::Identity(nz, nz));
+  m.theorem3_W = 0.5 * (ly.X + ly.X.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m.theorem3_W);
   const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
-  m.theorem3_k = (m.L.transpose() * g.W).norm() / lmax;
-  m.theorem3_rhs = 0.5 + m.theta * lmin / lmax;
+  m.theorem3_k = (m.L.transpose() * m.theorem3_W).norm() / lmax;
+  m.theorem3_rhs = 0.5 + m.theorem3_theta * lmin / lmax;
   return m;
 }
+
+/// Theorem 3's condition a_11 + k a_21 < 0.5 + theta lambda_min(W) / lambda_max(W) for a mode,
+/// given a_11 and a_21: the Lipschitz bounds of the drift's and the diffusion's departure from
+/// the mode's linear model (ref. [34] of the paper), in the mode's scaled coordinates.
+inline bool theorem3_holds(const ObserverMode& m, double a11, double a21) { return a11 + m.theorem3_k * a21 < m.theorem3_rhs; }
 
 }  // namespace ctrforce

@@ -1,0 +1,147 @@
+// The solver kit: Newton (with and without Broyden), continuation, finite differences.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "ctrforce/solver/continuation.hpp"
+#include "ctrforce/solver/newton.hpp"
+#include "ctrforce/solver/num_diff.hpp"
+
+using namespace ctrforce;
+using namespace ctrforce::solver;
+
+namespace {
+
+// Powell's badly scaled system, a classic Newton test (More, Garbow & Hillstrom 1981).
+bool powell(const Eigen::VectorXd& x, Eigen::VectorXd& r) {  // r comes sized by the solver
+  r << 1e4 * x(0) * x(1) - 1, std::exp(-x(0)) + std::exp(-x(1)) - 1.0001;
+  return true;
+}
+bool powell_jacobian(const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+  powell(x, r);
+  J.resize(2, 2);
+  J << 1e4 * x(1), 1e4 * x(0), -std::exp(-x(0)), -std::exp(-x(1));
+  return true;
+}
+
+TEST(Newton, SolvesPowellsBadlyScaledSystem) {
+  Eigen::VectorXd x(2);
+  x << 0.0, 1.0;
+  NewtonOptions o;
+  o.residual_tolerance = 1e-12;
+  o.max_iterations = 200;
+  const NewtonSummary s = newton_solve(powell, powell_jacobian, x, o);
+  ASSERT_TRUE(s.converged()) << s.message;
+  EXPECT_NEAR(x(0), 1.098159e-5, 1e-10);
+  EXPECT_NEAR(x(1), 9.106146, 1e-5);
+  EXPECT_EQ(s.residual_history.front(), norm_of(Eigen::Vector2d(-1, std::exp(-1.0) - 0.0001), Norm::Infinity));
+  EXPECT_LE(s.residual, 1e-12);
+  for (std::size_t k = 1; k < s.residual_history.size(); ++k)  // Armijo: monotone
+    EXPECT_LT(s.residual_history[k], s.residual_history[k - 1]);
+}
+
+TEST(Newton, BroydenNeedsFewerJacobiansAndReusesTheCache) {
+  auto r = [](const Eigen::VectorXd& x, Eigen::VectorXd& out) {
+    out << x(0) * x(0) + x(1) - 2.0, x(1) * x(1) * x(1) + x(2) - 1.5, std::sin(x(2)) + x(0) - 1.2;
+    return true;
+  };
+  auto J = forward_difference_jacobian(r, 1e-8, 1e-8);
+  NewtonOptions plain;
+  plain.residual_tolerance = 1e-12;
+  NewtonOptions quasi = plain;
+  quasi.broyden = true;
+  Eigen::VectorXd x0 = Eigen::Vector3d(1.0, 1.0, 0.2), x1 = x0, x2 = x0;
+  const NewtonSummary a = newton_solve(r, J, x1, plain);
+  JacobianCache cache;
+  const NewtonSummary b = newton_solve(r, J, x2, quasi, &cache);
+  ASSERT_TRUE(a.converged() && b.converged());
+  EXPECT_LT((x1 - x2).norm(), 1e-9);
+  EXPECT_LT(b.jacobian_evaluations, a.jacobian_evaluations);
+  EXPECT_TRUE(cache.valid);
+  Eigen::VectorXd x3 = x2 + Eigen::Vector3d::Constant(1e-4);  // warm: no Jacobian needed
+  const NewtonSummary c = newton_solve(r, J, x3, quasi, &cache, true);
+  EXPECT_TRUE(c.converged());
+  EXPECT_EQ(c.jacobian_evaluations, 0);
+}
+
+TEST(Newton, SaysWhyItStopped) {
+  auto no_root = [](const Eigen::VectorXd& x, Eigen::VectorXd& r) {
+    r(0) = x(0) * x(0) + 1.0;
+    return true;
+  };
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(1, 0.5);
+  const NewtonSummary s = newton_solve(no_root, forward_difference_jacobian(no_root, 1e-7, 1e-7), x, NewtonOptions{});
+  EXPECT_FALSE(s.converged());
+  EXPECT_NE(s.message.find("at residual"), std::string::npos) << s.message;
+  auto fails = [](const Eigen::VectorXd&, Eigen::VectorXd&) { return false; };
+  const NewtonSummary f = newton_solve(fails, forward_difference_jacobian(fails, 1e-7, 1e-7), x, NewtonOptions{});
+  EXPECT_EQ(f.termination, NewtonTermination::EvaluationFailed);
+  NewtonOptions bad;
+  bad.max_iterations = 0;
+  EXPECT_THROW(bad.validate(), InputError);
+}
+
+TEST(Newton, TrustRadiusBoundsEveryStep) {
+  auto lin = [](const Eigen::VectorXd& x, Eigen::VectorXd& r) {
+    r << x(0) - 10.0, x(1) + 10.0;
+    return true;
+  };
+  NewtonOptions o;
+  o.max_step = 1.0;
+  o.max_iterations = 50;
+  Eigen::VectorXd x = Eigen::Vector2d::Zero();
+  const NewtonSummary s = newton_solve(lin, forward_difference_jacobian(lin, 1e-8, 1e-8), x, o);
+  ASSERT_TRUE(s.converged());
+  EXPECT_GE(s.iterations, 10);  // 10 at most 1 long steps
+}
+
+TEST(Continuation, FollowsAFoldFreeBranchAndReportsALimitPoint) {
+  // x^3 + x = 2 lambda + 0.5 x0 ... solved by Newton per lambda from the predictor.
+  auto solve_at = [](double lambda, Eigen::VectorXd& x) {
+    auto r = [lambda](const Eigen::VectorXd& y, Eigen::VectorXd& out) {
+      out(0) = y(0) * y(0) * y(0) + y(0) - 10.0 * lambda;
+      return true;
+    };
+    NewtonOptions o;
+    o.max_iterations = 3;  // too few from far away: continuation must carry it
+    return newton_solve(r, forward_difference_jacobian(r, 1e-8, 1e-8), x, o).converged();
+  };
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(1);
+  ContinuationOptions co;
+  const ContinuationSummary s = continuation(solve_at, x, co);
+  ASSERT_TRUE(s.converged) << s.message;
+  EXPECT_NEAR(x(0) * x(0) * x(0) + x(0), 10.0, 1e-8);
+  EXPECT_GT(s.steps, 1);
+  // A fold: x^2 = 1 - 2 lambda has no real root past lambda = 0.5.
+  auto fold = [](double lambda, Eigen::VectorXd& y) {
+    if (1 - 2 * lambda < 0) return false;
+    y(0) = std::sqrt(1 - 2 * lambda);
+    return true;
+  };
+  Eigen::VectorXd y = Eigen::VectorXd::Ones(1);
+  const ContinuationSummary f = continuation(fold, y, co);
+  EXPECT_FALSE(f.converged);
+  EXPECT_NEAR(f.parameter, 0.5, 0.01);
+  EXPECT_NE(f.message.find("limit point"), std::string::npos) << f.message;
+  EXPECT_EQ(y(0), 1.0);  // unchanged on failure
+}
+
+TEST(NumDiff, CentralIsSecondOrderAndForwardFirst) {
+  auto f = [](const Eigen::VectorXd& x) { return Eigen::Vector2d(std::sin(x(0)) * x(1), std::exp(x(1))); };
+  const Eigen::Vector2d x(0.3, 0.8);
+  Eigen::Matrix2d exact;
+  exact << std::cos(0.3) * 0.8, std::sin(0.3), 0.0, std::exp(0.8);
+  NumDiffOptions c, fw;
+  fw.scheme = DifferenceScheme::Forward;
+  for (double h : {1e-3, 1e-4}) {
+    c.relative_step = c.absolute_step = fw.relative_step = fw.absolute_step = h;
+    const double ec = (numerical_jacobian(f, x, c) - exact).norm(), ef = (numerical_jacobian(f, x, fw) - exact).norm();
+    EXPECT_LT(ec, 2 * h * h);
+    EXPECT_LT(ef, 2 * h);
+    EXPECT_GT(ef, 0.05 * h);  // really first order
+  }
+  const Eigen::VectorXd steps = Eigen::Vector2d(1e-6, 1e-5);
+  EXPECT_LT((numerical_jacobian(f, x, c, &steps) - exact).norm(), 1e-8);
+}
+
+}  // namespace
