@@ -17,9 +17,21 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 string(COMPARE EQUAL "${CMAKE_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}" CTRFORCE_TOP_LEVEL)
-option(CTRFORCE_BUILD_PYTHON "Build the Python extension ctrforce._core" ON)
-option(CTRFORCE_BUILD_TESTS "Build C++ tests and register pytest with ctest" ${CTRFORCE_TOP_LEVEL})
-option(CTRFORCE_BUILD_BENCHMARKS "Build Google Benchmark timings" ${CTRFORCE_TOP_LEVEL})
+# A plain `cmake -S . -B build` needs only Eigen, SUNDIALS, toml++ and CLI11: the Python module
+# is built when pybind11 is found (always under scikit-build-core), tests and benchmarks only
+# when asked for (scripts/test.sh does).
+if(DEFINED SKBUILD)
+  set(_python_default ON)
+else()
+  find_package(Python 3.9 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python_FOUND)
+    find_package(pybind11 CONFIG QUIET)  # uses the Python found above
+  endif()
+  set(_python_default ${pybind11_FOUND})
+endif()
+option(CTRFORCE_BUILD_PYTHON "Build the Python extension ctrforce._core" ${_python_default})
+option(CTRFORCE_BUILD_TESTS "Build C++ tests and register pytest with ctest (needs GTest)" OFF)
+option(CTRFORCE_BUILD_BENCHMARKS "Build Google Benchmark timings (needs benchmark)" OFF)
 option(CTRFORCE_WERROR "Treat warnings in ctrforce's own code as errors" ${CTRFORCE_TOP_LEVEL})
 option(CTRFORCE_SANITIZE "Build with ASan + UBSan" OFF)
 
@@ -31,8 +43,10 @@ find_package(CLI11 REQUIRED)
 # --- header-based core library -------------------------------------------------------------
 add_library(ctrforce_core INTERFACE)
 add_library(ctrforce::core ALIAS ctrforce_core)
+set_target_properties(ctrforce_core PROPERTIES EXPORT_NAME core)
 target_include_directories(ctrforce_core INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_compile_features(ctrforce_core INTERFACE cxx_std_17)
 target_link_libraries(ctrforce_core INTERFACE Eigen3::Eigen SUNDIALS::arkode SUNDIALS::cvode SUNDIALS::nvecserial
   tomlplusplus::tomlplusplus)
 target_compile_definitions(ctrforce_core INTERFACE CTRFORCE_VERSION="${PROJECT_VERSION}")
@@ -80,9 +94,19 @@ if(DEFINED SKBUILD)
   # `pip install .` puts the CLI into the environment's bin/.
   install(TARGETS ctrforce_cli RUNTIME DESTINATION ${SKBUILD_SCRIPTS_DIR})
 else()
+  # C++ users: find_package(ctrforce) gives ctrforce::core (header-based) and the CLI.
   include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
   install(TARGETS ctrforce_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/ctrforce DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS ctrforce_core EXPORT ctrforceTargets)
+  set(_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/ctrforce)
+  install(EXPORT ctrforceTargets NAMESPACE ctrforce:: DESTINATION ${_cmake_dir})
+  configure_package_config_file(cmake/ctrforceConfig.cmake.in ${CMAKE_BINARY_DIR}/ctrforceConfig.cmake
+    INSTALL_DESTINATION ${_cmake_dir})
+  write_basic_package_version_file(${CMAKE_BINARY_DIR}/ctrforceConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_BINARY_DIR}/ctrforceConfig.cmake ${CMAKE_BINARY_DIR}/ctrforceConfigVersion.cmake
+    DESTINATION ${_cmake_dir})
 endif()
 
 # --- tests ---------------------------------------------------------------------------------
@@ -96,6 +120,14 @@ if(CTRFORCE_BUILD_TESTS)
     CTRFORCE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" CTRFORCE_CLI="$<TARGET_FILE:ctrforce_cli>")
   include(GoogleTest)
   gtest_discover_tests(ctrforce_tests DISCOVERY_TIMEOUT 60)
+  # The exported CMake package, used as a C++ user would: install into the build tree, then
+  # configure, build and run a small consumer with find_package(ctrforce).
+  if(NOT DEFINED SKBUILD)
+    add_test(NAME cmake_package_consumer
+      COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/cmake/run_consumer.cmake)
+    set_tests_properties(cmake_package_consumer PROPERTIES TIMEOUT 600)
+  endif()
   if(CTRFORCE_BUILD_PYTHON)
     add_test(NAME pytest
       COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)

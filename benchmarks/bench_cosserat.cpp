@@ -4,8 +4,8 @@
 
 #include <benchmark/benchmark.h>
 
-#include "ctrforce/cosserat.hpp"
 #include "bench_support.hpp"
+#include "ctrforce/cosserat.hpp"
 
 using namespace ctrforce;
 
@@ -79,5 +79,8 @@ void BM_CosseratWarmPath(benchmark::State& state) {
 // Arguments: tip force y-component in mN (0 = unloaded, 20 = the issue's [0, 0.02, 0] N);
 // integrator (0 = Runge-Kutta, the default; 1 = CVODE Adams).
 BENCHMARK(BM_CosseratCold)->ArgsProduct({{0, 20}, {0, 1}})->ArgNames({"mN", "adams"})->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_CosseratWarmPath)->ArgsProduct({{0, 20}, {0, 1}})->ArgNames({"mN", "adams"})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CosseratWarmPath)
+    ->ArgsProduct({{0, 20}, {0, 1}})
+    ->ArgNames({"mN", "adams"})
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_MAIN();

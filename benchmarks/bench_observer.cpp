@@ -34,7 +34,8 @@ std::vector<Sample> truth(int points, int samples) {
     return l;
   };
   std::vector<Sample> out;
-  for (const auto& s : testing::truth_along(bench::table2_robot(), bench::paper_path, samples, 0.01, loads, fractions(points)))
+  for (const auto& s :
+       testing::truth_along(bench::table2_robot(), bench::paper_path, samples, 0.01, loads, fractions(points)))
     out.push_back({s.q, s.measured});
   return out;
 }

@@ -2,8 +2,8 @@
 //   build/test/bench_pcs --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
-#include "ctrforce/cosserat.hpp"
 #include "bench_support.hpp"
+#include "ctrforce/cosserat.hpp"
 #include "ctrforce/pcs.hpp"
 
 using namespace ctrforce;
@@ -59,7 +59,8 @@ void BM_PcsConvergence(benchmark::State& state) {
   tight.relative_tolerance = 1e-11;
   tight.absolute_tolerance = 1e-13;
   tight.residual_tolerance = 1e-10;
-  const Eigen::Vector3d truth = CosseratSolver(robot(), tight).solve(q, Loads::tip(Eigen::Vector3d(0, 0.02, 0), 0.21)).tip_position();
+  const Eigen::Vector3d truth =
+      CosseratSolver(robot(), tight).solve(q, Loads::tip(Eigen::Vector3d(0, 0.02, 0), 0.21)).tip_position();
   state.counters["tip_err_pct_beta1"] = 100 * (st.tip - truth).norm() / 0.21;
 }
 }  // namespace

@@ -21,10 +21,10 @@ void bind_cosserat(py::module_& m) {
       .value("RungeKutta", CosseratIntegrator::RungeKutta, "ARKODE ERKStep, Dormand-Prince 5(4) (default)")
       .value("Adams", CosseratIntegrator::Adams, "CVODE Adams-Moulton");
 
-  py::class_<CosseratOptions> cosseratoptions_cls(m, "CosseratOptions", "Options of the exact Cosserat solver (see docs/options.md).");
+  py::class_<CosseratOptions> cosseratoptions_cls(m, "CosseratOptions",
+                                                  "Options of the exact Cosserat solver (see docs/options.md).");
   bind_option_fields<CosseratOptions>(cosseratoptions_cls);
-  cosseratoptions_cls
-      .def(py::init<>())
+  cosseratoptions_cls.def(py::init<>())
       .def_readwrite("integrator", &CosseratOptions::integrator)
       .def("validate", &CosseratOptions::validate, "source"_a = "CosseratOptions");
 
@@ -36,18 +36,23 @@ void bind_cosserat(py::module_& m) {
       .def_readonly("jacobian_evaluations", &CosseratResult::jacobian_evaluations)
       .def_readonly("residual", &CosseratResult::residual)
       .def_readonly("s", &CosseratResult::s, "(N,) arc length, m")
-      .def_property_readonly("positions", [](const CosseratResult& r) { return rows(r.position); },
-                             "(N, 3) backbone positions, base frame, m")
-      .def_property_readonly("rotations", [](const CosseratResult& r) { return r.rotation; },
-                             "list of N (3, 3) Bishop frames R_base_bishop")
-      .def_property_readonly("torsion", [](const CosseratResult& r) { return Eigen::MatrixXd(r.torsion.transpose()); },
-                             "(N, n) u_iz, 1/m, NaN where tube i is absent")
-      .def_property_readonly("twist", [](const CosseratResult& r) { return Eigen::MatrixXd(r.twist.transpose()); },
-                             "(N, n) theta_i about the Bishop frame, rad, NaN where absent")
-      .def_property_readonly("moments", [](const CosseratResult& r) { return rows(r.moment_world); },
-                             "(N, 3) internal moment, base frame, N m")
-      .def_property_readonly("forces", [](const CosseratResult& r) { return rows(r.force_world); },
-                             "(N, 3) internal force, base frame, N")
+      .def_property_readonly(
+          "positions", [](const CosseratResult& r) { return rows(r.position); },
+          "(N, 3) backbone positions, base frame, m")
+      .def_property_readonly(
+          "rotations", [](const CosseratResult& r) { return r.rotation; },
+          "list of N (3, 3) Bishop frames R_base_bishop")
+      .def_property_readonly(
+          "torsion", [](const CosseratResult& r) { return Eigen::MatrixXd(r.torsion.transpose()); },
+          "(N, n) u_iz, 1/m, NaN where tube i is absent")
+      .def_property_readonly(
+          "twist", [](const CosseratResult& r) { return Eigen::MatrixXd(r.twist.transpose()); },
+          "(N, n) theta_i about the Bishop frame, rad, NaN where absent")
+      .def_property_readonly(
+          "moments", [](const CosseratResult& r) { return rows(r.moment_world); },
+          "(N, 3) internal moment, base frame, N m")
+      .def_property_readonly(
+          "forces", [](const CosseratResult& r) { return rows(r.force_world); }, "(N, 3) internal force, base frame, N")
       .def_readonly("unknowns", &CosseratResult::unknowns, "shooting unknowns (warm start)")
       .def_property_readonly("tip_position", &CosseratResult::tip_position)
       .def_property_readonly("tip_rotation", &CosseratResult::tip_rotation);

@@ -15,10 +15,10 @@ namespace ctrforce::python {
 void bind_observer(py::module_& m) {
   py::enum_<Switching>(m, "Switching").value("Dwell", Switching::Dwell).value("State", Switching::State);
 
-  py::class_<ObserverOptions> observeroptions_cls(m, "ObserverOptions", "Options of the KPCS observer (see docs/options.md).");
+  py::class_<ObserverOptions> observeroptions_cls(m, "ObserverOptions",
+                                                  "Options of the KPCS observer (see docs/options.md).");
   bind_option_fields<ObserverOptions>(observeroptions_cls);
-  observeroptions_cls
-      .def(py::init<>())
+  observeroptions_cls.def(py::init<>())
       .def_readwrite("switching", &ObserverOptions::switching, "dwell time only, or also state-based switching")
       .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
 
@@ -38,12 +38,14 @@ void bind_observer(py::module_& m) {
   py::class_<Estimate>(m, "Estimate")
       .def_readonly("t", &Estimate::t)
       .def_readonly("sample", &Estimate::sample)
-      .def_property_readonly("forces", [](const Estimate& e) { return Eigen::MatrixXd(e.forces.transpose()); },
-                             "(NF, 3) estimated forces, base frame, N")
+      .def_property_readonly(
+          "forces", [](const Estimate& e) { return Eigen::MatrixXd(e.forces.transpose()); },
+          "(NF, 3) estimated forces, base frame, N")
       .def_readonly("tau0", &Estimate::tau0)
       .def_readonly("tip", &Estimate::tip)
-      .def_property_readonly("sensors", [](const Estimate& e) { return Eigen::MatrixXd(e.sensors.transpose()); },
-                             "(NS, 3) estimated sensor positions, m")
+      .def_property_readonly(
+          "sensors", [](const Estimate& e) { return Eigen::MatrixXd(e.sensors.transpose()); },
+          "(NS, 3) estimated sensor positions, m")
       .def_readonly("residual", &Estimate::residual)
       .def_readonly("distal_torsion", &Estimate::distal_torsion)
       .def_readonly("force_diffusion", &Estimate::force_diffusion)

@@ -24,7 +24,8 @@ void bind_option_fields(Class& cls) {
     std::visit(
         [&](const auto& m) {
           using M = std::decay_t<decltype(m)>;
-          if constexpr (!std::is_same_v<M, schema::Choice<Options>>) cls.def_readwrite(f.name.c_str(), m, docs.back().c_str());
+          if constexpr (!std::is_same_v<M, schema::Choice<Options>>)
+            cls.def_readwrite(f.name.c_str(), m, docs.back().c_str());
         },
         f.member);
   }

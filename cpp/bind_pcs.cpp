@@ -1,7 +1,7 @@
-#include <optional>
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <optional>
 
 #include "bind_options.hpp"
 #include "bindings.hpp"
@@ -16,22 +16,23 @@ namespace ctrforce::python {
 void bind_pcs(py::module_& m) {
   py::class_<PcsOptions> pcsoptions_cls(m, "PcsOptions", "Options of the PCS model (see docs/options.md).");
   bind_option_fields<PcsOptions>(pcsoptions_cls);
-  pcsoptions_cls
-      .def(py::init<>())
-      .def("validate", &PcsOptions::validate, "source"_a = "PcsOptions");
+  pcsoptions_cls.def(py::init<>()).def("validate", &PcsOptions::validate, "source"_a = "PcsOptions");
 
   py::class_<PcsState>(m, "PcsState")
       .def_readonly("tau_L", &PcsState::tau_L, "(n,) distal torsions, 1/m")
-      .def_property_readonly("force_points", [](const PcsState& s) { return Eigen::MatrixXd(s.force_points.transpose()); },
-                             "(NF, 3) force-location positions, m")
-      .def_property_readonly("sensor_points", [](const PcsState& s) { return Eigen::MatrixXd(s.sensor_points.transpose()); },
-                             "(NS, 3) sensor positions, m")
+      .def_property_readonly(
+          "force_points", [](const PcsState& s) { return Eigen::MatrixXd(s.force_points.transpose()); },
+          "(NF, 3) force-location positions, m")
+      .def_property_readonly(
+          "sensor_points", [](const PcsState& s) { return Eigen::MatrixXd(s.sensor_points.transpose()); },
+          "(NS, 3) sensor positions, m")
       .def_readonly("tip_position", &PcsState::tip)
       .def_readonly("converged", &PcsState::converged)
       .def_readonly("fixed_point_iterations", &PcsState::fixed_point_iterations)
       .def_readonly("s", &PcsState::s)
-      .def_property_readonly("positions", [](const PcsState& s) { return Eigen::MatrixXd(s.position.transpose()); },
-                             "(N, 3) backbone samples (when recorded)");
+      .def_property_readonly(
+          "positions", [](const PcsState& s) { return Eigen::MatrixXd(s.position.transpose()); },
+          "(N, 3) backbone samples (when recorded)");
 
   py::class_<PcsJacobians>(m, "PcsJacobians")
       .def_readonly("J_tauF", &PcsJacobians::J_tauF)
@@ -78,8 +79,9 @@ void bind_pcs(py::module_& m) {
       .def_readonly("W", &ObserverGain::W)
       .def_readonly("theta", &ObserverGain::theta)
       .def_readonly("lyapunov_residual", &ObserverGain::lyapunov_residual);
-  m.def("solve_lyapunov", [](const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) { return solve_lyapunov(A, Q).X; },
-        "A"_a, "Q"_a, "X solving A^T X + X A = Q (Bartels-Stewart).");
+  m.def(
+      "solve_lyapunov", [](const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) { return solve_lyapunov(A, Q).X; },
+      "A"_a, "Q"_a, "X solving A^T X + X A = Q (Bartels-Stewart).");
   m.def("observer_gain", &observer_gain, "A"_a, "C"_a, "theta"_a);
 }
 

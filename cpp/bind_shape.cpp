@@ -24,8 +24,9 @@ void bind_shape(py::module_& m) {
   py::class_<ShapeResult>(m, "ShapeResult", "A backbone from any model; arrays are copies.")
       .def_readonly("model", &ShapeResult::model)
       .def_readonly("s", &ShapeResult::s, "(N,) arc length, m")
-      .def_property_readonly("positions", [](const ShapeResult& r) { return Eigen::MatrixXd(r.positions.transpose()); },
-                             "(N, 3) backbone positions, base frame, m")
+      .def_property_readonly(
+          "positions", [](const ShapeResult& r) { return Eigen::MatrixXd(r.positions.transpose()); },
+          "(N, 3) backbone positions, base frame, m")
       .def_readonly("rotations", &ShapeResult::rotations, "N (3, 3) Bishop frames R_base_bishop")
       .def_readonly("tip", &ShapeResult::tip, "(3,) tip position, m")
       .def_readonly("converged", &ShapeResult::converged)
@@ -39,9 +40,8 @@ void bind_shape(py::module_& m) {
 
   m.def(
       "shape",
-      [](const Robot& robot, const Actuation& q, const Loads& loads, ShapeModelKind model, const ShapeOptions& options) {
-        return compute_shape(model, robot, q, loads, options);
-      },
+      [](const Robot& robot, const Actuation& q, const Loads& loads, ShapeModelKind model,
+         const ShapeOptions& options) { return compute_shape(model, robot, q, loads, options); },
       "robot"_a, "actuation"_a, "loads"_a = Loads{}, "model"_a = ShapeModelKind::Cosserat, "options"_a = ShapeOptions{},
       py::call_guard<py::gil_scoped_release>(),
       "Shape of the robot at an actuation under loads with the chosen model (ShapeModelKind).");

@@ -24,14 +24,17 @@ void bind_simulate(py::module_& m) {
       .def("validate", &Scenario::validate, "robot"_a, "source"_a = "scenario");
   m.def("parse_scenario_toml", &parse_scenario_toml, "text"_a, "source"_a = "<string>");
   m.def(
-      "load_scenario", [](const std::string& path) { return parse_scenario_toml(read_text_file(path), path); }, "path"_a);
+      "load_scenario", [](const std::string& path) { return parse_scenario_toml(read_text_file(path), path); },
+      "path"_a);
 
   py::class_<SimulatedSample>(m, "SimulatedSample")
       .def_readonly("t", &SimulatedSample::t)
       .def_readonly("q", &SimulatedSample::q)
-      .def_property_readonly("measured", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
-                             "(NS, 3) measured sensor positions (with noise), m")
-      .def_property_readonly("true_sensors", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.true_sensors.transpose()); })
+      .def_property_readonly(
+          "measured", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
+          "(NS, 3) measured sensor positions (with noise), m")
+      .def_property_readonly("true_sensors",
+                             [](const SimulatedSample& s) { return Eigen::MatrixXd(s.true_sensors.transpose()); })
       .def_readonly("true_tip", &SimulatedSample::true_tip)
       .def_readonly("true_force", &SimulatedSample::true_force, "resultant of all loads, N")
       .def_readonly("loads", &SimulatedSample::loads)
@@ -46,7 +49,8 @@ void bind_simulate(py::module_& m) {
         std::vector<SimulatedSample> out;
         {
           py::gil_scoped_release release;
-          simulate(truth_robot, sc, [&](const SimulatedSample& s) { out.push_back(s); }, options);
+          simulate(
+              truth_robot, sc, [&](const SimulatedSample& s) { out.push_back(s); }, options);
         }
         return out;
       },

@@ -12,14 +12,16 @@ using namespace pybind11::literals;
 namespace ctrforce::python {
 
 void bind_testing(py::module_& m) {
-  py::module_ t = m.def_submodule("testing", "The test kit: the paper's robot and path, Cosserat ground truth, references.");
+  py::module_ t =
+      m.def_submodule("testing", "The test kit: the paper's robot and path, Cosserat ground truth, references.");
   t.def("paper_table2_robot", &testing::paper_table2_robot, "The paper's Table 2 simulation robot.");
   t.def("paper_path", &testing::paper_path, "u"_a, "The paper's simulation path (sec. 5.2) at u in [0, 1].");
   py::class_<testing::TruthSample>(t, "TruthSample", "A tracker sample with its Cosserat ground truth.")
       .def_readonly("t", &testing::TruthSample::t, "s")
       .def_readonly("q", &testing::TruthSample::q)
-      .def_property_readonly("measured", [](const testing::TruthSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
-                             "(NS, 3) sensor positions with noise, m")
+      .def_property_readonly(
+          "measured", [](const testing::TruthSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
+          "(NS, 3) sensor positions with noise, m")
       .def_readonly("truth", &testing::TruthSample::truth);
   t.def("truth_along", &testing::truth_along, "robot"_a, "path"_a, "samples"_a, "dt"_a, "loads"_a, "sensors"_a,
         "noise_rms"_a = 0.0, "seed"_a = 1u, "options"_a = CosseratOptions{},

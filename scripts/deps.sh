@@ -5,7 +5,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 debs=(libeigen3-dev libsundials-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev
-      g++ make pkg-config python3-dev python3-venv)
+      clang-format g++ make pkg-config python3-dev python3-venv)
 missing=()
 for p in "${debs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -23,7 +23,7 @@ if [ ! -x "$root/.venv/bin/python" ]; then
   "$PY" -m venv "$root/.venv"
 fi
 VENV_PY="$root/.venv/bin/python"
-if ! "$VENV_PY" -c "import numpy, pytest, scipy, pybind11, scikit_build_core, matplotlib" >/dev/null 2>&1; then
+if ! "$VENV_PY" -c "import numpy, pytest, scipy, pybind11, scikit_build_core, matplotlib, ruff" >/dev/null 2>&1; then
   "$VENV_PY" -m pip install -q --upgrade pip
   "$VENV_PY" -m pip install -q -r "$root/scripts/requirements-dev.txt"
 fi

@@ -2,8 +2,8 @@
 // function that runs it. A thin shell: parse, call the library, write files; no numerics.
 #pragma once
 
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <string>
 #include <vector>

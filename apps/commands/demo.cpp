@@ -21,13 +21,15 @@ int run(const std::string& out_dir) {
   if (progress) std::cerr << "\r";
   std::printf("ctrforce demo: the paper's constant-tip-force simulation (Table 2 robot, %ld samples, tip sensor)\n",
               d.samples);
-  std::printf("  %-44s %10.4f %10.4f %10.4f  N\n", "true tip force", d.true_force.x(), d.true_force.y(), d.true_force.z());
+  std::printf("  %-44s %10.4f %10.4f %10.4f  N\n", "true tip force", d.true_force.x(), d.true_force.y(),
+              d.true_force.z());
   std::printf("  %-44s %10.4f %10.4f %10.4f  N\n", "estimated (mean of the last quarter)", d.estimated_force.x(),
               d.estimated_force.y(), d.estimated_force.z());
   std::printf("  %-44s %9.2f %%   direction %.2f deg\n", "force magnitude error", d.force_error_pct, d.force_angle_deg);
   std::printf("  %-44s %9.2f %%   (paper Fig. 4a: 25-35 %%)\n", "tip error, unloaded PCC model (of beta_1)",
               d.pcc_tip_error_pct);
-  std::printf("  %-44s %9.3f %%   (second half of the path)\n", "tip error, KPCS estimate (of beta_1)", d.kpcs_tip_error_pct);
+  std::printf("  %-44s %9.3f %%   (second half of the path)\n", "tip error, KPCS estimate (of beta_1)",
+              d.kpcs_tip_error_pct);
   std::printf("  %-44s %9.1f us (paper: 3.8 ms)\n", "estimator time per sample (median)", d.us_per_sample_median);
   std::printf("  wrote %s and %s\n", d.log_path.c_str(), d.estimates_path.c_str());
   std::fflush(stdout);

@@ -28,7 +28,8 @@ int run(const EstimateArgs& a) {
   }
   if (a.robot.empty() || a.log.empty()) throw InputError("estimate needs --robot and --log (or --print-config)");
   const Robot robot = load_robot(a.robot);
-  const std::vector<double> sensors = a.sensors.empty() ? robot.sensor_fractions : parse_locations(a.sensors, "--sensors");
+  const std::vector<double> sensors =
+      a.sensors.empty() ? robot.sensor_fractions : parse_locations(a.sensors, "--sensors");
   if (sensors.empty()) throw InputError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in " + a.robot);
   const std::vector<double> forces = parse_locations(a.forces, "--forces");
   Estimator estimator(robot, forces, sensors, obs, pcs);
@@ -86,7 +87,8 @@ Command register_estimate(CLI::App& parent) {
   c->add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
   c->add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
   c->add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");
-  c->add_flag("--print-config", a->print_config, "Print every estimator option with its value (defaults, or --config's) as TOML");
+  c->add_flag("--print-config", a->print_config,
+              "Print every estimator option with its value (defaults, or --config's) as TOML");
   return {c, [a] { return run(*a); }};
 }
 

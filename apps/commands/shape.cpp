@@ -35,7 +35,8 @@ Loads make_loads(const ShapeArgs& a, double robot_length) {
 int run(const ShapeArgs& a) {
   const Robot robot = load_robot(a.robot);
   const int n = robot.tube_count();
-  const Actuation q(to_vector(parse_number_list(a.alpha, "--alpha", n)), to_vector(parse_number_list(a.beta, "--beta", n)));
+  const Actuation q(to_vector(parse_number_list(a.alpha, "--alpha", n)),
+                    to_vector(parse_number_list(a.beta, "--beta", n)));
   q.validate(robot, "--alpha/--beta");
   const Loads loads = make_loads(a, q.robot_length());
   loads.validate(q.robot_length(), "loads");
@@ -60,7 +61,8 @@ Command register_shape(CLI::App& parent) {
   c->add_option("--beta", args->beta, "Exterior lengths b1,b2,.. (m), innermost first")->required();
   c->add_option("--tip-force", args->tip_force, "Tip force fx,fy,fz (N, base frame)");
   c->add_option("--point-force", args->point_forces, "Point force s,fx,fy,fz (m, N); repeatable");
-  c->add_option("--distributed-force", args->distributed_forces, "Uniform force s0,s1,wx,wy,wz (m, N/m) on [s0,s1]; repeatable");
+  c->add_option("--distributed-force", args->distributed_forces,
+                "Uniform force s0,s1,wx,wy,wz (m, N/m) on [s0,s1]; repeatable");
   const std::map<std::string, ShapeModelKind> models = {
       {"cosserat", ShapeModelKind::Cosserat}, {"pcs", ShapeModelKind::Pcs}, {"pcc", ShapeModelKind::Pcc}};
   c->add_option("--model", args->model, "cosserat (exact), pcs (paper sec. 3) or pcc (unloaded baseline)")

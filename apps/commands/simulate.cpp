@@ -24,7 +24,8 @@ int run(const SimulateArgs& a) {
   const Scenario sc = parse_scenario_toml(read_text_file(a.scenario), a.scenario);
   sc.validate(robot, a.scenario);
   Output out(a.out);
-  const CsvColumns<SimulatedSample> columns = simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()));
+  const CsvColumns<SimulatedSample> columns =
+      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()));
   columns.write_header(out.stream());
   const long total = static_cast<long>(sc.path().size());
   const bool progress = isatty(fileno(stderr));

@@ -108,7 +108,8 @@ inline DemoSummary run_demo(const std::string& out_dir, const std::function<void
   });
   for (const auto& f : forces) d.estimated_force += f / static_cast<double>(forces.size());
   d.force_error_pct = 100 * std::abs(d.estimated_force.norm() - d.true_force.norm()) / d.true_force.norm();
-  d.force_angle_deg = std::acos(std::clamp(d.estimated_force.normalized().dot(d.true_force.normalized()), -1.0, 1.0)) * 180 / kPi;
+  d.force_angle_deg =
+      std::acos(std::clamp(d.estimated_force.normalized().dot(d.true_force.normalized()), -1.0, 1.0)) * 180 / kPi;
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
   d.us_per_sample_median = times[times.size() / 2];
   if (!log || !est_out) throw InputError(out_dir + ": write failed");

@@ -79,8 +79,7 @@ struct Loads {
     for (std::size_t k = 0; k < point_forces.size(); ++k) {
       const auto& f = point_forces[k];
       const std::string name = source + ": point force " + std::to_string(k + 1);
-      if (!std::isfinite(f.s) || !f.force_world.allFinite())
-        throw InputError(name + " has a non-finite value");
+      if (!std::isfinite(f.s) || !f.force_world.allFinite()) throw InputError(name + " has a non-finite value");
       if (f.s < 0.0 || f.s > robot_length_m + tol)
         throw InputError(name + " at s = " + Robot::num(f.s) + " is outside the robot [0, " +
                          Robot::num(robot_length_m) + "] m");

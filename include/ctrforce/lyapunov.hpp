@@ -89,7 +89,8 @@ inline ObserverGain observer_gain(const Eigen::MatrixXd& A, const Eigen::MatrixX
   const LyapunovResult ly = solve_lyapunov(-At, -2.0 * C.transpose() * C);
   Eigen::MatrixXd W = 0.5 * (ly.X + ly.X.transpose());
   Eigen::LDLT<Eigen::MatrixXd> ldlt(W);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() <= 1e-14 * ldlt.vectorD().maxCoeff()) {
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() ||
+      ldlt.vectorD().minCoeff() <= 1e-14 * ldlt.vectorD().maxCoeff()) {
     std::ostringstream os;
     os << "observer_gain: W is not positive definite (theta = " << theta
        << " must exceed -min Re eig(A), and (A, C) must be observable)";

@@ -16,6 +16,7 @@
 // The concept is split along its parts:
 //   estimator/types.hpp          ObserverOptions, ObserverMode, Estimate
 //   estimator/pcs_tracker.hpp    the PCS model along a stream (warm starts, continuation)
+//   estimator/method.hpp         the interface of an estimation method
 //   estimator/kpcs_mode.hpp      one mode: eq. 16 linearisation and its Lyapunov gain
 //   estimator/kpcs_observer.hpp  the switched observer (eq. 18) as an estimation method
 //   estimator/estimator.hpp      the streaming Estimator facade

@@ -32,13 +32,11 @@ struct Tube {
 
   double length() const { return straight_length + curved_length; }
   /// Second moment of area, m^4: I = pi/64 (OD^4 - ID^4).
-  double second_moment() const {
-    return kPi / 64.0 * (std::pow(outer_diameter, 4) - std::pow(inner_diameter, 4));
-  }
+  double second_moment() const { return kPi / 64.0 * (std::pow(outer_diameter, 4) - std::pow(inner_diameter, 4)); }
   /// Polar moment, m^4: J = 2 I.
   double polar_moment() const { return 2.0 * second_moment(); }
-  double bending_stiffness() const { return youngs_modulus * second_moment(); }   // E I, N m^2
-  double torsional_stiffness() const { return shear_modulus * polar_moment(); }   // G J, N m^2
+  double bending_stiffness() const { return youngs_modulus * second_moment(); }  // E I, N m^2
+  double torsional_stiffness() const { return shear_modulus * polar_moment(); }  // G J, N m^2
 };
 
 /// A concentric tube robot: tubes innermost first, optional sensor locations as fractions of
@@ -62,9 +60,9 @@ struct Robot {
       const Tube& t = tubes[i];
       const int k = i + 1;
       const std::pair<const char*, double> fields[] = {
-          {"outer_diameter", t.outer_diameter}, {"inner_diameter", t.inner_diameter},
+          {"outer_diameter", t.outer_diameter},   {"inner_diameter", t.inner_diameter},
           {"straight_length", t.straight_length}, {"curved_length", t.curved_length},
-          {"youngs_modulus", t.youngs_modulus}, {"shear_modulus", t.shear_modulus},
+          {"youngs_modulus", t.youngs_modulus},   {"shear_modulus", t.shear_modulus},
           {"precurvature", t.precurvature}};
       for (const auto& [key, value] : fields)
         if (!std::isfinite(value)) fail(k, key, "is not finite");
@@ -76,16 +74,15 @@ struct Robot {
       positive("shear_modulus", t.shear_modulus);
       if (t.inner_diameter < 0.0) fail(k, "inner_diameter", "= " + num(t.inner_diameter) + " must be >= 0");
       if (t.inner_diameter >= t.outer_diameter)
-        fail(k, "inner_diameter", "= " + num(t.inner_diameter) + " must be < outer_diameter = " +
-                                      num(t.outer_diameter));
+        fail(k, "inner_diameter",
+             "= " + num(t.inner_diameter) + " must be < outer_diameter = " + num(t.outer_diameter));
       if (t.straight_length < 0.0) fail(k, "straight_length", "= " + num(t.straight_length) + " must be >= 0");
       if (t.curved_length < 0.0) fail(k, "curved_length", "= " + num(t.curved_length) + " must be >= 0");
       if (!(t.length() > 0.0)) fail(k, "straight_length", "+ curved_length must be > 0 (zero total length)");
       if (i > 0 && t.inner_diameter < tubes[i - 1].outer_diameter)
         fail(k, "inner_diameter",
              "= " + num(t.inner_diameter) + " is smaller than the outer_diameter = " +
-                 num(tubes[i - 1].outer_diameter) + " of tube " + std::to_string(i) +
-                 " inside it (tubes cannot nest)");
+                 num(tubes[i - 1].outer_diameter) + " of tube " + std::to_string(i) + " inside it (tubes cannot nest)");
     }
     for (std::size_t j = 0; j < sensor_fractions.size(); ++j) {
       const double f = sensor_fractions[j];
@@ -110,8 +107,7 @@ struct Actuation {
   Eigen::VectorXd beta;
 
   Actuation() = default;
-  Actuation(Eigen::VectorXd alpha_rad, Eigen::VectorXd beta_m)
-      : alpha(std::move(alpha_rad)), beta(std::move(beta_m)) {}
+  Actuation(Eigen::VectorXd alpha_rad, Eigen::VectorXd beta_m) : alpha(std::move(alpha_rad)), beta(std::move(beta_m)) {}
 
   /// Stacked q = [alpha; beta], size 2n.
   Eigen::VectorXd q() const {
@@ -138,34 +134,26 @@ struct Actuation {
       throw InputError(source + ": expected " + std::to_string(n) + " alpha values, got " +
                        std::to_string(alpha.size()));
     if (beta.size() != n)
-      throw InputError(source + ": expected " + std::to_string(n) + " beta values, got " +
-                       std::to_string(beta.size()));
+      throw InputError(source + ": expected " + std::to_string(n) + " beta values, got " + std::to_string(beta.size()));
     for (int i = 0; i < n; ++i) {
-      if (!std::isfinite(alpha(i)))
-        throw InputError(source + ": alpha_" + std::to_string(i + 1) + " is not finite");
-      if (!std::isfinite(beta(i)))
-        throw InputError(source + ": beta_" + std::to_string(i + 1) + " is not finite");
+      if (!std::isfinite(alpha(i))) throw InputError(source + ": alpha_" + std::to_string(i + 1) + " is not finite");
+      if (!std::isfinite(beta(i))) throw InputError(source + ": beta_" + std::to_string(i + 1) + " is not finite");
     }
     for (int i = 0; i < n; ++i) {
       const std::string b = "beta_" + std::to_string(i + 1);
-      if (!(beta(i) > 0.0))
-        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " must be > 0");
+      if (!(beta(i) > 0.0)) throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " must be > 0");
       if (beta(i) > robot.tubes[i].length() * (1.0 + 1e-12))
-        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) +
-                         " exceeds the length of tube " + std::to_string(i + 1) + " (" +
-                         Robot::num(robot.tubes[i].length()) + " m)");
+        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds the length of tube " +
+                         std::to_string(i + 1) + " (" + Robot::num(robot.tubes[i].length()) + " m)");
       if (i > 0 && beta(i) > beta(i - 1))
-        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds beta_" +
-                         std::to_string(i) + " = " + Robot::num(beta(i - 1)) +
-                         " (need beta_1 >= beta_2 >= ... > 0)");
+        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds beta_" + std::to_string(i) +
+                         " = " + Robot::num(beta(i - 1)) + " (need beta_1 >= beta_2 >= ... > 0)");
     }
   }
 };
 
 /// Arc length (m) where tube i's curved part starts, clipped to the base: max(0, beta_i - c_i).
-inline double curved_start(const Tube& tube, double beta) {
-  return std::max(0.0, beta - tube.curved_length);
-}
+inline double curved_start(const Tube& tube, double beta) { return std::max(0.0, beta - tube.curved_length); }
 
 /// An interval [s_begin, s_end] of the exterior backbone on which tubes 0..tube_count-1 are
 /// present and each has a constant precurvature (1/m, 0 on its straight part).
@@ -202,8 +190,7 @@ inline std::vector<Section> segment(const Robot& robot, const Actuation& q,
   for (double b : extra_breaks)
     if (b > merge && b < q.beta(0) - merge) s.push_back(b);
   std::sort(s.begin(), s.end());
-  s.erase(std::unique(s.begin(), s.end(), [&](double a, double b) { return b - a <= merge; }),
-          s.end());
+  s.erase(std::unique(s.begin(), s.end(), [&](double a, double b) { return b - a <= merge; }), s.end());
   const int n = robot.tube_count();
   std::vector<Section> sections;
   for (std::size_t j = 0; j + 1 < s.size(); ++j) {

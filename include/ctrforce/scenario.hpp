@@ -37,13 +37,18 @@ struct Scenario {
     if (waypoints.size() < 2) throw InputError(source + ": path needs at least 2 waypoints");
     for (std::size_t k = 0; k < waypoints.size(); ++k) {
       if (waypoints[k].size() != n2)
-        throw InputError(source + ": waypoint " + std::to_string(k + 1) + " has " + std::to_string(waypoints[k].size()) +
-                         " values, expected " + std::to_string(n2) + " (alpha_1..alpha_n, beta_1..beta_n)");
+        throw InputError(source + ": waypoint " + std::to_string(k + 1) + " has " +
+                         std::to_string(waypoints[k].size()) + " values, expected " + std::to_string(n2) +
+                         " (alpha_1..alpha_n, beta_1..beta_n)");
       Actuation::from_q(waypoints[k]).validate(robot, source + ": waypoint " + std::to_string(k + 1));
     }
-    if (step.size() && step.size() != n2) throw InputError(source + ": step has " + std::to_string(step.size()) + " values, expected " + std::to_string(n2));
-    if (step.size() && waypoints.size() != 2) throw InputError(source + ": step needs exactly 2 waypoints (start, end)");
-    if (!step.size() && samples < 2) throw InputError(source + ": samples = " + std::to_string(samples) + " must be >= 2");
+    if (step.size() && step.size() != n2)
+      throw InputError(source + ": step has " + std::to_string(step.size()) + " values, expected " +
+                       std::to_string(n2));
+    if (step.size() && waypoints.size() != 2)
+      throw InputError(source + ": step needs exactly 2 waypoints (start, end)");
+    if (!step.size() && samples < 2)
+      throw InputError(source + ": samples = " + std::to_string(samples) + " must be >= 2");
     if (!(dt > 0) || !std::isfinite(dt)) throw InputError(source + ": dt must be > 0");
     if (!(noise_rms >= 0) || !std::isfinite(noise_rms)) throw InputError(source + ": noise_rms must be >= 0");
     if (sensors.empty()) throw InputError(source + ": sensors: need at least one sensor fraction");
@@ -60,12 +65,15 @@ struct Scenario {
       const Eigen::VectorXd a = waypoints[0], b = waypoints[1];
       int count = 1;
       for (Eigen::Index j = 0; j < a.size(); ++j)
-        if (step(j) != 0.0) count = std::max(count, 1 + static_cast<int>(std::ceil(std::abs(b(j) - a(j)) / std::abs(step(j)) - 1e-9)));
+        if (step(j) != 0.0)
+          count = std::max(count, 1 + static_cast<int>(std::ceil(std::abs(b(j) - a(j)) / std::abs(step(j)) - 1e-9)));
       for (int k = 0; k < count; ++k) {
         Eigen::VectorXd v = a;
         for (Eigen::Index j = 0; j < a.size(); ++j) {
           const double target = a(j) + k * step(j);
-          v(j) = step(j) == 0.0 ? a(j) : (step(j) > 0 ? std::min(target, std::max(a(j), b(j))) : std::max(target, std::min(a(j), b(j))));
+          v(j) = step(j) == 0.0
+                     ? a(j)
+                     : (step(j) > 0 ? std::min(target, std::max(a(j), b(j))) : std::max(target, std::min(a(j), b(j))));
         }
         q.push_back(v);
       }
@@ -87,8 +95,8 @@ struct Scenario {
 struct SimulatedSample {
   double t = 0.0;
   Actuation q;
-  Eigen::Matrix3Xd measured;        ///< (3, NS) with tracker noise
-  Eigen::Matrix3Xd true_sensors;    ///< (3, NS) noise-free
+  Eigen::Matrix3Xd measured;      ///< (3, NS) with tracker noise
+  Eigen::Matrix3Xd true_sensors;  ///< (3, NS) noise-free
   Eigen::Vector3d true_tip = Eigen::Vector3d::Zero();
   Eigen::Vector3d true_force = Eigen::Vector3d::Zero();  ///< resultant of all loads (N)
   Loads loads;

@@ -5,8 +5,8 @@
 #pragma once
 
 #include <cmath>
-#include <random>
 #include <optional>
+#include <random>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -22,11 +22,11 @@ namespace ctrforce {
 
 /// What a load sees at one sample.
 struct LoadSample {
-  double t = 0.0;            ///< s
-  long index = 0;            ///< 0-based sample index
-  long count = 1;            ///< samples in the path
-  double dt = 0.01;          ///< s
-  double robot_length = 0;   ///< beta_1, m
+  double t = 0.0;           ///< s
+  long index = 0;           ///< 0-based sample index
+  long count = 1;           ///< samples in the path
+  double dt = 0.01;         ///< s
+  double robot_length = 0;  ///< beta_1, m
 };
 
 /// Per-load state carried along a simulation (random streams).
@@ -92,7 +92,9 @@ struct WienerLoad {
   Eigen::Vector3d force = Eigen::Vector3d::Zero();
   double sigma = 0.0;
   unsigned seed = 1;
-  static WienerLoad read(LoadKeys& k) { return {k.vec3("force", Eigen::Vector3d::Zero()), k.number("sigma", 0.0), k.seed("seed", 1)}; }
+  static WienerLoad read(LoadKeys& k) {
+    return {k.vec3("force", Eigen::Vector3d::Zero()), k.number("sigma", 0.0), k.seed("seed", 1)};
+  }
   void validate(const std::string& where) const {
     if (!(sigma >= 0)) throw InputError(where + ": sigma must be >= 0");
   }

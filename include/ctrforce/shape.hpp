@@ -42,9 +42,9 @@ inline ShapeModelKind parse_shape_model(const std::string& name) {
 /// the model's output_spacing apart).
 struct ShapeResult {
   ShapeModelKind model = ShapeModelKind::Cosserat;
-  Eigen::VectorXd s;                       ///< (N) arc length, m
-  Eigen::Matrix3Xd positions;              ///< (3, N) base frame, m
-  std::vector<Eigen::Matrix3d> rotations;  ///< N x R_base_bishop
+  Eigen::VectorXd s;                              ///< (N) arc length, m
+  Eigen::Matrix3Xd positions;                     ///< (3, N) base frame, m
+  std::vector<Eigen::Matrix3d> rotations;         ///< N x R_base_bishop
   Eigen::Vector3d tip = Eigen::Vector3d::Zero();  ///< m
   bool converged = false;
   /// Equilibrium residual (1/m): the scaled shooting residual (Cosserat), the largest distal
@@ -123,7 +123,8 @@ class PccShape final : public ShapeModel {
   ShapeModelKind kind() const override { return ShapeModelKind::Pcc; }
   ShapeResult solve(const Actuation& q, const Loads& loads) override {
     if (!loads.empty())
-      throw InputError("model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
+      throw InputError(
+          "model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
     return from_pcs(kind(), model_.pcc(q));
   }
 
@@ -133,7 +134,8 @@ class PccShape final : public ShapeModel {
 
 }  // namespace detail
 
-inline std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot robot, const ShapeOptions& options = {}) {
+inline std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot robot,
+                                                    const ShapeOptions& options = {}) {
   switch (kind) {
     case ShapeModelKind::Pcs: return std::make_unique<detail::PcsShape>(std::move(robot), options.pcs);
     case ShapeModelKind::Pcc: return std::make_unique<detail::PccShape>(std::move(robot), options.pcs);

@@ -23,8 +23,8 @@ namespace ctrforce {
 /// gives the physics (e.g. a perturbed copy for model mismatch). `on_sample` sees every
 /// sample as soon as it exists (write it, show progress); a failed solve throws
 /// ConvergenceError naming the sample after everything before it was delivered.
-inline void simulate(const Robot& truth_robot, const Scenario& sc, const std::function<void(const SimulatedSample&)>& on_sample,
-                     CosseratOptions options = {}) {
+inline void simulate(const Robot& truth_robot, const Scenario& sc,
+                     const std::function<void(const SimulatedSample&)>& on_sample, CosseratOptions options = {}) {
   sc.validate(truth_robot);
   CosseratSolver solver(truth_robot, options);
   const std::vector<Actuation> path = sc.path();
@@ -40,12 +40,13 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc, const std::fu
     s.t = k * sc.dt;
     s.q = path[k];
     const LoadSample at{s.t, static_cast<long>(k), static_cast<long>(path.size()), sc.dt, s.q.robot_length()};
-    for (std::size_t j = 0; j < sc.loads.size(); ++j) s.true_force += apply_load(sc.loads[j], at, load_state[j], s.loads);
+    for (std::size_t j = 0; j < sc.loads.size(); ++j)
+      s.true_force += apply_load(sc.loads[j], at, load_state[j], s.loads);
     try {
       s.truth = k == 0 ? solver.solve(s.q, s.loads) : solver.solve(s.q, s.loads, guess);
     } catch (const ConvergenceError& e) {
-      throw ConvergenceError("sample " + std::to_string(k + 1) + " (t = " + Robot::num(s.t) + "): " + e.what(), e.residual(),
-                             e.iterations());
+      throw ConvergenceError("sample " + std::to_string(k + 1) + " (t = " + Robot::num(s.t) + "): " + e.what(),
+                             e.residual(), e.iterations());
     }
     guess = s.truth.unknowns;
     s.true_tip = s.truth.tip_position();

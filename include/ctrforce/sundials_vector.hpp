@@ -94,8 +94,10 @@ inline void compare(double c, N_Vector x, N_Vector z) {
 inline sunbooleantype inv_test(N_Vector x, N_Vector z) {
   bool ok = true;
   for (sunindextype i = 0, n = len(x); i < n; ++i) {
-    if (d(x)[i] == 0.0) ok = false;
-    else d(z)[i] = 1.0 / d(x)[i];
+    if (d(x)[i] == 0.0)
+      ok = false;
+    else
+      d(z)[i] = 1.0 / d(x)[i];
   }
   return ok ? SUNTRUE : SUNFALSE;
 }

@@ -42,7 +42,8 @@ inline double mean_shape_error(const Eigen::VectorXd& s1, const Eigen::Matrix3Xd
                                const Eigen::Matrix3Xd& p2, double length) {
   double sum = 0;
   int n = 0;
-  for (double x = 0; x <= length + 1e-12; x += 1e-3, ++n) sum += (at_arc_length(s1, p1, x) - at_arc_length(s2, p2, x)).norm();
+  for (double x = 0; x <= length + 1e-12; x += 1e-3, ++n)
+    sum += (at_arc_length(s1, p1, x) - at_arc_length(s2, p2, x)).norm();
   return sum / n;
 }
 
@@ -57,10 +58,11 @@ struct TruthSample {
 /// Cosserat truth along `path(u)`, u = k / (samples - 1): loads(q, t) per sample, sensors at
 /// fractions of beta_1, Gaussian noise of `noise_rms` (RMS of the 3-D error per sensor),
 /// seeded; warm-started along the path (the first sample cold).
-inline std::vector<TruthSample> truth_along(const Robot& robot, const std::function<Actuation(double)>& path, int samples,
-                                            double dt, const std::function<Loads(const Actuation&, double)>& loads,
-                                            const std::vector<double>& sensors, double noise_rms = 0.0, unsigned seed = 1,
-                                            CosseratOptions options = {}) {
+inline std::vector<TruthSample> truth_along(const Robot& robot, const std::function<Actuation(double)>& path,
+                                            int samples, double dt,
+                                            const std::function<Loads(const Actuation&, double)>& loads,
+                                            const std::vector<double>& sensors, double noise_rms = 0.0,
+                                            unsigned seed = 1, CosseratOptions options = {}) {
   CosseratSolver solver(robot, options);
   std::mt19937 rng(seed);
   std::normal_distribution<double> gauss(0.0, noise_rms / std::sqrt(3.0));
@@ -83,9 +85,11 @@ inline std::vector<TruthSample> truth_along(const Robot& robot, const std::funct
 /// The unloaded shape of one precurved tube (DESIGN: bends toward +x at alpha = 0, rotated
 /// by alpha about z): p(s) = Rz(alpha) [(1 - cos ks)/k, 0, sin(ks)/k].
 inline Eigen::Vector3d circular_arc(double kappa, double alpha, double s) {
-  const Eigen::Vector3d p = std::abs(kappa) < 1e-12 ? Eigen::Vector3d(0, 0, s)
-                                                    : Eigen::Vector3d((1 - std::cos(kappa * s)) / kappa, 0, std::sin(kappa * s) / kappa);
-  return Eigen::Vector3d(std::cos(alpha) * p.x() - std::sin(alpha) * p.y(), std::sin(alpha) * p.x() + std::cos(alpha) * p.y(), p.z());
+  const Eigen::Vector3d p = std::abs(kappa) < 1e-12
+                                ? Eigen::Vector3d(0, 0, s)
+                                : Eigen::Vector3d((1 - std::cos(kappa * s)) / kappa, 0, std::sin(kappa * s) / kappa);
+  return Eigen::Vector3d(std::cos(alpha) * p.x() - std::sin(alpha) * p.y(),
+                         std::sin(alpha) * p.x() + std::cos(alpha) * p.y(), p.z());
 }
 
 /// Closed-form elastica of a straight cantilever with a dead tip force perpendicular to its

@@ -12,5 +12,12 @@ from ._core.testing import (  # noqa: F401
     truth_along,
 )
 
-__all__ = ["TruthSample", "circular_arc", "elastica_tip", "mean_shape_error", "paper_path", "paper_table2_robot",
-           "truth_along"]
+__all__ = [
+    "TruthSample",
+    "circular_arc",
+    "elastica_tip",
+    "mean_shape_error",
+    "paper_path",
+    "paper_table2_robot",
+    "truth_along",
+]

@@ -86,7 +86,8 @@ TEST_P(Elastica, CantileverTipMatchesEllipticIntegrals) {
   EXPECT_NEAR(res.tip_position().y(), 0.0, 1e-12);
 }
 
-INSTANTIATE_TEST_SUITE_P(PL2overEI, Elastica, ::testing::Combine(::testing::Values(0.5, 1.0, 2.0, 5.0, 10.0), kIntegrators),
+INSTANTIATE_TEST_SUITE_P(PL2overEI, Elastica,
+                         ::testing::Combine(::testing::Values(0.5, 1.0, 2.0, 5.0, 10.0), kIntegrators),
                          [](const auto& info) {
                            const int load = static_cast<int>(std::get<0>(info.param) * 10);
                            return "PL2_EI_x10_" + std::to_string(load) +
@@ -154,7 +155,8 @@ TEST(Cosserat, MomentTorsionInvariantAndBoundaryConditions) {
               solver.options().residual_tolerance * r.tubes[0].bending_stiffness())
         << "torsional moment of tube " << i + 1 << " at its tip";
   }
-  EXPECT_LT(res.moment_world.col(res.s.size() - 1).norm(), 2 * solver.options().residual_tolerance * r.tubes[0].bending_stiffness());
+  EXPECT_LT(res.moment_world.col(res.s.size() - 1).norm(),
+            2 * solver.options().residual_tolerance * r.tubes[0].bending_stiffness());
   EXPECT_LT((res.force_world.col(0) - Eigen::Vector3d(0.01 - 0.02, 0.03 - 0.012, -0.01 + 0.01)).norm(), 1e-12);
   EXPECT_NEAR(res.position.col(0).norm(), 0.0, 0.0);
 }
@@ -168,13 +170,15 @@ TEST_P(ByIntegrator, DefaultTolerancesGiveTheDocumentedAccuracy) {
   const CosseratIntegrator other =
       GetParam() == CosseratIntegrator::Adams ? CosseratIntegrator::RungeKutta : CosseratIntegrator::Adams;
   CosseratSolver fast(r, defaults), tight(r, ctrforce::test::tight_options(other));
-  for (const Actuation& q : {make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06}), make_q({kPi / 3, kPi / 5, -kPi / 3}, {0.21, 0.14, 0.07})}) {
+  for (const Actuation& q :
+       {make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06}), make_q({kPi / 3, kPi / 5, -kPi / 3}, {0.21, 0.14, 0.07})}) {
     for (const Loads& l : {Loads::none(), Loads::tip(Eigen::Vector3d(0, 0.02, 0), q.robot_length())}) {
       const auto a = fast.solve(q, l), b = tight.solve(q, l);
       EXPECT_LT((a.tip_position() - b.tip_position()).norm(), 1e-7);
       ASSERT_EQ(a.s.size(), b.s.size());
       double worst = 0.0;  // every backbone sample, i.e. the dense output between steps too
-      for (Eigen::Index k = 0; k < a.s.size(); ++k) worst = std::max(worst, (a.position.col(k) - b.position.col(k)).norm());
+      for (Eigen::Index k = 0; k < a.s.size(); ++k)
+        worst = std::max(worst, (a.position.col(k) - b.position.col(k)).norm());
       EXPECT_LT(worst, 2e-7);
     }
   }

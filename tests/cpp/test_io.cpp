@@ -42,7 +42,8 @@ TEST(RobotToml, ErrorsNameFileTubeAndKey) {
   std::string t = kTube;
   EXPECT_EQ(parse_error(t + "[[tube]]\nouter_diameter = 1e-3\n"), "r.toml: tube 2: missing key 'inner_diameter'");
   EXPECT_EQ(parse_error(t + "colour = 1\n"), "r.toml: tube 1: unknown key 'colour'");
-  EXPECT_EQ(parse_error("robot_mass = 1\n" + t), "r.toml: unknown key 'robot_mass' (expected name, [[tube]], [[sensor]])");
+  EXPECT_EQ(parse_error("robot_mass = 1\n" + t),
+            "r.toml: unknown key 'robot_mass' (expected name, [[tube]], [[sensor]])");
   std::string nan_tube = t;
   nan_tube.replace(nan_tube.find("6.46"), 4, "nan");
   EXPECT_EQ(parse_error(nan_tube), "r.toml: tube 1: key 'precurvature' is not finite");
@@ -97,7 +98,8 @@ TEST(NumberList, ParsesAndReports) {
 namespace {
 Robot two_tubes() {
   Robot r;
-  r.tubes = {Tube{0.515e-3, 0.385e-3, 0.165, 0.125, 70e9, 26.3e9, 6.46}, Tube{0.76e-3, 0.55e-3, 0.105, 0.065, 70e9, 26.3e9, 6.2}};
+  r.tubes = {Tube{0.515e-3, 0.385e-3, 0.165, 0.125, 70e9, 26.3e9, 6.46},
+             Tube{0.76e-3, 0.55e-3, 0.105, 0.065, 70e9, 26.3e9, 6.2}};
   return r;
 }
 std::string log_error(const std::string& text, int sensors = 1) {
@@ -149,7 +151,9 @@ TEST(TrackerLog, MalformedRowsNameFileAndLine) {
 TEST(ObserverToml, ParsesKnownKeysAndRejectsOthers) {
   ObserverOptions o;
   PcsOptions p;
-  parse_observer_toml("gamma = 5\ntheta = 30.0\ndwell_samples = 20\nswitching = \"state\"\npieces_per_section = 8\nmidpoint = false\n", "obs.toml", o, p);
+  parse_observer_toml(
+      "gamma = 5\ntheta = 30.0\ndwell_samples = 20\nswitching = \"state\"\npieces_per_section = 8\nmidpoint = false\n",
+      "obs.toml", o, p);
   EXPECT_DOUBLE_EQ(o.gamma, 5.0);
   EXPECT_DOUBLE_EQ(o.theta, 30.0);
   EXPECT_EQ(o.dwell_samples, 20);

@@ -29,7 +29,9 @@ TEST(Lyapunov, ResidualOnRandomMatricesWithComplexEigenvalues) {
       Eigen::MatrixXd K = Eigen::MatrixXd::Zero(n * n, n * n);
       const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
       for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) K.block(j * n, i * n, n, n) = A(i, j) * I + (i == j ? Eigen::MatrixXd(A.transpose()) : Eigen::MatrixXd::Zero(n, n));
+        for (int i = 0; i < n; ++i)
+          K.block(j * n, i * n, n, n) =
+              A(i, j) * I + (i == j ? Eigen::MatrixXd(A.transpose()) : Eigen::MatrixXd::Zero(n, n));
       const Eigen::VectorXd x = K.fullPivLu().solve(Eigen::Map<const Eigen::VectorXd>(Q.data(), n * n));
       EXPECT_LT((Eigen::Map<const Eigen::MatrixXd>(x.data(), n, n) - r.X).norm(), 1e-10 * r.X.norm());
     }

@@ -10,9 +10,9 @@
 
 #include "ctrforce/cosserat.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/simulate.hpp"
 #include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
+#include "ctrforce/simulate.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;
@@ -74,8 +74,9 @@ TEST(Observer, TipForceWithHalfMillimetreNoise) {
 
 TEST(Observer, SlowlyVaryingTipForceIsTracked) {
   auto force = [](double t) { return Eigen::Vector3d(0.005, 0.025 + 0.01 * std::sin(2 * kPi * t / 4.0), 0.0); };
-  const auto sim = simulate(table2_robot(), 400, 0.01,
-                            [&](const Actuation& q, double t) { return Loads::tip(force(t), q.robot_length()); }, {1.0});
+  const auto sim =
+      simulate(table2_robot(), 400, 0.01,
+               [&](const Actuation& q, double t) { return Loads::tip(force(t), q.robot_length()); }, {1.0});
   Estimator est(table2_robot(), {1.0}, {1.0});
   const auto e = run(est, sim);
   double worst = 0;
@@ -104,8 +105,9 @@ TEST_P(ObserverDistributed, ShapeErrorAlongTheBackboneBelowPaperFigure) {
     est.update(sim[i].t, sim[i].q, sim[i].measured);
     if (i >= sim.size() / 2) {
       const PcsState shape = est.shape();
-      mean += mean_shape_error(shape.s, shape.position, sim[i].truth.s, sim[i].truth.position, sim[i].q.robot_length()) /
-              sim[i].q.robot_length();
+      mean +=
+          mean_shape_error(shape.s, shape.position, sim[i].truth.s, sim[i].truth.position, sim[i].q.robot_length()) /
+          sim[i].q.robot_length();
       ++n;
     }
   }
@@ -134,8 +136,10 @@ TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
                 1e-10 * std::max(1.0, A0t.norm() * m.theorem3_W.norm()));
       EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m.theorem3_W).eigenvalues().minCoeff(), 0.0);
       EXPECT_LT(m.max_real_eig_closed_loop, 0.0);
-      if (damping == 0.0) EXPECT_NEAR(m.max_real_eig_closed_loop, m.max_real_eig_design, 1e-9 * m.theta);
-      else EXPECT_GT(m.max_real_eig_closed_loop, m.max_real_eig_design);  // damped: slower, never faster
+      if (damping == 0.0)
+        EXPECT_NEAR(m.max_real_eig_closed_loop, m.max_real_eig_design, 1e-9 * m.theta);
+      else
+        EXPECT_GT(m.max_real_eig_closed_loop, m.max_real_eig_design);  // damped: slower, never faster
     }
     EXPECT_EQ(est.mode().index, 2);  // dwell time 40: modes at samples 1, 41, 81
   }
@@ -202,7 +206,8 @@ HeavyRun heavy_run(const std::string& scenario, double precurvature_factor, doub
   sc.noise_seed = 120;
   sc.waypoints = {sc.waypoints[0], sc.path()[199].q()};
   std::vector<SimulatedSample> sim;
-  simulate(with_precurvature_scaled(nominal, precurvature_factor), sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  simulate(with_precurvature_scaled(nominal, precurvature_factor), sc,
+           [&](const SimulatedSample& s) { sim.push_back(s); });
   Estimator est(nominal, {1.0}, {1.0});
   PcsModel known(nominal, {1.0}, {1.0});
   Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(2);
@@ -210,7 +215,7 @@ HeavyRun heavy_run(const std::string& scenario, double precurvature_factor, doub
   HeavyRun out;
   for (std::size_t k = 0; k < sim.size(); ++k) {
     const SimulatedSample& s = sim[k];
-    const Estimate e = est.update(s.t, s.q, s.measured);  // throws if the estimator gives up
+    const Estimate e = est.update(s.t, s.q, s.measured);              // throws if the estimator gives up
     const PcsState kn = known.solve(s.q, s.true_force, tau0, false);  // the known weight, tracked
     ++out.samples;
     if (k < 100) continue;
@@ -273,10 +278,11 @@ TEST(Observer, Theorem3ConditionHoldsForTheModesOfThePapersTipForceRun) {
     const Actuation q = Actuation::from_q(m.q_lin, 3);
     const Eigen::VectorXd z = m.z_lin;
     const int nx = static_cast<int>(z.size());
-    const PcsJacobians J = model.jacobians(q, Eigen::Map<const Eigen::Matrix3Xd>(z.data(), 3, 1) * o.force_scale,
-                                           z.tail(3), false, true);
+    const PcsJacobians J =
+        model.jacobians(q, Eigen::Map<const Eigen::Matrix3Xd>(z.data(), 3, 1) * o.force_scale, z.tail(3), false, true);
     auto drift_and_diffusion = [&](const Eigen::VectorXd& zz) {
-      const PcsState st = model.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(zz.data(), 3, 1) * o.force_scale, zz.tail(3));
+      const PcsState st =
+          model.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(zz.data(), 3, 1) * o.force_scale, zz.tail(3));
       Eigen::VectorXd f = Eigen::VectorXd::Zero(nx);
       f.tail(3) = -o.gamma * o.pi * J.J_tautau.transpose() * st.tau_L;
       return std::pair<Eigen::VectorXd, double>(f, (J.J_tauF.transpose() * st.tau_L).norm() / o.force_scale);
@@ -295,8 +301,9 @@ TEST(Observer, Theorem3ConditionHoldsForTheModesOfThePapersTipForceRun) {
     EXPECT_GT(omega_max, 0.0);
     EXPECT_TRUE(theorem3_holds(m, a11, 0.99 * omega_max * a21));
     EXPECT_FALSE(theorem3_holds(m, a11, 1.01 * omega_max * a21));
-    std::cout << "[ Theorem 3 ] mode " << m.index << ": a11 = " << a11 << ", k = " << m.theorem3_k << ", rhs = "
-              << m.theorem3_rhs << ", a21 / omega_F = " << a21 << ", holds for omega_F < " << omega_max << " N/sqrt(s)\n";
+    std::cout << "[ Theorem 3 ] mode " << m.index << ": a11 = " << a11 << ", k = " << m.theorem3_k
+              << ", rhs = " << m.theorem3_rhs << ", a21 / omega_F = " << a21 << ", holds for omega_F < " << omega_max
+              << " N/sqrt(s)\n";
   }
   EXPECT_EQ(modes, 4);  // dwell 40 over 160 samples
 }

@@ -108,7 +108,8 @@ TEST(PcsJacobians, MatchFiniteDifferencesOfTheFullModel) {
     return y;
   };
   // Independent check: central differences of the full model (fixed point solved each time).
-  auto check = [&](const Eigen::MatrixXd& Jtau, const Eigen::MatrixXd& JP, int cols, auto perturb, double h, const char* name) {
+  auto check = [&](const Eigen::MatrixXd& Jtau, const Eigen::MatrixXd& JP, int cols, auto perturb, double h,
+                   const char* name) {
     for (int c = 0; c < cols; ++c) {
       const Eigen::VectorXd d = (perturb(c, h) - perturb(c, -h)) / (2 * h);
       const double scale_tau = std::max(1.0, Jtau.col(c).norm()), scale_P = std::max(1e-3, JP.col(c).norm());
@@ -116,10 +117,30 @@ TEST(PcsJacobians, MatchFiniteDifferencesOfTheFullModel) {
       EXPECT_LT((d.tail(6) - JP.col(c)).norm(), 1e-4 * scale_P) << name << " P column " << c;
     }
   };
-  check(J.J_tauF, J.J_PF, 6, [&](int c, double h) { Eigen::Matrix3Xd FF = F; FF.data()[c] += h; return out(q, FF, tau0); }, 1e-5, "J_F");
-  check(J.J_tautau, J.J_Ptau, 3, [&](int c, double h) { Eigen::VectorXd t = tau0; t(c) += h; return out(q, F, t); }, 1e-5, "J_tau");
-  check(J.J_tauq, J.J_Pq, 6, [&](int c, double h) {
-    Eigen::VectorXd qq = q.q(); qq(c) += (c < 3 ? 1.0 : 0.1) * h; return Eigen::VectorXd(out(Actuation::from_q(qq), F, tau0) / (c < 3 ? 1.0 : 0.1)); }, 1e-5, "J_q");
+  check(
+      J.J_tauF, J.J_PF, 6,
+      [&](int c, double h) {
+        Eigen::Matrix3Xd FF = F;
+        FF.data()[c] += h;
+        return out(q, FF, tau0);
+      },
+      1e-5, "J_F");
+  check(
+      J.J_tautau, J.J_Ptau, 3,
+      [&](int c, double h) {
+        Eigen::VectorXd t = tau0;
+        t(c) += h;
+        return out(q, F, t);
+      },
+      1e-5, "J_tau");
+  check(
+      J.J_tauq, J.J_Pq, 6,
+      [&](int c, double h) {
+        Eigen::VectorXd qq = q.q();
+        qq(c) += (c < 3 ? 1.0 : 0.1) * h;
+        return Eigen::VectorXd(out(Actuation::from_q(qq), F, tau0) / (c < 3 ? 1.0 : 0.1));
+      },
+      1e-5, "J_q");
   EXPECT_EQ(J.Gamma.rows(), 3);
   EXPECT_EQ(J.Gamma.cols(), 6);
 }
@@ -133,9 +154,14 @@ TEST(PcsJacobians, ForwardDifferencesAgreeWithCentralAwayFromKinks) {
   F << 0.01, -0.005, 0.0, 0.02, 0.0, 0.01;
   const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
   const PcsJacobians J = m.jacobians(q, F, tau0), Jf = m.jacobians(q, F, tau0, true, false);
-  for (const auto& [a, b] : {std::pair{&J.J_tauF, &Jf.J_tauF}, {&J.J_tautau, &Jf.J_tautau}, {&J.J_tauq, &Jf.J_tauq},
-                             {&J.J_PF, &Jf.J_PF}, {&J.J_Ptau, &Jf.J_Ptau}, {&J.J_Pq, &Jf.J_Pq},
-                             {&J.J_forcepoints_F, &Jf.J_forcepoints_F}, {&J.J_forcepoints_q, &Jf.J_forcepoints_q}})
+  for (const auto& [a, b] : {std::pair{&J.J_tauF, &Jf.J_tauF},
+                             {&J.J_tautau, &Jf.J_tautau},
+                             {&J.J_tauq, &Jf.J_tauq},
+                             {&J.J_PF, &Jf.J_PF},
+                             {&J.J_Ptau, &Jf.J_Ptau},
+                             {&J.J_Pq, &Jf.J_Pq},
+                             {&J.J_forcepoints_F, &Jf.J_forcepoints_F},
+                             {&J.J_forcepoints_q, &Jf.J_forcepoints_q}})
     EXPECT_LT((*a - *b).norm(), 1e-4 * std::max(1.0, a->norm())) << *a << "\n---\n" << *b;
 }
 
@@ -159,7 +185,8 @@ TEST(PcsJacobians, GammaAndForcePointJacobiansMatchIndependentDifferences) {
     Pm.data()[c] -= h;
     const PcsState sp = m.explicit_pass(q, F, tau0, Pp), sm = m.explicit_pass(q, F, tau0, Pm);
     chi_P.col(c) = (sp.tau_L - sm.tau_L) / (2 * h);
-    xi_P.col(c) = Eigen::Map<const Eigen::VectorXd>(Eigen::Matrix3Xd(sp.force_points - sm.force_points).data(), 6) / (2 * h);
+    xi_P.col(c) =
+        Eigen::Map<const Eigen::VectorXd>(Eigen::Matrix3Xd(sp.force_points - sm.force_points).data(), 6) / (2 * h);
   }
   const Eigen::MatrixXd Gamma = chi_P * (Eigen::MatrixXd::Identity(6, 6) - xi_P).inverse();
   ASSERT_TRUE(Gamma.allFinite());
@@ -175,11 +202,28 @@ TEST(PcsJacobians, GammaAndForcePointJacobiansMatchIndependentDifferences) {
     ASSERT_TRUE(D.allFinite());
     EXPECT_LT((Jp - D).norm(), 1e-4 * std::max(1e-3, D.norm())) << name << "\n" << Jp << "\n---\n" << D;
   };
-  check(J.J_forcepoints_F, 6, [&](int c, double s) { Eigen::Matrix3Xd FF = F; FF.data()[c] += s; return points(q, FF, tau0); },
-        1e-5, "J_forcepoints_F");
-  check(J.J_forcepoints_tau, 3, [&](int c, double s) { Eigen::VectorXd t = tau0; t(c) += s; return points(q, F, t); }, 1e-5,
-        "J_forcepoints_tau");
-  check(J.J_forcepoints_q, 6, [&](int c, double s) {
-    Eigen::VectorXd qq = q.q(); qq(c) += (c < 3 ? 1.0 : 0.1) * s;
-    return Eigen::VectorXd(points(Actuation::from_q(qq), F, tau0) / (c < 3 ? 1.0 : 0.1)); }, 1e-5, "J_forcepoints_q");
+  check(
+      J.J_forcepoints_F, 6,
+      [&](int c, double s) {
+        Eigen::Matrix3Xd FF = F;
+        FF.data()[c] += s;
+        return points(q, FF, tau0);
+      },
+      1e-5, "J_forcepoints_F");
+  check(
+      J.J_forcepoints_tau, 3,
+      [&](int c, double s) {
+        Eigen::VectorXd t = tau0;
+        t(c) += s;
+        return points(q, F, t);
+      },
+      1e-5, "J_forcepoints_tau");
+  check(
+      J.J_forcepoints_q, 6,
+      [&](int c, double s) {
+        Eigen::VectorXd qq = q.q();
+        qq(c) += (c < 3 ? 1.0 : 0.1) * s;
+        return Eigen::VectorXd(points(Actuation::from_q(qq), F, tau0) / (c < 3 ? 1.0 : 0.1));
+      },
+      1e-5, "J_forcepoints_q");
 }

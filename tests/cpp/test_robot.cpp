@@ -36,7 +36,9 @@ TEST(Robot, ValidationNamesTubeAndKey) {
             "r.toml: tube 2: inner_diameter = 0.0008 must be < outer_diameter = 0.00076");
   r = ctrforce::test::table2_robot();
   r.tubes[2].inner_diameter = 0.7e-3;
-  EXPECT_NE(error_of([&] { r.validate("r.toml"); }).find("tube 3: inner_diameter = 0.0007 is smaller than the outer_diameter = 0.00076 of tube 2"),
+  EXPECT_NE(error_of([&] {
+              r.validate("r.toml");
+            }).find("tube 3: inner_diameter = 0.0007 is smaller than the outer_diameter = 0.00076 of tube 2"),
             std::string::npos);
   r = ctrforce::test::table2_robot();
   r.tubes[0].youngs_modulus = 0;
@@ -65,12 +67,22 @@ TEST(Robot, ValidationNamesTubeAndKey) {
 
 TEST(Actuation, ValidationNamesTheValue) {
   const Robot r = ctrforce::test::table2_robot();
-  EXPECT_EQ(error_of([&] { make_q({0, 0}, {0.2, 0.1, 0.05}).validate(r); }), "actuation: expected 3 alpha values, got 2");
+  EXPECT_EQ(error_of([&] {
+              make_q({0, 0}, {0.2, 0.1, 0.05}).validate(r);
+            }),
+            "actuation: expected 3 alpha values, got 2");
   EXPECT_EQ(error_of([&] { make_q({0, 0, 0}, {0.2, 0.1}).validate(r); }), "actuation: expected 3 beta values, got 2");
-  EXPECT_EQ(error_of([&] { make_q({0, std::nan(""), 0}, {0.2, 0.1, 0.05}).validate(r); }), "actuation: alpha_2 is not finite");
-  EXPECT_EQ(error_of([&] { make_q({0, 0, 0}, {0.2, 0.1, 0.12}).validate(r); }),
+  EXPECT_EQ(error_of([&] {
+              make_q({0, std::nan(""), 0}, {0.2, 0.1, 0.05}).validate(r);
+            }),
+            "actuation: alpha_2 is not finite");
+  EXPECT_EQ(error_of([&] {
+              make_q({0, 0, 0}, {0.2, 0.1, 0.12}).validate(r);
+            }),
             "actuation: beta_3 = 0.12 exceeds beta_2 = 0.1 (need beta_1 >= beta_2 >= ... > 0)");
-  EXPECT_EQ(error_of([&] { make_q({0, 0, 0}, {0.3, 0.1, 0.05}).validate(r); }),
+  EXPECT_EQ(error_of([&] {
+              make_q({0, 0, 0}, {0.3, 0.1, 0.05}).validate(r);
+            }),
             "actuation: beta_1 = 0.3 exceeds the length of tube 1 (0.265 m)");
   EXPECT_EQ(error_of([&] { make_q({0, 0, 0}, {0.2, 0.1, 0}).validate(r); }), "actuation: beta_3 = 0 must be > 0");
   EXPECT_EQ(error_of([&] { make_q({0, 0, 0}, {0.2, 0.1, 0.05}).validate(r); }), "<no error>");

@@ -43,7 +43,8 @@ TEST_P(ShapeBattery, OneCurvedTubeIsACircularArcWithItsTangentFrame) {
   ASSERT_EQ(static_cast<Eigen::Index>(r.rotations.size()), r.s.size());
   for (Eigen::Index k = 0; k < r.s.size(); ++k) {
     const double s = r.s(k);
-    EXPECT_LT((r.positions.col(k) - ctrforce::testing::circular_arc(kappa, alpha, s)).norm(), tolerance() * L) << "s = " << s;
+    EXPECT_LT((r.positions.col(k) - ctrforce::testing::circular_arc(kappa, alpha, s)).norm(), tolerance() * L)
+        << "s = " << s;
     const Eigen::Vector3d tangent(std::cos(alpha) * std::sin(kappa * s), std::sin(alpha) * std::sin(kappa * s),
                                   std::cos(kappa * s));
     EXPECT_LT((r.rotations[k].col(2) - tangent).norm(), 1e-6) << "tangent at s = " << s;
@@ -60,7 +61,8 @@ TEST_P(ShapeBattery, TorsionallyRigidLimitIsTheStiffnessWeightedArc) {
   const double a1 = 0.4, a2 = -0.9, L = 0.1;
   const double EI1 = r.tubes[0].bending_stiffness(), EI2 = r.tubes[1].bending_stiffness();
   const Eigen::Vector2d u = (EI1 * 10.0 * Eigen::Vector2d(-std::sin(a1), std::cos(a1)) +
-                             EI2 * 6.0 * Eigen::Vector2d(-std::sin(a2), std::cos(a2))) / (EI1 + EI2);
+                             EI2 * 6.0 * Eigen::Vector2d(-std::sin(a2), std::cos(a2))) /
+                            (EI1 + EI2);
   const ShapeResult res = compute_shape(kind(), r, make_q({a1, a2}, {L, L}), {}, tight());
   ASSERT_TRUE(res.converged) << res.message;
   const Eigen::Vector3d expected = ctrforce::testing::circular_arc(u.norm(), std::atan2(-u.x(), u.y()), L);
@@ -72,7 +74,8 @@ TEST_P(ShapeBattery, CantileverTipMatchesTheElastica) {
   const double L = 0.15, alpha = 2.0;
   const Robot r = one_tube(L, 0.0, 0.0);
   const double P = alpha * r.tubes[0].bending_stiffness() / (L * L);
-  const ShapeResult res = compute_shape(kind(), r, make_q({0.0}, {L}), Loads::tip(Eigen::Vector3d(P, 0, 0), L), tight());
+  const ShapeResult res =
+      compute_shape(kind(), r, make_q({0.0}, {L}), Loads::tip(Eigen::Vector3d(P, 0, 0), L), tight());
   ASSERT_TRUE(res.converged) << res.message;
   const auto [x, z] = ctrforce::testing::elastica_tip(alpha);
   const double tol = kind() == ShapeModelKind::Cosserat ? 1e-7 : 1e-4;
@@ -85,12 +88,16 @@ TEST_P(ShapeBattery, LoadsAreRefusedOnlyWhereTheModelHasNone) {
   const Robot r = ctrforce::testing::paper_table2_robot();
   const Actuation q = ctrforce::testing::paper_path(0.3);
   const Loads tip = Loads::tip(Eigen::Vector3d(0, 0.02, 0), q.robot_length());
-  if (takes_loads()) EXPECT_TRUE(compute_shape(kind(), r, q, tip).converged);
-  else EXPECT_THROW(compute_shape(kind(), r, q, tip), InputError);
+  if (takes_loads())
+    EXPECT_TRUE(compute_shape(kind(), r, q, tip).converged);
+  else
+    EXPECT_THROW(compute_shape(kind(), r, q, tip), InputError);
   Loads distributed;
   distributed.distributed_forces.push_back({0.0, q.robot_length(), Eigen::Vector3d(0, 0.1, 0)});
-  if (kind() == ShapeModelKind::Cosserat) EXPECT_TRUE(compute_shape(kind(), r, q, distributed).converged);
-  else EXPECT_THROW(compute_shape(kind(), r, q, distributed), InputError);
+  if (kind() == ShapeModelKind::Cosserat)
+    EXPECT_TRUE(compute_shape(kind(), r, q, distributed).converged);
+  else
+    EXPECT_THROW(compute_shape(kind(), r, q, distributed), InputError);
 }
 
 TEST_P(ShapeBattery, ResultIsCompleteAndDense) {

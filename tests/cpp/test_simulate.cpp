@@ -30,9 +30,12 @@ TEST(Scenario, ParsesAndReportsErrors) {
   EXPECT_EQ(scenario_error("sample = 10\n" + p), "s.toml:1: unknown key 'sample'");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"push\"\n"),
             "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, distributed, mass)");
-  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"), "s.toml: load 1: key 'force' needs 3 values, got 2");
-  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"), "s.toml: load 1: key 'froce' does not apply to load type 'tip'");
-  EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12, 0.06]]\n"), "s.toml: path needs at least 2 waypoints");
+  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"),
+            "s.toml: load 1: key 'force' needs 3 values, got 2");
+  EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"),
+            "s.toml: load 1: key 'froce' does not apply to load type 'tip'");
+  EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12, 0.06]]\n"),
+            "s.toml: path needs at least 2 waypoints");
   EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0.1, 0, 0, 0.2, 0.12], [0, 0, 0, 0.2, 0.1, 0.05]]\n"),
             "s.toml: waypoint 1 has 5 values, expected 6 (alpha_1..alpha_n, beta_1..beta_n)");
   EXPECT_EQ(scenario_error("[path]\nwaypoints = [[0, 0, 0, 0.2, 0.12, 0.06], [0, 0, 0, 0.2, 0.13, 0.14]]\n"),
@@ -56,10 +59,11 @@ TEST(Scenario, PerSampleStepsLikeThePapersTable3) {
 }
 
 TEST(Simulate, GroundTruthAndSeededNoise) {
-  Scenario sc = parse_scenario_toml(std::string("samples = 5\nnoise_rms = 0.5e-3\nnoise_seed = 3\nsensors = [0.5, 1.0]\n") + kPath +
-                                        "[[load]]\ntype = \"wiener\"\nforce = [0, 0.01, 0]\nsigma = 0.01\nseed = 9\n"
-                                        "[[load]]\ntype = \"distributed\"\nper_length = [0, 0, -0.1]\n",
-                                    "s.toml");
+  Scenario sc = parse_scenario_toml(
+      std::string("samples = 5\nnoise_rms = 0.5e-3\nnoise_seed = 3\nsensors = [0.5, 1.0]\n") + kPath +
+          "[[load]]\ntype = \"wiener\"\nforce = [0, 0.01, 0]\nsigma = 0.01\nseed = 9\n"
+          "[[load]]\ntype = \"distributed\"\nper_length = [0, 0, -0.1]\n",
+      "s.toml");
   std::vector<SimulatedSample> a, b;
   simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) { a.push_back(s); });
   simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) { b.push_back(s); });
@@ -83,7 +87,8 @@ TEST(Simulate, GroundTruthAndSeededNoise) {
 }
 
 TEST(Simulate, HungMassIsItsWeightAtTheTip) {
-  Scenario sc = parse_scenario_toml(std::string("samples = 2\n") + kPath + "[[load]]\ntype = \"mass\"\nmass = 0.002\n", "s.toml");
+  Scenario sc =
+      parse_scenario_toml(std::string("samples = 2\n") + kPath + "[[load]]\ntype = \"mass\"\nmass = 0.002\n", "s.toml");
   simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) {
     ASSERT_EQ(s.loads.point_forces.size(), 1u);
     EXPECT_DOUBLE_EQ(s.loads.point_forces[0].s, s.q.robot_length());
@@ -126,7 +131,10 @@ TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
     sc.step.resize(0);
     sc.samples = 3;
     int n = 0;
-    simulate(robot, sc, [&](const SimulatedSample& s) { EXPECT_TRUE(s.truth.converged()) << path; ++n; });
+    simulate(robot, sc, [&](const SimulatedSample& s) {
+      EXPECT_TRUE(s.truth.converged()) << path;
+      ++n;
+    });
     EXPECT_EQ(n, 3) << path;
     ++count;
   }

@@ -24,7 +24,8 @@ class SundialsVector : public ::testing::Test {
       for (int i = 0; i < kSize; ++i) NV_Ith_S(ours_[k], i) = NV_Ith_S(stock_[k], i) = u(rng);
     }
     NV_Ith_S(ours_[3], 4) = NV_Ith_S(stock_[3], 4) = 0.0;  // a zero for the inverse test
-    for (int i = 0; i < kSize; ++i) NV_Ith_S(ours_[2], i) = NV_Ith_S(stock_[2], i) = std::abs(NV_Ith_S(stock_[2], i)) + 0.1;
+    for (int i = 0; i < kSize; ++i)
+      NV_Ith_S(ours_[2], i) = NV_Ith_S(stock_[2], i) = std::abs(NV_Ith_S(stock_[2], i)) + 0.1;
   }
   void TearDown() override {
     for (int k = 0; k < 4; ++k) {

@@ -10,8 +10,18 @@ def run(cli, *args, stdin=None):
 
 
 def test_shape_to_stdout_matches_python(cli, table2_path):
-    p = run(cli, "shape", "--robot", table2_path, "--alpha", "0.785398163397,0,0", "--beta", "0.2,0.12,0.06",
-            "--tip-force", "0,0.02,0")
+    p = run(
+        cli,
+        "shape",
+        "--robot",
+        table2_path,
+        "--alpha",
+        "0.785398163397,0,0",
+        "--beta",
+        "0.2,0.12,0.06",
+        "--tip-force",
+        "0,0.02,0",
+    )
     assert p.returncode == 0, p.stderr
     lines = p.stdout.strip().splitlines()
     assert lines[0] == "s,x,y,z"
@@ -19,16 +29,33 @@ def test_shape_to_stdout_matches_python(cli, table2_path):
     assert data[0, 0] == 0 and abs(data[-1, 0] - 0.2) < 1e-12
     assert np.all(np.diff(data[:, 0]) <= 1e-3 + 1e-12)
     solver = ctrforce.CosseratSolver(ctrforce.load_robot(table2_path))
-    res = solver.solve(ctrforce.Actuation([0.785398163397, 0, 0], [0.2, 0.12, 0.06]), ctrforce.Loads.tip([0, 0.02, 0], 0.2))
+    res = solver.solve(
+        ctrforce.Actuation([0.785398163397, 0, 0], [0.2, 0.12, 0.06]), ctrforce.Loads.tip([0, 0.02, 0], 0.2)
+    )
     assert np.allclose(data[-1, 1:], res.tip_position, atol=1e-9)
     assert p.stderr.startswith("tip [m]:")
 
 
 def test_shape_to_file_and_point_and_distributed_forces(cli, table2_path, tmp_path):
     out = tmp_path / "shape.csv"
-    p = run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.12,0.06",
-            "--point-force", "0.1,0,0.01,0", "--point-force", "0.15,0.01,0,0",
-            "--distributed-force", "0.05,0.2,0,0,-0.05", "--out", str(out))
+    p = run(
+        cli,
+        "shape",
+        "--robot",
+        table2_path,
+        "--alpha",
+        "0,0,0",
+        "--beta",
+        "0.2,0.12,0.06",
+        "--point-force",
+        "0.1,0,0.01,0",
+        "--point-force",
+        "0.15,0.01,0,0",
+        "--distributed-force",
+        "0.05,0.2,0,0,-0.05",
+        "--out",
+        str(out),
+    )
     assert p.returncode == 0, p.stderr
     assert p.stdout.startswith("tip [m]:")
     assert out.read_text().startswith("s,x,y,z\n")
@@ -43,17 +70,23 @@ def one_line_error(p):
 
 
 def test_shape_errors(cli, table2_path, tmp_path):
-    assert "cannot open file" in one_line_error(run(cli, "shape", "--robot", "/no/such.toml", "--alpha", "0", "--beta", "0.1"))
+    assert "cannot open file" in one_line_error(
+        run(cli, "shape", "--robot", "/no/such.toml", "--alpha", "0", "--beta", "0.1")
+    )
     assert "--alpha: expected 3 values, got 2" in one_line_error(
-        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0", "--beta", "0.2,0.12,0.06"))
+        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0", "--beta", "0.2,0.12,0.06")
+    )
     assert "beta_2 = 0.25 exceeds" in one_line_error(
-        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.25,0.06"))
+        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.25,0.06")
+    )
     assert "--tip-force: 'x' is not a number" in one_line_error(
-        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.12,0.06", "--tip-force", "0,x,0"))
+        run(cli, "shape", "--robot", table2_path, "--alpha", "0,0,0", "--beta", "0.2,0.12,0.06", "--tip-force", "0,x,0")
+    )
     bad = tmp_path / "bad.toml"
     bad.write_text("[[tube]]\nouter_diameter = 1e-3\n")
     assert f"{bad}: tube 1: missing key 'inner_diameter'" in one_line_error(
-        run(cli, "shape", "--robot", str(bad), "--alpha", "0", "--beta", "0.1"))
+        run(cli, "shape", "--robot", str(bad), "--alpha", "0", "--beta", "0.1")
+    )
     assert one_line_error(run(cli, "shape", "--robot", table2_path))  # missing required options
     assert one_line_error(run(cli, "frobnicate"))
 
@@ -77,4 +110,5 @@ def test_shape_models_agree_and_pcc_is_unloaded(cli, table2_path):
     assert p.returncode == 0, p.stderr
     assert "pcc is the unloaded" in one_line_error(run(cli, *common, "--model", "pcc", "--tip-force", "0,0.02,0"))
     assert "distributed forces are not supported" in one_line_error(
-        run(cli, *common, "--model", "pcs", "--distributed-force", "0,0.2,0,0.1,0"))
+        run(cli, *common, "--model", "pcs", "--distributed-force", "0,0.2,0,0.1,0")
+    )

@@ -7,7 +7,6 @@ from scipy.integrate import solve_bvp
 
 import ctrforce
 
-
 INTEGRATORS = [ctrforce.CosseratIntegrator.RungeKutta, ctrforce.CosseratIntegrator.Adams]
 
 

@@ -14,8 +14,13 @@ def tip_log(table2_path):
     """(t, q, tip) of a Cosserat simulation of the paper path with a constant tip force."""
     n = 300
     truth = ctrforce.testing.truth_along(
-        ctrforce.load_robot(table2_path), ctrforce.testing.paper_path, n, 0.01,
-        lambda q, t: ctrforce.Loads.tip(TIP_FORCE, q.beta[0]), [1.0])
+        ctrforce.load_robot(table2_path),
+        ctrforce.testing.paper_path,
+        n,
+        0.01,
+        lambda q, t: ctrforce.Loads.tip(TIP_FORCE, q.beta[0]),
+        [1.0],
+    )
     t = np.array([s.t for s in truth])
     q = np.array([s.q.q for s in truth])
     tips = [s.truth.tip_position for s in truth]
@@ -64,8 +69,19 @@ def test_estimate_from_stdin_streams(cli, table2_path, tip_log, tmp_path):
     t, q, tips = tip_log
     log = tmp_path / "log.csv"
     write_log(log, t[:60], q[:60], tips[:60])
-    p = run(cli, "estimate", "--robot", table2_path, "--log", "-", "--forces", "tip", "--sensors", "1.0",
-            stdin=log.read_text())
+    p = run(
+        cli,
+        "estimate",
+        "--robot",
+        table2_path,
+        "--log",
+        "-",
+        "--forces",
+        "tip",
+        "--sensors",
+        "1.0",
+        stdin=log.read_text(),
+    )
     assert p.returncode == 0, p.stderr
     _, data = read_csv(p.stdout)
     assert data.shape == (60, 8)

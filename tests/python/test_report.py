@@ -9,8 +9,19 @@ import ctrforce.report as report  # noqa: E402
 
 def test_report_at_reduced_size(tmp_path):
     assert report.main(["--out", str(tmp_path), "--quick"]) == 0
-    for name in ["fig4_constant_tip", "fig4_distributed_3", "fig5_constant_tip", "fig6_variable_tip", "fig7_constant_tip",
-                 "fig9_distributed_3", "fig9_distributed_15", "fig11_shapes", "fig12_tip_error", "fig14_force", "fig15_je"]:
+    for name in [
+        "fig4_constant_tip",
+        "fig4_distributed_3",
+        "fig5_constant_tip",
+        "fig6_variable_tip",
+        "fig7_constant_tip",
+        "fig9_distributed_3",
+        "fig9_distributed_15",
+        "fig11_shapes",
+        "fig12_tip_error",
+        "fig14_force",
+        "fig15_je",
+    ]:
         png = tmp_path / f"{name}.png"
         assert png.exists() and png.stat().st_size > 5000, name
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -26,7 +26,9 @@ youngs_modulus = 70e9
 shear_modulus = 26e9
 precurvature = 5
 """
-    with pytest.raises(ctrforce.InputError, match=r"bad.toml: tube 1: inner_diameter = 0.0006 must be < outer_diameter"):
+    with pytest.raises(
+        ctrforce.InputError, match=r"bad.toml: tube 1: inner_diameter = 0.0006 must be < outer_diameter"
+    ):
         ctrforce.parse_robot_toml(text, "bad.toml")
     with pytest.raises(ValueError):  # InputError is a ValueError
         ctrforce.parse_robot_toml(text.replace("precurvature = 5", "precurvature = 5\nfoo = 1"), "bad.toml")

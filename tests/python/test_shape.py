@@ -33,7 +33,9 @@ def test_pcc_refuses_loads_and_truth_along_is_warm_started():
     robot = kit.paper_table2_robot()
     q = kit.paper_path(0.0)
     with pytest.raises(ctrforce.InputError, match="takes no loads"):
-        ctrforce.shape(robot, q, ctrforce.Loads.tip(np.array([0.0, 0.01, 0.0]), q.beta[0]), model=ctrforce.ShapeModelKind.Pcc)
+        ctrforce.shape(
+            robot, q, ctrforce.Loads.tip(np.array([0.0, 0.01, 0.0]), q.beta[0]), model=ctrforce.ShapeModelKind.Pcc
+        )
     truth = kit.truth_along(robot, kit.paper_path, 5, 0.01, lambda q, t: ctrforce.Loads(), [0.5, 1.0])
     assert [s.t for s in truth] == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04])
     assert truth[0].measured.shape == (2, 3)

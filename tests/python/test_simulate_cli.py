@@ -38,7 +38,7 @@ def test_simulate_then_estimate_round_trip(cli, table2_path, tmp_path):
     truth = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
     assert data.shape[0] == 120
     assert np.linalg.norm(data[-1, 1:4] - [0, 0.03, 0]) < 0.05 * 0.03
-    tip_true = truth[:, header.index("true_tip_x"):header.index("true_tip_x") + 3]
+    tip_true = truth[:, header.index("true_tip_x") : header.index("true_tip_x") + 3]
     assert np.linalg.norm(data[-1, 4:7] - tip_true[-1]) < 0.005 * 0.21
 
 

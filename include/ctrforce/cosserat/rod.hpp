@@ -6,8 +6,8 @@
 
 #include <Eigen/Core>
 
-#include <sundials/sundials_nvector.h>
 #include <nvector/nvector_serial.h>
+#include <sundials/sundials_nvector.h>
 
 namespace ctrforce::detail {
 
@@ -22,7 +22,7 @@ struct CosseratLayout {
 /// Per-section constants used by the right-hand side.
 struct SectionData {
   int tube_count = 0;
-  Eigen::VectorXd kappa;       // precurvature per tube, 1/m
+  Eigen::VectorXd kappa;  // precurvature per tube, 1/m
   double sum_EI = 0.0;
   Eigen::Vector3d n_mid = Eigen::Vector3d::Zero();  // internal force at the section midpoint
   Eigen::Vector3d w = Eigen::Vector3d::Zero();      // distributed force per length on the section

@@ -324,7 +324,8 @@ class Shooting {
     // at a boundary, i.e. the value just before a distal point force).
     const auto& secs = w_.sections_;
     for (std::size_t k = 0; k < secs.size(); ++k)
-      if (s <= w_.sections_geom_[k].s_end || k + 1 == secs.size()) return secs[k].n_mid + (secs[k].s_mid - s) * secs[k].w;
+      if (s <= w_.sections_geom_[k].s_end || k + 1 == secs.size())
+        return secs[k].n_mid + (secs[k].s_mid - s) * secs[k].w;
     return Eigen::Vector3d::Zero();
   }
 

@@ -32,8 +32,9 @@ class WorkspaceLock {
  public:
   explicit WorkspaceLock(CosseratWorkspace& ws) : ws_(ws) {
     if (ws_.in_use.exchange(true))
-      throw InputError("CosseratSolver: used from two threads at once; give each thread its own solver "
-                       "(or its own CosseratWorkspace)");
+      throw InputError(
+          "CosseratSolver: used from two threads at once; give each thread its own solver "
+          "(or its own CosseratWorkspace)");
   }
   ~WorkspaceLock() { ws_.in_use = false; }
   WorkspaceLock(const WorkspaceLock&) = delete;
@@ -104,8 +105,10 @@ inline CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& w
           xc, co);
       steps = cs.steps;
       ok = cs.converged;
-      if (ok) x = xc;
-      else failure = cs.message + "; last Newton: " + failure;
+      if (ok)
+        x = xc;
+      else
+        failure = cs.message + "; last Newton: " + failure;
     }
   }
 
@@ -181,7 +184,8 @@ class CosseratSolver {
     detail::Shooting shoot(*model_, *ws_);
     shoot.prepare(q, loads, 1.0);
     Eigen::VectorXd r(unknown_count());
-    if (!shoot.integrate(model_->to_scaled(unknowns), r, nullptr)) r.setConstant(std::numeric_limits<double>::quiet_NaN());
+    if (!shoot.integrate(model_->to_scaled(unknowns), r, nullptr))
+      r.setConstant(std::numeric_limits<double>::quiet_NaN());
     return r;
   }
 

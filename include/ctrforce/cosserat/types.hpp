@@ -49,7 +49,9 @@ struct CosseratOptions {
   double max_step = 0.01;
 
   static const std::vector<schema::Field<CosseratOptions>>& fields();
-  void validate(const std::string& source = "CosseratOptions") const { schema::validate_fields(*this, fields(), source); }
+  void validate(const std::string& source = "CosseratOptions") const {
+    schema::validate_fields(*this, fields(), source);
+  }
 };
 
 /// A solved backbone. Columns are samples along s (at every transition point and at most
@@ -57,18 +59,18 @@ struct CosseratOptions {
 struct CosseratResult {
   bool converged_ = false;
   std::string message;
-  int iterations = 0;           ///< Newton iterations, all continuation steps included
-  int continuation_steps = 0;   ///< 0 if the direct solve converged
+  int iterations = 0;          ///< Newton iterations, all continuation steps included
+  int continuation_steps = 0;  ///< 0 if the direct solve converged
   int jacobian_evaluations = 0;
   double residual = std::numeric_limits<double>::quiet_NaN();  ///< final scaled residual, 1/m
 
-  Eigen::VectorXd s;                       ///< (N) arc length, m
-  Eigen::Matrix3Xd position;               ///< (3, N) backbone position, base frame, m
-  std::vector<Eigen::Matrix3d> rotation;   ///< N x R_base_bishop (backbone Bishop frame)
-  Eigen::MatrixXd torsion;                 ///< (n, N) u_iz, 1/m; NaN where tube i is absent
-  Eigen::MatrixXd twist;                   ///< (n, N) theta_i: tube i material frame about the Bishop frame, rad; NaN if absent
-  Eigen::Matrix3Xd moment_world;           ///< (3, N) internal moment m, N m, base frame
-  Eigen::Matrix3Xd force_world;            ///< (3, N) internal force n, N, base frame
+  Eigen::VectorXd s;                      ///< (N) arc length, m
+  Eigen::Matrix3Xd position;              ///< (3, N) backbone position, base frame, m
+  std::vector<Eigen::Matrix3d> rotation;  ///< N x R_base_bishop (backbone Bishop frame)
+  Eigen::MatrixXd torsion;                ///< (n, N) u_iz, 1/m; NaN where tube i is absent
+  Eigen::MatrixXd twist;          ///< (n, N) theta_i: tube i material frame about the Bishop frame, rad; NaN if absent
+  Eigen::Matrix3Xd moment_world;  ///< (3, N) internal moment m, N m, base frame
+  Eigen::Matrix3Xd force_world;   ///< (3, N) internal force n, N, base frame
   /// Shooting unknowns at the solution: [(R^T m)_x(0), (R^T m)_y(0) in N m, u_1z(0)..u_nz(0) in
   /// 1/m]. Pass back as a warm start.
   Eigen::VectorXd unknowns;
@@ -88,19 +90,29 @@ inline const std::vector<schema::Field<CosseratOptions>>& CosseratOptions::field
   using O = CosseratOptions;
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
-      {"integrator", schema::Choice<O>{{"runge_kutta", "adams"}, [](const O& o) { return static_cast<int>(o.integrator); },
-                                       [](O& o, int v) { o.integrator = static_cast<CosseratIntegrator>(v); }},
-       {}, "", "ODE method: ARKODE Dormand-Prince 5(4) or CVODE Adams-Moulton"},
+      {"integrator",
+       schema::Choice<O>{{"runge_kutta", "adams"},
+                         [](const O& o) { return static_cast<int>(o.integrator); },
+                         [](O& o, int v) { o.integrator = static_cast<CosseratIntegrator>(v); }},
+       {},
+       "",
+       "ODE method: ARKODE Dormand-Prince 5(4) or CVODE Adams-Moulton"},
       {"relative_tolerance", &O::relative_tolerance, Bound::open(0.0, 1e-2), "", "integrator relative tolerance"},
-      {"absolute_tolerance", &O::absolute_tolerance, Bound::positive().up_to(1e-2), "m, rad", "integrator absolute tolerance (moments: times sum E I)"},
-      {"residual_tolerance", &O::residual_tolerance, Bound::positive().up_to(1.0), "1/m", "shooting residual (moments in curvature units) to stop at"},
-      {"max_iterations", &O::max_iterations, Bound::at_least(1).up_to(1e6), "", "Newton iterations per attempt (and continuation step)"},
+      {"absolute_tolerance", &O::absolute_tolerance, Bound::positive().up_to(1e-2), "m, rad",
+       "integrator absolute tolerance (moments: times sum E I)"},
+      {"residual_tolerance", &O::residual_tolerance, Bound::positive().up_to(1.0), "1/m",
+       "shooting residual (moments in curvature units) to stop at"},
+      {"max_iterations", &O::max_iterations, Bound::at_least(1).up_to(1e6), "",
+       "Newton iterations per attempt (and continuation step)"},
       {"continuation", &O::continuation, {}, "", "load continuation when Newton fails"},
-      {"max_continuation_steps", &O::max_continuation_steps, Bound::at_least(1).up_to(1e6), "", "load steps (successful or halved) before giving up"},
-      {"output_spacing", &O::output_spacing, Bound::closed(1e-6, 1.0), "m", "largest spacing of the returned backbone samples"},
+      {"max_continuation_steps", &O::max_continuation_steps, Bound::at_least(1).up_to(1e6), "",
+       "load steps (successful or halved) before giving up"},
+      {"output_spacing", &O::output_spacing, Bound::closed(1e-6, 1.0), "m",
+       "largest spacing of the returned backbone samples"},
       {"reuse_jacobian", &O::reuse_jacobian, {}, "", "reuse the last Jacobian (Broyden) on warm starts"},
       {"max_ode_steps", &O::max_ode_steps, Bound::at_least(100).up_to(1e9), "", "integrator step limit per section"},
-      {"max_step", &O::max_step, Bound::positive().up_to(1.0), "m", "largest integration step while samples are recorded"},
+      {"max_step", &O::max_step, Bound::positive().up_to(1.0), "m",
+       "largest integration step while samples are recorded"},
   };
   return table;
 }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 
 #include "ctrforce/errors.hpp"
 #include "ctrforce/estimator/kpcs_observer.hpp"
+#include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/types.hpp"
 
@@ -21,11 +23,10 @@ namespace ctrforce {
 class Estimator {
  public:
   Estimator(Robot robot, std::vector<double> force_fractions, std::vector<double> sensor_fractions,
-            ObserverOptions observer = {}, PcsOptions pcs = {})
+            ObserverOptions observer = {}, PcsOptions pcs = {}, EstimatorMethod method = EstimatorMethod::Kpcs)
       : tracker_(PcsModel(std::move(robot), std::move(force_fractions), std::move(sensor_fractions), pcs)),
         opt_(validated(observer)),
-        observer_(opt_, tracker_.model().force_count(), tracker_.model().robot().tube_count(),
-                  tracker_.model().sensor_count()) {
+        method_kind_(method) {
     if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
     if (tracker_.model().sensor_count() < 1) throw InputError("Estimator: need at least one sensor location");
     reset();
@@ -33,8 +34,14 @@ class Estimator {
 
   const PcsModel& model() const { return tracker_.model(); }
   const ObserverOptions& options() const { return opt_; }
-  const ObserverMode& mode() const { return observer_.mode(); }
-  int mode_count() const { return observer_.mode().index + (started_ ? 1 : 0); }
+  EstimatorMethod method() const { return method_kind_; }
+  /// The switched observer's current mode (an empty mode for methods without modes).
+  const ObserverMode& mode() const {
+    static const ObserverMode none{};
+    const ObserverMode* m = method_->mode();
+    return m ? *m : none;
+  }
+  int mode_count() const { return mode().index + (started_ ? 1 : 0); }
   long samples() const { return sample_; }
 
   /// Back to the force-free start.
@@ -42,7 +49,7 @@ class Estimator {
     started_ = false;
     sample_ = 0;
     tracker_.reset();
-    observer_ = KpcsObserver(opt_, model().force_count(), model().robot().tube_count(), model().sensor_count());
+    method_ = make_method();
     last_q_ = Actuation{};
   }
 
@@ -52,15 +59,15 @@ class Estimator {
     const std::string sample_name = "sample " + std::to_string(sample_ + 1);
     q.validate(model().robot(), sample_name);
     if (measured.cols() != model().sensor_count())
-      throw InputError(sample_name + ": expected " + std::to_string(model().sensor_count()) + " sensor positions, got " +
-                       std::to_string(measured.cols()));
+      throw InputError(sample_name + ": expected " + std::to_string(model().sensor_count()) +
+                       " sensor positions, got " + std::to_string(measured.cols()));
     if (!measured.allFinite() || !std::isfinite(t)) throw InputError(sample_name + ": non-finite time or position");
     if (started_ && t < t_)
       throw InputError(sample_name + ": time " + Robot::num(t) + " goes backwards (previous " + Robot::num(t_) + ")");
     ++sample_;
     const bool first = !started_;
     if (first) {
-      observer_.start(tracker_, q, sample_);
+      method_->start(tracker_, q, sample_);
       started_ = true;
     }
     const double dt = first ? opt_.default_dt : t - t_;
@@ -68,26 +75,26 @@ class Estimator {
     std::ostringstream where;
     where.precision(3);
     where << "sample " << sample_ << " (t = " << t << ")";
-    const PcsState after = observer_.update(tracker_, sample_, where.str(), dt, q, measured);
+    const PcsState after = method_->update(tracker_, sample_, where.str(), dt, q, measured);
     last_q_ = q;
     Estimate e;
     e.t = t;
     e.sample = sample_;
-    e.forces = observer_.forces();
-    e.tau0 = observer_.tau0();
+    e.forces = method_->forces();
+    e.tau0 = method_->tau0();
     e.tip = after.tip;
     e.sensors = after.sensor_points;
     e.residual = std::sqrt((measured - after.sensor_points).colwise().squaredNorm().mean());
     e.distal_torsion = after.tau_L.lpNorm<Eigen::Infinity>();
-    e.force_diffusion = observer_.force_diffusion(after);
-    e.mode = observer_.mode().index;
+    e.force_diffusion = method_->force_diffusion(after);
+    e.mode = mode().index;
     return e;
   }
 
   /// Dense estimated backbone (s, positions, rotations) at the last sample.
   PcsState shape() const {
     if (!started_) throw InputError("Estimator::shape: no sample processed yet");
-    return tracker_.shape(last_q_, observer_.forces(), observer_.tau0());
+    return tracker_.shape(last_q_, method_->forces(), method_->tau0());
   }
 
  private:
@@ -96,9 +103,19 @@ class Estimator {
     return o;
   }
 
+  /// The registry of methods: one line per method.
+  std::unique_ptr<EstimationMethod> make_method() const {
+    const int nf = model().force_count(), n = model().robot().tube_count(), ns = model().sensor_count();
+    switch (method_kind_) {
+      case EstimatorMethod::Kpcs: break;
+    }
+    return std::make_unique<KpcsObserver>(opt_, nf, n, ns);
+  }
+
   PcsTracker tracker_;
   ObserverOptions opt_;
-  KpcsObserver observer_;
+  EstimatorMethod method_kind_;
+  std::unique_ptr<EstimationMethod> method_;
   bool started_ = false;
   long sample_ = 0;
   double t_ = 0.0;

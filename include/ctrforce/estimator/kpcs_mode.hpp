@@ -1,5 +1,5 @@
 // ctrforce — one mode of the paper's switched observer: the eq. 16 linearisation in scaled
-// coordinates and its gain from a Lyapunov solve (DESIGN of Theorem 3, see observer.hpp).
+// coordinates and its gain from a Lyapunov solve (Theorem 3, see observer.hpp).
 #pragma once
 
 #include <algorithm>
@@ -78,6 +78,8 @@ inline ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobi
 /// Theorem 3's condition a_11 + k a_21 < 0.5 + theta lambda_min(W) / lambda_max(W) for a mode,
 /// given a_11 and a_21: the Lipschitz bounds of the drift's and the diffusion's departure from
 /// the mode's linear model (ref. [34] of the paper), in the mode's scaled coordinates.
-inline bool theorem3_holds(const ObserverMode& m, double a11, double a21) { return a11 + m.theorem3_k * a21 < m.theorem3_rhs; }
+inline bool theorem3_holds(const ObserverMode& m, double a11, double a21) {
+  return a11 + m.theorem3_k * a21 < m.theorem3_rhs;
+}
 
 }  // namespace ctrforce

@@ -11,12 +11,13 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/estimator/kpcs_mode.hpp"
+#include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/types.hpp"
 
 namespace ctrforce {
 
-class KpcsObserver {
+class KpcsObserver final : public EstimationMethod {
  public:
   /// Smallest trust radius, as a fraction of max_force_step.
   static constexpr double kMinRadiusFraction = 1.0 / 1024;
@@ -26,12 +27,14 @@ class KpcsObserver {
   KpcsObserver(const ObserverOptions& options, int forces, int tubes, int sensors)
       : opt_(options), nf_(forces), n_(tubes), ns_(sensors) {}
 
-  const ObserverMode& mode() const { return mode_; }
-  Eigen::Matrix3Xd forces() const { return Eigen::Map<const Eigen::Matrix3Xd>(z_.data(), 3, nf_) * opt_.force_scale; }
-  Eigen::VectorXd tau0() const { return z_.tail(n_); }
+  const ObserverMode* mode() const override { return &mode_; }
+  Eigen::Matrix3Xd forces() const override {
+    return Eigen::Map<const Eigen::Matrix3Xd>(z_.data(), 3, nf_) * opt_.force_scale;
+  }
+  Eigen::VectorXd tau0() const override { return z_.tail(n_); }
 
   /// Force-free start: F = 0 and the unloaded torsion equilibrium (PCS, tau_L = 0).
-  void start(PcsTracker& tracker, const Actuation& q, long sample) {
+  void start(PcsTracker& tracker, const Actuation& q, long sample) override {
     Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(n_);
     tracker.model().solve(q, Eigen::Matrix3Xd::Zero(3, nf_), tau0, false);
     z_ = Eigen::VectorXd::Zero(3 * nf_ + n_);
@@ -44,7 +47,7 @@ class KpcsObserver {
 
   /// One sample (dt >= 0 since the previous); returns the model state at the new estimate.
   PcsState update(PcsTracker& tracker, long sample, const std::string& where, double dt, const Actuation& q,
-                  const Eigen::Matrix3Xd& measured) {
+                  const Eigen::Matrix3Xd& measured) override {
     const Eigen::VectorXd dq = have_output_ ? Eigen::VectorXd(q.q() - last_q_.q()) : Eigen::VectorXd();
     if (needs_switch(sample, q)) linearise(tracker, q, sample, mode_.index + 1);
     // Model output h(x, q) at the current estimate for the new q. Right after the previous
@@ -83,7 +86,7 @@ class KpcsObserver {
   }
 
   /// ||Omega_F|| of eq. 12 at a state (diffusion proportional to the distal torsions).
-  double force_diffusion(const PcsState& st) const {
+  double force_diffusion(const PcsState& st) const override {
     return opt_.omega_F * (J_tauF_.transpose() * st.tau_L).cwiseAbs().norm();
   }
 
@@ -133,12 +136,14 @@ class KpcsObserver {
         const double achieved = before - nu_after.head(rows).squaredNorm();
         const double rho = predicted > 0.0 ? achieved / predicted : 1.0;
         if (rho >= 0.0 || tries == kMaxTries || dz.isZero(0.0)) {
-          if (rho > 0.75 && full > radius) radius = std::min(2.0 * radius, opt_.max_force_step);
-          else if (rho < 0.25) radius = std::max(0.5 * radius, floor);
+          if (rho > 0.75 && full > radius)
+            radius = std::min(2.0 * radius, opt_.max_force_step);
+          else if (rho < 0.25)
+            radius = std::max(0.5 * radius, floor);
           break;
         }
       }
-      radius = std::max(0.25 * std::min(radius, full), floor);  // worse or no equilibrium: shorter
+      radius = std::max(0.25 * std::min(radius, full), floor);        // worse or no equilibrium: shorter
       if (radius <= floor && tries >= kHoldAfterTries) radius = 0.0;  // last resort: hold the estimate
     }
     radius_ = std::max(radius, floor);
@@ -169,8 +174,8 @@ class KpcsObserver {
 
   ObserverOptions opt_;
   int nf_ = 0, n_ = 0, ns_ = 0;
-  Eigen::VectorXd z_;    // scaled state [F / force_scale; tau0]
-  double radius_ = 0.0;  // adaptive trust radius (N)
+  Eigen::VectorXd z_;                                                  // scaled state [F / force_scale; tau0]
+  double radius_ = 0.0;                                                // adaptive trust radius (N)
   double innovation_scale_ = std::numeric_limits<double>::infinity();  // |nu_positions|_inf, last sample
   Eigen::MatrixXd J_tauF_, J_tautau_, J_tauq_, J_Pq_;
   Eigen::VectorXd last_tau_L_, last_Y_;  // nonlinear output at (z_, last_q_)

@@ -55,7 +55,8 @@ class PcsTracker {
 
   /// The model at (q, F, tau0), warm-started; ConvergenceError naming `where` and the forces
   /// when no start reaches the fixed point.
-  PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const std::string& where) {
+  PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                    const std::string& where) {
     PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_);
     if (!ok(st) && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0) st = homotopy(q, F, tau0);
     if (!ok(st)) {
@@ -98,8 +99,8 @@ class PcsTracker {
       return true;
     };
     solver::ContinuationOptions co;
-    co.growth = 1.0;        // equal steps, ...
-    co.shrink = 0.25;       // ... 4 of them, then 16
+    co.growth = 1.0;   // equal steps, ...
+    co.shrink = 0.25;  // ... 4 of them, then 16
     co.min_step = 1.0 / 16 - 1e-12;
     co.max_steps = 24;
     Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(anchor_P_.data(), anchor_P_.size());

@@ -17,11 +17,11 @@ namespace ctrforce {
 enum class Switching { Dwell, State };
 
 struct ObserverOptions {
-  double gamma = 10.0;            ///< Theorem 1 gain, 1/s
-  double pi = 1.0;                ///< Pi = pi I (positive definite)
-  double omega_F = 1.0;           ///< eq. 12 diffusion scale (reported per sample)
-  double theta = 20.0;            ///< decay rate of the estimation error, 1/s
-  int dwell_samples = 40;         ///< re-linearise every dwell time (paper: 40 samples)
+  double gamma = 10.0;     ///< Theorem 1 gain, 1/s
+  double pi = 1.0;         ///< Pi = pi I (positive definite)
+  double omega_F = 1.0;    ///< eq. 12 diffusion scale (reported per sample)
+  double theta = 20.0;     ///< decay rate of the estimation error, 1/s
+  int dwell_samples = 40;  ///< re-linearise every dwell time (paper: 40 samples)
   Switching switching = Switching::State;
   /// State switching (the paper's suggested improvement, sec. 5.5; default): besides every
   /// dwell time, re-linearise as soon as any force component moved this far (N) from the
@@ -31,10 +31,10 @@ struct ObserverOptions {
   double state_switch_force = 0.02;
   double state_switch_rotation = 0.2;
   double state_switch_insertion = 0.02;
-  double position_noise = 1e-3;   ///< sensor position scale (m) weighting the measurements
-  double torsion_scale = 0.1;     ///< tau_L pseudo-measurement scale (1/m)
-  double force_scale = 0.01;      ///< force scale (N) for the state scaling
-  double default_dt = 0.01;       ///< s, step used for the first sample (no previous time)
+  double position_noise = 1e-3;  ///< sensor position scale (m) weighting the measurements
+  double torsion_scale = 0.1;    ///< tau_L pseudo-measurement scale (1/m)
+  double force_scale = 0.01;     ///< force scale (N) for the state scaling
+  double default_dt = 0.01;      ///< s, step used for the first sample (no previous time)
   /// Trust region: the largest change of any force component in one sample (N). Forces are
   /// quasi-static (assumption A6); this keeps weakly observable directions (equivalent force
   /// sets) from amplifying the innovation far outside the linearisation.
@@ -75,10 +75,10 @@ struct ObserverOptions {
 struct ObserverMode {
   int index = 0;
   long first_sample = 0;
-  Eigen::VectorXd z_lin;          ///< scaled state at linearisation
+  Eigen::VectorXd z_lin;  ///< scaled state at linearisation
   Eigen::VectorXd q_lin;
-  Eigen::MatrixXd A, C, L;        ///< scaled coordinates; C includes the force-prior rows
-  double theta = 0.0;             ///< theta used (raised above -min Re eig(A) when needed)
+  Eigen::MatrixXd A, C, L;     ///< scaled coordinates; C includes the force-prior rows
+  double theta = 0.0;          ///< theta used (raised above -min Re eig(A) when needed)
   double force_damping = 0.0;  ///< damping weight used by this mode (scheduled, see ObserverOptions)
   /// max Re eig(A - L C) of the design (C with every pseudo-measurement row): <= -theta.
   double max_real_eig_design = 0.0;
@@ -90,22 +90,22 @@ struct ObserverMode {
   /// rhs = 0.5 + theta lambda_min(W) / lambda_max(W) and W the Theorem's Lyapunov solution
   /// (A0 + theta I)^T W + W (A0 + theta I) = -2 I, A0 = A - L C (see theorem3_holds).
   double theorem3_k = 0.0, theorem3_rhs = 0.0;
-  double theorem3_theta = 0.0;    ///< theta of the Theorem (strictly inside the design's)
+  double theorem3_theta = 0.0;  ///< theta of the Theorem (strictly inside the design's)
   Eigen::MatrixXd theorem3_W;
-  Eigen::MatrixXd M;              ///< (I - dt (A - L C))^-1 dt for dt_M
+  Eigen::MatrixXd M;  ///< (I - dt (A - L C))^-1 dt for dt_M
   double dt_M = -1.0;
 };
 
 struct Estimate {
   double t = 0.0;
   long sample = 0;
-  Eigen::Matrix3Xd forces;        ///< (3, NF) estimated forces, world frame, N
-  Eigen::VectorXd tau0;           ///< (n) estimated proximal torsions, 1/m
+  Eigen::Matrix3Xd forces;  ///< (3, NF) estimated forces, world frame, N
+  Eigen::VectorXd tau0;     ///< (n) estimated proximal torsions, 1/m
   Eigen::Vector3d tip = Eigen::Vector3d::Zero();
-  Eigen::Matrix3Xd sensors;       ///< (3, NS) estimated sensor positions, m
-  double residual = 0.0;          ///< RMS distance measured vs estimated sensors, m
-  double distal_torsion = 0.0;    ///< max |tau_L|, 1/m
-  double force_diffusion = 0.0;   ///< ||Omega_F|| (eq. 12) at this sample
+  Eigen::Matrix3Xd sensors;      ///< (3, NS) estimated sensor positions, m
+  double residual = 0.0;         ///< RMS distance measured vs estimated sensors, m
+  double distal_torsion = 0.0;   ///< max |tau_L|, 1/m
+  double force_diffusion = 0.0;  ///< ||Omega_F|| (eq. 12) at this sample
   int mode = 0;
 };
 
@@ -115,28 +115,51 @@ inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::field
   static const std::vector<schema::Field<O>> table = {
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
       {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
-      {"omega_F", &O::omega_F, Bound::positive().up_to(1e6), "N/sqrt(s)", "eq. 12 diffusion scale of the Wiener forces (reported per sample)"},
-      {"theta", &O::theta, Bound::positive().up_to(1e6), "1/s", "decay rate of the estimation error (eig(A - L C) <= -theta)"},
-      {"dwell_samples", &O::dwell_samples, Bound::at_least(1).up_to(1e9), "samples", "re-linearise every dwell time (paper: 40 samples)"},
-      {"switching", schema::Choice<O>{{"dwell", "state"}, [](const O& o) { return static_cast<int>(o.switching); },
-                                      [](O& o, int v) { o.switching = static_cast<Switching>(v); }},
-       {}, "", "mode switching: every dwell time, or also on state change (sec. 5.5)"},
-      {"state_switch_force", &O::state_switch_force, Bound::positive(), "N", "state switching: force change from the linearisation point"},
-      {"state_switch_rotation", &O::state_switch_rotation, Bound::positive(), "rad", "state switching: tube rotation change"},
-      {"state_switch_insertion", &O::state_switch_insertion, Bound::positive(), "m", "state switching: exterior length change"},
-      {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0), "m", "sensor position scale weighting the measurements"},
-      {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m", "scale of the tau_L = 0 pseudo-measurement"},
+      {"omega_F", &O::omega_F, Bound::positive().up_to(1e6), "N/sqrt(s)",
+       "eq. 12 diffusion scale of the Wiener forces (reported per sample)"},
+      {"theta", &O::theta, Bound::positive().up_to(1e6), "1/s",
+       "decay rate of the estimation error (eig(A - L C) <= -theta)"},
+      {"dwell_samples", &O::dwell_samples, Bound::at_least(1).up_to(1e9), "samples",
+       "re-linearise every dwell time (paper: 40 samples)"},
+      {"switching",
+       schema::Choice<O>{{"dwell", "state"},
+                         [](const O& o) { return static_cast<int>(o.switching); },
+                         [](O& o, int v) { o.switching = static_cast<Switching>(v); }},
+       {},
+       "",
+       "mode switching: every dwell time, or also on state change (sec. 5.5)"},
+      {"state_switch_force", &O::state_switch_force, Bound::positive(), "N",
+       "state switching: force change from the linearisation point"},
+      {"state_switch_rotation", &O::state_switch_rotation, Bound::positive(), "rad",
+       "state switching: tube rotation change"},
+      {"state_switch_insertion", &O::state_switch_insertion, Bound::positive(), "m",
+       "state switching: exterior length change"},
+      {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0), "m",
+       "sensor position scale weighting the measurements"},
+      {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m",
+       "scale of the tau_L = 0 pseudo-measurement"},
       {"force_scale", &O::force_scale, Bound::closed(1e-9, 1e3), "N", "force scale of the state scaling"},
-      {"default_dt", &O::default_dt, Bound::positive().up_to(1e3), "s", "step used for the first sample (no previous time)"},
-      {"max_force_step", &O::max_force_step, Bound::positive().up_to(1e3), "N", "trust region: largest force change in one sample"},
-      {"adaptive_force_step", &O::adaptive_force_step, {}, "", "adapt the trust radius to the achieved innovation reduction"},
-      {"force_regularization", &O::force_regularization, Bound::non_negative().up_to(1e6), "", "ridge prior weight on the forces (0: off)"},
-      {"force_damping", &O::force_damping, Bound::non_negative().up_to(1e6), "", "Levenberg-Marquardt damping of the force update (0: off)"},
-      {"force_damping_innovation", &O::force_damping_innovation, Bound::positive(), "", "innovation (position_noise units) at which the damping is full"},
+      {"default_dt", &O::default_dt, Bound::positive().up_to(1e3), "s",
+       "step used for the first sample (no previous time)"},
+      {"max_force_step", &O::max_force_step, Bound::positive().up_to(1e3), "N",
+       "trust region: largest force change in one sample"},
+      {"adaptive_force_step",
+       &O::adaptive_force_step,
+       {},
+       "",
+       "adapt the trust radius to the achieved innovation reduction"},
+      {"force_regularization", &O::force_regularization, Bound::non_negative().up_to(1e6), "",
+       "ridge prior weight on the forces (0: off)"},
+      {"force_damping", &O::force_damping, Bound::non_negative().up_to(1e6), "",
+       "Levenberg-Marquardt damping of the force update (0: off)"},
+      {"force_damping_innovation", &O::force_damping_innovation, Bound::positive(), "",
+       "innovation (position_noise units) at which the damping is full"},
   };
   return table;
 }
 
-inline void ObserverOptions::validate(const std::string& source) const { schema::validate_fields(*this, fields(), source); }
+inline void ObserverOptions::validate(const std::string& source) const {
+  schema::validate_fields(*this, fields(), source);
+}
 
 }  // namespace ctrforce

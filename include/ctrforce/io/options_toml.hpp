@@ -19,8 +19,8 @@ namespace ctrforce {
 /// Types are checked (an integer key takes an integer within range, a choice one of its
 /// names); the value's rule is checked by validate() afterwards.
 template <typename Options>
-bool apply_toml_option(const std::vector<schema::Field<Options>>& fields, const std::string& key, const toml::node& node,
-                       const std::string& where, Options& o) {
+bool apply_toml_option(const std::vector<schema::Field<Options>>& fields, const std::string& key,
+                       const toml::node& node, const std::string& where, Options& o) {
   const schema::Field<Options>* f = schema::find_field(fields, key);
   if (!f) return false;
   std::visit(
@@ -39,7 +39,8 @@ bool apply_toml_option(const std::vector<schema::Field<Options>>& fields, const 
           o.*m = *v;
         } else if constexpr (std::is_same_v<M, double Options::*>) {
           auto v = node.value<double>();
-          if (!v || !(node.is_floating_point() || node.is_integer())) throw InputError(where + ": key '" + key + "' must be a number");
+          if (!v || !(node.is_floating_point() || node.is_integer()))
+            throw InputError(where + ": key '" + key + "' must be a number");
           if (!std::isfinite(*v)) throw InputError(where + ": key '" + key + "' is not finite");
           o.*m = *v;
         } else {
@@ -48,7 +49,8 @@ bool apply_toml_option(const std::vector<schema::Field<Options>>& fields, const 
           if (!v || !node.is_integer()) throw InputError(where + ": key '" + key + "' must be an integer");
           if (*v < std::numeric_limits<T>::min() || *v > std::numeric_limits<T>::max() ||
               !f->bound.holds(static_cast<double>(*v)))
-            throw InputError(where + ": key '" + key + "' = " + std::to_string(*v) + " must be an integer " + f->bound.describe());
+            throw InputError(where + ": key '" + key + "' = " + std::to_string(*v) + " must be an integer " +
+                             f->bound.describe());
           o.*m = static_cast<T>(*v);
         }
       },
@@ -58,7 +60,8 @@ bool apply_toml_option(const std::vector<schema::Field<Options>>& fields, const 
 
 /// Observer and PCS parameters from a TOML file: every key of ObserverOptions::fields() and
 /// PcsOptions::fields() is optional; unknown keys are errors naming the file and line.
-inline void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs, PcsOptions& pcs) {
+inline void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs,
+                                PcsOptions& pcs) {
   const toml::table root = detail::parse_toml(text, source);
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
@@ -73,8 +76,8 @@ inline void parse_observer_toml(const std::string& text, const std::string& sour
 
 /// The default estimator configuration as commented TOML (`ctrforce estimate --print-config`).
 inline std::string default_observer_toml(const ObserverOptions& obs = {}, const PcsOptions& pcs = {}) {
-  return "# observer (paper eq. 11-18)\n" + schema::toml_listing(ObserverOptions::fields(), obs) + "\n# PCS model (paper sec. 3)\n" +
-         schema::toml_listing(PcsOptions::fields(), pcs);
+  return "# observer (paper eq. 11-18)\n" + schema::toml_listing(ObserverOptions::fields(), obs) +
+         "\n# PCS model (paper sec. 3)\n" + schema::toml_listing(PcsOptions::fields(), pcs);
 }
 
 }  // namespace ctrforce

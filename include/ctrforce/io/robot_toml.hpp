@@ -25,7 +25,7 @@ inline Robot parse_robot_toml(const std::string& text, const std::string& source
   const toml::array* tubes = root["tube"].as_array();
   if (!tubes || tubes->empty()) throw InputError(source + ": no [[tube]] entries (need at least one tube)");
   static const std::set<std::string> tube_keys = {"outer_diameter", "inner_diameter", "straight_length",
-                                                  "curved_length", "youngs_modulus", "shear_modulus",
+                                                  "curved_length",  "youngs_modulus", "shear_modulus",
                                                   "precurvature"};
   int index = 0;
   for (const toml::node& n : *tubes) {

@@ -81,7 +81,8 @@ inline Scenario parse_scenario_toml(const std::string& text, const std::string& 
         if (key2 == "waypoints") {
           const toml::array* a = pn.as_array();
           if (!a) throw InputError(w2 + ": path.waypoints must be an array of arrays");
-          for (const toml::node& wp : *a) sc.waypoints.push_back(to_vector(detail::toml_array(wp, w2, "path.waypoints")));
+          for (const toml::node& wp : *a)
+            sc.waypoints.push_back(to_vector(detail::toml_array(wp, w2, "path.waypoints")));
         } else if (key2 == "step") {
           sc.step = to_vector(detail::toml_array(pn, w2, "path.step"));
         } else {

@@ -11,7 +11,8 @@ namespace ctrforce {
 /// Long-form shapes (`t,s,x,y,z`), one block of rows per sample: s (N), positions (3, N).
 inline void write_shape_rows(std::ostream& os, double t, const Eigen::VectorXd& s, const Eigen::Matrix3Xd& p) {
   os << std::setprecision(12);
-  for (Eigen::Index k = 0; k < s.size(); ++k) os << t << ',' << s(k) << ',' << p(0, k) << ',' << p(1, k) << ',' << p(2, k) << '\n';
+  for (Eigen::Index k = 0; k < s.size(); ++k)
+    os << t << ',' << s(k) << ',' << p(0, k) << ',' << p(1, k) << ',' << p(2, k) << '\n';
 }
 
 /// Shape CSV: `s,x,y,z`, from s (N) and positions (3, N).

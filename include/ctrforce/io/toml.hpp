@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
 #include <toml++/toml.h>
+#include <Eigen/Core>
 
 #include "ctrforce/errors.hpp"
 
@@ -55,12 +55,13 @@ inline long long toml_integer(const toml::node& node, const std::string& where, 
   auto v = node.value<int64_t>();
   if (!node.is_integer() || !v) throw InputError(where + ": key '" + key + "' must be an integer");
   if (*v < lo || *v > hi)
-    throw InputError(where + ": key '" + key + "' = " + std::to_string(*v) + " must be in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "]");
+    throw InputError(where + ": key '" + key + "' = " + std::to_string(*v) + " must be in [" + std::to_string(lo) +
+                     ", " + std::to_string(hi) + "]");
   return *v;
 }
 
-inline std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key, int expected = -1) {
+inline std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key,
+                                      int expected = -1) {
   const toml::array* a = node.as_array();
   if (!a) throw InputError(where + ": key '" + key + "' must be an array of numbers");
   std::vector<double> out;
@@ -70,7 +71,8 @@ inline std::vector<double> toml_array(const toml::node& node, const std::string&
     out.push_back(*v);
   }
   if (expected >= 0 && static_cast<int>(out.size()) != expected)
-    throw InputError(where + ": key '" + key + "' needs " + std::to_string(expected) + " values, got " + std::to_string(out.size()));
+    throw InputError(where + ": key '" + key + "' needs " + std::to_string(expected) + " values, got " +
+                     std::to_string(out.size()));
   return out;
 }
 

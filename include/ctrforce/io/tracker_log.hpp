@@ -61,7 +61,8 @@ class TrackerLogReader {
     } while (text.find_first_not_of(" \t\r") == std::string::npos);  // blank lines carry no row
     const auto fields = split(text);
     if (static_cast<int>(fields.size()) != columns_)
-      throw InputError(where() + ": expected " + std::to_string(columns_) + " fields, got " + std::to_string(fields.size()));
+      throw InputError(where() + ": expected " + std::to_string(columns_) + " fields, got " +
+                       std::to_string(fields.size()));
     std::vector<double> v(want_index_.size());
     for (std::size_t j = 0; j < want_index_.size(); ++j) {
       const std::string& f = fields[want_index_[j]];
@@ -75,8 +76,10 @@ class TrackerLogReader {
     const int n = robot_.tube_count();
     out.t = v[0];
     if (have_previous_ && out.t < previous_t_)
-      throw InputError(where() + ": time " + Robot::num(out.t) + " goes backwards (previous row " + Robot::num(previous_t_) + ")");
-    out.q = Actuation(Eigen::Map<const Eigen::VectorXd>(v.data() + 1, n), Eigen::Map<const Eigen::VectorXd>(v.data() + 1 + n, n));
+      throw InputError(where() + ": time " + Robot::num(out.t) + " goes backwards (previous row " +
+                       Robot::num(previous_t_) + ")");
+    out.q = Actuation(Eigen::Map<const Eigen::VectorXd>(v.data() + 1, n),
+                      Eigen::Map<const Eigen::VectorXd>(v.data() + 1 + n, n));
     out.q.validate(robot_, where());
     out.positions = Eigen::Map<const Eigen::Matrix3Xd>(v.data() + 1 + 2 * n, 3, sensors_);
     out.line = line_;

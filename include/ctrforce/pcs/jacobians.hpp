@@ -26,7 +26,8 @@ inline PcsJacobians jacobians(const Definition& d, const Actuation& q, const Gri
   const int ny = n + 3 * nf + 3 * ns;  // [chi; xi; Y]
   PcsState work;
   Grid gq;  // the pieces move with beta: a fresh grid for every perturbed actuation
-  auto out = [&](const Actuation& qq, const Eigen::Matrix3Xd& FF, const Eigen::VectorXd& tt, const Eigen::Matrix3Xd& PP) {
+  auto out = [&](const Actuation& qq, const Eigen::Matrix3Xd& FF, const Eigen::VectorXd& tt,
+                 const Eigen::Matrix3Xd& PP) {
     const bool same_q = &qq == &q;
     if (!same_q) make_grid(d, qq, d.options.pieces_per_section, gq);
     sweep(d, qq, same_q ? g : gq, FF, tt, PP, false, false, work);
@@ -44,9 +45,8 @@ inline PcsJacobians jacobians(const Definition& d, const Actuation& q, const Gri
   };
   using Vec = Eigen::VectorXd;
   const Vec Fv = Eigen::Map<const Vec>(F.data(), 3 * nf), Pv = Eigen::Map<const Vec>(P.data(), 3 * nf);
-  const Eigen::MatrixXd dF = block(Fv, h.force, [&](const Vec& v) {
-    return out(q, Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, nf), tau0, P);
-  });
+  const Eigen::MatrixXd dF = block(
+      Fv, h.force, [&](const Vec& v) { return out(q, Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, nf), tau0, P); });
   const Eigen::MatrixXd dT = block(tau0, h.torsion, [&](const Vec& v) { return out(q, F, v, P); });
   const Eigen::MatrixXd dP = block(Pv, h.position, [&](const Vec& v) {
     return out(q, F, tau0, Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, nf));
@@ -67,7 +67,8 @@ inline PcsJacobians jacobians(const Definition& d, const Actuation& q, const Gri
   auto total = [&](const Eigen::MatrixXd& D, Eigen::MatrixXd& Jtau, Eigen::MatrixXd& JY, Eigen::MatrixXd& JP) {
     JP = nf ? Eigen::MatrixXd(lu.solve(D.middleRows(n, 3 * nf))) : Eigen::MatrixXd::Zero(0, D.cols());
     Jtau = D.topRows(n) + (nf ? Eigen::MatrixXd(dP.topRows(n) * JP) : Eigen::MatrixXd::Zero(n, D.cols()));
-    JY = D.bottomRows(3 * ns) + (nf ? Eigen::MatrixXd(dP.bottomRows(3 * ns) * JP) : Eigen::MatrixXd::Zero(3 * ns, D.cols()));
+    JY = D.bottomRows(3 * ns) +
+         (nf ? Eigen::MatrixXd(dP.bottomRows(3 * ns) * JP) : Eigen::MatrixXd::Zero(3 * ns, D.cols()));
   };
   total(dF, J.J_tauF, J.J_PF, J.J_forcepoints_F);
   total(dT, J.J_tautau, J.J_Ptau, J.J_forcepoints_tau);

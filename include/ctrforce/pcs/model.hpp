@@ -110,7 +110,8 @@ class PcsModel {
       std::ostringstream os;
       os.precision(3);
       os << "PCS torsion solve did not converge: distal torsion " << last_tau_L << " 1/m, fixed point change "
-         << last_change << " m; alpha = " << detail::format_vector(q.alpha) << ", beta = " << detail::format_vector(q.beta);
+         << last_change << " m; alpha = " << detail::format_vector(q.alpha)
+         << ", beta = " << detail::format_vector(q.beta);
       throw ConvergenceError(os.str(), last_tau_L, d_.options.max_torsion_iterations);
     }
     tau0 = t;
@@ -119,8 +120,8 @@ class PcsModel {
 
   /// Paper eq. 15 through the fixed point (see pcs/jacobians.hpp). `with_q = false` skips
   /// J_tauq and J_Pq; `central = false` uses forward differences.
-  PcsJacobians jacobians(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                         bool with_q = true, bool central = true) const {
+  PcsJacobians jacobians(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, bool with_q = true,
+                         bool central = true) const {
     check_inputs(q, F, tau0);
     pcs::Grid g;
     pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
@@ -163,8 +164,9 @@ inline PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& l
   q.validate(robot);
   loads.validate(q.robot_length());
   if (!loads.distributed_forces.empty())
-    throw InputError("model pcs: distributed forces are not supported (paper assumption A3: point forces only); "
-                     "use model cosserat");
+    throw InputError(
+        "model pcs: distributed forces are not supported (paper assumption A3: point forces only); "
+        "use model cosserat");
   std::vector<double> fractions;
   Eigen::Matrix3Xd F(3, static_cast<Eigen::Index>(loads.point_forces.size()));
   for (std::size_t k = 0; k < loads.point_forces.size(); ++k) {
@@ -179,7 +181,8 @@ inline PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& l
 }
 
 /// The unloaded, torsionally rigid PCC baseline; loads are an InputError (it has none).
-inline PcsState pcc_shape(const Robot& robot, const Actuation& q, const Loads& loads = {}, const PcsOptions& options = {}) {
+inline PcsState pcc_shape(const Robot& robot, const Actuation& q, const Loads& loads = {},
+                          const PcsOptions& options = {}) {
   if (!loads.empty())
     throw InputError("model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
   return PcsModel(robot, {}, {}, options).pcc(q);

@@ -120,7 +120,7 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
       }
     }
     advance(R, p, u, l);  // g_j+1 = g_j exp(zeta_j l_j), eq. 8
-    if (!rigid)            // eq. 5-6 (midpoint variant: strain and torsion at the piece middle)
+    if (!rigid)           // eq. 5-6 (midpoint variant: strain and torsion at the piece middle)
       for (int i = 0; i < pc.tube_count; ++i) {
         tau(i) += l * dtau(i, u);  // sn/cs are at theta_mid (midpoint) or theta (paper)
         theta(i) += l * tau_piece(i);

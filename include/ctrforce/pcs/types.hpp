@@ -34,16 +34,16 @@ struct PcsOptions {
 /// One PCS evaluation. Corner arrays have K columns; the dense backbone (`s`, `position`,
 /// `rotation`) is filled only when requested.
 struct PcsState {
-  Eigen::VectorXd tau_L;             ///< (n) distal torsion of each tube, 1/m (paper eq. 10)
-  Eigen::Matrix3Xd force_points;     ///< (3, NF) positions of the force locations, m
-  Eigen::Matrix3Xd sensor_points;    ///< (3, NS) positions of the sensor locations, m
+  Eigen::VectorXd tau_L;           ///< (n) distal torsion of each tube, 1/m (paper eq. 10)
+  Eigen::Matrix3Xd force_points;   ///< (3, NF) positions of the force locations, m
+  Eigen::Matrix3Xd sensor_points;  ///< (3, NS) positions of the sensor locations, m
   Eigen::Vector3d tip = Eigen::Vector3d::Zero();
   int fixed_point_iterations = 0;
-  double fixed_point_change = 0.0;   ///< last position update of the fixed point, m
+  double fixed_point_change = 0.0;  ///< last position update of the fixed point, m
   bool converged = false;
-  Eigen::VectorXd s;                       ///< (N) dense backbone samples (if recorded), m
-  Eigen::Matrix3Xd position;               ///< (3, N) base frame, m
-  std::vector<Eigen::Matrix3d> rotation;   ///< N x R_base_bishop
+  Eigen::VectorXd s;                      ///< (N) dense backbone samples (if recorded), m
+  Eigen::Matrix3Xd position;              ///< (3, N) base frame, m
+  std::vector<Eigen::Matrix3d> rotation;  ///< N x R_base_bishop
 };
 
 /// Total derivatives of paper eq. 15 at (q, F, tau0), through the P fixed point:
@@ -51,8 +51,8 @@ struct PcsState {
 /// q (2n). Names follow the paper (J_tauF = d chi/dF + Gamma d xi/dF, ...).
 struct PcsJacobians {
   Eigen::MatrixXd J_tauF, J_tautau, J_tauq;
-  Eigen::MatrixXd J_PF, J_Ptau, J_Pq;   ///< sensor positions Y
-  Eigen::MatrixXd Gamma;                ///< d chi/dP (I - d xi/dP)^{-1}, (n, 3 NF)
+  Eigen::MatrixXd J_PF, J_Ptau, J_Pq;  ///< sensor positions Y
+  Eigen::MatrixXd Gamma;               ///< d chi/dP (I - d xi/dP)^{-1}, (n, 3 NF)
   /// (I - d xi/dP)^{-1}, (3 NF, 3 NF): a chord for the P fixed point near this point.
   Eigen::MatrixXd fixed_point_inverse;
   /// Total derivatives of the force-point positions P (3 NF) w.r.t. F, tau0 and q: predict P.
@@ -64,12 +64,21 @@ inline const std::vector<schema::Field<PcsOptions>>& PcsOptions::fields() {
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
       {"pieces_per_section", &O::pieces_per_section, Bound::at_least(1).up_to(10000), "", "PCS pieces per section (h)"},
-      {"fixed_point_tolerance", &O::fixed_point_tolerance, Bound::positive().up_to(1e-2), "m", "force-point fixed point (Fig. 3): position change to stop at"},
-      {"max_fixed_point_iterations", &O::max_fixed_point_iterations, Bound::at_least(1).up_to(1e6), "", "fixed point iteration limit"},
-      {"torsion_tolerance", &O::torsion_tolerance, Bound::positive().up_to(1.0), "1/m", "torsion solve: distal torsion to stop at"},
-      {"max_torsion_iterations", &O::max_torsion_iterations, Bound::at_least(1).up_to(1e6), "", "torsion solve iteration limit"},
-      {"output_spacing", &O::output_spacing, Bound::closed(1e-6, 1.0), "m", "largest spacing of the returned backbone samples"},
-      {"midpoint", &O::midpoint, {}, "", "strain at each piece's midpoint (2nd order) instead of its proximal corner (paper)"},
+      {"fixed_point_tolerance", &O::fixed_point_tolerance, Bound::positive().up_to(1e-2), "m",
+       "force-point fixed point (Fig. 3): position change to stop at"},
+      {"max_fixed_point_iterations", &O::max_fixed_point_iterations, Bound::at_least(1).up_to(1e6), "",
+       "fixed point iteration limit"},
+      {"torsion_tolerance", &O::torsion_tolerance, Bound::positive().up_to(1.0), "1/m",
+       "torsion solve: distal torsion to stop at"},
+      {"max_torsion_iterations", &O::max_torsion_iterations, Bound::at_least(1).up_to(1e6), "",
+       "torsion solve iteration limit"},
+      {"output_spacing", &O::output_spacing, Bound::closed(1e-6, 1.0), "m",
+       "largest spacing of the returned backbone samples"},
+      {"midpoint",
+       &O::midpoint,
+       {},
+       "",
+       "strain at each piece's midpoint (2nd order) instead of its proximal corner (paper)"},
   };
   return table;
 }

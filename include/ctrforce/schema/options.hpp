@@ -52,10 +52,14 @@ struct Bound {
     std::ostringstream os;
     os.precision(6);
     const bool lo = std::isfinite(min), hi = std::isfinite(max);
-    if (lo && hi) os << "in " << (min_inclusive ? '[' : '(') << min << ", " << max << (max_inclusive ? ']' : ')');
-    else if (lo) os << (min_inclusive ? ">= " : "> ") << min;
-    else if (hi) os << (max_inclusive ? "<= " : "< ") << max;
-    else os << "finite";
+    if (lo && hi)
+      os << "in " << (min_inclusive ? '[' : '(') << min << ", " << max << (max_inclusive ? ']' : ')');
+    else if (lo)
+      os << (min_inclusive ? ">= " : "> ") << min;
+    else if (hi)
+      os << (max_inclusive ? "<= " : "< ") << max;
+    else
+      os << "finite";
     return os.str();
   }
 };
@@ -75,7 +79,9 @@ struct Field {
   }
   bool is_bool() const { return std::holds_alternative<bool Options::*>(member); }
   bool is_choice() const { return std::holds_alternative<Choice<Options>>(member); }
-  const char* type_name() const { return is_real() ? "number" : is_integer() ? "integer" : is_bool() ? "bool" : "string"; }
+  const char* type_name() const {
+    return is_real() ? "number" : is_integer() ? "integer" : is_bool() ? "bool" : "string";
+  }
 
   /// The value as TOML text ("0.5", "40", "true", "\"state\"").
   std::string format(const Options& o) const {
@@ -84,9 +90,12 @@ struct Field {
     std::visit(
         [&](const auto& m) {
           using M = std::decay_t<decltype(m)>;
-          if constexpr (std::is_same_v<M, Choice<Options>>) os << '"' << m.names.at(m.get(o)) << '"';
-          else if constexpr (std::is_same_v<M, bool Options::*>) os << (o.*m ? "true" : "false");
-          else os << o.*m;
+          if constexpr (std::is_same_v<M, Choice<Options>>)
+            os << '"' << m.names.at(m.get(o)) << '"';
+          else if constexpr (std::is_same_v<M, bool Options::*>)
+            os << (o.*m ? "true" : "false");
+          else
+            os << o.*m;
         },
         member);
     return os.str();
@@ -135,7 +144,8 @@ std::string markdown_table(const std::vector<Field<Options>>& fields, const Opti
   for (const auto& f : fields) {
     std::string allowed;
     if (f.is_choice()) {
-      for (const auto& n : std::get<Choice<Options>>(f.member).names) allowed += (allowed.empty() ? "" : ", ") + ("`" + n + "`");
+      for (const auto& n : std::get<Choice<Options>>(f.member).names)
+        allowed += (allowed.empty() ? "" : ", ") + ("`" + n + "`");
     } else if (f.is_bool()) {
       allowed = "`true`, `false`";
     } else {
@@ -152,7 +162,8 @@ template <typename Options>
 std::string toml_listing(const std::vector<Field<Options>>& fields, const Options& o) {
   std::ostringstream os;
   for (const auto& f : fields)
-    os << "# " << f.doc << (f.unit.empty() ? "" : " [" + f.unit + "]") << "\n" << f.name << " = " << f.format(o) << "\n";
+    os << "# " << f.doc << (f.unit.empty() ? "" : " [" + f.unit + "]") << "\n"
+       << f.name << " = " << f.format(o) << "\n";
   return os.str();
 }
 

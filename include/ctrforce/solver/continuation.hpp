@@ -37,8 +37,8 @@ struct ContinuationOptions {
 
 struct ContinuationSummary {
   bool converged = false;
-  int steps = 0;             ///< attempts made
-  double parameter = 0.0;    ///< last parameter reached
+  int steps = 0;           ///< attempts made
+  double parameter = 0.0;  ///< last parameter reached
   std::string message;
 };
 
@@ -80,8 +80,8 @@ ContinuationSummary continuation(SolveAt&& solve_at, Eigen::VectorXd& x, const C
       }
     }
   }
-  sum.message = "continuation step limit " + std::to_string(opt.max_steps) + " reached at parameter " +
-                std::to_string(lambda);
+  sum.message =
+      "continuation step limit " + std::to_string(opt.max_steps) + " reached at parameter " + std::to_string(lambda);
   return sum;
 }
 

@@ -26,9 +26,9 @@ inline double norm_of(const Eigen::VectorXd& r, Norm norm) {
 enum class NewtonTermination {
   Converged,
   IterationLimit,
-  LineSearchStalled,      ///< no step along the Newton direction reduced the residual
+  LineSearchStalled,  ///< no step along the Newton direction reduced the residual
   RankDeficientJacobian,
-  EvaluationFailed,       ///< the residual has no value at the initial guess
+  EvaluationFailed,  ///< the residual has no value at the initial guess
 };
 
 struct NewtonOptions {
@@ -66,8 +66,10 @@ struct NewtonOptions {
     if (!(step_tolerance >= 0)) fail("step_tolerance", step_tolerance, "must be >= 0");
     if (max_iterations < 1) fail("max_iterations", max_iterations, "must be >= 1");
     if (max_line_search_steps < 1) fail("max_line_search_steps", max_line_search_steps, "must be >= 1");
-    if (!(sufficient_decrease >= 0 && sufficient_decrease < 1)) fail("sufficient_decrease", sufficient_decrease, "must be in [0, 1)");
-    if (!(fresh_jacobian_ratio > 0 && fresh_jacobian_ratio <= 1)) fail("fresh_jacobian_ratio", fresh_jacobian_ratio, "must be in (0, 1]");
+    if (!(sufficient_decrease >= 0 && sufficient_decrease < 1))
+      fail("sufficient_decrease", sufficient_decrease, "must be in [0, 1)");
+    if (!(fresh_jacobian_ratio > 0 && fresh_jacobian_ratio <= 1))
+      fail("fresh_jacobian_ratio", fresh_jacobian_ratio, "must be in (0, 1]");
     if (!(max_step > 0)) fail("max_step", max_step, "must be > 0");
     if (!(max_step_relative >= 0)) fail("max_step_relative", max_step_relative, "must be >= 0");
   }
