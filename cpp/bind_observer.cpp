@@ -32,8 +32,15 @@ void bind_observer(py::module_& m) {
       .def_readonly("force_damping", &ObserverMode::force_damping)
       .def_readonly("max_real_eig_design", &ObserverMode::max_real_eig_design)
       .def_readonly("max_real_eig_closed_loop", &ObserverMode::max_real_eig_closed_loop)
-      .def_readonly("theorem3_k", &ObserverMode::theorem3_k)
-      .def_readonly("theorem3_rhs", &ObserverMode::theorem3_rhs);
+      .def_property_readonly(
+          "theorem3_k", [](const ObserverMode& m) { return theorem3(m).k; },
+          "Theorem 3: ||L^T W|| / lambda_max(W), W from the Theorem's Lyapunov equation")
+      .def_property_readonly(
+          "theorem3_rhs", [](const ObserverMode& m) { return theorem3(m).rhs; },
+          "Theorem 3: 0.5 + theta lambda_min(W) / lambda_max(W)")
+      .def(
+          "theorem3_holds", [](const ObserverMode& m, double a11, double a21) { return theorem3(m).holds(a11, a21); },
+          "a11"_a, "a21"_a, "Theorem 3's condition a11 + k a21 < rhs for this mode");
 
   py::class_<Estimate>(m, "Estimate")
       .def_readonly("t", &Estimate::t)

@@ -130,11 +130,12 @@ TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
       EXPECT_LE(eig.real().maxCoeff(), -m.theta * (1 - 1e-6));
       EXPECT_NEAR(m.max_real_eig_design, eig.real().maxCoeff(), 1e-9 * m.theta);
       // Theorem 3's W solves its own Lyapunov equation and is positive definite.
+      const Theorem3 t3 = theorem3(m);
       const Eigen::Index nz = m.A.rows();
-      const Eigen::MatrixXd A0t = m.A - m.L * m.C + m.theorem3_theta * Eigen::MatrixXd::Identity(nz, nz);
-      EXPECT_LT((A0t.transpose() * m.theorem3_W + m.theorem3_W * A0t + 2 * Eigen::MatrixXd::Identity(nz, nz)).norm(),
-                1e-10 * std::max(1.0, A0t.norm() * m.theorem3_W.norm()));
-      EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m.theorem3_W).eigenvalues().minCoeff(), 0.0);
+      const Eigen::MatrixXd A0t = m.A - m.L * m.C + t3.theta * Eigen::MatrixXd::Identity(nz, nz);
+      EXPECT_LT((A0t.transpose() * t3.W + t3.W * A0t + 2 * Eigen::MatrixXd::Identity(nz, nz)).norm(),
+                1e-10 * std::max(1.0, A0t.norm() * t3.W.norm()));
+      EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(t3.W).eigenvalues().minCoeff(), 0.0);
       EXPECT_LT(m.max_real_eig_closed_loop, 0.0);
       if (damping == 0.0)
         EXPECT_NEAR(m.max_real_eig_closed_loop, m.max_real_eig_design, 1e-9 * m.theta);
@@ -296,14 +297,15 @@ TEST(Observer, Theorem3ConditionHoldsForTheModesOfThePapersTipForceRun) {
       a11 = std::max(a11, (f1 - f0 - m.A * e).norm() / e.norm());
       a21 = std::max(a21, std::abs(g1 - g0) / e.norm());
     }
-    EXPECT_TRUE(theorem3_holds(m, a11, 0.0)) << "mode " << m.index << ": a11 " << a11 << " vs rhs " << m.theorem3_rhs;
-    const double omega_max = (m.theorem3_rhs - a11) / (m.theorem3_k * a21);
+    const Theorem3 t3 = theorem3(m);
+    EXPECT_TRUE(t3.holds(a11, 0.0)) << "mode " << m.index << ": a11 " << a11 << " vs rhs " << t3.rhs;
+    const double omega_max = (t3.rhs - a11) / (t3.k * a21);
     EXPECT_GT(omega_max, 0.0);
-    EXPECT_TRUE(theorem3_holds(m, a11, 0.99 * omega_max * a21));
-    EXPECT_FALSE(theorem3_holds(m, a11, 1.01 * omega_max * a21));
-    std::cout << "[ Theorem 3 ] mode " << m.index << ": a11 = " << a11 << ", k = " << m.theorem3_k
-              << ", rhs = " << m.theorem3_rhs << ", a21 / omega_F = " << a21 << ", holds for omega_F < " << omega_max
-              << " N/sqrt(s)\n";
+    EXPECT_TRUE(t3.holds(a11, 0.99 * omega_max * a21));
+    EXPECT_FALSE(t3.holds(a11, 1.01 * omega_max * a21));
+    EXPECT_GT(t3.rhs, 0.5);
+    std::cout << "[ Theorem 3 ] mode " << m.index << ": a11 = " << a11 << ", k = " << t3.k << ", rhs = " << t3.rhs
+              << ", a21 / omega_F = " << a21 << ", holds for omega_F < " << omega_max << " N/sqrt(s)\n";
   }
   EXPECT_EQ(modes, 4);  // dwell 40 over 160 samples
 }

@@ -72,10 +72,7 @@ class Estimator {
     }
     const double dt = first ? opt_.default_dt : t - t_;
     t_ = t;
-    std::ostringstream where;
-    where.precision(3);
-    where << "sample " << sample_ << " (t = " << t << ")";
-    const PcsState after = method_->update(tracker_, sample_, where.str(), dt, q, measured);
+    const PcsState after = method_->update(tracker_, SampleId{sample_, t}, dt, q, measured);
     last_q_ = q;
     Estimate e;
     e.t = t;

@@ -60,26 +60,35 @@ inline ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobi
   const Eigen::Index rows_real = kpcs_real_rows(m, opt, nf);
   m.max_real_eig_design = (m.A - m.L * m.C).eigenvalues().real().maxCoeff();
   m.max_real_eig_closed_loop = (m.A - m.L.leftCols(rows_real) * m.C.topRows(rows_real)).eigenvalues().real().maxCoeff();
-  // Theorem 3's own W: (A0 + theta I)^T W + W (A0 + theta I) = -2 I with A0 = A - L C. The
-  // theorem needs Re eig(A0) < -theta strictly; the design may place eigenvalues at -theta, so
-  // its theta is taken a hair inside.
-  const Eigen::Index nz = m.A.rows();
-  m.theorem3_theta = std::min(m.theta, -m.max_real_eig_design) * (1.0 - 1e-6);
-  const Eigen::MatrixXd A0t = m.A - m.L * m.C + m.theorem3_theta * Eigen::MatrixXd::Identity(nz, nz);
-  const LyapunovResult ly = solve_lyapunov(A0t, -2.0 * Eigen::MatrixXd::Identity(nz, nz));
-  m.theorem3_W = 0.5 * (ly.X + ly.X.transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m.theorem3_W);
-  const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
-  m.theorem3_k = (m.L.transpose() * m.theorem3_W).norm() / lmax;
-  m.theorem3_rhs = 0.5 + m.theorem3_theta * lmin / lmax;
   return m;
 }
 
-/// Theorem 3's condition a_11 + k a_21 < 0.5 + theta lambda_min(W) / lambda_max(W) for a mode,
-/// given a_11 and a_21: the Lipschitz bounds of the drift's and the diffusion's departure from
-/// the mode's linear model (ref. [34] of the paper), in the mode's scaled coordinates.
-inline bool theorem3_holds(const ObserverMode& m, double a11, double a21) {
-  return a11 + m.theorem3_k * a21 < m.theorem3_rhs;
+/// Theorem 3's figures for a mode: W solves the Theorem's own Lyapunov equation
+/// (A0 + theta I)^T W + W (A0 + theta I) = -2 I, A0 = A - L C; k = ||L^T W|| / lambda_max(W) and
+/// rhs = 0.5 + theta lambda_min(W) / lambda_max(W). The theorem needs Re eig(A0) < -theta
+/// strictly; the design may place eigenvalues at -theta, so its theta is taken a hair inside.
+/// Computed on request (a diagnostic: one more Lyapunov solve per mode).
+struct Theorem3 {
+  double theta = 0.0, k = 0.0, rhs = 0.0;
+  Eigen::MatrixXd W;
+  /// The condition a_11 + k a_21 < rhs, given a_11 and a_21: the Lipschitz bounds of the
+  /// drift's and the diffusion's departure from the mode's linear model (ref. [34] of the
+  /// paper), in the mode's scaled coordinates.
+  bool holds(double a11, double a21) const { return a11 + k * a21 < rhs; }
+};
+
+inline Theorem3 theorem3(const ObserverMode& m) {
+  Theorem3 t;
+  const Eigen::Index nz = m.A.rows();
+  t.theta = std::min(m.theta, -m.max_real_eig_design) * (1.0 - 1e-6);
+  const Eigen::MatrixXd A0t = m.A - m.L * m.C + t.theta * Eigen::MatrixXd::Identity(nz, nz);
+  const LyapunovResult ly = solve_lyapunov(A0t, -2.0 * Eigen::MatrixXd::Identity(nz, nz));
+  t.W = 0.5 * (ly.X + ly.X.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(t.W);
+  const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
+  t.k = (m.L.transpose() * t.W).norm() / lmax;
+  t.rhs = 0.5 + t.theta * lmin / lmax;
+  return t;
 }
 
 }  // namespace ctrforce

@@ -46,9 +46,10 @@ class KpcsObserver final : public EstimationMethod {
   }
 
   /// One sample (dt >= 0 since the previous); returns the model state at the new estimate.
-  PcsState update(PcsTracker& tracker, long sample, const std::string& where, double dt, const Actuation& q,
+  PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
                   const Eigen::Matrix3Xd& measured) override {
     const Eigen::VectorXd dq = have_output_ ? Eigen::VectorXd(q.q() - last_q_.q()) : Eigen::VectorXd();
+    const long sample = where.sample;
     if (needs_switch(sample, q)) linearise(tracker, q, sample, mode_.index + 1);
     // Model output h(x, q) at the current estimate for the new q. Right after the previous
     // sample it is that sample's (nonlinear) output plus the first-order step in q, with the
@@ -107,7 +108,7 @@ class KpcsObserver final : public EstimationMethod {
   /// Clip the step to the trust radius, evaluate the model there, and (adaptive) compare the
   /// achieved reduction of the innovation with the linear prediction; shorter retries when the
   /// model has no equilibrium or the innovation grows.
-  PcsState trust_region_step(PcsTracker& tracker, const std::string& where, const Actuation& q,
+  PcsState trust_region_step(PcsTracker& tracker, const SampleId& where, const Actuation& q,
                              const Eigen::Matrix3Xd& measured, const Eigen::VectorXd& nu, const Eigen::VectorXd& step) {
     const double full = step.head(3 * nf_).lpNorm<Eigen::Infinity>() * opt_.force_scale;
     const double floor = opt_.max_force_step * kMinRadiusFraction;

@@ -25,7 +25,7 @@ class EstimationMethod {
   virtual void start(PcsTracker& tracker, const Actuation& q, long sample) = 0;
   /// One sample (dt >= 0 since the previous); returns the model state at the new estimate.
   /// `where` names the sample in errors.
-  virtual PcsState update(PcsTracker& tracker, long sample, const std::string& where, double dt, const Actuation& q,
+  virtual PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
                           const Eigen::Matrix3Xd& measured) = 0;
   virtual Eigen::Matrix3Xd forces() const = 0;  ///< (3, NF), N, base frame
   virtual Eigen::VectorXd tau0() const = 0;     ///< (n), 1/m

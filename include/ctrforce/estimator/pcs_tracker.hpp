@@ -15,6 +15,18 @@
 
 namespace ctrforce {
 
+/// Which sample an evaluation belongs to (named in errors; formatted only then).
+struct SampleId {
+  long sample = 0;
+  double t = 0.0;
+  std::string describe() const {
+    std::ostringstream os;
+    os.precision(3);
+    os << "sample " << sample << " (t = " << t << ")";
+    return os.str();
+  }
+};
+
 class PcsTracker {
  public:
   explicit PcsTracker(PcsModel model) : model_(std::move(model)) { reset(); }
@@ -55,14 +67,13 @@ class PcsTracker {
 
   /// The model at (q, F, tau0), warm-started; ConvergenceError naming `where` and the forces
   /// when no start reaches the fixed point.
-  PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                    const std::string& where) {
+  PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const SampleId& where) {
     PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_);
     if (!ok(st) && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0) st = homotopy(q, F, tau0);
     if (!ok(st)) {
       std::ostringstream os;
       os.precision(3);
-      os << where << ": PCS fixed point did not converge (change " << st.fixed_point_change << " m after "
+      os << where.describe() << ": PCS fixed point did not converge (change " << st.fixed_point_change << " m after "
          << st.fixed_point_iterations << " iterations); estimated forces "
          << detail::format_vector(Eigen::Map<const Eigen::VectorXd>(F.data(), F.size()));
       throw ConvergenceError(os.str(), st.fixed_point_change, st.fixed_point_iterations);

@@ -86,12 +86,6 @@ struct ObserverMode {
   /// information): equal to the design value without force_damping, else slower in the
   /// directions the sensors see weakly. Always < 0.
   double max_real_eig_closed_loop = 0.0;
-  /// Theorem 3: the bound a_11 + k a_21 < rhs must hold, with k = ||L^T W|| / lambda_max(W),
-  /// rhs = 0.5 + theta lambda_min(W) / lambda_max(W) and W the Theorem's Lyapunov solution
-  /// (A0 + theta I)^T W + W (A0 + theta I) = -2 I, A0 = A - L C (see theorem3_holds).
-  double theorem3_k = 0.0, theorem3_rhs = 0.0;
-  double theorem3_theta = 0.0;  ///< theta of the Theorem (strictly inside the design's)
-  Eigen::MatrixXd theorem3_W;
   Eigen::MatrixXd M;  ///< (I - dt (A - L C))^-1 dt for dt_M
   double dt_M = -1.0;
 };
