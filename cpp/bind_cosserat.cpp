@@ -55,6 +55,7 @@ void bind_cosserat(py::module_& m) {
           "forces", [](const CosseratResult& r) { return rows(r.force_world); }, "(N, 3) internal force, base frame, N")
       .def_readonly("unknowns", &CosseratResult::unknowns, "shooting unknowns (warm start)")
       .def_property_readonly("tip_position", &CosseratResult::tip_position)
+      .def_property_readonly("tip", &CosseratResult::tip_position, "(3,) tip position, m (as ShapeResult.tip)")
       .def_property_readonly("tip_rotation", &CosseratResult::tip_rotation);
 
   py::class_<CosseratSolver>(m, "CosseratSolver",

@@ -27,6 +27,7 @@ void bind_pcs(py::module_& m) {
           "sensor_points", [](const PcsState& s) { return Eigen::MatrixXd(s.sensor_points.transpose()); },
           "(NS, 3) sensor positions, m")
       .def_readonly("tip_position", &PcsState::tip)
+      .def_readonly("tip", &PcsState::tip, "(3,) tip position, m (as ShapeResult.tip and Estimate.tip)")
       .def_readonly("converged", &PcsState::converged)
       .def_readonly("fixed_point_iterations", &PcsState::fixed_point_iterations)
       .def_readonly("s", &PcsState::s)

@@ -11,7 +11,7 @@ namespace {
 
 struct ShapeArgs {
   std::string robot, alpha, beta, tip_force, out;
-  ShapeModelKind model = ShapeModelKind::Cosserat;
+  std::string model = "cosserat";
   std::vector<std::string> point_forces, distributed_forces;
 };
 
@@ -40,7 +40,7 @@ int run(const ShapeArgs& a) {
   q.validate(robot, "--alpha/--beta");
   const Loads loads = make_loads(a, q.robot_length());
   loads.validate(q.robot_length(), "loads");
-  const ShapeResult r = compute_shape(a.model, robot, q, loads);
+  const ShapeResult r = compute_shape(parse_shape_model(a.model), robot, q, loads);
   Output out(a.out);
   write_shape_csv(out.stream(), r.s, r.positions);
   out.check();
@@ -63,10 +63,8 @@ Command register_shape(CLI::App& parent) {
   c->add_option("--point-force", args->point_forces, "Point force s,fx,fy,fz (m, N); repeatable");
   c->add_option("--distributed-force", args->distributed_forces,
                 "Uniform force s0,s1,wx,wy,wz (m, N/m) on [s0,s1]; repeatable");
-  const std::map<std::string, ShapeModelKind> models = {
-      {"cosserat", ShapeModelKind::Cosserat}, {"pcs", ShapeModelKind::Pcs}, {"pcc", ShapeModelKind::Pcc}};
   c->add_option("--model", args->model, "cosserat (exact), pcs (paper sec. 3) or pcc (unloaded baseline)")
-      ->transform(CLI::CheckedTransformer(models, CLI::ignore_case));
+      ->check(CLI::IsMember({"cosserat", "pcs", "pcc"}));
   c->add_option("--out", args->out, "Shape CSV file (default or -: stdout)");
   return {c, [args] { return run(*args); }};
 }

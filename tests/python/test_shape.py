@@ -40,3 +40,14 @@ def test_pcc_refuses_loads_and_truth_along_is_warm_started():
     assert [s.t for s in truth] == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04])
     assert truth[0].measured.shape == (2, 3)
     np.testing.assert_allclose(truth[-1].measured[1], truth[-1].truth.tip_position, atol=1e-12)
+
+
+def test_every_result_names_its_tip_tip():
+    robot = kit.paper_table2_robot()
+    q = kit.paper_path(0.2)
+    cos = ctrforce.CosseratSolver(robot).solve(q, ctrforce.Loads())
+    pcs = ctrforce.pcs_shape(robot, q, ctrforce.Loads())
+    shp = ctrforce.shape(robot, q)
+    np.testing.assert_array_equal(cos.tip, cos.tip_position)
+    np.testing.assert_array_equal(pcs.tip, pcs.tip_position)
+    np.testing.assert_allclose(shp.tip, cos.tip, atol=1e-12)
