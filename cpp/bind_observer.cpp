@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
 #include "ctrforce/observer.hpp"
@@ -63,11 +64,12 @@ void bind_observer(py::module_& m) {
            "force_fractions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{}, "pcs_options"_a = PcsOptions{})
       .def(
           "update",
-          [](Estimator& e, double t, const Actuation& q, const Eigen::MatrixXd& measured) {
-            return e.update(t, q, measured.transpose());
+          [](Estimator& e, double t, const Actuation& q, const Array& measured) {
+            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", e.model().sensor_count());
+            py::gil_scoped_release release;
+            return e.update(t, q, m);
           },
-          "t"_a, "actuation"_a, "measured"_a, py::call_guard<py::gil_scoped_release>(),
-          "One sample: measured is (NS, 3) in the base frame (m).")
+          "t"_a, "actuation"_a, "measured"_a, "One sample: measured is (NS, 3) in the base frame (m).")
       .def(
           "run",
           [](Estimator& e, const Eigen::VectorXd& t, const Eigen::MatrixXd& q, const Eigen::MatrixXd& measured) {

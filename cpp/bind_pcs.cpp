@@ -3,6 +3,7 @@
 #include <pybind11/stl.h>
 #include <optional>
 
+#include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
 #include "ctrforce/lyapunov.hpp"
@@ -50,15 +51,18 @@ void bind_pcs(py::module_& m) {
            "sensor_fractions"_a, "options"_a = PcsOptions{})
       .def(
           "evaluate",
-          [](const PcsModel& p, const Actuation& q, const Eigen::MatrixXd& F, const Eigen::VectorXd& tau0) {
-            return p.evaluate(q, F.transpose(), tau0, nullptr, true);
+          [](const PcsModel& p, const Actuation& q, const Array& F, const Eigen::VectorXd& tau0) {
+            const Eigen::Matrix3Xd f = points_from_rows(F, "forces", p.force_count());
+            py::gil_scoped_release release;
+            return p.evaluate(q, f, tau0, nullptr, true);
           },
-          "actuation"_a, "forces"_a, "tau0"_a, py::call_guard<py::gil_scoped_release>())
+          "actuation"_a, "forces"_a, "tau0"_a, "forces: (NF, 3) N, base frame (or (3,) for one force).")
       .def(
           "solve",
-          [](const PcsModel& p, const Actuation& q, const Eigen::MatrixXd& F, std::optional<Eigen::VectorXd> guess) {
+          [](const PcsModel& p, const Actuation& q, const Array& F, std::optional<Eigen::VectorXd> guess) {
+            const Eigen::Matrix3Xd f = points_from_rows(F, "forces", p.force_count());
             Eigen::VectorXd tau0 = guess ? *guess : Eigen::VectorXd::Zero(p.robot().tube_count());
-            PcsState s = p.solve(q, F.transpose(), tau0, true);
+            PcsState s = p.solve(q, f, tau0, true);
             return py::make_tuple(s, tau0);
           },
           "actuation"_a, "forces"_a, "tau0"_a = py::none(),
@@ -66,10 +70,12 @@ void bind_pcs(py::module_& m) {
           "(e.g. the previous sample's).")
       .def(
           "jacobians",
-          [](const PcsModel& p, const Actuation& q, const Eigen::MatrixXd& F, const Eigen::VectorXd& tau0) {
-            return p.jacobians(q, F.transpose(), tau0);
+          [](const PcsModel& p, const Actuation& q, const Array& F, const Eigen::VectorXd& tau0) {
+            const Eigen::Matrix3Xd f = points_from_rows(F, "forces", p.force_count());
+            py::gil_scoped_release release;
+            return p.jacobians(q, f, tau0);
           },
-          "actuation"_a, "forces"_a, "tau0"_a, py::call_guard<py::gil_scoped_release>())
+          "actuation"_a, "forces"_a, "tau0"_a)
       .def("pcc", &PcsModel::pcc, "actuation"_a, "record"_a = true);
 
   m.def("pcs_shape", &pcs_shape, "robot"_a, "actuation"_a, "loads"_a, "options"_a = PcsOptions{});

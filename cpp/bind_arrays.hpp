@@ -1,0 +1,43 @@
+// Shape checks at the binding boundary: numpy arrays are checked (dimensions, shape,
+// finiteness) before anything is converted, so a wrong shape is an InputError naming the
+// argument and both shapes, never an out-of-bounds read or write.
+#pragma once
+
+#include <string>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <Eigen/Core>
+
+#include "ctrforce/errors.hpp"
+
+namespace ctrforce::python {
+
+using Array = pybind11::array_t<double, pybind11::array::c_style | pybind11::array::forcecast>;
+
+inline std::string shape_of(const Array& a) {
+  std::string s = "(";
+  for (pybind11::ssize_t i = 0; i < a.ndim(); ++i) s += (i ? ", " : "") + std::to_string(a.shape(i));
+  return s + (a.ndim() == 1 ? ",)" : ")");
+}
+
+/// Points given as rows (K, 3), or one point as a flat (3,), to (3, K) columns. `expected` >= 0
+/// also checks K.
+inline Eigen::Matrix3Xd points_from_rows(const Array& a, const char* name, long expected = -1) {
+  const bool flat = a.ndim() == 1 && a.shape(0) == 3;
+  const bool rows = a.ndim() == 2 && a.shape(1) == 3;
+  const long k = flat ? 1 : rows ? static_cast<long>(a.shape(0)) : -1;
+  if (k < 0 || (expected >= 0 && k != expected)) {
+    const std::string want = expected >= 0 ? "(" + std::to_string(expected) + ", 3)" : "(K, 3)";
+    throw InputError(std::string(name) + ": expected an array of shape " + want +
+                     (expected == 1 || expected < 0 ? " or (3,)" : "") + ", got " + shape_of(a));
+  }
+  Eigen::Matrix3Xd out(3, k);
+  const double* d = a.data();
+  for (long j = 0; j < k; ++j)
+    for (int c = 0; c < 3; ++c) out(c, j) = d[3 * j + c];
+  if (!out.allFinite()) throw InputError(std::string(name) + ": non-finite value");
+  return out;
+}
+
+}  // namespace ctrforce::python
