@@ -2,6 +2,7 @@
 // function that runs it. A thin shell: parse, call the library, write files; no numerics.
 #pragma once
 
+#include <csignal>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -26,6 +27,35 @@ Command register_shape(CLI::App& parent);
 Command register_estimate(CLI::App& parent);
 Command register_simulate(CLI::App& parent);
 Command register_demo(CLI::App& parent);
+
+/// SIGINT / SIGTERM while a command runs: a flag the command's sample loop checks, so it stops
+/// between samples, flushes what it wrote and exits 128 + signal (instead of dying with rows
+/// still buffered). Installed without SA_RESTART so a blocking read of stdin returns.
+class StopOnSignal {
+ public:
+  StopOnSignal() {
+    received() = 0;  // initialise the flag before any handler can run
+    struct sigaction sa = {};
+    sa.sa_handler = [](int sig) { received() = sig; };
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopOnSignal() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopOnSignal(const StopOnSignal&) = delete;
+  StopOnSignal& operator=(const StopOnSignal&) = delete;
+  /// The signal received so far (0: none).
+  static volatile std::sig_atomic_t& received() {
+    static volatile std::sig_atomic_t sig = 0;
+    return sig;
+  }
+
+ private:
+  struct sigaction old_int_ = {}, old_term_ = {};
+};
 
 /// An output stream: `path` (created or truncated), or stdout for "" or "-". Every write is
 /// checked by `check` (non-zero exit naming the file when a write failed).

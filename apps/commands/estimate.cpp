@@ -54,7 +54,8 @@ int run(const EstimateArgs& a) {
   const bool progress = isatty(fileno(stderr)) && !live;
   TrackerSample sample;
   long count = 0;
-  while (reader.next(sample)) {
+  StopOnSignal stop;
+  while (!StopOnSignal::received() && reader.next(sample)) {
     Estimate e;
     try {
       e = estimator.update(sample.t, sample.q, sample.positions);
@@ -67,11 +68,17 @@ int run(const EstimateArgs& a) {
       write_shape_rows(shapes->stream(), e.t, backbone.s, backbone.position);
     }
     if (live) out.check();  // behind a tracker: every estimate as soon as it exists
-    if (progress && ++count % 100 == 0) std::cerr << "\rsample " << count << std::flush;
+    ++count;
+    if (progress && count % 100 == 0) std::cerr << "\rsample " << count << std::flush;
   }
   if (progress) std::cerr << "\rsamples: " << count << "\n";
   out.check();
   if (shapes) shapes->check();
+  if (const int sig = StopOnSignal::received()) {
+    std::cerr << "ctrforce estimate: stopped by signal " << sig << " after " << count
+              << " samples; every processed row is written\n";
+    return 128 + sig;
+  }
   return 0;
 }
 

@@ -124,3 +124,33 @@ def test_python_estimator_stream_and_batch(table2_path, tip_log):
     assert np.allclose(batch["forces"][-1], streamed[-1].forces[0])
     with pytest.raises(ctrforce.InputError):
         ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, tips[:, :2])
+
+
+def test_sigterm_in_file_mode_keeps_every_processed_row(cli, table2_path, tip_log, tmp_path):
+    # A long log (the path back and forth, 200 times); SIGTERM half a second in: the estimator
+    # stops between samples, and every row it processed is on disk, complete, before it exits.
+    import signal
+    import time
+
+    t, q, tips = tip_log
+    reps = 200
+    qq = np.concatenate([q if k % 2 == 0 else q[::-1] for k in range(reps)])
+    pp = np.concatenate([tips if k % 2 == 0 else tips[::-1] for k in range(reps)])
+    tt = np.arange(len(qq)) * 0.01
+    log, out = tmp_path / "long.csv", tmp_path / "est.csv"
+    write_log(log, tt, qq, pp)
+    proc = subprocess.Popen(
+        [cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(out)],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("t,fx_1")
+    rows = lines[1:]
+    assert 0 < len(rows) < len(tt)
+    assert all(len(r.split(",")) == len(lines[0].split(",")) for r in rows)
+    assert f"after {len(rows)} samples" in err, err
