@@ -13,6 +13,7 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/errors.hpp"
+#include "ctrforce/solver/num_diff.hpp"
 
 namespace ctrforce::solver {
 
@@ -184,16 +185,21 @@ NewtonSummary newton_solve(Residual&& residual, Jacobian&& jacobian, Eigen::Vect
                 "iteration limit " + std::to_string(opt.max_iterations) + " reached");
 }
 
-/// Jacobian callable by forward differences of `residual` (for newton_solve): the step rule
-/// of NumDiffOptions, one residual per column.
+/// Jacobian callable by forward differences of `residual` (for newton_solve), with the step
+/// rule of NumDiffOptions (num_diff.hpp); one residual per column. Unlike numerical_jacobian it
+/// propagates a residual that has no value at a perturbed point.
 template <typename Residual>
 auto forward_difference_jacobian(Residual& residual, double relative_step, double absolute_step) {
-  return [&residual, relative_step, absolute_step](const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+  NumDiffOptions nd;
+  nd.scheme = DifferenceScheme::Forward;
+  nd.relative_step = relative_step;
+  nd.absolute_step = absolute_step;
+  return [&residual, nd](const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
     if (!residual(x, r)) return false;
     J.resize(r.size(), x.size());
     Eigen::VectorXd xp = x, rp(r.size());
     for (Eigen::Index j = 0; j < x.size(); ++j) {
-      const double h = std::max(absolute_step, relative_step * std::abs(x(j)));
+      const double h = nd.step(x(j));
       xp(j) = x(j) + h;
       if (!residual(xp, rp)) return false;
       J.col(j) = (rp - r) / h;
