@@ -85,19 +85,22 @@ inline DemoSummary run_demo(const std::string& out_dir, const std::function<void
   std::ofstream log(d.log_path), est_out(d.estimates_path);
   if (!log) throw InputError(d.log_path + ": cannot open for writing");
   if (!est_out) throw InputError(d.estimates_path + ": cannot open for writing");
-  write_simulated_header(log, robot.tube_count(), static_cast<int>(sc.sensors.size()));
+  const CsvColumns<SimulatedSample> log_columns =
+      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()));
+  log_columns.write_header(log);
   Estimator estimator(robot, {1.0}, sc.sensors);
-  write_estimates_header(est_out, 1);
+  const CsvColumns<Estimate> estimate_cols = estimate_columns(1);
+  estimate_cols.write_header(est_out);
   const PcsModel pcc(robot, {}, sc.sensors);
   const long total = static_cast<long>(sc.path().size());
   std::vector<double> times;
   std::vector<Eigen::Vector3d> forces;
   simulate(robot, sc, [&](const SimulatedSample& s) {
-    write_simulated_row(log, s);
+    log_columns.write_row(log, s, 15);
     const auto t0 = std::chrono::steady_clock::now();
     const Estimate e = estimator.update(s.t, s.q, s.measured);
     times.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    write_estimate_row(est_out, e);
+    estimate_cols.write_row(est_out, e, 12);
     const double L = s.q.robot_length();
     d.pcc_tip_error_pct += 100 * (pcc.pcc(s.q, false).tip - s.true_tip).norm() / L / total;
     if (d.samples >= total / 2) d.kpcs_tip_error_pct += 100 * (e.tip - s.true_tip).norm() / L / (total - total / 2);

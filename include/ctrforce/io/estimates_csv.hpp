@@ -20,6 +20,7 @@ inline CsvColumns<Estimate> estimate_columns(int forces) {
 
 inline void write_estimates_header(std::ostream& os, int forces) { estimate_columns(forces).write_header(os); }
 
+/// One row; builds the schema each call: in a loop, build estimate_columns() once.
 inline void write_estimate_row(std::ostream& os, const Estimate& e) {
   estimate_columns(static_cast<int>(e.forces.cols())).write_row(os, e, 12);
 }

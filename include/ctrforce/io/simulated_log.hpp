@@ -28,6 +28,7 @@ inline void write_simulated_header(std::ostream& os, int tubes, int sensors) {
   simulated_columns(tubes, sensors).write_header(os);
 }
 
+/// One row; builds the schema each call: in a loop, build simulated_columns() once.
 inline void write_simulated_row(std::ostream& os, const SimulatedSample& s) {
   simulated_columns(static_cast<int>(s.q.alpha.size()), static_cast<int>(s.measured.cols())).write_row(os, s, 15);
 }
