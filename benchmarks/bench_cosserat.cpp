@@ -35,6 +35,7 @@ double tip_error_vs_tight(const Actuation& q, const Loads& l, const Eigen::Vecto
 CosseratOptions options_for(const benchmark::State& state) {
   CosseratOptions o;
   o.integrator = state.range(1) == 1 ? CosseratIntegrator::Adams : CosseratIntegrator::RungeKutta;
+  o.stability_check = state.range(2) == 1;  // the Jacobi stability test of every solution (issue 9)
   return o;
 }
 
@@ -77,10 +78,14 @@ void BM_CosseratWarmPath(benchmark::State& state) {
 }  // namespace
 
 // Arguments: tip force y-component in mN (0 = unloaded, 20 = the issue's [0, 0.02, 0] N);
-// integrator (0 = Runge-Kutta, the default; 1 = CVODE Adams).
-BENCHMARK(BM_CosseratCold)->ArgsProduct({{0, 20}, {0, 1}})->ArgNames({"mN", "adams"})->Unit(benchmark::kMicrosecond);
+// integrator (0 = Runge-Kutta, the default; 1 = CVODE Adams); stability test (0 = off, 1 = on,
+// the default).
+BENCHMARK(BM_CosseratCold)
+    ->ArgsProduct({{0, 20}, {0, 1}, {0, 1}})
+    ->ArgNames({"mN", "adams", "stability"})
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CosseratWarmPath)
-    ->ArgsProduct({{0, 20}, {0, 1}})
-    ->ArgNames({"mN", "adams"})
+    ->ArgsProduct({{0, 20}, {0, 1}, {0, 1}})
+    ->ArgNames({"mN", "adams", "stability"})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_MAIN();

@@ -28,6 +28,21 @@ void bind_cosserat(py::module_& m) {
       .def_readwrite("integrator", &CosseratOptions::integrator)
       .def("validate", &CosseratOptions::validate, "source"_a = "CosseratOptions");
 
+  py::class_<CosseratStability>(m, "CosseratStability",
+                                "Elastic stability of an equilibrium (Jacobi test of the energy's second variation).")
+      .def_readonly("computed", &CosseratStability::computed, "False if the check was off or the solve failed")
+      .def_readonly("stable", &CosseratStability::stable, "margin above CosseratOptions.stability_threshold")
+      .def_readonly("margin", &CosseratStability::margin,
+                    "min of the Jacobi determinant D(s) (1 at the tip); <= 0: unstable")
+      .def_readonly("margin_arc_length_m", &CosseratStability::margin_arc_length_m, "s where the minimum is, m")
+      .def_readonly("base_determinant", &CosseratStability::base_determinant, "D at the actuators")
+      .def_readonly("conjugate_points", &CosseratStability::conjugate_points, "sign changes of D: unstable modes")
+      .def("__repr__", [](const CosseratStability& s) {
+        if (!s.computed) return std::string("CosseratStability(computed=False)");
+        return std::string("CosseratStability(stable=") + (s.stable ? "True" : "False") +
+               ", margin=" + Robot::num(s.margin) + ", conjugate_points=" + std::to_string(s.conjugate_points) + ")";
+      });
+
   py::class_<CosseratResult>(m, "CosseratResult", "A solved backbone; arrays are copies.")
       .def("converged", &CosseratResult::converged)
       .def_readonly("message", &CosseratResult::message)
@@ -54,6 +69,10 @@ void bind_cosserat(py::module_& m) {
       .def_property_readonly(
           "forces", [](const CosseratResult& r) { return rows(r.force_world); }, "(N, 3) internal force, base frame, N")
       .def_readonly("unknowns", &CosseratResult::unknowns, "shooting unknowns (warm start)")
+      .def_readonly("energy", &CosseratResult::energy, "total potential energy, J (compares equilibria)")
+      .def_readonly("stability", &CosseratResult::stability, "CosseratStability of this equilibrium")
+      .def_property_readonly(
+          "stable", [](const CosseratResult& r) { return r.stability.stable; }, "stability.stable")
       .def_property_readonly("tip_position", &CosseratResult::tip_position)
       .def_property_readonly("tip", &CosseratResult::tip_position, "(3,) tip position, m (as ShapeResult.tip)")
       .def_property_readonly("tip_rotation", &CosseratResult::tip_rotation);
@@ -76,6 +95,11 @@ void bind_cosserat(py::module_& m) {
             return guess ? s.try_solve(q, loads, *guess) : s.try_solve(q, loads);
           },
           "actuation"_a, "loads"_a = Loads{}, "guess"_a = py::none(), py::call_guard<py::gil_scoped_release>())
+      .def(
+          "equilibria",
+          [](CosseratSolver& s, const Actuation& q, const Loads& loads) { return s.equilibria(q, loads); },
+          "actuation"_a, "loads"_a = Loads{}, py::call_guard<py::gil_scoped_release>(),
+          "Every distinct equilibrium the branch search finds, with energy and stability, lowest energy first.")
       .def("shooting_residual", &CosseratSolver::shooting_residual, "actuation"_a, "loads"_a, "unknowns"_a,
            py::call_guard<py::gil_scoped_release>());
 }

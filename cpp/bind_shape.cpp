@@ -33,6 +33,8 @@ void bind_shape(py::module_& m) {
       .def_readonly("residual", &ShapeResult::residual,
                     "equilibrium residual, 1/m (Cosserat shooting residual, PCS distal torsion, 0 for PCC)")
       .def_readonly("message", &ShapeResult::message)
+      .def_readonly("stability", &ShapeResult::stability, "CosseratStability (computed only by the Cosserat model)")
+      .def_readonly("energy", &ShapeResult::energy, "total potential energy, J (Cosserat; NaN otherwise)")
       .def("__repr__", [](const ShapeResult& r) {
         return std::string("ShapeResult(model=") + to_string(r.model) + ", samples=" + std::to_string(r.s.size()) +
                ", tip=" + detail::format_vector(r.tip) + ", converged=" + (r.converged ? "True" : "False") + ")";
@@ -45,6 +47,14 @@ void bind_shape(py::module_& m) {
       "robot"_a, "actuation"_a, "loads"_a = Loads{}, "model"_a = ShapeModelKind::Cosserat, "options"_a = ShapeOptions{},
       py::call_guard<py::gil_scoped_release>(),
       "Shape of the robot at an actuation under loads with the chosen model (ShapeModelKind).");
+  m.def(
+      "equilibria",
+      [](const Robot& robot, const Actuation& q, const Loads& loads, const CosseratOptions& options) {
+        return cosserat_equilibria(robot, q, loads, options);
+      },
+      "robot"_a, "actuation"_a, "loads"_a = Loads{}, "options"_a = CosseratOptions{},
+      py::call_guard<py::gil_scoped_release>(),
+      "Every equilibrium (exact model) the branch search finds, with stability and energy, lowest energy first.");
 }
 
 }  // namespace ctrforce::python

@@ -41,7 +41,10 @@ void bind_simulate(py::module_& m) {
       .def_readonly("truth", &SimulatedSample::truth, "the Cosserat solution (CosseratResult)")
       .def_readonly("tip_jump_m", &SimulatedSample::tip_jump_m, "tip displacement from the previous sample, m")
       .def_readonly("snapped", &SimulatedSample::snapped,
-                    "the followed equilibrium branch ended here and the solver landed on another one");
+                    "the stable branch ended here (stability lost or a fold); the robot jumped to the nearest "
+                    "stable equilibrium")
+      .def_readonly("snap_energy_released_j", &SimulatedSample::snap_energy_released_j,
+                    "energy released by the snap, J (0 without one)");
 
   m.def(
       "simulate",

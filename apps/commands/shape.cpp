@@ -13,7 +13,16 @@ struct ShapeArgs {
   std::string robot, alpha, beta, tip_force, out;
   std::string model = "cosserat";
   std::vector<std::string> point_forces, distributed_forces;
+  bool all_equilibria = false, any_branch = false;
 };
+
+std::string stability_text(const ShapeResult& r) {
+  if (!r.stability.computed) return "stability not tested";
+  char text[120];
+  std::snprintf(text, sizeof text, "%s, stability margin %.3g", r.stability.stable ? "stable" : "UNSTABLE",
+                r.stability.margin);
+  return text;
+}
 
 Loads make_loads(const ShapeArgs& a, double robot_length) {
   Loads loads;
@@ -40,14 +49,29 @@ int run(const ShapeArgs& a) {
   q.validate(robot, "--alpha/--beta");
   const Loads loads = make_loads(a, q.robot_length());
   loads.validate(q.robot_length(), "loads");
-  const ShapeResult r = compute_shape(parse_shape_model(a.model), robot, q, loads);
+  const ShapeModelKind kind = parse_shape_model(a.model);
+  if ((a.all_equilibria || a.any_branch) && kind != ShapeModelKind::Cosserat)
+    throw InputError("--all-equilibria and --any-branch need --model cosserat (the only model with a stability test)");
+  ShapeOptions options;
+  options.cosserat.stable_branch = !a.any_branch;
+  const ShapeResult r = compute_shape(kind, robot, q, loads, options);
   Output out(a.out);
   write_shape_csv(out.stream(), r.s, r.positions);
   out.check();
-  char line[200];
-  std::snprintf(line, sizeof line, "tip [m]: %.9f %.9f %.9f  (model %s, residual %.1e 1/m)", r.tip.x(), r.tip.y(),
-                r.tip.z(), to_string(r.model), r.residual);
-  (out.is_stdout() ? std::cerr : std::cout) << line << '\n';  // keep stdout pure CSV
+  std::ostream& info = out.is_stdout() ? std::cerr : std::cout;  // keep stdout pure CSV
+  char line[300];
+  std::snprintf(line, sizeof line, "tip [m]: %.9f %.9f %.9f  (model %s, residual %.1e 1/m, %s)", r.tip.x(), r.tip.y(),
+                r.tip.z(), to_string(r.model), r.residual, stability_text(r).c_str());
+  info << line << '\n';
+  if (a.all_equilibria) {
+    const std::vector<ShapeResult> all = cosserat_equilibria(robot, q, loads, options.cosserat);
+    info << all.size() << " equilibria found (lowest energy first):\n";
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      std::snprintf(line, sizeof line, "  %zu: tip [m] %.6f %.6f %.6f  energy %.6e J  %s", k + 1, all[k].tip.x(),
+                    all[k].tip.y(), all[k].tip.z(), all[k].energy, stability_text(all[k]).c_str());
+      info << line << '\n';
+    }
+  }
   return 0;
 }
 
@@ -66,6 +90,10 @@ Command register_shape(CLI::App& parent) {
   c->add_option("--model", args->model, "cosserat (exact), pcs (paper sec. 3) or pcc (unloaded baseline)")
       ->check(CLI::IsMember({"cosserat", "pcs", "pcc"}));
   c->add_option("--out", args->out, "Shape CSV file (default or -: stdout)");
+  c->add_flag("--all-equilibria", args->all_equilibria,
+              "Also list every equilibrium the branch search finds, with its energy and stability (cosserat)");
+  c->add_flag("--any-branch", args->any_branch,
+              "Return the equilibrium Newton finds even if it is unstable (default: search for a stable one)");
   return {c, [args] { return run(*args); }};
 }
 

@@ -36,8 +36,9 @@ int run(const SimulateArgs& a) {
     ++count;
     if (s.snapped)  // say which branch the simulation follows
       std::cerr << (progress ? "\r" : "") << "note: sample " << count << " (t = " << s.t
-                << "): the equilibrium snapped (tip moved " << s.tip_jump_m * 1e3
-                << " mm); the simulation continues on the new branch\n";
+                << "): snap: the stable branch ended, the robot jumped to the nearest stable equilibrium (tip moved "
+                << s.tip_jump_m * 1e3 << " mm, " << s.snap_energy_released_j * 1e3 << " mJ released, stability margin "
+                << s.truth.stability.margin << ")\n";
     if (progress && count % 20 == 0) std::cerr << "\rsample " << count << " / " << total << std::flush;
   });
   if (progress) std::cerr << "\r" << total << " samples simulated\n";

@@ -101,11 +101,13 @@ struct SimulatedSample {
   Eigen::Vector3d true_force = Eigen::Vector3d::Zero();  ///< resultant of all loads (N)
   Loads loads;
   CosseratResult truth;
-  /// Tip displacement from the previous sample (m), and whether it was a snap: the branch the
-  /// warm-started solver followed ended, and it landed on another equilibrium (the jump is
-  /// over 20 times the previous step and over 2 mm).
+  /// Tip displacement from the previous sample (m), and whether it was a snap: the stable
+  /// branch the robot was on ended (its stability margin went through zero, or it folded) and
+  /// the robot moved to the nearest stable equilibrium. The energy released is the ended
+  /// branch's energy (here, or at its last stable point after a fold) minus the new one's (J).
   double tip_jump_m = 0.0;
   bool snapped = false;
+  double snap_energy_released_j = 0.0;
 };
 
 }  // namespace ctrforce

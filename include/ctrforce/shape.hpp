@@ -3,6 +3,7 @@
 // result type whose field names are the same in C++, Python and the shape CSV.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,6 +52,9 @@ struct ShapeResult {
   /// torsion (PCS), 0 (PCC: nothing to solve).
   double residual = 0.0;
   std::string message;
+  /// Elastic stability (Cosserat only; `computed` false for PCS and PCC, which do not test it).
+  CosseratStability stability;
+  double energy = std::numeric_limits<double>::quiet_NaN();  ///< total potential energy, J (Cosserat)
 };
 
 struct ShapeOptions {
@@ -73,10 +77,18 @@ class CosseratShape final : public ShapeModel {
  public:
   CosseratShape(Robot robot, const CosseratOptions& o) : solver_(std::move(robot), o) {}
   ShapeModelKind kind() const override { return ShapeModelKind::Cosserat; }
-  ShapeResult solve(const Actuation& q, const Loads& loads) override {
-    const CosseratResult r = solver_.solve(q, loads);
+  ShapeResult solve(const Actuation& q, const Loads& loads) override { return from_cosserat(solver_.solve(q, loads)); }
+
+  /// Every equilibrium the branch search finds, lowest energy first.
+  std::vector<ShapeResult> equilibria(const Actuation& q, const Loads& loads) {
+    std::vector<ShapeResult> out;
+    for (const auto& r : solver_.equilibria(q, loads)) out.push_back(from_cosserat(r));
+    return out;
+  }
+
+  static ShapeResult from_cosserat(const CosseratResult& r) {
     ShapeResult out;
-    out.model = kind();
+    out.model = ShapeModelKind::Cosserat;
     out.s = r.s;
     out.positions = r.position;
     out.rotations = r.rotation;
@@ -84,6 +96,8 @@ class CosseratShape final : public ShapeModel {
     out.converged = r.converged();
     out.residual = r.residual;
     out.message = r.message;
+    out.stability = r.stability;
+    out.energy = r.energy;
     return out;
   }
 
@@ -142,6 +156,13 @@ inline std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot r
     case ShapeModelKind::Cosserat: break;
   }
   return std::make_unique<detail::CosseratShape>(std::move(robot), options.cosserat);
+}
+
+/// Every equilibrium of the exact model at (q, loads) that the branch search finds, with its
+/// stability and energy, lowest energy first (CosseratSolver::equilibria).
+inline std::vector<ShapeResult> cosserat_equilibria(const Robot& robot, const Actuation& q, const Loads& loads = {},
+                                                    const CosseratOptions& options = {}) {
+  return detail::CosseratShape(robot, options).equilibria(q, loads);
 }
 
 /// One shape with a fresh model.

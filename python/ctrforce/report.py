@@ -123,6 +123,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
     n = len(je_est)
     return {
         "snaps": [k + 1 for k, s in enumerate(samples) if s.snapped],
+        "min_margin": min(s.truth.stability.margin for s in samples),
         "stopped": stopped,
         "known_failures": failures,
         "je_known": known[np.isfinite(known)],
@@ -264,6 +265,7 @@ def main(argv=None):
                     r["known_failures"],
                     r["stopped"] or "ran to the end",
                     ", ".join(map(str, r["snaps"])) or "none",
+                    r["min_margin"],
                 )
             )
             if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
@@ -294,12 +296,13 @@ def main(argv=None):
         "",
         "| path | mass | J_e known weight, mean (%) | J_e estimated force, mean (%) | ratio of means "
         "| medians, known / estimated (%) | known-weight PCS without equilibrium (samples) | truth snaps at sample "
-        "| estimator |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| smallest truth stability margin | estimator |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for p, m, k, e, mk, me, fails, status, snaps in exp_rows:
+    for p, m, k, e, mk, me, fails, status, snaps, margin in exp_rows:
         md.append(
-            f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {mk:.2f} / {me:.2f} | {fails} | {snaps} | {status} |"
+            f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {mk:.2f} / {me:.2f} | {fails} | {snaps} "
+            f"| {margin:.3f} | {status} |"
         )
     lines = []
     for m in masses:
@@ -323,10 +326,11 @@ def main(argv=None):
         "estimated force (the message names the sample). The known-weight model is the nominal PCS "
         "with the true weight, its torsion tracked along the path; at 40 g it often sits on another "
         "equilibrium branch than the truth, or has none.",
-        "Caveat: the simulator follows the equilibrium branch it starts on (a zero initial guess) and "
-        "reports where that branch ends and it snaps to another (column 'truth snaps'); it does not "
-        "test stability, and DESIGN.md §6 notes that for heavy hung weights the followed branch can be "
-        "unstable.",
+        "The truth is on stable equilibria only: the simulator tests the elastic stability of every "
+        "sample (the Jacobi test of the energy's second variation; margin 1 at the tip, <= 0 unstable), "
+        "starts on the stable equilibrium of lowest energy (of two mirror images, the one the path's "
+        "first step favours) and reports a snap only where the stable branch it is on loses stability "
+        "or folds (column 'truth snaps'; the energy released is in the log).",
         "",
         "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)",
         "",

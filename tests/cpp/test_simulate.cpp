@@ -157,26 +157,104 @@ TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {
   EXPECT_EQ(std::get<TipLoad>(a.loads[0]).force, std::get<TipLoad>(b.loads[0]).force);
 }
 
-TEST(Simulate, SaysWhereTheFollowedEquilibriumSnaps) {
-  // DESIGN §6: the two-tube prototype with 20 g on Table 3's path 1 is multi-stable; the
-  // warm-started branch ends near sample 92 and the tip jumps by more than a centimetre.
-  const std::string root = CTRFORCE_SOURCE_DIR;
-  const Robot r = load_robot(root + "/robots/paper_table1.toml");
-  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_20g.toml"), "path 1, 20 g");
-  sc.waypoints = {sc.waypoints[0], sc.path()[119].q()};
+namespace {
+
+/// The base rotation psi(0) at which the untwisted branch of the torsion BVP folds: psi(0) as
+/// a function of the tip twist psi_L (RK4 from the tip, psi'(L) = 0), maximised over psi_L.
+double torsion_fold(double c, double L) {
+  auto base_of = [&](double psi_L) {
+    double y = psi_L, v = 0.0;  // psi, psi' going from s = L to 0 (t = L - s: y_t = -v, v_t = -c sin y)
+    const int N = 2000;
+    const double h = L / N;
+    for (int k = 0; k < N; ++k) {
+      auto f = [&](double yy, double vv) { return std::pair<double, double>(-vv, -c * std::sin(yy)); };
+      auto [a1, b1] = f(y, v);
+      auto [a2, b2] = f(y + 0.5 * h * a1, v + 0.5 * h * b1);
+      auto [a3, b3] = f(y + 0.5 * h * a2, v + 0.5 * h * b2);
+      auto [a4, b4] = f(y + h * a3, v + h * b3);
+      y += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+      v += h / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
+    }
+    return y;
+  };
+  double best = 0.0, at = 0.0;
+  for (double psi_L = 0.0; psi_L < kPi; psi_L += 1e-3)
+    if (base_of(psi_L) > best) best = base_of(at = psi_L);
+  for (double psi_L = at - 1e-3; psi_L < at + 1e-3; psi_L += 1e-5) best = std::max(best, base_of(psi_L));
+  return best;
+}
+
+std::vector<SimulatedSample> run(const Robot& r, const Scenario& sc) {
   std::vector<SimulatedSample> sim;
   simulate(r, sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  return sim;
+}
+
+}  // namespace
+
+TEST(Simulate, TorsionalSnapIsWhereTheTwoTubeTorsionBvpFolds) {
+  // Rotating the inner tube of a pair with lambda = 2 > pi/2 once around: the untwisted branch
+  // folds at psi(0) = psi* (the torsion BVP, solved independently here) and the robot snaps.
+  const double L = 0.1;
+  double c = 0;
+  const Robot r = test::torsion_pair(2.0, L, &c);
+  const double fold = torsion_fold(c, L);
+  Scenario sc = parse_scenario_toml(
+      "samples = 200\n[path]\nwaypoints = [[0, 0, 0.1, 0.1], [6.283185307179586, 0, 0.1, 0.1]]\n", "rotate.toml");
+  const auto sim = run(r, sc);
   std::vector<std::size_t> snaps;
-  for (std::size_t k = 0; k < sim.size(); ++k)
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    EXPECT_TRUE(sim[k].truth.stability.stable) << "sample " << k;
     if (sim[k].snapped) snaps.push_back(k);
+  }
   ASSERT_EQ(snaps.size(), 1u);
-  EXPECT_NEAR(static_cast<double>(snaps[0]), 91.0, 3.0);
-  EXPECT_GT(sim[snaps[0]].tip_jump_m, 0.01);
-  EXPECT_LT(sim[snaps[0] + 1].tip_jump_m, 1e-3);  // then smooth again, on the new branch
-  // The 10 g weight on the same samples stays on one branch.
-  Scenario light = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_10g.toml"), "path 1, 10 g");
-  light.waypoints = sc.waypoints;
-  bool any = false;
-  simulate(r, light, [&](const SimulatedSample& s) { any = any || s.snapped; });
-  EXPECT_FALSE(any);
+  const std::size_t k = snaps[0];
+  EXPECT_LE(sim[k - 1].q.alpha(0), fold);
+  EXPECT_GT(sim[k].q.alpha(0), fold) << "fold at psi(0) = " << fold;
+  EXPECT_LT(sim[k - 1].truth.stability.margin, 0.2);  // the margin warned before the fold
+  EXPECT_GT(sim[k].tip_jump_m, 0.01);
+  EXPECT_GT(sim[k].snap_energy_released_j, 0.0);
+  EXPECT_LT(sim[k + 1].tip_jump_m, 3e-3);  // then smooth again, on the new branch
+  // Below the bifurcation (lambda = 1.2) the same rotation never snaps.
+  const auto calm = run(test::torsion_pair(1.2, L, &c), sc);
+  for (const auto& s : calm) EXPECT_FALSE(s.snapped);
+}
+
+TEST(Simulate, NoFalseSnapOnTheFirstSteps) {
+  // Unloaded, 5 samples, the tip moving evenly: nothing snaps (sample 2 used to be flagged).
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot r = load_robot(root + "/robots/paper_table1.toml");
+  Scenario sc =
+      parse_scenario_toml("samples = 5\n[path]\nwaypoints = [[0, 0, 0.095, 0.055], [1.0, 0.3, 0.125, 0.06]]\n", "s");
+  const auto sim = run(r, sc);
+  for (std::size_t k = 1; k < sim.size(); ++k) {
+    EXPECT_FALSE(sim[k].snapped) << "sample " << k + 1;
+    EXPECT_NEAR(sim[k].tip_jump_m, sim[1].tip_jump_m, 0.5 * sim[1].tip_jump_m);
+  }
+}
+
+TEST(Simulate, HeavyWeightIsSimulatedOnStableEquilibriaOnly) {
+  // The case: Table 1 with both precurvatures +5 %, 20 g along -x. The planar start
+  // (what a zero-guess shooting finds) is unstable; the simulation starts on a twisted stable
+  // equilibrium and every sample's truth is stable.
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  Robot r = load_robot(root + "/robots/paper_table1.toml");
+  for (auto& t : r.tubes) t.precurvature *= 1.05;
+  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_20g.toml"), "path 1, 20 g");
+  sc.step.resize(0);
+  sc.samples = 150;
+  sc.waypoints = {sc.waypoints[0], (Eigen::VectorXd(4) << kPi, kPi / 4, 0.125, 0.060).finished()};
+  const auto sim = run(r, sc);
+  ASSERT_EQ(sim.size(), 150u);
+  EXPECT_GT(std::abs(sim[0].true_tip.y()), 5e-3) << "twisted, not the planar state";
+  for (const auto& s : sim) {
+    EXPECT_TRUE(s.truth.stability.stable);
+    EXPECT_GT(s.truth.stability.margin, 0.0);
+  }
+  // The unstable planar equilibrium is still there for whoever asks for it.
+  CosseratOptions any;
+  any.stable_branch = false;
+  const CosseratResult planar = CosseratSolver(r, any).solve(sim[0].q, sim[0].loads);
+  EXPECT_NEAR(planar.tip_position().y(), 0.0, 1e-9);
+  EXPECT_FALSE(planar.stability.stable);
 }

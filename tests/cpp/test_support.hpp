@@ -12,6 +12,20 @@ inline Tube tube(double od, double id, double ls, double lc, double kappa, doubl
   return Tube{od, id, ls, lc, E, G, kappa};
 }
 
+/// Two fully curved tubes of length L with no transmission, bifurcation parameter lambda: their
+/// relative twist obeys psi'' = c sin psi, psi'(L) = 0 (c returned in *c_out), so at psi(0) = pi
+/// the straight-twist equilibrium is stable iff lambda = L sqrt(c) < pi / 2.
+inline Robot torsion_pair(double lambda, double L, double* c_out = nullptr) {
+  Tube a = tube(0.515e-3, 0.385e-3, 0.0, L, 1.0), b = tube(0.76e-3, 0.55e-3, 0.0, L, 1.0);
+  const double EI1 = a.bending_stiffness(), EI2 = b.bending_stiffness();
+  const double g = EI1 * EI2 / (EI1 + EI2) * (1 / a.torsional_stiffness() + 1 / b.torsional_stiffness());
+  a.precurvature = b.precurvature = lambda / (L * std::sqrt(g));
+  if (c_out) *c_out = a.precurvature * b.precurvature * g;
+  Robot r;
+  r.tubes = {a, b};
+  return r;
+}
+
 /// Paper Table 2 (the test kit's robot).
 inline Robot table2_robot() { return testing::paper_table2_robot(); }
 

@@ -34,6 +34,9 @@ struct RhsData {
   int copies = 1;
   const SectionData* section = nullptr;
   Eigen::VectorXd EI, EI_over_GJ;
+  /// Integrate from the tip toward the base: the integrator's variable is t = s_flip - s.
+  bool reverse = false;
+  double s_flip = 0.0;
 };
 
 /// Right-hand side of one copy: reads like Rucker 2010 (see the file header).
@@ -80,6 +83,11 @@ inline int sundials_rhs(sunrealtype s, N_Vector y, N_Vector ydot, void* user) {
   const double* yy = N_VGetArrayPointer(y);
   double* dd = N_VGetArrayPointer(ydot);
   const int dim = d.layout.size();
+  if (d.reverse) {
+    for (int c = 0; c < d.copies; ++c) rod_rhs(d, d.s_flip - s, yy + c * dim, dd + c * dim);
+    for (int i = 0; i < d.copies * dim; ++i) dd[i] = -dd[i];
+    return 0;
+  }
   for (int c = 0; c < d.copies; ++c) rod_rhs(d, s, yy + c * dim, dd + c * dim);
   return 0;
 }

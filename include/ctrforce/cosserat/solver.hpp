@@ -46,10 +46,225 @@ class WorkspaceLock {
 
 }  // namespace detail
 
+namespace detail {
+
+/// One Newton solve (plus load continuation on failure) from a guess, with the workspace's
+/// counters; the solver kit's pieces wired to the shooting residual.
+class ShootingSolve {
+ public:
+  ShootingSolve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q)
+      : model_(model), ws_(ws), shoot_(model, ws) {
+    const CosseratOptions& opt = model.options();
+    newton_.residual_tolerance = opt.residual_tolerance;
+    newton_.max_iterations = opt.max_iterations;
+    newton_.broyden = true;
+    // Trust radius: the scaled unknowns are curvatures (1/m). A step beyond one full turn over
+    // the robot's length (or the current size) gives coiled trial shapes whose integration alone
+    // costs more than the whole solve.
+    newton_.max_step = 2.0 * kPi / q.robot_length();
+    newton_.max_step_relative = 1.0;
+  }
+
+  Shooting& shooting() { return shoot_; }
+
+  /// Newton on the prepared problem from x (in: guess; out: last point).
+  bool newton(Eigen::VectorXd& x, bool reuse) {
+    auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) { return shoot_.integrate(xx, r, nullptr); };
+    auto jacobian = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+      return shoot_.integrate(xx, r, &J);
+    };
+    const solver::NewtonSummary s = solver::newton_solve(residual, jacobian, x, newton_, &ws_.jacobian, reuse);
+    iterations += s.iterations;
+    jacobians += s.jacobian_evaluations;
+    if (!s.converged()) failure = s.message;
+    return s.converged();
+  }
+
+  /// Newton at (q, loads) from x; on failure, load continuation from the unloaded solution.
+  bool solve(const Actuation& q, const Loads& loads, Eigen::VectorXd& x, bool reuse) {
+    shoot_.prepare(q, loads, 1.0);
+    if (newton(x, reuse)) return true;
+    if (!model_.options().continuation || loads.empty()) return false;
+    Eigen::VectorXd xc = Eigen::VectorXd::Zero(model_.unknown_count());
+    shoot_.prepare(q, loads, 0.0);
+    if (!newton(xc, false)) return false;
+    solver::ContinuationOptions co;
+    co.max_steps = model_.options().max_continuation_steps;
+    const solver::ContinuationSummary cs = solver::continuation(
+        [&](double lambda, Eigen::VectorXd& xl) {
+          shoot_.prepare(q, loads, lambda);
+          return newton(xl, false);
+        },
+        xc, co);
+    continuation_steps += cs.steps;
+    if (!cs.converged) {
+      failure = cs.message + "; last Newton: " + failure;
+      return false;
+    }
+    x = xc;
+    return true;
+  }
+
+  /// The result at converged unknowns x (samples, energy, stability).
+  CosseratResult result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x, bool ok) {
+    CosseratResult result;
+    // The last integration usually was at the final unknowns and full load: reuse its samples.
+    // (Callers leave (q, loads) at scale 1 prepared last.)
+    if (!(ws_.capture_valid_ && ws_.prepared_scale_ == 1.0 && ws_.last_x_.size() == x.size() && ws_.last_x_ == x)) {
+      shoot_.prepare(q, loads, 1.0);
+      Eigen::VectorXd r(model_.unknown_count());
+      ws_.last_residual_ = shoot_.integrate(x, r, nullptr) ? solver::norm_of(r, solver::Norm::Infinity)
+                                                           : std::numeric_limits<double>::infinity();
+    }
+    result.residual = ws_.last_residual_;
+    if (ws_.capture_valid_) shoot_.fill_result(result);
+    result.iterations = iterations;
+    result.jacobian_evaluations = jacobians;
+    result.continuation_steps = continuation_steps;
+    result.unknowns = model_.from_scaled(x);
+    result.converged_ = ok && ws_.capture_valid_ && result.residual <= 10.0 * model_.options().residual_tolerance;
+    if (result.converged_) {
+      result.message = "converged";
+      result.energy = shoot_.energy(loads);
+      if (model_.options().stability_check) result.stability = shoot_.stability();
+    }
+    return result;
+  }
+
+  int iterations = 0, jacobians = 0, continuation_steps = 0;
+  std::string failure = "no failure";
+
+ private:
+  const CosseratModel& model_;
+  CosseratWorkspace& ws_;
+  Shooting shoot_;
+  solver::NewtonOptions newton_;
+};
+
+inline std::string failure_message(const CosseratResult& r, const ShootingSolve& solve, const Actuation& q,
+                                   const Loads& loads) {
+  std::ostringstream os;
+  os.precision(3);
+  os << "Cosserat shooting did not converge: residual " << r.residual << " 1/m after " << solve.iterations
+     << " Newton iterations and " << solve.continuation_steps << " continuation steps (" << solve.failure
+     << "); alpha = " << format_vector(q.alpha) << ", beta = " << format_vector(q.beta) << ", " << describe(loads);
+  return os.str();
+}
+
+/// Whether two equilibria are the same (tip within 1e-6 m and unknowns within 1e-4 relative).
+inline bool same_equilibrium(const CosseratResult& a, const CosseratResult& b) {
+  return (a.tip_position() - b.tip_position()).norm() < 1e-6 &&
+         (a.unknowns - b.unknowns).norm() <= 1e-4 * std::max(1.0, a.unknowns.norm());
+}
+
+}  // namespace detail
+
+/// Every distinct equilibrium the search reaches at (q, loads), each with its energy and
+/// stability, sorted by energy (lowest first). Starts, `branch_starts` of them at most: the
+/// cold guess, load continuation from the unloaded state, the unknowns of `seed` (if given)
+/// perturbed along each unknown, and symmetry-breaking homotopies (a lateral force, a rotated
+/// inner tube) continued back to the given problem.
+inline std::vector<CosseratResult> find_equilibria(const CosseratModel& model, CosseratWorkspace& ws,
+                                                   const Actuation& q, const Loads& loads,
+                                                   const CosseratResult* seed = nullptr) {
+  q.validate(model.robot());
+  loads.validate(q.robot_length());
+  detail::WorkspaceLock lock(ws);
+  const int nu = model.unknown_count();
+  const int budget = model.options().branch_starts;
+  std::vector<CosseratResult> found;
+  int tried = 0;
+  auto keep = [&](CosseratResult r) {
+    if (!r.converged()) return;
+    for (const auto& f : found)
+      if (detail::same_equilibrium(f, r)) return;
+    found.push_back(std::move(r));
+  };
+  auto from_guess = [&](Eigen::VectorXd x) {
+    if (tried++ >= budget) return;
+    detail::ShootingSolve solve(model, ws, q);
+    const bool ok = solve.solve(q, loads, x, false);
+    keep(solve.result(q, loads, x, ok));
+  };
+  // Homotopy: solve the perturbed problem (q0, loads0), then continue linearly to (q, loads).
+  auto from_homotopy = [&](const Actuation& q0, const Loads& extra) {
+    if (tried++ >= budget) return;
+    detail::ShootingSolve solve(model, ws, q);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(nu);
+    Loads l0 = loads;
+    for (const auto& f : extra.point_forces) l0.point_forces.push_back(f);
+    if (!solve.solve(q0, l0, x, false)) return;
+    solver::ContinuationOptions co;
+    co.max_steps = model.options().max_continuation_steps;
+    Actuation ql = q;
+    Loads ll;
+    const solver::ContinuationSummary cs = solver::continuation(
+        [&](double lambda, Eigen::VectorXd& xl) {
+          ql.alpha = q0.alpha + lambda * (q.alpha - q0.alpha);
+          ll = loads;
+          for (const auto& f : extra.point_forces) ll.point_forces.push_back({f.s, (1.0 - lambda) * f.force_world});
+          solve.shooting().prepare(ql, ll, 1.0);
+          return solve.newton(xl, false);
+        },
+        x, co);
+    if (!cs.converged) return;
+    solve.shooting().prepare(q, loads, 1.0);
+    const bool ok = solve.newton(x, false);
+    keep(solve.result(q, loads, x, ok));
+  };
+
+  {  // the cold guess (with load continuation on failure)
+    detail::ShootingSolve solve(model, ws, q);
+    detail::Shooting& sh = solve.shooting();
+    from_guess(loads.empty() ? Eigen::VectorXd::Zero(nu) : sh.load_moment_guess(q, loads));
+  }
+  const Eigen::Vector3d total = [&] {
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    for (const auto& p : loads.point_forces) f += p.force_world;
+    for (const auto& d : loads.distributed_forces) f += (d.s_end - d.s_begin) * d.force_per_length_world;
+    return f;
+  }();
+  // Lateral forces at the tip, perpendicular to the resultant (or to the base axis when
+  // unloaded), half its size (or 0.1 N): they tip a symmetric problem onto one side.
+  Eigen::Vector3d axis = total.norm() > 0 ? Eigen::Vector3d(total.normalized()) : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
+  const double size = total.norm() > 0 ? 0.5 * total.norm() : 0.1;
+  const Eigen::Vector3d lateral[] = {e1, -e1, e2, -e2};
+  for (const Eigen::Vector3d& d : lateral) {
+    Loads extra;
+    extra.point_forces.push_back({q.robot_length(), size * d});
+    from_homotopy(q, extra);
+  }
+  // Rotated inner tube (the relative rotation sets the torsional branch), rotated back.
+  for (double turn : {kPi / 2, -kPi / 2, kPi, -kPi}) {
+    Actuation q0 = q;
+    q0.alpha(0) += turn;
+    from_homotopy(q0, Loads::none());
+  }
+  // Perturbed unknowns around the seed (or the first equilibrium found).
+  const CosseratResult* around = seed ? seed : (found.empty() ? nullptr : &found.front());
+  if (around && around->unknowns.size() == nu) {
+    const Eigen::VectorXd x0 = model.to_scaled(around->unknowns);
+    const double step = 0.5 * kPi / q.robot_length();
+    for (int j = 0; j < nu && tried < budget; ++j)
+      for (double sign : {1.0, -1.0}) {
+        Eigen::VectorXd x = x0;
+        x(j) += sign * std::max(step, 0.5 * std::abs(x0(j)));
+        from_guess(x);
+      }
+  }
+  std::sort(found.begin(), found.end(),
+            [](const CosseratResult& a, const CosseratResult& b) { return a.energy < b.energy; });
+  return found;
+}
+
 /// Solve with an explicit workspace (one per thread). `initial_unknowns` null: cold start (the
 /// loads' base moment on the unloaded backbone); else a warm start from those unknowns (zero
 /// included), reusing the workspace's Jacobian when options.reuse_jacobian. Reports failure in
 /// the result; bounded work (max_iterations per Newton attempt, max_continuation_steps).
+/// With stability_check and stable_branch, an unstable first solution starts the search of
+/// find_equilibria: the stable equilibrium of lowest energy is returned, or a failure saying
+/// that only unstable equilibria were found.
 inline CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q,
                                 const Loads& loads, const Eigen::VectorXd* initial_unknowns) {
   q.validate(model.robot());
@@ -58,87 +273,44 @@ inline CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& w
   if (initial_unknowns && (initial_unknowns->size() != nu || !initial_unknowns->allFinite()))
     throw InputError("Cosserat warm start: expected " + std::to_string(nu) + " finite unknowns, got " +
                      std::to_string(initial_unknowns->size()));
-  detail::WorkspaceLock lock(ws);
-  detail::Shooting shoot(model, ws);
-  const CosseratOptions& opt = model.options();
-  solver::NewtonOptions newton;
-  newton.residual_tolerance = opt.residual_tolerance;
-  newton.max_iterations = opt.max_iterations;
-  newton.broyden = true;
-  // Trust radius: the scaled unknowns are curvatures (1/m). A step beyond one full turn over
-  // the robot's length (or the current size) gives coiled trial shapes whose integration alone
-  // costs more than the whole solve.
-  newton.max_step = 2.0 * kPi / q.robot_length();
-  newton.max_step_relative = 1.0;
-  auto residual = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r) { return shoot.integrate(x, r, nullptr); };
-  auto jacobian = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
-    return shoot.integrate(x, r, &J);
-  };
-  int iterations = 0, jacobians = 0;
-  std::string failure = "no failure";
-  auto run_newton = [&](Eigen::VectorXd& x, bool reuse) {
-    const solver::NewtonSummary s = solver::newton_solve(residual, jacobian, x, newton, &ws.jacobian, reuse);
-    iterations += s.iterations;
-    jacobians += s.jacobian_evaluations;
-    if (!s.converged()) failure = s.message;
-    return s.converged();
-  };
-
-  const bool warm = initial_unknowns != nullptr;
-  Eigen::VectorXd x = warm ? model.to_scaled(*initial_unknowns)
-                           : (loads.empty() ? Eigen::VectorXd::Zero(nu) : shoot.load_moment_guess(q, loads));
-  shoot.prepare(q, loads, 1.0);
-  bool ok = run_newton(x, warm && opt.reuse_jacobian);
-  int steps = 0;
-  if (!ok && opt.continuation && !loads.empty()) {
-    // Load continuation: the unloaded solution, then the load factor raised adaptively.
-    Eigen::VectorXd xc = Eigen::VectorXd::Zero(nu);
-    shoot.prepare(q, loads, 0.0);
-    if (run_newton(xc, false)) {
-      solver::ContinuationOptions co;
-      co.max_steps = opt.max_continuation_steps;
-      const solver::ContinuationSummary cs = solver::continuation(
-          [&](double lambda, Eigen::VectorXd& xl) {
-            shoot.prepare(q, loads, lambda);
-            return run_newton(xl, false);
-          },
-          xc, co);
-      steps = cs.steps;
-      ok = cs.converged;
-      if (ok)
-        x = xc;
-      else
-        failure = cs.message + "; last Newton: " + failure;
+  CosseratResult result;
+  {
+    detail::WorkspaceLock lock(ws);
+    detail::ShootingSolve solve(model, ws, q);
+    const CosseratOptions& opt = model.options();
+    const bool warm = initial_unknowns != nullptr;
+    Eigen::VectorXd x =
+        warm ? model.to_scaled(*initial_unknowns)
+             : (loads.empty() ? Eigen::VectorXd::Zero(nu) : solve.shooting().load_moment_guess(q, loads));
+    const bool ok = solve.solve(q, loads, x, warm && opt.reuse_jacobian);
+    result = solve.result(q, loads, x, ok);
+    if (!result.converged()) {
+      result.message = detail::failure_message(result, solve, q, loads);
+      ws.jacobian.valid = false;
+      return result;
     }
   }
-
-  CosseratResult result;
-  // The last integration usually was at the final unknowns and full load: reuse its samples.
-  if (!(ws.capture_valid_ && ws.prepared_scale_ == 1.0 && ws.last_x_.size() == x.size() && ws.last_x_ == x)) {
-    shoot.prepare(q, loads, 1.0);
-    Eigen::VectorXd r(nu);
-    ws.last_residual_ = shoot.integrate(x, r, nullptr) ? solver::norm_of(r, solver::Norm::Infinity)
-                                                       : std::numeric_limits<double>::infinity();
-  }
-  result.residual = ws.last_residual_;
-  if (ws.capture_valid_) shoot.fill_result(result);
-  result.iterations = iterations;
-  result.jacobian_evaluations = jacobians;
-  result.continuation_steps = steps;
-  result.unknowns = model.from_scaled(x);
-  result.converged_ = ok && result.residual <= 10.0 * opt.residual_tolerance;
-  if (result.converged_) {
-    result.message = "converged";
-  } else {
-    std::ostringstream os;
-    os.precision(3);
-    os << "Cosserat shooting did not converge: residual " << result.residual << " 1/m after " << iterations
-       << " Newton iterations and " << steps << " continuation steps (" << failure
-       << "); alpha = " << detail::format_vector(q.alpha) << ", beta = " << detail::format_vector(q.beta) << ", "
-       << detail::describe(loads);
-    result.message = os.str();
-    ws.jacobian.valid = false;
-  }
+  const CosseratOptions& opt = model.options();
+  if (!opt.stability_check || !opt.stable_branch || result.stability.stable) return result;
+  std::vector<CosseratResult> all = find_equilibria(model, ws, q, loads, &result);
+  ws.jacobian.valid = false;  // the search left another problem's Jacobian behind
+  for (auto& r : all)
+    if (r.stability.stable) {
+      r.message = "converged (stable branch: the first solution was unstable, margin " +
+                  Robot::num(result.stability.margin) + ")";
+      return r;
+    }
+  const CosseratResult* best = &result;
+  for (const auto& r : all)
+    if (r.stability.margin > best->stability.margin) best = &r;
+  std::ostringstream os;
+  os.precision(3);
+  os << "only unstable equilibria found (" << all.size() << " distinct, best stability margin "
+     << best->stability.margin << " at s = " << best->stability.margin_arc_length_m
+     << " m); alpha = " << detail::format_vector(q.alpha) << ", beta = " << detail::format_vector(q.beta) << ", "
+     << detail::describe(loads) << ". Set stable_branch = false to get the unstable equilibrium";
+  result.converged_ = false;
+  result.message = os.str();
   return result;
 }
 
@@ -170,6 +342,11 @@ class CosseratSolver {
   }
   CosseratResult try_solve(const Actuation& q, const Loads& loads, const Eigen::VectorXd& initial_unknowns) {
     return ctrforce::try_solve(*model_, *ws_, q, loads, &initial_unknowns);
+  }
+  /// Every distinct equilibrium the search reaches (see find_equilibria), lowest energy first;
+  /// `seed`: also perturb around that equilibrium.
+  std::vector<CosseratResult> equilibria(const Actuation& q, const Loads& loads, const CosseratResult* seed = nullptr) {
+    return ctrforce::find_equilibria(*model_, *ws_, q, loads, seed);
   }
 
   /// Scaled shooting residual (1/m) at physical unknowns: [(R^T m)_xy(beta_1) / E_1 I_1,

@@ -47,11 +47,46 @@ struct CosseratOptions {
   /// Largest integration step (m) while the backbone samples are recorded: it bounds the error
   /// of the dense-output interpolation between steps (~ h^4 kappa^3 / 384).
   double max_step = 0.01;
+  /// Test the elastic stability of every solution (conjugate-point test, see stability.hpp).
+  bool stability_check = true;
+  /// Relative tolerance of the stability pass (its sign test needs far less than the shape).
+  double stability_tolerance = 1e-4;
+  /// Largest spacing (m) of the cuts s at which the stability determinant is evaluated.
+  double stability_spacing = 1e-2;
+  /// Stable when the margin exceeds this. Below it the equilibrium is marginal: a conjugate
+  /// point lies within the sampling, or a double one (two planes at once, as in a straight rod
+  /// under a purely axial load) touches zero without changing the determinant's sign.
+  double stability_threshold = 1e-3;
+  /// Branch selection: when the solve lands on an unstable equilibrium, search for a stable one
+  /// (twisted and perturbed starts, load continuation) and return it; if none is found the
+  /// solve fails with "only unstable equilibria found". False returns what Newton found (with
+  /// `stability` saying so).
+  bool stable_branch = true;
+  /// Starts tried by the stable-branch search (and by find_equilibria).
+  int branch_starts = 16;
 
   static const std::vector<schema::Field<CosseratOptions>>& fields();
   void validate(const std::string& source = "CosseratOptions") const {
     schema::validate_fields(*this, fields(), source);
   }
+};
+
+/// Elastic stability of one equilibrium by the Jacobi (conjugate-point) test of the second
+/// variation of its energy. The Jacobi fields that satisfy the free-end conditions at the tip
+/// (no moment, free tube ends) are integrated from the tip to the base; D(s) is the
+/// determinant of their configuration part at s (tangent rotation and the material twist of
+/// each tube present), 1 at the tip, continued through the transmissions behind the base. A
+/// zero of D at s means the part of the robot distal to s, clamped there, has a neutral mode;
+/// the equilibrium is stable when D stays positive down to the actuators. The number of sign
+/// changes is the number of unstable modes (Morse index).
+struct CosseratStability {
+  bool computed = false;                                     ///< false: stability_check off, or the solve failed
+  bool stable = false;                                       ///< margin > stability_threshold
+  double margin = std::numeric_limits<double>::quiet_NaN();  ///< min of D(s) (1 at the tip); <= 0: unstable
+  double margin_arc_length_m =
+      std::numeric_limits<double>::quiet_NaN();                        ///< s of that minimum (0: base or transmission)
+  double base_determinant = std::numeric_limits<double>::quiet_NaN();  ///< D at the actuators
+  int conjugate_points = 0;                                            ///< sign changes of D (unstable modes)
 };
 
 /// A solved backbone. Columns are samples along s (at every transition point and at most
@@ -74,6 +109,10 @@ struct CosseratResult {
   /// Shooting unknowns at the solution: [(R^T m)_x(0), (R^T m)_y(0) in N m, u_1z(0)..u_nz(0) in
   /// 1/m]. Pass back as a warm start.
   Eigen::VectorXd unknowns;
+  /// Total potential energy, J: elastic (bending, torsion, transmission twist) minus the work
+  /// of the loads (positions measured from the base). Compares equilibria of one actuation.
+  double energy = std::numeric_limits<double>::quiet_NaN();
+  CosseratStability stability;
 
   bool converged() const { return converged_; }
   Eigen::Vector3d tip_position() const { return position.col(position.cols() - 1); }
@@ -113,6 +152,16 @@ inline const std::vector<schema::Field<CosseratOptions>>& CosseratOptions::field
       {"max_ode_steps", &O::max_ode_steps, Bound::at_least(100).up_to(1e9), "", "integrator step limit per section"},
       {"max_step", &O::max_step, Bound::positive().up_to(1.0), "m",
        "largest integration step while samples are recorded"},
+      {"stability_check", &O::stability_check, {}, "", "conjugate-point stability test of every solution"},
+      {"stability_tolerance", &O::stability_tolerance, Bound::open(0.0, 1e-2), "",
+       "integrator relative tolerance of the stability pass"},
+      {"stability_spacing", &O::stability_spacing, Bound::closed(1e-5, 1.0), "m",
+       "largest spacing of the cuts where the stability determinant is evaluated"},
+      {"stability_threshold", &O::stability_threshold, Bound::closed(0.0, 1.0), "",
+       "stable when the stability margin exceeds this"},
+      {"stable_branch", &O::stable_branch, {}, "", "search for a stable equilibrium when the first is unstable"},
+      {"branch_starts", &O::branch_starts, Bound::at_least(1).up_to(10000), "",
+       "starts tried by the stable-branch search"},
   };
   return table;
 }

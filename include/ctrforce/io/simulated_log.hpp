@@ -1,5 +1,6 @@
 // ctrforce — the simulated log: the tracker-log columns plus ground truth (true_fx..z is the
-// resultant of all loads, true_tip_x..z, true_x_k..true_z_k the noise-free sensors).
+// resultant of all loads, true_tip_x..z, true_x_k..true_z_k the noise-free sensors, the
+// stability margin of the truth, snaps and the energy they released in J).
 #pragma once
 
 #include <ostream>
@@ -21,6 +22,12 @@ inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors) {
   c.add_xyz("true_tip_", "", [](const S& s, int a) { return s.true_tip(a); });
   for (int k = 0; k < sensors; ++k)
     c.add_xyz("true_", "_" + std::to_string(k + 1), [k](const S& s, int a) { return s.true_sensors(a, k); });
+  // The truth's elastic stability (1 at the base, <= 0 unstable; NaN never: the simulator only
+  // writes stable equilibria, and writes 1 when the check is off) and the snaps.
+  c.add("true_stability_margin",
+        [](const S& s) { return s.truth.stability.computed ? s.truth.stability.margin : 1.0; });
+  c.add("true_snap", [](const S& s) { return s.snapped ? 1.0 : 0.0; });
+  c.add("true_snap_energy", [](const S& s) { return s.snap_energy_released_j; });
   return c;
 }
 
