@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "ctrforce/backbone.hpp"
+#include "ctrforce/branch.hpp"
 #include "ctrforce/cosserat/solver.hpp"
 #include "ctrforce/demo.hpp"
 #include "ctrforce/io/robot_toml.hpp"
@@ -63,7 +64,7 @@ inline std::vector<TruthSample> truth_along(const Robot& robot, const std::funct
                                             const std::function<Loads(const Actuation&, double)>& loads,
                                             const std::vector<double>& sensors, double noise_rms = 0.0,
                                             unsigned seed = 1, CosseratOptions options = {}) {
-  CosseratSolver solver(robot, options);
+  StableBranchFollower follower(robot, options);  // the simulator's physics: stable branches only
   std::mt19937 rng(seed);
   std::normal_distribution<double> gauss(0.0, noise_rms / std::sqrt(3.0));
   std::vector<TruthSample> out;
@@ -72,7 +73,8 @@ inline std::vector<TruthSample> truth_along(const Robot& robot, const std::funct
     s.t = k * dt;
     s.q = path(samples > 1 ? double(k) / (samples - 1) : 0.0);
     const Loads l = loads(s.q, s.t);
-    s.truth = out.empty() ? solver.solve(s.q, l) : solver.solve(s.q, l, out.back().truth.unknowns);
+    const Actuation next = path(samples > 1 ? std::min(1.0, double(k + 1) / (samples - 1)) : 0.0);
+    s.truth = follower.advance(s.q, l, &next).truth;
     s.measured = points_at(s.truth.s, s.truth.position, s.q.robot_length(), sensors);
     if (noise_rms > 0)
       for (Eigen::Index j = 0; j < s.measured.cols(); ++j)
