@@ -10,7 +10,7 @@
 int main(int argc, char** argv) {
   using namespace ctrforce::cli;
   CLI::App app{"ctrforce: shape and contact-force estimation for concentric tube robots"};
-  app.require_subcommand(1);
+  app.require_subcommand(0, 1);  // none given: our own message below, naming the commands
   app.set_version_flag("--version", std::string(ctrforce::version()));
   std::vector<Command> commands;
   for (Registrar r : {register_shape, register_estimate, register_simulate, register_demo}) commands.push_back(r(app));
@@ -22,8 +22,16 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::ExtrasError& e) {
+    // `ctrforce shap`, `ctrforce --bogus`: name what was not understood and what would be.
+    std::cerr << "error: " << e.what() << "; commands: shape, estimate, simulate, demo (run with --help)\n";
+    return 2;
   } catch (const CLI::ParseError& e) {
     std::cerr << "error: " << e.what() << " (run with --help)\n";
+    return 2;
+  }
+  if (app.get_subcommands().empty()) {
+    std::cerr << "error: a command is required: shape, estimate, simulate or demo (run with --help)\n";
     return 2;
   }
   try {

@@ -47,7 +47,7 @@ void bind_robot(py::module_& m) {
       .def_property_readonly("tube_count", &Robot::tube_count)
       .def("validate", &Robot::validate, "source"_a = "robot");
 
-  m.def("load_robot", &load_robot, "path"_a, "Load and validate a robot TOML file (DESIGN §2).");
+  m.def("load_robot", &load_robot, "path"_a, "Load and validate a robot TOML file (README, File formats).");
   m.def("parse_robot_toml", &parse_robot_toml, "text"_a, "source"_a = "<string>");
 
   py::class_<Actuation>(m, "Actuation", "alpha (n,) rad, beta (n,) m exterior lengths, innermost first.")

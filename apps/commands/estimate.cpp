@@ -37,6 +37,7 @@ int run(const EstimateArgs& a) {
   std::ifstream file;
   const bool live = a.log == "-";
   if (!live) {
+    check_input_file(a.log);
     file.open(a.log);
     if (!file) throw InputError(a.log + ": cannot open file");
   }

@@ -5,7 +5,7 @@
 // Formulation. The reference frame R(s) is a Bishop (rotation-minimising) frame of the shared
 // backbone: R' = R [u_B]x with u_B = [u_x, u_y, 0]. Tube i's material frame is R Rz(theta_i),
 // so its torsion is u_iz = theta_i'. With K_i = diag(E_i I_i, E_i I_i, G_i J_i),
-// u*_i = [0, kappa_i, 0] (DESIGN §1) and the internal force n(s) known in closed form from the
+// u*_i = [0, kappa_i, 0] (docs/design.md §1) and the internal force n(s) known in closed form from the
 // loads (no shape dependence, the loads are in the world frame), the equations are
 //   p'       = R e3
 //   R'       = R [u_B]x,   u_B,xy = (R^T m + sum_i E_i I_i Rz(theta_i) u*_i)_xy / sum_i E_i I_i

@@ -1,5 +1,5 @@
 // ctrforce — continuous Lyapunov equation A^T X + X A = Q by Bartels-Stewart on Eigen's real
-// Schur form (Bartels & Stewart 1972), and the observer gain design of DESIGN §5.
+// Schur form (Bartels & Stewart 1972), and the observer gain design of docs/design.md §3.
 #pragma once
 
 #include <cmath>
@@ -71,7 +71,7 @@ inline LyapunovResult solve_lyapunov(const Eigen::MatrixXd& A, const Eigen::Matr
   return out;
 }
 
-/// Observer gain with decay rate theta (DESIGN §5, dual of Bass's method): W solves
+/// Observer gain with decay rate theta (docs/design.md §3, dual of Bass's method): W solves
 /// (A + theta I)^T W + W (A + theta I) = 2 C^T C and L = W^{-1} C^T, which puts every
 /// eigenvalue of A - L C at real part <= -theta (V = e^T W e decays at rate 2 theta).
 /// Requires theta > -min Re eig(A) and (A, C) observable (else W is singular: InputError).

@@ -6,7 +6,7 @@
 // sensor positions Y. Model (eq. 13-14): dF = Omega_F dW (Wiener forces, eq. 11-12),
 // dtau0 = -gamma J_tautau^T Pi tau_L dt (Theorem 1). Linearised per mode (eq. 16):
 //   A = [0, 0; Q J_tauF, Q J_tautau], Q = -gamma J_tautau^T Pi,   C = [J_tauF J_tautau; J_PF J_Ptau].
-// Gain: L = W^-1 C^T from (A + theta I)^T W + W (A + theta I) = 2 C^T C (DESIGN §5), so
+// Gain: L = W^-1 C^T from (A + theta I)^T W + W (A + theta I) = 2 C^T C (docs/design.md §3), so
 // eig(A - L C) <= -theta. Sampled eq. 18 with the nonlinear innovation y - h(x):
 //   x+ = x + (I - dt (A - L C))^-1 dt [f(x) + L (y - h(x))]
 // (linearly implicit Euler: A-stable, so any theta * dt is stable). Modes switch every dwell

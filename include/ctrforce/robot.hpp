@@ -1,6 +1,6 @@
 // ctrforce — tubes, robot, actuation, validation, and segmentation of the backbone into
 // intervals on which the set of tubes and their precurvatures are constant.
-// Conventions: ../DESIGN.md §1 (SI units, base frame = world, tubes numbered from the innermost,
+// Conventions: docs/design.md §1 (SI units, base frame = world, tubes numbered from the innermost,
 // beta_i = exterior length of tube i, precurvature about the material y axis).
 #pragma once
 
@@ -100,7 +100,7 @@ struct Robot {
   }
 };
 
-/// Actuation q = [alpha_1..alpha_n, beta_1..beta_n] (DESIGN §1): alpha_i (rad) rotates tube i's
+/// Actuation q = [alpha_1..alpha_n, beta_1..beta_n] (docs/design.md §1): alpha_i (rad) rotates tube i's
 /// proximal end about z; beta_i (m) is its EXTERIOR length, its tip is at s = beta_i.
 struct Actuation {
   Eigen::VectorXd alpha;

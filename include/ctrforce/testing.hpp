@@ -84,7 +84,7 @@ inline std::vector<TruthSample> truth_along(const Robot& robot, const std::funct
   return out;
 }
 
-/// The unloaded shape of one precurved tube (DESIGN: bends toward +x at alpha = 0, rotated
+/// The unloaded shape of one precurved tube (docs/design.md §1: bends toward +x at alpha = 0, rotated
 /// by alpha about z): p(s) = Rz(alpha) [(1 - cos ks)/k, 0, sin(ks)/k].
 inline Eigen::Vector3d circular_arc(double kappa, double alpha, double s) {
   const Eigen::Vector3d p = std::abs(kappa) < 1e-12

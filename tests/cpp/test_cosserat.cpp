@@ -50,7 +50,7 @@ TEST_P(ByIntegrator, OneCurvedTubeIsACircularArc) {
       EXPECT_LT((res.position.col(k) - expect).norm(), 1e-9) << "alpha " << alpha << " s " << res.s(k);
     }
   }
-  // DESIGN §1: alpha = 0 bends toward +x, alpha = pi/2 toward +y.
+  // docs/design.md §1: alpha = 0 bends toward +x, alpha = pi/2 toward +y.
   const auto r0 = solver.solve(make_q({0.0}, {0.12}), Loads::none());
   EXPECT_GT(r0.tip_position().x(), 0.01);
   const auto r90 = solver.solve(make_q({kPi / 2}, {0.12}), Loads::none());

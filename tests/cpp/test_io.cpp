@@ -1,4 +1,4 @@
-// Robot TOML parsing and errors (DESIGN §2), number lists, the shipped robot files.
+// Robot TOML parsing and errors (README, File formats), number lists, the shipped robot files.
 #include <gtest/gtest.h>
 
 #include <sstream>

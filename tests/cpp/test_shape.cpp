@@ -55,7 +55,7 @@ TEST_P(ShapeBattery, OneCurvedTubeIsACircularArcWithItsTangentFrame) {
 
 TEST_P(ShapeBattery, TorsionallyRigidLimitIsTheStiffnessWeightedArc) {
   // Two fully overlapping curved tubes that cannot twist: one arc with the stiffness-weighted
-  // curvature vector (DESIGN: material precurvature [0, k, 0] bends toward [cos a, sin a]).
+  // curvature vector (docs/design.md §1: material precurvature [0, k, 0] bends toward [cos a, sin a]).
   Robot r;
   r.tubes = {tube(0.5e-3, 0.4e-3, 0.0, 0.1, 10.0, 70e9, 1e16), tube(0.9e-3, 0.6e-3, 0.0, 0.1, 6.0, 70e9, 1e16)};
   const double a1 = 0.4, a2 = -0.9, L = 0.1;

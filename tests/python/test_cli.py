@@ -112,3 +112,23 @@ def test_shape_models_agree_and_pcc_is_unloaded(cli, table2_path):
     assert "distributed forces are not supported" in one_line_error(
         run(cli, *common, "--model", "pcs", "--distributed-force", "0,0.2,0,0.1,0")
     )
+
+
+def test_directories_unknown_commands_and_resource_limits(cli, table2_path, tmp_path):
+    p = run(cli, "shape", "--robot", str(tmp_path), "--alpha", "0", "--beta", "0.1")
+    assert p.returncode != 0 and f"{tmp_path}: is a directory, not a file" in p.stderr
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(tmp_path))
+    assert p.returncode != 0 and f"{tmp_path}: is a directory, not a file" in p.stderr
+    p = run(cli, "shap")
+    assert p.returncode == 2 and "shap" in p.stderr and "commands: shape, estimate, simulate, demo" in p.stderr
+    p = run(cli, "--bogus")
+    assert p.returncode == 2 and "--bogus" in p.stderr
+    p = run(cli)
+    assert p.returncode == 2 and "a command is required" in p.stderr
+    log = tmp_path / "log.csv"
+    log.write_text(
+        "t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3,x_1,y_1,z_1\n"
+        "0,0,0,0,0.2,0.12,0.06,0.03,0,0.18\n0.01,0,0,0,0.2,0.12,0.06,0.03,0,0.18\n"
+    )
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--forces", "1000")
+    assert p.returncode != 0 and "1000 force locations (at most 64 are supported)" in p.stderr

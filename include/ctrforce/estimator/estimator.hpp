@@ -22,9 +22,15 @@ namespace ctrforce {
 /// sample at a time; not thread-safe (one per thread).
 class Estimator {
  public:
+  /// Resource limits, checked before anything is allocated: every force location adds three
+  /// observer states, and the gain's Lyapunov solve grows with the cube of the state count.
+  static constexpr std::size_t kMaxForceLocations = 64;
+  static constexpr std::size_t kMaxSensors = 256;
+
   Estimator(Robot robot, std::vector<double> force_fractions, std::vector<double> sensor_fractions,
             ObserverOptions observer = {}, PcsOptions pcs = {}, EstimatorMethod method = EstimatorMethod::Kpcs)
-      : tracker_(PcsModel(std::move(robot), std::move(force_fractions), std::move(sensor_fractions), pcs)),
+      : tracker_(PcsModel(std::move(robot), limited(std::move(force_fractions), "force locations", kMaxForceLocations),
+                          limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs)),
         opt_(validated(observer)),
         method_kind_(method) {
     if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
@@ -95,6 +101,13 @@ class Estimator {
   }
 
  private:
+  static std::vector<double> limited(std::vector<double> v, const char* what, std::size_t max) {
+    if (v.size() > max)
+      throw InputError("Estimator: " + std::to_string(v.size()) + " " + what + " (at most " + std::to_string(max) +
+                       " are supported)");
+    return v;
+  }
+
   static ObserverOptions validated(const ObserverOptions& o) {
     o.validate();
     return o;

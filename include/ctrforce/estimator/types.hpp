@@ -50,7 +50,7 @@ struct ObserverOptions {
   /// positions. Well-observed directions are biased by ~ (eps / sigma)^2 (0.2 % on the paper's tip force);
   /// directions the sensors barely see (equivalent force sets, paper sec. 5.5) stay bounded
   /// instead of drifting. The gain is designed for the augmented C, so eig(A - L C_aug) <=
-  /// -theta holds exactly. 0 disables it (exact DESIGN §5 design on C).
+  /// -theta holds exactly. 0 disables it (exact docs/design.md §3 design on C).
   double force_regularization = 0.03;
   /// Levenberg-Marquardt damping of the force update (weight in the same scaled units): rows
   /// eps (F - F_hat) = 0, whose innovation is always zero, so it biases nothing. It turns the

@@ -48,7 +48,7 @@ class CsvColumns {
   std::vector<Column> columns_;
 };
 
-/// The input columns of a tracker log (DESIGN: t, alpha_i, beta_i, x_k, y_k, z_k).
+/// The input columns of a tracker log (README, File formats: t, alpha_i, beta_i, x_k, y_k, z_k).
 inline std::vector<std::string> tracker_log_columns(int tubes, int sensors) {
   std::vector<std::string> want{"t"};
   for (int i = 1; i <= tubes; ++i) want.push_back("alpha_" + std::to_string(i));

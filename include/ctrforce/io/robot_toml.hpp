@@ -9,7 +9,7 @@
 
 namespace ctrforce {
 
-/// Parse a robot description (DESIGN §2). `source` names the file in error messages.
+/// Parse a robot description (README, File formats). `source` names the file in error messages.
 inline Robot parse_robot_toml(const std::string& text, const std::string& source) {
   const toml::table root = detail::parse_toml(text, source);
   Robot robot;

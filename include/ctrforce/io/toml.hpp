@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -83,7 +84,15 @@ inline Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& wher
 
 }  // namespace detail
 
+/// Throws InputError unless `path` names something a file can be read from (a directory opens
+/// as an empty stream on Linux, and would read as "no [[tube]] entries" or "empty log").
+inline void check_input_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory, not a file");
+}
+
 inline std::string read_text_file(const std::string& path) {
+  check_input_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open file");
   std::ostringstream ss;

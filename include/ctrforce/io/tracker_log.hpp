@@ -16,7 +16,7 @@
 
 namespace ctrforce {
 
-/// One row of a tracker log (DESIGN §2).
+/// One row of a tracker log (README, File formats).
 struct TrackerSample {
   double t = 0.0;
   Actuation q;
