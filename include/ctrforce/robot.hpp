@@ -83,6 +83,21 @@ struct Robot {
         fail(k, "inner_diameter",
              "= " + num(t.inner_diameter) + " is smaller than the outer_diameter = " +
                  num(tubes[i - 1].outer_diameter) + " of tube " + std::to_string(i) + " inside it (tubes cannot nest)");
+      // Plausibility: far outside these a value is a typo (wrong unit, missing exponent), and
+      // it would fail later as a solver that does not converge, naming no key.
+      auto within = [&](const char* key, double v, double lo, double hi, const char* unit) {
+        if (v < lo || v > hi)
+          fail(k, key, "= " + num(v) + " is implausible: expected " + num(lo) + " to " + num(hi) + " " + unit);
+      };
+      within("outer_diameter", t.outer_diameter, 1e-5, 0.05, "m");
+      within("straight_length", t.straight_length, 0.0, 5.0, "m");
+      within("curved_length", t.curved_length, 0.0, 5.0, "m");
+      within("youngs_modulus", t.youngs_modulus, 1e5, 1e13, "Pa");
+      within("shear_modulus", t.shear_modulus, 1e4, 1e20, "Pa");  // huge: a torsionally rigid tube
+      if (std::abs(t.precurvature) * t.outer_diameter / 2 > 0.5)
+        fail(k, "precurvature",
+             "= " + num(t.precurvature) + " is implausible: the bending strain |precurvature| * outer_diameter / 2 = " +
+                 num(std::abs(t.precurvature) * t.outer_diameter / 2) + " exceeds 0.5");
     }
     for (std::size_t j = 0; j < sensor_fractions.size(); ++j) {
       const double f = sensor_fractions[j];

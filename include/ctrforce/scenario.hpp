@@ -49,8 +49,16 @@ struct Scenario {
       throw InputError(source + ": step needs exactly 2 waypoints (start, end)");
     if (!step.size() && samples < 2)
       throw InputError(source + ": samples = " + std::to_string(samples) + " must be >= 2");
-    if (!(dt > 0) || !std::isfinite(dt)) throw InputError(source + ": dt must be > 0");
-    if (!(noise_rms >= 0) || !std::isfinite(noise_rms)) throw InputError(source + ": noise_rms must be >= 0");
+    if (!(dt > 0) || !(dt <= 3600)) throw InputError(source + ": dt = " + Robot::num(dt) + " s must be in (0, 3600]");
+    if (!(noise_rms >= 0) || !(noise_rms <= 1))
+      throw InputError(source + ": noise_rms = " + Robot::num(noise_rms) + " m must be in [0, 1]");
+    if (step.size()) {
+      const double count = step_count();
+      if (!(count <= kMaxSamples))
+        throw InputError(source + ": step gives " + Robot::num(count) +
+                         " samples from the first waypoint to the second (at most " + std::to_string(kMaxSamples) +
+                         ")");
+    }
     if (sensors.empty()) throw InputError(source + ": sensors: need at least one sensor fraction");
     for (double f : sensors)
       if (!(f > 0 && f <= 1)) throw InputError(source + ": sensor fraction " + Robot::num(f) + " must be in (0, 1]");
@@ -58,15 +66,25 @@ struct Scenario {
       std::visit([&](const auto& l) { l.validate(source + ": load " + std::to_string(k + 1)); }, loads[k]);
   }
 
+  static constexpr int kMaxSamples = 10000000;
+
+  /// Samples the `step` path needs (a double: checked against kMaxSamples before any cast).
+  double step_count() const {
+    double count = 1;
+    for (Eigen::Index j = 0; j < step.size(); ++j)
+      if (step(j) != 0.0)
+        count = std::max(count, 1 + std::ceil(std::abs(waypoints[1](j) - waypoints[0](j)) / std::abs(step(j)) - 1e-9));
+    return count;
+  }
+
   /// The actuation at every sample.
   std::vector<Actuation> path() const {
     std::vector<Eigen::VectorXd> q;
     if (step.size()) {
       const Eigen::VectorXd a = waypoints[0], b = waypoints[1];
-      int count = 1;
-      for (Eigen::Index j = 0; j < a.size(); ++j)
-        if (step(j) != 0.0)
-          count = std::max(count, 1 + static_cast<int>(std::ceil(std::abs(b(j) - a(j)) / std::abs(step(j)) - 1e-9)));
+      const double steps = step_count();
+      if (!(steps <= kMaxSamples)) throw InputError("scenario: step gives " + Robot::num(steps) + " samples");
+      const int count = static_cast<int>(steps);
       for (int k = 0; k < count; ++k) {
         Eigen::VectorXd v = a;
         for (Eigen::Index j = 0; j < a.size(); ++j) {

@@ -56,6 +56,23 @@ TEST(RobotToml, ErrorsNameFileTubeAndKey) {
   EXPECT_EQ(parse_error(t + "[[sensor]]\nat = 2\n"), "r.toml: sensor 1: unknown key 'at'");
 }
 
+TEST(RobotToml, ImplausibleValuesNameTheKeyAndTheRange) {
+  auto with = [](const std::string& from, const std::string& to) {
+    std::string t = kTube;
+    t.replace(t.find(from), from.size(), to);
+    return parse_error(t);
+  };
+  EXPECT_EQ(with("youngs_modulus = 70e9", "youngs_modulus = 1e308"),
+            "r.toml: tube 1: youngs_modulus = 1e+308 is implausible: expected 100000 to 1e+13 Pa");
+  EXPECT_NE(with("shear_modulus = 26.31e9", "shear_modulus = 5e-324").find("tube 1: shear_modulus"), std::string::npos);
+  EXPECT_NE(with("precurvature = 6.46", "precurvature = 1e308").find("bending strain"), std::string::npos);
+  EXPECT_NE(with("outer_diameter = 0.515e-3", "outer_diameter = 0.515").find("outer_diameter = 0.515 is implausible"),
+            std::string::npos);
+  EXPECT_NE(with("curved_length = 0.100", "curved_length = 100").find("curved_length = 100 is implausible"),
+            std::string::npos);
+  EXPECT_EQ(with("precurvature = 6.46", "precurvature = -6.46"), "<no error>");  // sign is a direction
+}
+
 TEST(RobotToml, IntegersAreNumbers) {
   std::string t = kTube;
   t.replace(t.find("6.46"), 4, "0");

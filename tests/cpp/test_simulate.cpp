@@ -43,6 +43,14 @@ TEST(Scenario, ParsesAndReportsErrors) {
   EXPECT_EQ(scenario_error("sensors = [1.5]\n" + p), "s.toml: sensor fraction 1.5 must be in (0, 1]");
 }
 
+TEST(Scenario, RangesAreCheckedBeforeAnythingIsAllocated) {
+  const std::string p = kPath;
+  EXPECT_EQ(scenario_error("noise_rms = 1e308\n" + p), "s.toml: noise_rms = 1e+308 m must be in [0, 1]");
+  EXPECT_EQ(scenario_error("dt = 1e308\n" + p), "s.toml: dt = 1e+308 s must be in (0, 3600]");
+  EXPECT_EQ(scenario_error(p + "step = [1e-300, 0, 0, 0, 0, 0]\n"),
+            "s.toml: step gives 1e+299 samples from the first waypoint to the second (at most 10000000)");
+}
+
 TEST(Scenario, PerSampleStepsLikeThePapersTable3) {
   Scenario sc;
   Eigen::VectorXd a(6), b(6), st(6);

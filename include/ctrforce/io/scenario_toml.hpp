@@ -50,7 +50,7 @@ class TomlLoadKeys final : public LoadKeys {
 }  // namespace detail
 
 /// Samples a scenario may ask for (a bound on memory and time before anything runs).
-constexpr long long kMaxScenarioSamples = 10000000;
+constexpr long long kMaxScenarioSamples = Scenario::kMaxSamples;
 
 /// Parse a scenario (see scenarios/*.toml): path, loads, sensors, tracker noise.
 inline Scenario parse_scenario_toml(const std::string& text, const std::string& source) {
