@@ -16,6 +16,7 @@
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/pcs/jacobians.hpp"
+#include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/robot.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
@@ -128,6 +129,19 @@ class PcsModel {
     const PcsState base = pcs::fixed_point(d_, q, g, F, tau0, nullptr, false);
     return pcs::jacobians(d_, q, g, F, tau0, base.force_points, with_q,
                           central ? solver::DifferenceScheme::Central : solver::DifferenceScheme::Forward);
+  }
+
+  /// Analytic total derivatives (pcs/tangent.hpp) at (q, F, tau0) whose fixed point converged
+  /// to the force points P (3, NF), e.g. PcsState::force_points of that evaluation.
+  pcs::Tangents tangents(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                         const Eigen::Matrix3Xd& P) const {
+    check_inputs(q, F, tau0);
+    if (P.cols() != force_count())
+      throw InputError("PCS tangents: expected " + std::to_string(force_count()) + " force points, got " +
+                       std::to_string(P.cols()));
+    pcs::Grid g;
+    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+    return pcs::tangents(d_, q, g, F, tau0, P);
   }
 
   /// Unloaded, torsionally rigid piecewise-constant-curvature shape (the paper's PCC baseline):

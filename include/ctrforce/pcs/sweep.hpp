@@ -36,6 +36,37 @@ inline void advance(Eigen::Matrix3d& R, Eigen::Vector3d& p, const Eigen::Vector2
   R = R * (Eigen::Matrix3d::Identity() + b * W + a * W * W);
 }
 
+/// Moment about x of the forces distal to piece `pc` (paper eq. 1), world frame.
+inline Eigen::Vector3d distal_moment(const Grid& g, const Piece& pc, const Eigen::Matrix3Xd& P,
+                                     const Eigen::Matrix3Xd& F, const Eigen::Vector3d& x, double tol) {
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (Eigen::Index k = 0; k < F.cols(); ++k)
+    if (g.force_s[static_cast<std::size_t>(k)] > pc.s0 + tol) m += (P.col(k) - x).cross(F.col(k));
+  return m;
+}
+
+/// The Bishop curvature the stack bends to under moment m at orientation R (paper eq. 4);
+/// sn/cs: sin/cos of the tubes' twist angles.
+inline Eigen::Vector2d bishop_curvature(const Definition& d, const Piece& pc, const Eigen::Matrix3d& R,
+                                        const Eigen::Vector3d& m, const Eigen::VectorXd& sn,
+                                        const Eigen::VectorXd& cs) {
+  const Eigen::Vector3d mB = R.transpose() * m;
+  double ux = mB.x(), uy = mB.y(), sumEI = 0.0;
+  for (int i = 0; i < pc.tube_count; ++i) {
+    const double kk = d.EI(i) * pc.section->precurvature(i);
+    ux -= kk * sn(i);
+    uy += kk * cs(i);
+    sumEI += d.EI(i);
+  }
+  return Eigen::Vector2d(ux / sumEI, uy / sumEI);
+}
+
+/// Rucker's torsion equation: d tau_i / ds at Bishop curvature u.
+inline double torsion_rate(const Definition& d, const Piece& pc, int i, const Eigen::Vector2d& u,
+                           const Eigen::VectorXd& sn, const Eigen::VectorXd& cs) {
+  return d.EI_over_GJ(i) * pc.section->precurvature(i) * (cs(i) * u.x() + sn(i) * u.y());
+}
+
 /// One sweep base -> tip. `rigid`: torsion frozen (theta_i = alpha_i), for PCC. `record`:
 /// dense samples at most options.output_spacing apart.
 inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
@@ -76,25 +107,10 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
         cs(i) = std::cos(th(i));
       }
     };
-    // Moment of the distal forces about a point (eq. 1) and the Bishop curvature it bends the
-    // tube stack to (eq. 4).
     auto curvature = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& pcur) {
-      Eigen::Vector3d m = Eigen::Vector3d::Zero();
-      for (int k = 0; k < nf; ++k)
-        if (g.force_s[k] > pc.s0 + tol) m += (P.col(k) - pcur).cross(F.col(k));
-      const Eigen::Vector3d mB = Rc.transpose() * m;
-      double ux = mB.x(), uy = mB.y(), sumEI = 0.0;
-      for (int i = 0; i < pc.tube_count; ++i) {
-        const double kk = d.EI(i) * pc.section->precurvature(i);
-        ux -= kk * sn(i);
-        uy += kk * cs(i);
-        sumEI += d.EI(i);
-      }
-      return Eigen::Vector2d(ux / sumEI, uy / sumEI);
+      return bishop_curvature(d, pc, Rc, distal_moment(g, pc, P, F, pcur, tol), sn, cs);
     };
-    auto dtau = [&](int i, const Eigen::Vector2d& u) {  // Rucker's torsion equation
-      return d.EI_over_GJ(i) * pc.section->precurvature(i) * (cs(i) * u.x() + sn(i) * u.y());
-    };
+    auto dtau = [&](int i, const Eigen::Vector2d& u) { return torsion_rate(d, pc, i, u, sn, cs); };
     const double l = pc.len;
     trig(theta);
     Eigen::Vector2d u = curvature(R, p);

@@ -1,0 +1,91 @@
+// The analytic PCS tangents (pcs/tangent.hpp) against central differences of the full model
+// (fixed point solved at every perturbed point), loaded and unloaded, both piece schemes.
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "ctrforce/pcs.hpp"
+#include "test_support.hpp"
+
+using namespace ctrforce;
+using ctrforce::test::make_q;
+
+namespace {
+
+struct Case {
+  std::string name;
+  std::vector<double> forces, sensors;
+  bool midpoint;
+  double load;  // N, scale of the forces
+};
+
+// Stacked outputs [tau_L; sensors; force points; tip rotation vector against R_ref].
+Eigen::VectorXd outputs(const PcsModel& m, const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                        const Eigen::Matrix3d& R_ref) {
+  const PcsState s = m.evaluate(q, F, tau0, nullptr, true);
+  const int n = m.robot().tube_count(), ns = m.sensor_count(), nf = m.force_count();
+  Eigen::VectorXd y(n + 3 * ns + 3 * nf + 3);
+  const Eigen::AngleAxisd aa(s.rotation.back() * R_ref.transpose());
+  y << s.tau_L, Eigen::Map<const Eigen::VectorXd>(s.sensor_points.data(), 3 * ns),
+      Eigen::Map<const Eigen::VectorXd>(s.force_points.data(), 3 * nf), aa.angle() * aa.axis();
+  return y;
+}
+
+}  // namespace
+
+class PcsTangents : public ::testing::TestWithParam<Case> {};
+
+TEST_P(PcsTangents, MatchCentralDifferencesOfTheFullModel) {
+  const Case& c = GetParam();
+  PcsOptions o;
+  o.midpoint = c.midpoint;
+  o.fixed_point_tolerance = 1e-12;
+  PcsModel m(ctrforce::test::table2_robot(), c.forces, c.sensors, o);
+  const int n = 3, nf = m.force_count(), ns = m.sensor_count();
+  const Actuation q = make_q({kPi / 4, 0.3, -0.2}, {0.2, 0.12, 0.06});
+  Eigen::Matrix3Xd F(3, nf);
+  for (int k = 0; k < nf; ++k)
+    F.col(k) = c.load * Eigen::Vector3d(std::cos(1.3 * k), std::sin(0.7 * k + 1), 0.3 * k - 0.4);
+  const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
+  const PcsState base = m.evaluate(q, F, tau0, nullptr, true);
+  ASSERT_TRUE(base.converged);
+  const pcs::Tangents t = m.tangents(q, F, tau0, base.force_points);
+  const int cols = 3 * nf + 2 * n;
+  ASSERT_EQ(t.sensors.cols(), cols);
+  const Eigen::Matrix3d R_tip = base.rotation.back();
+  for (int col = 0; col < cols; ++col) {
+    const double h = col < 3 * nf ? 1e-5 : 1e-6;
+    auto at = [&](double step) {
+      Eigen::Matrix3Xd FF = F;
+      Eigen::VectorXd tt = tau0;
+      Actuation qq = q;
+      if (col < 3 * nf)
+        FF.data()[col] += step;
+      else if (col < 3 * nf + n)
+        tt(col - 3 * nf) += step;
+      else
+        qq.alpha(col - 3 * nf - n) += step;
+      return outputs(m, qq, FF, tt, R_tip);
+    };
+    const Eigen::VectorXd d = (at(h) - at(-h)) / (2 * h);
+    auto expect_close = [&](const Eigen::VectorXd& ref, const Eigen::VectorXd& got, double floor, const char* what) {
+      EXPECT_LT((ref - got).norm(), 1e-5 * std::max(floor, ref.norm()))
+          << c.name << " " << what << " column " << col << "\nref " << ref.transpose() << "\ngot " << got.transpose();
+    };
+    expect_close(d.head(n), t.tau_L.col(col), 1.0, "tau_L");
+    expect_close(d.segment(n, 3 * ns), t.sensors.col(col), 1e-3, "sensors");
+    expect_close(d.segment(n + 3 * ns, 3 * nf), t.force_points.col(col), 1e-3, "force points");
+    if (c.sensors.back() == 1.0) expect_close(d.tail(3), t.sensor_rotations.col(col).tail(3), 1e-2, "tip rotation");
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Loads, PcsTangents,
+    ::testing::Values(Case{"unloaded_one_force", {1.0}, {1.0}, true, 0.0},
+                      Case{"tip_force_midpoint", {1.0}, {0.5, 1.0}, true, 0.02},
+                      Case{"tip_force_paper_scheme", {1.0}, {0.5, 1.0}, false, 0.02},
+                      Case{"three_forces_three_sensors", {0.3, 0.7, 1.0}, {0.35, 0.7, 1.0}, true, 0.01},
+                      Case{"heavy_two_forces", {0.5, 1.0}, {0.6, 1.0}, true, 0.05},
+                      Case{"no_sensor_at_the_tip", {0.4, 0.9}, {0.25, 0.8}, true, 0.02}),
+    [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });
