@@ -1,5 +1,6 @@
-// Estimator time per sample on the paper's path (issue 3, item 7): (forces, sensors) =
-// (1 tip, 1 tip), (3, 3), (15, 15) at k/N of the robot length. Truth: Cosserat, tip force
+// Estimator time per sample on the paper's path (issues 3 and 10): (forces, sensors) =
+// (1 tip, 1 tip), (3, 3), (15, 15), (30, 30), (50, 50) at k/N of the robot length, for each
+// method (second argument: 0 = kpcs, 1 = iekf, default options). Truth: Cosserat, tip force
 // [0, 0.03, 0] N for (1, 1); a uniform distributed force [0, 0.1, 0] N/m over the exterior for
 // the others. The truth is made once; the timed loop is Estimator::update only.
 //   build/test/bench_observer --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -42,13 +43,15 @@ std::vector<Sample> truth(int points, int samples) {
 
 void BM_EstimatorUpdate(benchmark::State& state) {
   const int points = static_cast<int>(state.range(0));
+  ObserverOptions options;
+  options.method = state.range(1) ? EstimatorMethod::Iekf : EstimatorMethod::Kpcs;
   const int samples = 400;
   static std::map<int, std::vector<Sample>> cache;
   if (!cache.count(points)) cache[points] = truth(points, samples);
   const auto& data = cache[points];
-  Estimator est(bench::table2_robot(), fractions(points), fractions(points));
+  Estimator est(bench::table2_robot(), fractions(points), fractions(points), options);
   int k = 0;
-  double t = 0.0;
+  double t = 0.0, linearisations = 0, evaluations = 0;
   for (auto _ : state) {
     if (k == samples) {  // run the path again from a force-free start
       state.PauseTiming();
@@ -57,14 +60,28 @@ void BM_EstimatorUpdate(benchmark::State& state) {
       t = 0.0;
       state.ResumeTiming();
     }
-    benchmark::DoNotOptimize(est.update(t, data[k].q, data[k].measured).tip.data());
+    const Estimate e = est.update(t, data[k].q, data[k].measured);
+    benchmark::DoNotOptimize(e.tip.data());
+    linearisations += e.linearisations;
+    evaluations += e.evaluations;
     ++k;
     t += 0.01;
   }
   state.counters["modes"] = est.mode().index + 1;
+  state.counters["tangents"] = linearisations / static_cast<double>(state.iterations());  // iekf, per sample
+  state.counters["evals"] = evaluations / static_cast<double>(state.iterations());
 }
 
 }  // namespace
 
-BENCHMARK(BM_EstimatorUpdate)->Arg(1)->Arg(3)->Arg(15)->Unit(benchmark::kMicrosecond)->Iterations(2000);
+BENCHMARK(BM_EstimatorUpdate)
+    ->ArgNames({"points", "iekf"})
+    ->ArgsProduct({{1, 3, 15}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond)
+    ->Iterations(2000);
+BENCHMARK(BM_EstimatorUpdate)
+    ->ArgNames({"points", "iekf"})
+    ->ArgsProduct({{30, 50}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond)
+    ->Iterations(400);
 BENCHMARK_MAIN();

@@ -22,8 +22,8 @@ inline std::string shape_of(const Array& a) {
 }
 
 /// Points given as rows (K, 3), or one point as a flat (3,), to (3, K) columns. `expected` >= 0
-/// also checks K.
-inline Eigen::Matrix3Xd points_from_rows(const Array& a, const char* name, long expected = -1) {
+/// also checks K. `allow_nan`: NaN marks a missing value (a tracker dropout); inf is an error.
+inline Eigen::Matrix3Xd points_from_rows(const Array& a, const char* name, long expected = -1, bool allow_nan = false) {
   const bool flat = a.ndim() == 1 && a.shape(0) == 3;
   const bool rows = a.ndim() == 2 && a.shape(1) == 3;
   const long k = flat ? 1 : rows ? static_cast<long>(a.shape(0)) : -1;
@@ -36,7 +36,8 @@ inline Eigen::Matrix3Xd points_from_rows(const Array& a, const char* name, long 
   const double* d = a.data();
   for (long j = 0; j < k; ++j)
     for (int c = 0; c < 3; ++c) out(c, j) = d[3 * j + c];
-  if (!out.allFinite()) throw InputError(std::string(name) + ": non-finite value");
+  const bool bad = allow_nan ? (out.array().isInf()).any() : !out.allFinite();
+  if (bad) throw InputError(std::string(name) + ": non-finite value");
   return out;
 }
 

@@ -15,12 +15,20 @@ namespace ctrforce::python {
 
 void bind_observer(py::module_& m) {
   py::enum_<Switching>(m, "Switching").value("Dwell", Switching::Dwell).value("State", Switching::State);
+  py::enum_<EstimatorMethod>(m, "EstimatorMethod", "Estimation method (ObserverOptions.method).")
+      .value("Iekf", EstimatorMethod::Iekf, "iterated extended Kalman estimator on the KPCS model")
+      .value("Kpcs", EstimatorMethod::Kpcs, "the paper's switched observer (eq. 18, Theorem 3)");
+  py::enum_<SampleStatus>(m, "SampleStatus", "How a sample's estimate came about.")
+      .value("Ok", SampleStatus::Ok, "updated from the measurement")
+      .value("Predicted", SampleStatus::Predicted, "no usable measurement (NaN positions): predicted through")
+      .value("NoEquilibrium", SampleStatus::NoEquilibrium, "no step reached an equilibrium: estimate held");
 
   py::class_<ObserverOptions> observeroptions_cls(m, "ObserverOptions",
                                                   "Options of the KPCS observer (see docs/options.md).");
   bind_option_fields<ObserverOptions>(observeroptions_cls);
   observeroptions_cls.def(py::init<>())
       .def_readwrite("switching", &ObserverOptions::switching, "dwell time only, or also state-based switching")
+      .def_readwrite("method", &ObserverOptions::method, "estimation method: EstimatorMethod.Iekf (default) or Kpcs")
       .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
 
   py::class_<ObserverMode>(m, "ObserverMode")
@@ -57,19 +65,39 @@ void bind_observer(py::module_& m) {
       .def_readonly("residual", &Estimate::residual)
       .def_readonly("distal_torsion", &Estimate::distal_torsion)
       .def_readonly("force_diffusion", &Estimate::force_diffusion)
-      .def_readonly("mode", &Estimate::mode);
+      .def_readonly("mode", &Estimate::mode)
+      .def_readonly("status", &Estimate::status, "SampleStatus: ok, predicted (dropout) or no-equilibrium (held)")
+      .def_readonly("force_covariance", &Estimate::force_covariance,
+                    "(3 NF, 3 NF) covariance of the stacked forces, N^2 (iekf; empty for kpcs)")
+      .def_property_readonly(
+          "force_std",
+          [](const Estimate& e) {
+            Eigen::MatrixXd s = Eigen::MatrixXd::Zero(e.forces.cols(), 3);
+            for (Eigen::Index k = 0; k < s.rows() && 3 * k + 2 < e.force_covariance.rows(); ++k)
+              for (int a = 0; a < 3; ++a) s(k, a) = std::sqrt(std::max(0.0, e.force_covariance(3 * k + a, 3 * k + a)));
+            return s;
+          },
+          "(NF, 3) standard deviations of the forces, N (iekf; zeros for kpcs)")
+      .def_readonly("normalized_innovation", &Estimate::normalized_innovation,
+                    "nu^T S^-1 nu / (3 NS) at the prior: ~1 when position_noise and omega_F fit the data")
+      .def_readonly("weakest_singular_value", &Estimate::weakest_singular_value,
+                    "smallest singular value of the whitened force Jacobian (identifiability, 1/N)")
+      .def_readonly("weakest_direction", &Estimate::weakest_direction,
+                    "(3 NF) unit force direction the sensors see least (paper sec. 5.5)");
 
-  py::class_<Estimator>(m, "Estimator", "Streaming KPCS force and shape estimator (one per thread).")
+  py::class_<Estimator>(m, "Estimator",
+                        "Streaming force and shape estimator (one per thread); the method is options.method.")
       .def(py::init<Robot, std::vector<double>, std::vector<double>, ObserverOptions, PcsOptions>(), "robot"_a,
            "force_fractions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{}, "pcs_options"_a = PcsOptions{})
       .def(
           "update",
           [](Estimator& e, double t, const Actuation& q, const Array& measured) {
-            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", e.model().sensor_count());
+            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", e.model().sensor_count(), true);
             py::gil_scoped_release release;
             return e.update(t, q, m);
           },
-          "t"_a, "actuation"_a, "measured"_a, "One sample: measured is (NS, 3) in the base frame (m).")
+          "t"_a, "actuation"_a, "measured"_a,
+          "One sample: measured is (NS, 3) in the base frame (m); NaN rows are dropouts (predicted through).")
       .def(
           "run",
           [](Estimator& e, const Eigen::VectorXd& t, const Eigen::MatrixXd& q, const Eigen::MatrixXd& measured) {
@@ -77,8 +105,11 @@ void bind_observer(py::module_& m) {
             if (q.rows() != N || measured.rows() != N || measured.cols() != 3 * ns)
               throw InputError("Estimator.run: expected t (N,), q (N, 2n) and measured (N, 3*NS) with NS = " +
                                std::to_string(ns));
-            Eigen::MatrixXd forces(N, 3 * nf), tips(N, 3);
+            if ((measured.array().isInf()).any() || !t.allFinite() || !q.allFinite())
+              throw InputError("Estimator.run: non-finite value (NaN positions are dropouts; inf is an error)");
+            Eigen::MatrixXd forces(N, 3 * nf), tips(N, 3), force_std = Eigen::MatrixXd::Zero(N, 3 * nf);
             Eigen::VectorXd residual(N);
+            std::vector<std::string> status(static_cast<std::size_t>(N));
             {
               py::gil_scoped_release release;
               for (Eigen::Index k = 0; k < N; ++k) {
@@ -88,17 +119,23 @@ void bind_observer(py::module_& m) {
                 forces.row(k) = Eigen::Map<const Eigen::RowVectorXd>(est.forces.data(), 3 * nf);
                 tips.row(k) = est.tip.transpose();
                 residual(k) = est.residual;
+                status[static_cast<std::size_t>(k)] = status_name(est.status);
+                for (Eigen::Index i = 0; i < est.force_covariance.rows() && i < 3 * nf; ++i)
+                  force_std(k, i) = std::sqrt(std::max(0.0, est.force_covariance(i, i)));
               }
             }
             py::dict out;
             out["forces"] = forces;
             out["tip"] = tips;
             out["residual"] = residual;
+            out["force_std"] = force_std;
+            out["status"] = status;
             return out;
           },
           "t"_a, "q"_a, "measured"_a,
           "All samples in C++: t (N,), q (N, 2n), measured (N, 3*NS) as x_1,y_1,z_1,x_2,...; returns a dict "
-          "with forces (N, 3*NF), tip (N, 3), residual (N,).")
+          "with forces (N, 3*NF), force_std (N, 3*NF; zeros for kpcs), tip (N, 3), residual (N,) and status (N "
+          "strings).")
       .def("shape", &Estimator::shape, "Dense estimated backbone at the last sample.")
       .def("reset", &Estimator::reset)
       .def_property_readonly("mode", &Estimator::mode)

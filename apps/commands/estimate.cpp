@@ -12,7 +12,7 @@ namespace ctrforce::cli {
 namespace {
 
 struct EstimateArgs {
-  std::string robot, log, sensors, forces = "tip", config, out, shape_out;
+  std::string robot, log, sensors, forces = "tip", config, out, shape_out, method;
   bool print_config = false;
 };
 
@@ -20,6 +20,7 @@ int run(const EstimateArgs& a) {
   ObserverOptions obs;
   PcsOptions pcs;
   if (!a.config.empty()) parse_observer_toml(read_text_file(a.config), a.config, obs, pcs);
+  if (!a.method.empty()) schema::set_choice(ObserverOptions::fields(), "method", a.method, "--method", obs);
   if (a.print_config) {
     std::cout << default_observer_toml(obs, pcs);
     std::cout.flush();
@@ -50,7 +51,8 @@ int run(const EstimateArgs& a) {
     shapes = std::make_unique<Output>(a.shape_out);
     shapes->stream() << "t,s,x,y,z\n";
   }
-  const CsvColumns<Estimate> columns = estimate_columns(estimator.model().force_count());
+  const CsvColumns<Estimate> columns =
+      estimate_columns(estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf);
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
   TrackerSample sample;
@@ -92,6 +94,7 @@ Command register_estimate(CLI::App& parent) {
   c->add_option("--log", a->log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)");
   c->add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
   c->add_option("--forces", a->forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
+  c->add_option("--method", a->method, "Estimation method: iekf (default) | kpcs (overrides --config)");
   c->add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
   c->add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
   c->add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");

@@ -13,6 +13,7 @@
 #include <variant>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
@@ -117,6 +118,44 @@ struct MassLoad {
   Eigen::Vector3d tip_force(const LoadSample&, LoadState&) const { return mass * gravity; }
 };
 
+/// Contact onset and release: `force` (N) on during [t_on, t_off) (s), zero outside.
+struct ContactLoad {
+  static constexpr const char* name = "contact";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  double t_on = 0.0, t_off = 1e300;
+  static ContactLoad read(LoadKeys& k) {
+    return {k.vec3("force", Eigen::Vector3d::Zero()), k.number("t_on", 0.0), k.number("t_off", 1e300)};
+  }
+  void validate(const std::string& where) const {
+    if (!(t_on >= 0 && t_off > t_on)) throw InputError(where + ": need 0 <= t_on < t_off (s)");
+  }
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const {
+    return s.t >= t_on && s.t < t_off ? force : Eigen::Vector3d::Zero();
+  }
+};
+
+/// A tip force turning about `axis` at `rate` (rad/s) from `force`, its magnitude scaled by
+/// 1 + ramp_amplitude * triangle(t / ramp_period) (a +-ramp_amplitude magnitude ramp).
+struct TurningLoad {
+  static constexpr const char* name = "turning";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
+  double rate = 0.0, ramp_amplitude = 0.0, ramp_period = 1.0;
+  static TurningLoad read(LoadKeys& k) {
+    return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("axis", Eigen::Vector3d::UnitZ()), k.number("rate", 0.0),
+            k.number("ramp_amplitude", 0.0), k.number("ramp_period", 1.0)};
+  }
+  void validate(const std::string& where) const {
+    if (!(axis.norm() > 0)) throw InputError(where + ": axis must be non-zero");
+    if (!(ramp_period > 0)) throw InputError(where + ": ramp_period must be > 0");
+    if (!(std::abs(ramp_amplitude) < 1)) throw InputError(where + ": need |ramp_amplitude| < 1");
+  }
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const {
+    const double phase = s.t / ramp_period - std::floor(s.t / ramp_period);  // triangle wave in [-1, 1]
+    const double tri = phase < 0.5 ? 4 * phase - 1 : 3 - 4 * phase;
+    return (1 + ramp_amplitude * tri) * (Eigen::AngleAxisd(rate * s.t, axis.normalized()) * force);
+  }
+};
+
 /// A uniform force per length (N/m) on [s_begin, s_end] given as fractions of beta_1.
 struct DistributedLoad {
   static constexpr const char* name = "distributed";
@@ -132,7 +171,8 @@ struct DistributedLoad {
 };
 
 /// Every load kind, once: the registration list.
-using LoadKinds = std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, DistributedLoad, MassLoad>;
+using LoadKinds =
+    std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, ContactLoad, TurningLoad, DistributedLoad, MassLoad>;
 
 namespace detail {
 template <typename Tuple>

@@ -153,9 +153,10 @@ TEST(TrackerLog, MalformedRowsNameFileAndLine) {
   const std::string h = kHeader;
   const std::string ok = "0,0,0,0.19,0.1,0,0,0.18,junk\n";
   EXPECT_EQ(log_error(h + ok + ok), "<no error>");
-  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,nan,0.18,x\n"), "log.csv:3: column 'y_1' is not finite");
+  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,inf,0.18,x\n"), "log.csv:3: column 'y_1' is not finite");
   EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,abc,0.18,x\n"), "log.csv:3: column 'y_1': 'abc' is not a number");
-  EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,,0.18,x\n"), "log.csv:3: column 'y_1': '' is not a number");
+  EXPECT_EQ(log_error(h + ok + "0.1,0,,0.19,0.1,0,0.1,0.18,x\n"),
+            "log.csv:3: column 'alpha_2': '' is not a number");  // an empty position is a dropout
   EXPECT_EQ(log_error(h + ok + "0.1,0,0,0.19,0.1,0,0.18\n"), "log.csv:3: expected 9 fields, got 7");
   EXPECT_EQ(log_error(h + "1,0,0,0.19,0.1,0,0,0.18,x\n" + ok), "log.csv:3: time 0 goes backwards (previous row 1)");
   EXPECT_EQ(log_error(h + "0,0,0,0.1,0.12,0,0,0.18,x\n"),

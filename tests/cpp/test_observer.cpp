@@ -20,6 +20,13 @@ using namespace ctrforce::test;
 
 namespace {
 
+/// The paper's switched observer (this file tests it; the default method is the IEKF).
+ObserverOptions kpcs() {
+  ObserverOptions o;
+  o.method = EstimatorMethod::Kpcs;
+  return o;
+}
+
 const Eigen::Vector3d kTipForce(0, 0.03, 0);  // PCC tip error 25-35 % of beta_1 on this path
 
 Loads tip_load(const Actuation& q, double) { return Loads::tip(kTipForce, q.robot_length()); }
@@ -48,7 +55,7 @@ TEST(Observer, ScenarioHasThePapersUnloadedModelError) {
 
 TEST(Observer, ConstantTipForceFromTipSensorWithoutNoise) {
   const auto sim = simulate(table2_robot(), 400, 0.01, tip_load, {1.0});
-  Estimator est(table2_robot(), {1.0}, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0}, kpcs());
   const auto e = run(est, sim);
   for (std::size_t k = 200; k < e.size(); ++k) {  // after convergence
     const Eigen::Vector3d F = e[k].forces.col(0);
@@ -62,7 +69,7 @@ TEST(Observer, ConstantTipForceFromTipSensorWithoutNoise) {
 
 TEST(Observer, TipForceWithHalfMillimetreNoise) {
   const auto sim = simulate(table2_robot(), 400, 0.01, tip_load, {1.0}, 0.5e-3, 42);
-  Estimator est(table2_robot(), {1.0}, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0}, kpcs());
   const auto e = run(est, sim);
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   int n = 0;
@@ -77,7 +84,7 @@ TEST(Observer, SlowlyVaryingTipForceIsTracked) {
   const auto sim =
       simulate(table2_robot(), 400, 0.01,
                [&](const Actuation& q, double t) { return Loads::tip(force(t), q.robot_length()); }, {1.0});
-  Estimator est(table2_robot(), {1.0}, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0}, kpcs());
   const auto e = run(est, sim);
   double worst = 0;
   for (std::size_t k = 150; k < e.size(); ++k) worst = std::max(worst, (e[k].forces.col(0) - force(sim[k].t)).norm());
@@ -98,7 +105,7 @@ TEST_P(ObserverDistributed, ShapeErrorAlongTheBackboneBelowPaperFigure) {
     return l;
   };
   const auto sim = simulate(table2_robot(), 300, 0.01, load, f);
-  Estimator est(table2_robot(), f, f);
+  Estimator est(table2_robot(), f, f, kpcs());
   double mean = 0;
   int n = 0;
   for (std::size_t i = 0; i < sim.size(); ++i) {
@@ -119,7 +126,7 @@ INSTANTIATE_TEST_SUITE_P(Points, ObserverDistributed, ::testing::Values(3, 15));
 TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
   const auto sim = simulate(table2_robot(), 90, 0.01, tip_load, {1.0});
   for (double damping : {0.0, 3.0}) {
-    ObserverOptions o;
+    ObserverOptions o = kpcs();
     o.switching = Switching::Dwell;
     o.force_damping = damping;
     Estimator est(table2_robot(), {1.0}, {1.0}, o);
@@ -148,7 +155,7 @@ TEST(Observer, GainPlacesEigenvaluesLeftOfMinusTheta) {
 
 TEST(Observer, StateSwitchingOption) {
   const auto sim = simulate(table2_robot(), 200, 0.01, tip_load, {1.0});
-  ObserverOptions o;
+  ObserverOptions o = kpcs();
   o.switching = Switching::State;
   o.dwell_samples = 1000;  // only state-based switches
   Estimator est(table2_robot(), {1.0}, {1.0}, o);
@@ -158,7 +165,7 @@ TEST(Observer, StateSwitchingOption) {
 }
 
 TEST(Observer, BadSamplesAndOptionsAreErrors) {
-  Estimator est(table2_robot(), {1.0}, {1.0});
+  Estimator est(table2_robot(), {1.0}, {1.0}, kpcs());
   const Actuation q = paper_path(0.0);
   Eigen::Matrix3Xd two(3, 2);
   two.setZero();
@@ -209,7 +216,7 @@ HeavyRun heavy_run(const std::string& scenario, double precurvature_factor, doub
   std::vector<SimulatedSample> sim;
   simulate(with_precurvature_scaled(nominal, precurvature_factor), sc,
            [&](const SimulatedSample& s) { sim.push_back(s); });
-  Estimator est(nominal, {1.0}, {1.0});
+  Estimator est(nominal, {1.0}, {1.0}, kpcs());
   PcsModel known(nominal, {1.0}, {1.0});
   Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(2);
   std::vector<double> force_error, je_est, je_known;
@@ -262,7 +269,7 @@ TEST(Observer, Theorem3ConditionHoldsForTheModesOfThePapersTipForceRun) {
   // (a_21 = 0) must hold for every mode, and so must the stochastic one for noise levels
   // omega_F up to omega_max = (rhs - a_11) / (k a_21) > 0 (printed).
   const auto sim = simulate(table2_robot(), 160, 0.01, tip_load, {1.0});
-  ObserverOptions o;
+  ObserverOptions o = kpcs();
   o.switching = Switching::Dwell;
   Estimator est(table2_robot(), {1.0}, {1.0}, o);
   const PcsModel& model = est.model();

@@ -50,7 +50,14 @@ TEST_P(PcsTangents, MatchCentralDifferencesOfTheFullModel) {
   const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
   const PcsState base = m.evaluate(q, F, tau0, nullptr, true);
   ASSERT_TRUE(base.converged);
-  const pcs::Tangents t = m.tangents(q, F, tau0, base.force_points);
+  const pcs::Tangents t = m.tangents(q, F, tau0, base.force_points, true);
+  // The chord (I - d xi/dP)^{-1} against the central differences of the explicit sweep.
+  const Eigen::MatrixXd chord_fd = m.jacobians(q, F, tau0).fixed_point_inverse;
+  ASSERT_EQ(t.fixed_point_inverse.rows(), 3 * nf);
+  EXPECT_LT((t.fixed_point_inverse - chord_fd).norm(), 1e-5 * std::max(1.0, chord_fd.norm()))
+      << c.name << "\n"
+      << t.fixed_point_inverse << "\n---\n"
+      << chord_fd;
   const int cols = 3 * nf + 2 * n;
   ASSERT_EQ(t.sensors.cols(), cols);
   const Eigen::Matrix3d R_tip = base.rotation.back();

@@ -29,7 +29,7 @@ TEST(Scenario, ParsesAndReportsErrors) {
   EXPECT_EQ(scenario_error("samples = 10\n" + p), "<no error>");
   EXPECT_EQ(scenario_error("sample = 10\n" + p), "s.toml:1: unknown key 'sample'");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"push\"\n"),
-            "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, distributed, mass)");
+            "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, contact, turning, distributed, mass)");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"),
             "s.toml: load 1: key 'force' needs 3 values, got 2");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"),
@@ -146,7 +146,7 @@ TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
     EXPECT_EQ(n, 3) << path;
     ++count;
   }
-  EXPECT_EQ(count, 16);
+  EXPECT_EQ(count, 22);
 }
 
 TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {

@@ -22,8 +22,11 @@ def test_estimator_update_rejects_wrong_measured_shapes(robot, shape):
     tip = ctrforce.shape(robot, q).tip
     e = est.update(0.0, q, tip)  # a flat (3,) is one sensor
     assert np.linalg.norm(e.tip - tip) < 1e-3
+    dropout = est.update(0.01, q, np.array([np.nan, 0.0, 0.0]))  # NaN: a dropout, predicted
+    assert dropout.status == ctrforce.SampleStatus.Predicted
+    assert np.all(np.isfinite(dropout.forces))
     with pytest.raises(ctrforce.InputError, match="non-finite"):
-        est.update(0.01, q, np.array([np.nan, 0.0, 0.0]))
+        est.update(0.02, q, np.array([np.inf, 0.0, 0.0]))
 
 
 @pytest.mark.parametrize("shape", [(3, 1), (2, 3), (1, 2), (6,)])

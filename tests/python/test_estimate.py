@@ -35,8 +35,15 @@ def write_log(path, t, q, tips):
 
 
 def read_csv(text):
+    """Header and numeric columns; the status column (words) separately when present."""
     lines = text.strip().splitlines()
-    return lines[0].split(","), np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    header = lines[0].split(",")
+    rows = [line.split(",") for line in lines[1:]]
+    numeric = [j for j, h in enumerate(header) if h != "status"]
+    data = np.array([[float(r[j]) for j in numeric] for r in rows])
+    if "status" in header:
+        read_csv.status = [r[header.index("status")] for r in rows]
+    return [header[j] for j in numeric], data
 
 
 def run(cli, *args, stdin=None):
@@ -51,18 +58,24 @@ def test_estimate_cli_round_trip(cli, table2_path, tip_log, tmp_path):
     p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(out), "--shape-out", str(shapes))
     assert p.returncode == 0, p.stderr
     header, data = read_csv(out.read_text())
-    assert header == ["t", "fx_1", "fy_1", "fz_1", "tip_x", "tip_y", "tip_z", "residual"]
-    assert data.shape == (len(t), 8)  # one row per input row, same order
+    assert header == [
+        "t", "fx_1", "fy_1", "fz_1", "sfx_1", "sfy_1", "sfz_1", "tip_x", "tip_y", "tip_z", "residual",
+        "nis", "weakest_sv", "weakest_force", "weakest_dx", "weakest_dy", "weakest_dz",
+    ]  # fmt: skip
+    assert data.shape == (len(t), len(header))  # one row per input row, same order
+    assert read_csv.status == ["ok"] * len(t)
     assert np.allclose(data[:, 0], t)
     f = data[150:, 1:4]
     assert np.all(np.abs(np.linalg.norm(f, axis=1) - 0.03) / 0.03 < 0.05)
-    assert np.all(np.linalg.norm(data[150:, 4:7] - tips[150:], axis=1) < 0.005 * q[150:, 3])
+    assert np.all(data[:, 4:7] > 0)  # error bars
+    tip = header.index("tip_x")
+    assert np.all(np.linalg.norm(data[150:, tip : tip + 3] - tips[150:], axis=1) < 0.005 * q[150:, 3])
     sh_header, sh = read_csv(shapes.read_text())
     assert sh_header == ["t", "s", "x", "y", "z"]
     assert len(np.unique(sh[:, 0])) == len(t)
     last = sh[sh[:, 0] == t[-1]]
     assert np.all(np.diff(last[:, 1]) <= 1e-3 + 1e-12)
-    assert np.allclose(last[-1, 2:], data[-1, 4:7], atol=1e-9)
+    assert np.allclose(last[-1, 2:], data[-1, tip : tip + 3], atol=1e-9)
 
 
 def test_estimate_from_stdin_streams(cli, table2_path, tip_log, tmp_path):
@@ -84,7 +97,7 @@ def test_estimate_from_stdin_streams(cli, table2_path, tip_log, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     _, data = read_csv(p.stdout)
-    assert data.shape == (60, 8)
+    assert data.shape == (60, 17)
 
 
 def test_estimate_errors(cli, table2_path, tip_log, tmp_path):
@@ -93,7 +106,7 @@ def test_estimate_errors(cli, table2_path, tip_log, tmp_path):
     write_log(log, t[:5], q[:5], tips[:5])
     lines = log.read_text().splitlines()
     bad = tmp_path / "bad.csv"
-    bad.write_text("\n".join(lines[:3] + [lines[3].replace(lines[3].split(",")[8], "nan", 1)] + lines[4:]) + "\n")
+    bad.write_text("\n".join(lines[:3] + [lines[3].replace(lines[3].split(",")[8], "inf", 1)] + lines[4:]) + "\n")
     p = run(cli, "estimate", "--robot", table2_path, "--log", str(bad), "--out", str(tmp_path / "e.csv"))
     assert p.returncode != 0
     assert p.stderr.strip() == f"error: {bad}:4: column 'y_1' is not finite"
@@ -111,7 +124,9 @@ def test_estimate_errors(cli, table2_path, tip_log, tmp_path):
 def test_python_estimator_stream_and_batch(table2_path, tip_log):
     t, q, tips = tip_log
     robot = ctrforce.load_robot(table2_path)
-    est = ctrforce.Estimator(robot, [1.0], [1.0])
+    kpcs = ctrforce.ObserverOptions()
+    kpcs.method = ctrforce.EstimatorMethod.Kpcs  # the mode figures below are the observer's
+    est = ctrforce.Estimator(robot, [1.0], [1.0], kpcs)
     streamed = [est.update(t[k], ctrforce.Actuation.from_q(q[k]), tips[k][None, :]) for k in range(len(t))]
     assert streamed[-1].forces.shape == (1, 3)
     assert np.linalg.norm(streamed[-1].forces[0] - TIP_FORCE) < 0.05 * 0.03
@@ -119,7 +134,7 @@ def test_python_estimator_stream_and_batch(table2_path, tip_log):
     assert est.mode.max_real_eig_closed_loop < 0  # slower than theta: the damped directions
     shape = est.shape()
     assert shape.positions.shape[1] == 3
-    batch = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, tips)
+    batch = ctrforce.Estimator(robot, [1.0], [1.0], kpcs).run(t, q, tips)
     assert batch["forces"].shape == (len(t), 3)
     assert np.allclose(batch["forces"][-1], streamed[-1].forces[0])
     with pytest.raises(ctrforce.InputError):
@@ -154,3 +169,24 @@ def test_sigterm_in_file_mode_keeps_every_processed_row(cli, table2_path, tip_lo
     assert 0 < len(rows) < len(tt)
     assert all(len(r.split(",")) == len(lines[0].split(",")) for r in rows)
     assert f"after {len(rows)} samples" in err, err
+
+
+def test_estimate_methods_and_dropouts(cli, table2_path, tip_log, tmp_path):
+    """--method kpcs writes the paper observer's columns; a dropout row (nan positions) is
+    predicted through and flagged, never an error or a missing row."""
+    t, q, tips = tip_log
+    log = tmp_path / "log.csv"
+    holes = tips[:40].copy()
+    holes[20] = np.nan
+    write_log(log, t[:40], q[:40], holes)
+    for method, columns in (("kpcs", 8), ("iekf", 17)):
+        out = tmp_path / f"{method}.csv"
+        p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--method", method, "--out", str(out))
+        assert p.returncode == 0, p.stderr
+        header, data = read_csv(out.read_text())
+        assert data.shape == (40, columns)
+        assert np.all(np.isfinite(data))
+        assert read_csv.status[20] == "predicted" and read_csv.status.count("ok") == 39
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--method", "ekf")
+    assert p.returncode != 0
+    assert p.stderr.strip() == "error: --method: 'ekf' is not one of iekf, kpcs"

@@ -34,12 +34,17 @@ def test_simulate_then_estimate_round_trip(cli, table2_path, tmp_path):
     est = tmp_path / "est.csv"
     p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(est))
     assert p.returncode == 0, p.stderr
-    data = np.array([[float(v) for v in line.split(",")] for line in est.read_text().strip().splitlines()[1:]])
+    rows = [line.split(",") for line in est.read_text().strip().splitlines()]
+    status = rows[0].index("status")
+    assert all(r[status] == "ok" for r in rows[1:])
+    names = [h for j, h in enumerate(rows[0]) if j != status]
+    data = np.array([[float(v) for j, v in enumerate(r) if j != status] for r in rows[1:]])
     truth = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
     assert data.shape[0] == 120
     assert np.linalg.norm(data[-1, 1:4] - [0, 0.03, 0]) < 0.05 * 0.03
     tip_true = truth[:, header.index("true_tip_x") : header.index("true_tip_x") + 3]
-    assert np.linalg.norm(data[-1, 4:7] - tip_true[-1]) < 0.005 * 0.21
+    tip = names.index("tip_x")
+    assert np.linalg.norm(data[-1, tip : tip + 3] - tip_true[-1]) < 0.005 * 0.21
 
 
 def test_simulate_errors(cli, table2_path, table1_path, tmp_path):

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "ctrforce/errors.hpp"
+#include "ctrforce/estimator/iekf.hpp"
 #include "ctrforce/estimator/kpcs_observer.hpp"
 #include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
@@ -18,8 +19,11 @@
 
 namespace ctrforce {
 
-/// Streaming force and shape estimator: owns a PCS model and the switched observer. Feed one
-/// sample at a time; not thread-safe (one per thread).
+/// Streaming force and shape estimator: owns a PCS model and the estimation method
+/// (ObserverOptions::method). Feed one sample at a time; not thread-safe (one per thread). A
+/// sample without usable positions (non-finite: a tracker dropout) is predicted through, one
+/// whose update finds no equilibrium holds the estimate; Estimate::status says which. Only a
+/// run that cannot start (the first sample's unloaded torsion solve) throws.
 class Estimator {
  public:
   /// Resource limits, checked before anything is allocated: every force location adds three
@@ -28,11 +32,10 @@ class Estimator {
   static constexpr std::size_t kMaxSensors = 256;
 
   Estimator(Robot robot, std::vector<double> force_fractions, std::vector<double> sensor_fractions,
-            ObserverOptions observer = {}, PcsOptions pcs = {}, EstimatorMethod method = EstimatorMethod::Kpcs)
+            ObserverOptions observer = {}, PcsOptions pcs = {})
       : tracker_(PcsModel(std::move(robot), limited(std::move(force_fractions), "force locations", kMaxForceLocations),
                           limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs)),
-        opt_(validated(observer)),
-        method_kind_(method) {
+        opt_(validated(observer)) {
     if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
     if (tracker_.model().sensor_count() < 1) throw InputError("Estimator: need at least one sensor location");
     reset();
@@ -40,7 +43,7 @@ class Estimator {
 
   const PcsModel& model() const { return tracker_.model(); }
   const ObserverOptions& options() const { return opt_; }
-  EstimatorMethod method() const { return method_kind_; }
+  EstimatorMethod method() const { return opt_.method; }
   /// The switched observer's current mode (an empty mode for methods without modes).
   const ObserverMode& mode() const {
     static const ObserverMode none{};
@@ -57,17 +60,18 @@ class Estimator {
     tracker_.reset();
     method_ = make_method();
     last_q_ = Actuation{};
+    have_state_ = false;
   }
 
   /// Process one sample: time t (s, non-decreasing), actuation q, measured sensor positions
-  /// (3, NS) in the base frame. Returns the estimate after the update.
+  /// (3, NS) in the base frame (non-finite entries: a dropout). Returns the estimate.
   Estimate update(double t, const Actuation& q, const Eigen::Matrix3Xd& measured) {
     const std::string sample_name = "sample " + std::to_string(sample_ + 1);
     q.validate(model().robot(), sample_name);
     if (measured.cols() != model().sensor_count())
       throw InputError(sample_name + ": expected " + std::to_string(model().sensor_count()) +
                        " sensor positions, got " + std::to_string(measured.cols()));
-    if (!measured.allFinite() || !std::isfinite(t)) throw InputError(sample_name + ": non-finite time or position");
+    if (!std::isfinite(t)) throw InputError(sample_name + ": non-finite time");
     if (started_ && t < t_)
       throw InputError(sample_name + ": time " + Robot::num(t) + " goes backwards (previous " + Robot::num(t_) + ")");
     ++sample_;
@@ -78,19 +82,43 @@ class Estimator {
     }
     const double dt = first ? opt_.default_dt : t - t_;
     t_ = t;
-    const PcsState after = method_->update(tracker_, SampleId{sample_, t}, dt, q, measured);
+    const SampleId where{sample_, t};
+    SampleStatus status = SampleStatus::Ok;
+    PcsState after;
+    if (!measured.allFinite()) {
+      status = SampleStatus::Predicted;
+      after = predict_or_hold(where, dt, q);
+    } else {
+      try {
+        after = method_->update(tracker_, where, dt, q, measured);
+      } catch (const ConvergenceError&) {
+        status = SampleStatus::NoEquilibrium;
+        after = predict_or_hold(where, dt, q);
+      }
+    }
     last_q_ = q;
+    last_state_ = after;
+    have_state_ = true;
     Estimate e;
     e.t = t;
     e.sample = sample_;
+    e.status = status;
     e.forces = method_->forces();
     e.tau0 = method_->tau0();
     e.tip = after.tip;
     e.sensors = after.sensor_points;
-    e.residual = std::sqrt((measured - after.sensor_points).colwise().squaredNorm().mean());
+    e.residual = residual(measured, after.sensor_points);
     e.distal_torsion = after.tau_L.lpNorm<Eigen::Infinity>();
     e.force_diffusion = method_->force_diffusion(after);
     e.mode = mode().index;
+    if (const ForceUncertainty* u = method_->uncertainty()) {
+      e.force_covariance = u->covariance;
+      e.normalized_innovation = status == SampleStatus::Ok ? u->normalized_innovation : 0.0;
+      e.weakest_singular_value = u->weakest_singular_value;
+      e.weakest_direction = u->weakest_direction;
+      e.linearisations = u->linearisations;
+      e.evaluations = u->evaluations;
+    }
     return e;
   }
 
@@ -108,6 +136,29 @@ class Estimator {
     return v;
   }
 
+  /// RMS distance over the sensors with finite measurements (0 if none).
+  static double residual(const Eigen::Matrix3Xd& measured, const Eigen::Matrix3Xd& model) {
+    double sum = 0.0;
+    int count = 0;
+    for (Eigen::Index k = 0; k < measured.cols(); ++k)
+      if (measured.col(k).allFinite()) {
+        sum += (measured.col(k) - model.col(k)).squaredNorm();
+        ++count;
+      }
+    return count ? std::sqrt(sum / count) : 0.0;
+  }
+
+  /// The method's prediction at q; where the model has no equilibrium there either, the last
+  /// estimated state (the first sample has none: the run cannot start).
+  PcsState predict_or_hold(const SampleId& where, double dt, const Actuation& q) {
+    try {
+      return method_->predict(tracker_, where, dt, q);
+    } catch (const ConvergenceError&) {
+      if (!have_state_) throw;
+      return last_state_;
+    }
+  }
+
   static ObserverOptions validated(const ObserverOptions& o) {
     o.validate();
     return o;
@@ -116,20 +167,22 @@ class Estimator {
   /// The registry of methods: one line per method.
   std::unique_ptr<EstimationMethod> make_method() const {
     const int nf = model().force_count(), n = model().robot().tube_count(), ns = model().sensor_count();
-    switch (method_kind_) {
-      case EstimatorMethod::Kpcs: break;
+    switch (opt_.method) {
+      case EstimatorMethod::Kpcs: return std::make_unique<KpcsObserver>(opt_, nf, n, ns);
+      case EstimatorMethod::Iekf: return std::make_unique<IteratedKalman>(opt_, nf, n, ns);
     }
-    return std::make_unique<KpcsObserver>(opt_, nf, n, ns);
+    throw InputError("Estimator: unknown method");
   }
 
   PcsTracker tracker_;
   ObserverOptions opt_;
-  EstimatorMethod method_kind_;
   std::unique_ptr<EstimationMethod> method_;
   bool started_ = false;
   long sample_ = 0;
   double t_ = 0.0;
   Actuation last_q_;
+  PcsState last_state_;
+  bool have_state_ = false;
 };
 
 }  // namespace ctrforce

@@ -14,8 +14,14 @@
 
 namespace ctrforce {
 
-enum class EstimatorMethod {
-  Kpcs,  ///< the paper's switched stochastic observer (eq. 18, Theorem 3)
+/// What a method knows about its forces' uncertainty (methods with error bars).
+struct ForceUncertainty {
+  Eigen::MatrixXd covariance;  ///< (3 NF, 3 NF), N^2
+  double normalized_innovation = 0.0;
+  double weakest_singular_value = 0.0;
+  Eigen::VectorXd weakest_direction;  ///< (3 NF), unit
+  int linearisations = 0;             ///< Gauss-Newton linearisations at the last sample
+  int evaluations = 0;                ///< PCS evaluations at the last sample
 };
 
 class EstimationMethod {
@@ -31,8 +37,16 @@ class EstimationMethod {
   virtual Eigen::VectorXd tau0() const = 0;     ///< (n), 1/m
   /// ||Omega_F|| of eq. 12 at a state.
   virtual double force_diffusion(const PcsState& state) const = 0;
+  /// A sample without a usable measurement (or whose update found no equilibrium): carry the
+  /// state to actuation q without it. Returns the model state there; the default holds the
+  /// forces and torsions.
+  virtual PcsState predict(PcsTracker& tracker, const SampleId& where, double /*dt*/, const Actuation& q) {
+    return tracker.evaluate(q, forces(), tau0(), where);
+  }
   /// The switched observer's current mode (methods without modes: nullptr).
   virtual const ObserverMode* mode() const { return nullptr; }
+  /// Error bars and identifiability (methods without them: nullptr).
+  virtual const ForceUncertainty* uncertainty() const { return nullptr; }
 };
 
 }  // namespace ctrforce

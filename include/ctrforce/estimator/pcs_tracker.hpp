@@ -50,6 +50,18 @@ class PcsTracker {
     J_q_ = J.J_forcepoints_q;
   }
 
+  /// Force-point derivatives w.r.t. the forces (stacked) and proximal torsions for predict()
+  /// (methods with analytic tangents; no chord).
+  void set_prediction(const Eigen::MatrixXd& J_forcepoints_F, const Eigen::MatrixXd& J_forcepoints_tau) {
+    J_F_ = J_forcepoints_F;
+    J_tau_ = J_forcepoints_tau;
+  }
+  /// A chord (I - d xi/dP)^{-1} for the fixed point (simplified Newton with Broyden updates).
+  void set_chord(const Eigen::MatrixXd& chord) { chord_ = chord; }
+  bool has_chord() const { return chord_.rows() == 3 * model_.force_count() && chord_.rows() > 0; }
+  /// Fixed-point iterations of the last converged evaluation.
+  int last_iterations() const { return last_iterations_; }
+
   /// First-order prediction of the force points (a guess for the fixed point only) for a
   /// change of the actuation, the forces (N, stacked) and the proximal torsions.
   void predict(const Eigen::VectorXd& dq, const Eigen::VectorXd& dF, const Eigen::VectorXd& dtau) {
@@ -67,8 +79,10 @@ class PcsTracker {
 
   /// The model at (q, F, tau0), warm-started; ConvergenceError naming `where` and the forces
   /// when no start reaches the fixed point.
-  PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const SampleId& where) {
-    PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_);
+  /// `tolerance` > 0: the fixed point's (m) instead of the model's option.
+  PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const SampleId& where,
+                    double tolerance = -1.0) {
+    PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_, tolerance);
     if (!ok(st) && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0) st = homotopy(q, F, tau0);
     if (!ok(st)) {
       std::ostringstream os;
@@ -79,6 +93,7 @@ class PcsTracker {
       throw ConvergenceError(os.str(), st.fixed_point_change, st.fixed_point_iterations);
     }
     P_ = st.force_points;
+    last_iterations_ = st.fixed_point_iterations;
     anchor_q_ = q;
     anchor_F_ = F;
     anchor_tau_ = tau0;
@@ -126,6 +141,7 @@ class PcsTracker {
   Actuation anchor_q_;  // the last converged evaluation (continuation start)
   Eigen::Matrix3Xd anchor_F_, anchor_P_;
   Eigen::VectorXd anchor_tau_;
+  int last_iterations_ = 0;
 };
 
 }  // namespace ctrforce

@@ -16,10 +16,51 @@ namespace ctrforce {
 
 enum class Switching { Dwell, State };
 
+enum class EstimatorMethod {
+  Iekf,  ///< iterated extended Kalman estimator on the KPCS model (default)
+  Kpcs,  ///< the paper's switched stochastic observer (eq. 18, Theorem 3)
+};
+
+/// How one sample's estimate came about (the estimates CSV's status column).
+enum class SampleStatus {
+  Ok,             ///< updated from the measurement
+  Predicted,      ///< no usable measurement (non-finite position): predicted through
+  NoEquilibrium,  ///< no step reached a PCS equilibrium: the previous estimate is held
+};
+
+inline const char* status_name(SampleStatus s) {
+  switch (s) {
+    case SampleStatus::Ok: return "ok";
+    case SampleStatus::Predicted: return "predicted";
+    case SampleStatus::NoEquilibrium: return "no-equilibrium";
+  }
+  return "ok";
+}
+
 struct ObserverOptions {
-  double gamma = 10.0;     ///< Theorem 1 gain, 1/s
-  double pi = 1.0;         ///< Pi = pi I (positive definite)
-  double omega_F = 1.0;    ///< eq. 12 diffusion scale (reported per sample)
+  /// Estimation method: "iekf" (iterated extended Kalman, default) or "kpcs" (the paper's
+  /// switched observer). omega_F and position_noise are shared; the IEKF options below,
+  /// the observer options above and below the line.
+  EstimatorMethod method = EstimatorMethod::Iekf;
+  /// IEKF: at most this many Gauss-Newton linearisations per sample on the MAP cost; it stops
+  /// when a full step lands where the linear model predicted to within iteration_tolerance
+  /// position_noise (sensor positions) and torsion_scale (distal torsions).
+  int iterations = 6;
+  double iteration_tolerance = 0.05;
+  /// IEKF: normalised innovation (per measurement) above which the force prior is widened so
+  /// that a sudden change (contact onset, release) is followed at once; 0 disables it.
+  double innovation_gate = 6.0;
+  /// IEKF: prior standard deviation of every force component at the first sample (N).
+  double initial_force_std = 0.5;
+  /// IEKF: random-walk intensity of force-rate states (N/s/sqrt(s)); > 0 adds a constant-
+  /// velocity model (for ramps), 0 keeps the paper's Wiener forces.
+  double force_rate_noise = 0.0;
+  double gamma = 10.0;  ///< Theorem 1 gain, 1/s
+  double pi = 1.0;      ///< Pi = pi I (positive definite)
+  /// eq. 11-12: dF = Omega_F dW with Omega_F = omega_F I (N/sqrt(s)). The IEKF's process noise:
+  /// larger follows changing forces faster, smaller averages tracker noise longer. The KPCS
+  /// observer reports it per sample (eq. 12) and is not driven by it.
+  double omega_F = 0.02;
   double theta = 20.0;     ///< decay rate of the estimation error, 1/s
   int dwell_samples = 40;  ///< re-linearise every dwell time (paper: 40 samples)
   Switching switching = Switching::State;
@@ -31,10 +72,12 @@ struct ObserverOptions {
   double state_switch_force = 0.02;
   double state_switch_rotation = 0.2;
   double state_switch_insertion = 0.02;
-  double position_noise = 1e-3;  ///< sensor position scale (m) weighting the measurements
-  double torsion_scale = 0.1;    ///< tau_L pseudo-measurement scale (1/m)
-  double force_scale = 0.01;     ///< force scale (N) for the state scaling
-  double default_dt = 0.01;      ///< s, step used for the first sample (no previous time)
+  /// RMS tracker noise per coordinate (m): the IEKF's measurement noise (set it to your
+  /// tracker's for calibrated error bars); the observer's measurement scale.
+  double position_noise = 1e-3;
+  double torsion_scale = 0.1;  ///< tau_L pseudo-measurement scale (1/m)
+  double force_scale = 0.01;   ///< force scale (N) for the state scaling
+  double default_dt = 0.01;    ///< s, step used for the first sample (no previous time)
   /// Trust region: the largest change of any force component in one sample (N). Forces are
   /// quasi-static (assumption A6); this keeps weakly observable directions (equivalent force
   /// sets) from amplifying the innovation far outside the linearisation.
@@ -101,16 +144,45 @@ struct Estimate {
   double distal_torsion = 0.0;   ///< max |tau_L|, 1/m
   double force_diffusion = 0.0;  ///< ||Omega_F|| (eq. 12) at this sample
   int mode = 0;
+  SampleStatus status = SampleStatus::Ok;
+  /// Methods with error bars (iekf; empty otherwise): covariance of the stacked forces
+  /// [F_1; F_2; ...] (3 NF, 3 NF), N^2.
+  Eigen::MatrixXd force_covariance;
+  /// Normalised innovation squared per measurement, nu^T S^-1 nu / (3 NS): ~1 when the noise
+  /// levels are right (iekf; 0 otherwise).
+  double normalized_innovation = 0.0;
+  /// Identifiability (paper sec. 5.5): the smallest singular value of the whitened force
+  /// Jacobian (position_noise units per N) and its unit direction in force space (3 NF).
+  double weakest_singular_value = 0.0;
+  Eigen::VectorXd weakest_direction;
+  int linearisations = 0;  ///< Gauss-Newton linearisations (PCS tangents) this sample (iekf)
+  int evaluations = 0;     ///< PCS evaluations this sample (iekf)
 };
 
 inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::fields() {
   using O = ObserverOptions;
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
+      {"method",
+       schema::Choice<O>{{"iekf", "kpcs"},
+                         [](const O& o) { return static_cast<int>(o.method); },
+                         [](O& o, int v) { o.method = static_cast<EstimatorMethod>(v); }},
+       {},
+       "",
+       "estimation method: iterated extended Kalman (iekf) or the paper's switched observer (kpcs)"},
+      {"iterations", &O::iterations, Bound::at_least(1).up_to(100), "", "iekf: Gauss-Newton iterations per sample"},
+      {"iteration_tolerance", &O::iteration_tolerance, Bound::positive().up_to(1e3), "",
+       "iekf: stop when the linear model predicts a full step to this many noise levels"},
+      {"innovation_gate", &O::innovation_gate, Bound::non_negative().up_to(1e9), "",
+       "iekf: normalised innovation above which the force prior widens (0: off)"},
+      {"initial_force_std", &O::initial_force_std, Bound::positive().up_to(1e3), "N",
+       "iekf: prior standard deviation of the forces at the first sample"},
+      {"force_rate_noise", &O::force_rate_noise, Bound::non_negative().up_to(1e6), "N/s/sqrt(s)",
+       "iekf: > 0 adds force-rate states (constant-velocity model) with this intensity"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
       {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
       {"omega_F", &O::omega_F, Bound::positive().up_to(1e6), "N/sqrt(s)",
-       "eq. 12 diffusion scale of the Wiener forces (reported per sample)"},
+       "eq. 11-12 Wiener force intensity: the iekf's process noise (kpcs: reported only)"},
       {"theta", &O::theta, Bound::positive().up_to(1e6), "1/s",
        "decay rate of the estimation error (eig(A - L C) <= -theta)"},
       {"dwell_samples", &O::dwell_samples, Bound::at_least(1).up_to(1e9), "samples",
@@ -129,7 +201,7 @@ inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::field
       {"state_switch_insertion", &O::state_switch_insertion, Bound::positive(), "m",
        "state switching: exterior length change"},
       {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0), "m",
-       "sensor position scale weighting the measurements"},
+       "RMS tracker noise per coordinate (iekf: measurement noise; kpcs: weight)"},
       {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m",
        "scale of the tau_L = 0 pseudo-measurement"},
       {"force_scale", &O::force_scale, Bound::closed(1e-9, 1e3), "N", "force scale of the state scaling"},

@@ -14,8 +14,14 @@ template <typename Row>
 class CsvColumns {
  public:
   using Value = std::function<double(const Row&)>;
+  using Text = std::function<const char*(const Row&)>;
   CsvColumns& add(std::string name, Value value) {
-    columns_.push_back({std::move(name), std::move(value)});
+    columns_.push_back({std::move(name), std::move(value), {}});
+    return *this;
+  }
+  /// A column of words (e.g. a status) instead of numbers.
+  CsvColumns& add_text(std::string name, Text text) {
+    columns_.push_back({std::move(name), {}, std::move(text)});
     return *this;
   }
   /// `prefix_x_y_z("tip_")` style triples: name + {x, y, z} with value(row, c).
@@ -36,7 +42,13 @@ class CsvColumns {
   }
   void write_row(std::ostream& os, const Row& row, int precision) const {
     os << std::setprecision(precision);
-    for (std::size_t j = 0; j < columns_.size(); ++j) os << (j ? "," : "") << columns_[j].value(row);
+    for (std::size_t j = 0; j < columns_.size(); ++j) {
+      os << (j ? "," : "");
+      if (columns_[j].text)
+        os << columns_[j].text(row);
+      else
+        os << columns_[j].value(row);
+    }
     os << '\n';
   }
 
@@ -44,6 +56,7 @@ class CsvColumns {
   struct Column {
     std::string name;
     Value value;
+    Text text;
   };
   std::vector<Column> columns_;
 };

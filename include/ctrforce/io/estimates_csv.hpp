@@ -1,6 +1,9 @@
-// ctrforce — the estimates CSV: t, fx_k, fy_k, fz_k..., tip_x, tip_y, tip_z, residual.
+// ctrforce — the estimates CSV: t, fx_k, fy_k, fz_k..., [sfx_k, sfy_k, sfz_k...], tip_x, tip_y,
+// tip_z, residual, status[, nis, weakest_sv, weakest_force, weakest_dx, weakest_dy, weakest_dz].
+// The bracketed columns are written by methods with error bars (iekf).
 #pragma once
 
+#include <cmath>
 #include <ostream>
 
 #include "ctrforce/estimator/types.hpp"
@@ -8,21 +11,55 @@
 
 namespace ctrforce {
 
-inline CsvColumns<Estimate> estimate_columns(int forces) {
+namespace detail {
+/// The force location (0-based) carrying the largest share of a direction in force space.
+inline int dominant_force(const Eigen::VectorXd& v) {
+  int best = 0;
+  double share = -1.0;
+  for (Eigen::Index k = 0; k + 2 < v.size(); k += 3)
+    if (v.segment<3>(k).squaredNorm() > share) {
+      share = v.segment<3>(k).squaredNorm();
+      best = static_cast<int>(k / 3);
+    }
+  return best;
+}
+}  // namespace detail
+
+inline CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false) {
   CsvColumns<Estimate> c;
   c.add("t", [](const Estimate& e) { return e.t; });
   for (int k = 0; k < forces; ++k)
     c.add_xyz("f", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) { return e.forces(a, k); });
+  if (uncertainty)
+    for (int k = 0; k < forces; ++k)
+      c.add_xyz("sf", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) {
+        const Eigen::Index i = 3 * k + a;
+        return i < e.force_covariance.rows() ? std::sqrt(std::max(0.0, e.force_covariance(i, i))) : 0.0;
+      });
   c.add_xyz("tip_", "", [](const Estimate& e, int a) { return e.tip(a); });
   c.add("residual", [](const Estimate& e) { return e.residual; });
+  c.add_text("status", [](const Estimate& e) { return status_name(e.status); });
+  if (uncertainty) {
+    c.add("nis", [](const Estimate& e) { return e.normalized_innovation; });
+    c.add("weakest_sv", [](const Estimate& e) { return e.weakest_singular_value; });
+    c.add("weakest_force", [](const Estimate& e) { return detail::dominant_force(e.weakest_direction) + 1.0; });
+    c.add_xyz("weakest_d", "", [](const Estimate& e, int a) {
+      const int k = detail::dominant_force(e.weakest_direction);
+      if (e.weakest_direction.size() < 3 * k + 3) return 0.0;
+      const Eigen::Vector3d d = e.weakest_direction.segment<3>(3 * k);
+      return d.norm() > 0 ? d(a) / d.norm() : 0.0;
+    });
+  }
   return c;
 }
 
-inline void write_estimates_header(std::ostream& os, int forces) { estimate_columns(forces).write_header(os); }
+inline void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false) {
+  estimate_columns(forces, uncertainty).write_header(os);
+}
 
 /// One row; builds the schema each call: in a loop, build estimate_columns() once.
 inline void write_estimate_row(std::ostream& os, const Estimate& e) {
-  estimate_columns(static_cast<int>(e.forces.cols())).write_row(os, e, 12);
+  estimate_columns(static_cast<int>(e.forces.cols()), e.force_covariance.size() > 0).write_row(os, e, 12);
 }
 
 }  // namespace ctrforce

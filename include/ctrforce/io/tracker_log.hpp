@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <istream>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -20,7 +21,7 @@ namespace ctrforce {
 struct TrackerSample {
   double t = 0.0;
   Actuation q;
-  Eigen::Matrix3Xd positions;  ///< (3, NS) measured sensor positions, base frame, m
+  Eigen::Matrix3Xd positions;  ///< (3, NS) measured sensor positions, base frame, m (NaN: dropout)
   long line = 0;               ///< 1-based line number in the log
 };
 
@@ -64,8 +65,14 @@ class TrackerLogReader {
       throw InputError(where() + ": expected " + std::to_string(columns_) + " fields, got " +
                        std::to_string(fields.size()));
     std::vector<double> v(want_index_.size());
+    const std::size_t first_position = 1 + 2 * static_cast<std::size_t>(robot_.tube_count());
     for (std::size_t j = 0; j < want_index_.size(); ++j) {
       const std::string& f = fields[want_index_[j]];
+      // A tracker dropout: an empty or nan position (the estimator predicts through the row).
+      if (j >= first_position && (f.empty() || f == "nan" || f == "NaN" || f == "NAN")) {
+        v[j] = std::numeric_limits<double>::quiet_NaN();
+        continue;
+      }
       char* end = nullptr;
       const double x = f.empty() ? 0.0 : std::strtod(f.c_str(), &end);
       if (f.empty() || end != f.c_str() + f.size())

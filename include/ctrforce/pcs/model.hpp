@@ -50,13 +50,14 @@ class PcsModel {
 
   /// PCS shape with the P fixed point solved (Fig. 3). `P_guess` (3, NF) speeds it up, and so
   /// does `chord` = (I - d xi/dP)^{-1} from a nearby PcsJacobians (simplified Newton).
+  /// `tolerance` > 0 overrides options().fixed_point_tolerance (m) for this evaluation.
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                     const Eigen::Matrix3Xd* P_guess = nullptr, bool record = false,
-                    const Eigen::MatrixXd* chord = nullptr) const {
+                    const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0) const {
     check_inputs(q, F, tau0);
     pcs::Grid g;
     pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord);
+    return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord, tolerance);
   }
 
   /// Proximal torsions with vanishing distal torsions (Theorem 1's goal) by damped Newton on
@@ -133,15 +134,29 @@ class PcsModel {
 
   /// Analytic total derivatives (pcs/tangent.hpp) at (q, F, tau0) whose fixed point converged
   /// to the force points P (3, NF), e.g. PcsState::force_points of that evaluation.
+  /// `with_chord`: also Tangents::fixed_point_inverse (one more pass).
   pcs::Tangents tangents(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                         const Eigen::Matrix3Xd& P) const {
+                         const Eigen::Matrix3Xd& P, bool with_chord = false) const {
     check_inputs(q, F, tau0);
     if (P.cols() != force_count())
       throw InputError("PCS tangents: expected " + std::to_string(force_count()) + " force points, got " +
                        std::to_string(P.cols()));
     pcs::Grid g;
     pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    return pcs::tangents(d_, q, g, F, tau0, P);
+    pcs::Tangents t = pcs::tangents(d_, q, g, F, tau0, P);
+    if (with_chord && force_count() > 0) t.fixed_point_inverse = pcs::fixed_point_chord(d_, q, g, F, tau0, P);
+    return t;
+  }
+
+  /// (I - d xi/dP)^{-1} at a converged evaluation (P = its force points): a chord for the
+  /// fixed point near it, from one explicit tangent pass.
+  Eigen::MatrixXd fixed_point_chord(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                    const Eigen::Matrix3Xd& P) const {
+    check_inputs(q, F, tau0);
+    if (P.cols() != force_count() || force_count() == 0) return Eigen::MatrixXd();
+    pcs::Grid g;
+    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+    return pcs::fixed_point_chord(d_, q, g, F, tau0, P);
   }
 
   /// Unloaded, torsionally rigid piecewise-constant-curvature shape (the paper's PCC baseline):

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -31,6 +32,9 @@ struct Tangents {
   Eigen::MatrixXd sensor_rotations;            ///< (3 NS, m) world-frame rotation increments at the sensors
   Eigen::MatrixXd force_points;                ///< (3 NF, m) force-point positions
   int force_columns = 0, torsion_columns = 0;  ///< 3 NF and n: column offsets of tau0 and alpha
+  /// (I - d xi/dP)^{-1} of the explicit sweep (3 NF, 3 NF): a chord for the Fig. 3 fixed point
+  /// (filled by fixed_point_chord()).
+  Eigen::MatrixXd fixed_point_inverse;
 };
 
 namespace detail {
@@ -83,9 +87,18 @@ inline AdvanceLinearisation linearise_advance(const Eigen::Matrix3d& R, const Ei
 
 }  // namespace detail
 
-/// The tangents at (q, F, tau0) with the converged force points P (3, NF) of that evaluation.
-inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                         const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P) {
+/// NT tubes known at compile time (Eigen::Dynamic: any): the per-piece work is on small
+/// matrices, which fixed sizes make several times faster.
+/// `self_consistent = false`: the explicit sweep (P held), returning only the chord.
+template <int NT>
+Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                      const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool self_consistent) {
+  constexpr int DR = NT == Eigen::Dynamic ? Eigen::Dynamic : 9 + 2 * NT;
+  constexpr int CC = NT == Eigen::Dynamic ? Eigen::Dynamic : 15 + 2 * NT;
+  using Block = Eigen::Matrix<double, DR, CC>;
+  using Row2 = Eigen::Matrix<double, 2, CC>;
+  using Row3 = Eigen::Matrix<double, 3, CC>;
+  using RowN = Eigen::Matrix<double, NT, CC>;
   using detail::skew;
   using Eigen::Matrix3d;
   using Eigen::MatrixXd;
@@ -100,7 +113,7 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
   for (int j = 0; j < K; ++j)
     for (int i = 0; i < n; ++i)
       if (std::abs(g.pieces[j].s0 + g.pieces[j].len - q.beta(i)) <= tol) tube_end[i] = j + 1;
-  std::vector<MatrixXd> stored;
+  std::vector<Block> stored;
   auto want = [&](int c) {
     if (c >= 0 && slot[c] < 0) {
       slot[c] = static_cast<int>(stored.size());
@@ -112,12 +125,13 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
   for (int c : tube_end) want(c);
 
   // X = [Phi | H0 | H1] (D, D + 6).
-  MatrixXd X = MatrixXd::Zero(D, C);
+  Block X = Block::Zero(D, C);
   X.leftCols(D).setIdentity();
   auto record_and_jump = [&](int c) {
     if (slot[c] >= 0) stored[slot[c]] = X;
-    for (int k = 0; k < nf; ++k)
-      if (g.force_corner[k] == c) X.middleRows(MU, 3) += skew(F.col(k)) * X.middleRows(POS, 3);
+    for (int k = 0; k < nf && self_consistent; ++k)
+      if (g.force_corner[k] == c)
+        X.template middleRows<3>(MU) += skew(F.col(k)).lazyProduct(X.template middleRows<3>(POS));
   };
 
   Eigen::VectorXd theta(n), tau = tau0, tau_piece(n), theta_mid(n), sn(n), cs(n), snm(n), csm(n);
@@ -126,7 +140,9 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
   Vector3d p = Vector3d::Zero();
   record_and_jump(0);
   const bool midpoint = d.options.midpoint;
-  MatrixXd U0(2, C), U(2, C), Phih(3, C), Ph(3, C), Thm(n, C), Tp(n, C), dm(3, C);
+  Row2 U0(2, C), U(2, C);
+  Row3 Phih(3, C), Ph(3, C), dm(3, C);
+  RowN Thm(n, C), Tp(n, C);
   for (int j = 0; j < K; ++j) {
     const Piece& pc = g.pieces[j];
     const int nt = pc.tube_count;
@@ -146,13 +162,14 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
     // du = (R^T ([m]x dphi + dmu + [n]x dp + direct))_xy / S - sum k_i (c_i, s_i) dtheta_i / S.
     auto curvature_tangent = [&](const Matrix3d& Rc, const Vector3d& m, const auto& dphi, const auto& dpos,
                                  const auto& dth, const Eigen::VectorXd& s_, const Eigen::VectorXd& c_,
-                                 const Vector3d& x_direct, MatrixXd& out) {
-      dm.noalias() = skew(m) * dphi;
-      dm += X.middleRows(MU, 3);
-      dm.noalias() += Sn * dpos;
+                                 const Vector3d& x_direct, Row2& out) {
+      dm.noalias() = skew(m).lazyProduct(dphi);
+      dm += X.template middleRows<3>(MU);
+      dm.noalias() += Sn.lazyProduct(dpos);
       dm.middleCols(D, 3) += Matrix3d::Identity();
       dm.middleCols(D + 3, 3) += skew(x_direct);
-      out.noalias() = Rc.transpose().topRows<2>() * dm;
+      const Eigen::Matrix<double, 2, 3> Rt = Rc.transpose().topRows<2>();
+      out.noalias() = Rt.lazyProduct(dm);
       for (int i = 0; i < nt; ++i) {
         const double kk = d.EI(i) * pc.section->precurvature(i);
         out.row(0) -= kk * c_(i) * dth.row(i);
@@ -160,16 +177,17 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
       }
       out /= S;
     };
-    curvature_tangent(R, m0, X.middleRows(PHI, 3), X.middleRows(POS, 3), X.middleRows(TH, n), sn, cs, p, U0);
+    curvature_tangent(R, m0, X.template middleRows<3>(PHI), X.template middleRows<3>(POS), X.middleRows(TH, n), sn, cs,
+                      p, U0);
     Eigen::Vector2d u = u0;
     Vector3d ph = p;
     if (midpoint) {
       const detail::AdvanceLinearisation half = detail::linearise_advance(R, u0, h);
-      Phih = X.middleRows(PHI, 3);
-      Phih.noalias() += half.Mphi * U0;
-      Ph = X.middleRows(POS, 3);
-      Ph.noalias() -= skew(half.Ra) * X.middleRows(PHI, 3);
-      Ph.noalias() += half.Mp * U0;
+      Phih = X.template middleRows<3>(PHI);
+      Phih.noalias() += half.Mphi.lazyProduct(U0);
+      Ph = X.template middleRows<3>(POS);
+      Ph.noalias() -= skew(half.Ra).lazyProduct(X.template middleRows<3>(PHI));
+      Ph.noalias() += half.Mp.lazyProduct(U0);
       Thm = X.middleRows(TH, n) + h * X.middleRows(TAU, n);
       Tp = X.middleRows(TAU, n);
       for (int i = 0; i < nt; ++i) {
@@ -201,14 +219,16 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
     const detail::AdvanceLinearisation full = detail::linearise_advance(R, u, l);
     for (int i = 0; i < nt; ++i) {
       const double rk = d.EI_over_GJ(i) * pc.section->precurvature(i);
-      const Eigen::RowVectorXd dtau_row =
-          rk * ((-snm(i) * u.x() + csm(i) * u.y()) * Thm.row(i) + csm(i) * U.row(0) + snm(i) * U.row(1));
-      X.row(TH + i) += l * (midpoint ? Tp.row(i) : X.row(TAU + i));
-      X.row(TAU + i) += l * dtau_row;
+      const double c_th = l * rk * (-snm(i) * u.x() + csm(i) * u.y()), c_x = l * rk * csm(i), c_y = l * rk * snm(i);
+      if (midpoint)
+        X.row(TH + i) += l * Tp.row(i);
+      else
+        X.row(TH + i) += l * X.row(TAU + i);  // the old tau row: updated below
+      X.row(TAU + i) += c_th * Thm.row(i) + c_x * U.row(0) + c_y * U.row(1);
     }
-    X.middleRows(POS, 3).noalias() -= skew(full.Ra) * X.middleRows(PHI, 3);
-    X.middleRows(POS, 3).noalias() += full.Mp * U;
-    X.middleRows(PHI, 3).noalias() += full.Mphi * U;
+    X.template middleRows<3>(POS).noalias() -= skew(full.Ra).lazyProduct(X.template middleRows<3>(PHI));
+    X.template middleRows<3>(POS).noalias() += full.Mp.lazyProduct(U);
+    X.template middleRows<3>(PHI).noalias() += full.Mphi.lazyProduct(U);
     // Primal step, exactly as sweep().
     advance(R, p, u, l);
     for (int i = 0; i < nt; ++i) {
@@ -219,6 +239,22 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
     record_and_jump(j + 1);
   }
 
+  if (!self_consistent) {  // xi_P: a force point moved by dP_k adds -[F_k]x dP_k to the moments proximal to it
+    MatrixXd xi_P(3 * nf, 3 * nf);
+    for (int k = 0; k < nf; ++k) {
+      const Block& Xk = stored[slot[g.force_corner[k]]];
+      const MatrixXd Wk = Xk.leftCols(D).partialPivLu().solve(MatrixXd(-Xk.middleCols(D, 3) * skew(F.col(k))));
+      for (int r = 0; r < nf; ++r) {
+        const Block& Xr = stored[slot[g.force_corner[r]]];
+        xi_P.block(3 * r, 3 * k, 3, 3) = g.force_corner[r] <= g.force_corner[k]
+                                             ? MatrixXd(-Xr.block(POS, D, 3, 3) * skew(F.col(k)))
+                                             : MatrixXd(Xr.block(POS, 0, 3, D) * Wk);
+      }
+    }
+    Tangents t;
+    t.fixed_point_inverse = (MatrixXd::Identity(3 * nf, 3 * nf) - xi_P).partialPivLu().inverse();
+    return t;
+  }
   // Tip conditions: dmu = 0 beyond the last force.
   const MatrixXd Phi_end = X.leftCols(D);
   const Eigen::PartialPivLU<Matrix3d> S_lu(Matrix3d(Phi_end.block(MU, MU, 3, 3)));
@@ -231,7 +267,7 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
   const MatrixXd mu0_base = -S_lu.solve(Phi_end.middleRows(MU, 3) * E);
   std::vector<MatrixXd> W(static_cast<std::size_t>(nf)), mu0_force(static_cast<std::size_t>(nf));
   for (int k = 0; k < nf; ++k) {
-    const MatrixXd& Xk = stored[slot[g.force_corner[k]]];
+    const Block& Xk = stored[slot[g.force_corner[k]]];
     const MatrixXd Z = Xk.middleCols(D, 3) * skew(P.col(k)) - Xk.middleCols(D + 3, 3);
     W[k] = Xk.leftCols(D).partialPivLu().solve(Z);
     if (!W[k].allFinite()) throw ConvergenceError("PCS tangents: singular transfer matrix at a force point", 0, 0);
@@ -240,7 +276,7 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
   const int m = 3 * nf + 2 * n;
   // Rows `row0..row0+rows` of the state at corner c, per unit input.
   auto block = [&](int c, int row0, int rows, Eigen::Ref<MatrixXd> out) {
-    const MatrixXd& Xc = stored[slot[c]];
+    const Block& Xc = stored[slot[c]];
     const MatrixXd CPhi = Xc.block(row0, 0, rows, D);
     for (int k = 0; k < nf; ++k) {
       auto col = out.middleCols(3 * k, 3);
@@ -267,6 +303,33 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
   }
   for (int k = 0; k < nf; ++k) block(g.force_corner[k], POS, 3, t.force_points.middleRows(3 * k, 3));
   return t;
+}
+
+template <typename Fn>
+Tangents dispatch_tubes(int tubes, Fn&& fn) {
+  switch (tubes) {
+    case 1: return fn(std::integral_constant<int, 1>{});
+    case 2: return fn(std::integral_constant<int, 2>{});
+    case 3: return fn(std::integral_constant<int, 3>{});
+    case 4: return fn(std::integral_constant<int, 4>{});
+    default: return fn(std::integral_constant<int, Eigen::Dynamic>{});
+  }
+}
+
+/// The tangents at (q, F, tau0) with the converged force points P (3, NF) of that evaluation.
+inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                         const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P) {
+  return dispatch_tubes(d.robot.tube_count(),
+                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, true); });
+}
+
+/// (I - d xi/dP)^{-1} at (q, F, tau0, P) from one explicit tangent pass (Tangents::fixed_point_inverse).
+inline Eigen::MatrixXd fixed_point_chord(const Definition& d, const Actuation& q, const Grid& g,
+                                         const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                         const Eigen::Matrix3Xd& P) {
+  return dispatch_tubes(d.robot.tube_count(),
+                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, false); })
+      .fixed_point_inverse;
 }
 
 }  // namespace ctrforce::pcs

@@ -136,6 +136,21 @@ const Field<Options>* find_field(const std::vector<Field<Options>>& fields, cons
   return nullptr;
 }
 
+/// Set a choice field by one of its names; InputError naming `where` and the names otherwise.
+template <typename Options>
+void set_choice(const std::vector<Field<Options>>& fields, const std::string& key, const std::string& value,
+                const std::string& where, Options& o) {
+  const Field<Options>* f = find_field(fields, key);
+  if (!f || !f->is_choice()) throw InputError(where + ": '" + key + "' is not a choice option");
+  const auto& c = std::get<Choice<Options>>(f->member);
+  std::string names;
+  for (std::size_t i = 0; i < c.names.size(); ++i) {
+    if (c.names[i] == value) return c.set(o, static_cast<int>(i));
+    names += (names.empty() ? "" : ", ") + c.names[i];
+  }
+  throw InputError(where + ": '" + value + "' is not one of " + names);
+}
+
 /// Markdown table of a field table with the defaults of `defaults`.
 template <typename Options>
 std::string markdown_table(const std::vector<Field<Options>>& fields, const Options& defaults = {}) {

@@ -1,0 +1,148 @@
+"""Tracking benchmark: Cosserat truth for a scenario, an estimator run, and its scores.
+
+Scores (counted from sample 20 and outside the 10 samples after each onset or release):
+
+- ``tip_error_pct``: mean |tip - true tip| / beta_1, %;
+- ``force_error_pct``: mean |F - F_true| of the resultant over the RMS true force, %;
+- ``lateral_error_pct``: the same for the part perpendicular to the true tip tangent;
+- ``settle_samples``: per onset, samples until the force error stays within 30 % of the contact
+  force for 10 samples;
+- ``left_after_release_pct``: per release, the mean |F| over samples 20-29 after it, over the
+  contact force, % (a mean of ten: one sample is as noisy as the estimate);
+- ``coverage``: per component, the fraction of samples whose 1-sigma bound holds the truth
+  (methods with error bars).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import ctrforce
+
+SKIP = 20
+GUARD = 10
+
+
+def _load_events(samples):
+    """Sample indices of contact onsets and releases (where the true force switches)."""
+    mags = np.array([np.linalg.norm(s.true_force) for s in samples])
+    on = mags > 1e-12
+    onsets = [k for k in range(1, len(on)) if on[k] and not on[k - 1]]
+    releases = [k for k in range(1, len(on)) if on[k - 1] and not on[k]]
+    return onsets, releases
+
+
+def estimate(robot, scenario, samples, method="iekf", forces=None, **options):
+    """Run the estimator over simulated samples; returns (estimates, seconds of Estimator.update)."""
+    opt = ctrforce.ObserverOptions()
+    opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
+    for k, v in options.items():
+        setattr(opt, k, v)
+    est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
+    out = []
+    t0 = time.perf_counter()
+    for s in samples:
+        out.append(est.update(s.t, s.q, s.measured))
+    return out, time.perf_counter() - t0
+
+
+def score(samples, estimates):
+    n = len(samples)
+    onsets, releases = _load_events(samples)
+    mask = np.zeros(n, bool)
+    mask[SKIP:] = True
+    for k in onsets + releases:
+        mask[k : k + GUARD] = False
+    beta1 = np.array([s.q.beta[0] for s in samples])
+    tip_err = np.array([np.linalg.norm(e.tip - s.true_tip) for e, s in zip(estimates, samples)]) / beta1
+    F = np.array([e.forces.sum(axis=0) for e in estimates])
+    Ft = np.array([s.true_force for s in samples])
+    tangent = np.array([s.truth.tip_rotation[:, 2] for s in samples])
+    err = F - Ft
+    lateral = err - (err * tangent).sum(axis=1, keepdims=True) * tangent
+    lateral_true = Ft - (Ft * tangent).sum(axis=1, keepdims=True) * tangent
+    f_ref = np.sqrt(np.mean(np.sum(Ft[mask] ** 2, axis=1))) if mask.any() else np.nan
+    lat_ref = np.sqrt(np.mean(np.sum(lateral_true[mask] ** 2, axis=1))) if mask.any() else np.nan
+    out = {
+        "tip_error_pct": 100 * float(np.mean(tip_err[mask])),
+        "force_error_pct": 100 * float(np.mean(np.linalg.norm(err[mask], axis=1)) / f_ref),
+        "lateral_error_pct": 100 * float(np.mean(np.linalg.norm(lateral[mask], axis=1)) / lat_ref),
+        "settle_samples": [],
+        "left_after_release_pct": [],
+        "status": {str(st): sum(1 for e in estimates if str(e.status) == str(st)) for st in _statuses()},
+    }
+    for k in onsets:
+        contact = np.linalg.norm(Ft[k])
+        e = np.linalg.norm(err[k:], axis=1) <= 0.3 * contact
+        settle = next((j for j in range(len(e)) if e[j : j + 10].all()), len(e))
+        out["settle_samples"].append(int(settle))
+    for k in releases:
+        contact = np.linalg.norm(Ft[k - 1])
+        window = F[min(k + 20, n - 1) : min(k + 30, n)]
+        out["left_after_release_pct"].append(100 * float(np.mean(np.linalg.norm(window, axis=1)) / contact))
+    if estimates and estimates[0].force_covariance.size:
+        nf = estimates[0].forces.shape[0]
+        S = np.array([e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2)) for e in estimates])
+        sd = np.sqrt(np.maximum(np.diagonal(S, axis1=1, axis2=2), 0.0))
+        held = np.abs(err) <= sd
+        out["coverage"] = [float(np.mean(held[mask, c])) for c in range(3)]
+    return out
+
+
+def _statuses():
+    return [ctrforce.SampleStatus.Ok, ctrforce.SampleStatus.Predicted, ctrforce.SampleStatus.NoEquilibrium]
+
+
+def run(robot, scenario, method="iekf", forces=None, samples=None, **options):
+    """Simulate (unless samples are given), estimate and score; adds us_per_sample."""
+    samples = samples if samples is not None else ctrforce.simulate(robot, scenario)
+    est, seconds = estimate(robot, scenario, samples, method, forces, **options)
+    out = score(samples, est)
+    out["us_per_sample"] = 1e6 * seconds / len(samples)
+    return out
+
+
+SCENARIOS = [
+    "tracking_contact",
+    "tracking_contact_noisy",
+    "tracking_turning",
+    "tracking_turning_noisy",
+    "tracking_wiener",
+    "tracking_wiener_noisy",
+]
+
+
+def table(root, methods=("kpcs", "iekf")):
+    """Markdown table of both methods on the shipped tracking scenarios (noise-free logs run with
+    position_noise = 1e-5 m, noisy ones with the true 0.29 mm per coordinate)."""
+    from pathlib import Path
+
+    robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
+    rows = [
+        "| scenario | method | tip error (% beta_1) | force error (%) | lateral error (%) | settle (samples) "
+        "| left after release (%) | 1-sigma coverage x/y/z | us/sample (Python loop) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in SCENARIOS:
+        scenario = ctrforce.load_scenario(str(Path(root) / "scenarios" / f"{name}.toml"))
+        samples = ctrforce.simulate(robot, scenario)
+        noise = scenario.noise_rms / np.sqrt(3) if scenario.noise_rms > 0 else 1e-5
+        for method in methods:
+            r = run(robot, scenario, method, samples=samples, position_noise=noise)
+            cov = "/".join(f"{100 * c:.0f}" for c in r["coverage"]) if "coverage" in r else "-"
+            settle = ", ".join(str(s) for s in r["settle_samples"]) or "-"
+            left = ", ".join(f"{v:.1f}" for v in r["left_after_release_pct"]) or "-"
+            rows.append(
+                f"| {name} | {method} | {r['tip_error_pct']:.3f} | {r['force_error_pct']:.1f} | "
+                f"{r['lateral_error_pct']:.1f} | {settle} | {left} | {cov} | {r['us_per_sample']:.0f} |"
+            )
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    import sys
+    from pathlib import Path
+
+    print(table(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[2]))

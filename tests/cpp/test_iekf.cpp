@@ -1,0 +1,179 @@
+// The iterated extended Kalman estimator (estimator/iekf.hpp): Cosserat truth from the shipped
+// tracking scenarios -> Estimator -> scores against the truth (issue 10's targets, reduced
+// runs), error bars, identifiability, dropouts.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "ctrforce/io.hpp"
+#include "ctrforce/observer.hpp"
+#include "ctrforce/simulate.hpp"
+#include "test_support.hpp"
+
+using namespace ctrforce;
+
+namespace {
+
+struct Scores {
+  double tip = 0, force = 0, lateral = 0;  // tip error (fraction of beta_1), force errors (fraction)
+  std::vector<int> settle;                 // per onset, samples to stay within 30 % for 10 samples
+  std::vector<double> left;                // per release, mean |F| 20-29 samples after / contact force
+  Eigen::Vector3d coverage = Eigen::Vector3d::Zero();
+};
+
+std::vector<SimulatedSample> simulate_file(const std::string& name, long samples) {
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table2.toml");
+  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/" + name), name);
+  if (samples > 0) sc.samples = samples;
+  std::vector<SimulatedSample> sim;
+  simulate(robot, sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  return sim;
+}
+
+// Counted from sample 20 and outside the 10 samples after each onset or release (issue 10).
+Scores score(const std::vector<SimulatedSample>& sim, const std::vector<Estimate>& est) {
+  const std::size_t n = sim.size();
+  std::vector<bool> use(n, true), on(n);
+  for (std::size_t k = 0; k < n; ++k) on[k] = sim[k].true_force.norm() > 1e-12;
+  std::vector<std::size_t> onsets, releases;
+  for (std::size_t k = 1; k < n; ++k) {
+    if (on[k] && !on[k - 1]) onsets.push_back(k);
+    if (!on[k] && on[k - 1]) releases.push_back(k);
+  }
+  for (std::size_t k = 0; k < std::min<std::size_t>(20, n); ++k) use[k] = false;
+  for (auto e : onsets)
+    for (std::size_t j = e; j < std::min(n, e + 10); ++j) use[j] = false;
+  for (auto e : releases)
+    for (std::size_t j = e; j < std::min(n, e + 10); ++j) use[j] = false;
+  Scores s;
+  double f2 = 0, l2 = 0;
+  int count = 0;
+  Eigen::Vector3d held = Eigen::Vector3d::Zero();
+  std::vector<double> err(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Vector3d F = est[k].forces.rowwise().sum(), Ft = sim[k].true_force, e = F - Ft;
+    err[k] = e.norm();
+    if (!use[k]) continue;
+    const Eigen::Vector3d t = sim[k].truth.tip_rotation().col(2);
+    const Eigen::Vector3d el = e - e.dot(t) * t, Fl = Ft - Ft.dot(t) * t;
+    s.tip += (est[k].tip - sim[k].true_tip).norm() / sim[k].q.robot_length();
+    s.force += e.norm();
+    s.lateral += el.norm();
+    f2 += Ft.squaredNorm();
+    l2 += Fl.squaredNorm();
+    for (int c = 0; c < 3; ++c) held(c) += std::abs(e(c)) <= std::sqrt(est[k].force_covariance(c, c)) ? 1 : 0;
+    ++count;
+  }
+  s.tip /= count;
+  s.force /= count * std::sqrt(f2 / count);
+  s.lateral /= count * std::sqrt(l2 / count);
+  s.coverage = held / count;
+  for (auto k : onsets) {
+    const double contact = sim[k].true_force.norm();
+    std::size_t j = k;
+    for (; j < n; ++j) {
+      bool stays = true;
+      for (std::size_t i = j; i < std::min(n, j + 10); ++i) stays = stays && err[i] <= 0.3 * contact;
+      if (stays) break;
+    }
+    s.settle.push_back(static_cast<int>(j - k));
+  }
+  for (auto k : releases) {
+    double left = 0;
+    int m = 0;
+    for (std::size_t j = k + 20; j < std::min(n, k + 30); ++j, ++m) left += est[j].forces.rowwise().sum().norm();
+    s.left.push_back(left / std::max(1, m) / sim[k - 1].true_force.norm());
+  }
+  return s;
+}
+
+std::vector<Estimate> run(const std::vector<SimulatedSample>& sim, ObserverOptions o) {
+  const Robot robot = load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml");
+  Estimator est(robot, {1.0}, {1.0}, o);
+  std::vector<Estimate> out;
+  for (const auto& s : sim) out.push_back(est.update(s.t, s.q, s.measured));
+  return out;
+}
+
+// Issue 10: the 1-sigma bounds hold the truth in 55-80 % of samples per component.
+void expect_honest_error_bars(const Scores& s) {
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_GE(s.coverage(c), 0.55) << "component " << c;
+    EXPECT_LE(s.coverage(c), 0.80) << "component " << c;
+  }
+}
+
+ObserverOptions noisy_options() {
+  ObserverOptions o;
+  o.position_noise = 0.5e-3 / std::sqrt(3.0);  // 0.5 mm RMS 3-D error = 0.29 mm per coordinate
+  return o;
+}
+
+}  // namespace
+
+TEST(Iekf, IsTheDefaultMethod) { EXPECT_EQ(ObserverOptions{}.method, EstimatorMethod::Iekf); }
+
+TEST(Iekf, ContactOnsetAndReleaseNoiseFree) {
+  const auto sim = simulate_file("tracking_contact.toml", 300);
+  ObserverOptions o;
+  o.position_noise = 1e-5;  // a noise-free log: say so
+  const Scores s = score(sim, run(sim, o));
+  EXPECT_LE(s.tip, 0.001);
+  EXPECT_LE(s.force, 0.05);
+  ASSERT_EQ(s.settle.size(), 1u);
+  EXPECT_LE(s.settle[0], 10);
+  ASSERT_EQ(s.left.size(), 1u);
+  EXPECT_LE(s.left[0], 0.10);
+}
+
+TEST(Iekf, ContactOnsetAndReleaseWithTrackerNoise) {
+  const auto sim = simulate_file("tracking_contact_noisy.toml", 300);
+  const Scores s = score(sim, run(sim, noisy_options()));
+  EXPECT_LE(s.tip, 0.003);
+  EXPECT_LE(s.lateral, 0.10);
+  ASSERT_EQ(s.settle.size(), 1u);
+  EXPECT_LE(s.settle[0], 10);
+  ASSERT_EQ(s.left.size(), 1u);
+  EXPECT_LE(s.left[0], 0.10);
+  expect_honest_error_bars(s);
+}
+
+TEST(Iekf, TurningForceWithTrackerNoise) {
+  const auto sim = simulate_file("tracking_turning_noisy.toml", 250);
+  const Scores s = score(sim, run(sim, noisy_options()));
+  EXPECT_LE(s.tip, 0.003);
+  EXPECT_LE(s.lateral, 0.10);
+  expect_honest_error_bars(s);
+}
+
+TEST(Iekf, CovarianceIsSymmetricPositiveDefiniteAndTheAxialForceIsTheWeakest) {
+  const auto sim = simulate_file("tracking_turning.toml", 60);
+  const auto est = run(sim, ObserverOptions{});
+  for (const Estimate& e : est) {
+    ASSERT_EQ(e.force_covariance.rows(), 3);
+    EXPECT_LT((e.force_covariance - e.force_covariance.transpose()).norm(), 1e-12 * e.force_covariance.norm());
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(e.force_covariance).eigenvalues()(0), 0.0);
+  }
+  // An axial tip force barely bends the robot (paper sec. 5.5): the weakest direction of the
+  // whitened force Jacobian is close to the tip tangent (31 deg here: the robot is curved, so
+  // the weakest direction mixes in some bending).
+  const Eigen::Vector3d t = sim.back().truth.tip_rotation().col(2);
+  EXPECT_GT(std::abs(est.back().weakest_direction.dot(t)), 0.8) << est.back().weakest_direction.transpose();
+  EXPECT_GT(est.back().weakest_singular_value, 0.0);
+}
+
+TEST(Iekf, DropoutsArePredictedThroughAndFlagged) {
+  auto sim = simulate_file("tracking_wiener_noisy.toml", 80);
+  for (std::size_t k = 40; k < 45; ++k) sim[k].measured.setConstant(std::numeric_limits<double>::quiet_NaN());
+  const auto est = run(sim, noisy_options());
+  for (std::size_t k = 0; k < est.size(); ++k) {
+    EXPECT_EQ(est[k].status, k >= 40 && k < 45 ? SampleStatus::Predicted : SampleStatus::Ok) << k;
+    EXPECT_TRUE(est[k].forces.allFinite() && est[k].tip.allFinite() && std::isfinite(est[k].residual)) << k;
+  }
+  // Without measurements the uncertainty grows; the first update after the gap shrinks it.
+  EXPECT_GT(est[44].force_covariance.trace(), est[39].force_covariance.trace());
+  EXPECT_LT(est[45].force_covariance.trace(), est[44].force_covariance.trace());
+}
