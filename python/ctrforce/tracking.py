@@ -115,8 +115,9 @@ SCENARIOS = [
 
 
 def table(root, methods=("kpcs", "iekf")):
-    """Markdown table of both methods on the shipped tracking scenarios (noise-free logs run with
-    position_noise = 1e-5 m, noisy ones with the true 0.29 mm per coordinate)."""
+    """Markdown table of both methods on the shipped tracking scenarios. The iekf runs with
+    position_noise = the log's noise per coordinate (1e-5 m for noise-free logs); kpcs with its
+    defaults (its position_noise is a weight, tuned at 1e-3)."""
     from pathlib import Path
 
     robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
@@ -130,7 +131,8 @@ def table(root, methods=("kpcs", "iekf")):
         samples = ctrforce.simulate(robot, scenario)
         noise = scenario.noise_rms / np.sqrt(3) if scenario.noise_rms > 0 else 1e-5
         for method in methods:
-            r = run(robot, scenario, method, samples=samples, position_noise=noise)
+            extra = {"position_noise": noise} if method == "iekf" else {}
+            r = run(robot, scenario, method, samples=samples, **extra)
             cov = "/".join(f"{100 * c:.0f}" for c in r["coverage"]) if "coverage" in r else "-"
             settle = ", ".join(str(s) for s in r["settle_samples"]) or "-"
             left = ", ".join(f"{v:.1f}" for v in r["left_after_release_pct"]) or "-"
