@@ -34,6 +34,10 @@ option(CTRFORCE_BUILD_TESTS "Build C++ tests and register pytest with ctest (nee
 option(CTRFORCE_BUILD_BENCHMARKS "Build Google Benchmark timings (needs benchmark)" OFF)
 option(CTRFORCE_WERROR "Treat warnings in ctrforce's own code as errors" ${CTRFORCE_TOP_LEVEL})
 option(CTRFORCE_SANITIZE "Build with ASan + UBSan" OFF)
+# Eigen vectorises its dense algebra with the instruction set it is compiled for; the default
+# (x86-64 baseline: SSE2) runs on any machine. ON: this machine's (AVX2/AVX-512 with FMA), about
+# twice as fast for the iekf with many points, but the binaries run only on CPUs like it.
+option(CTRFORCE_NATIVE "Compile for this machine's CPU (-march=native): not portable" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.0 REQUIRED COMPONENTS arkode cvode nvecserial)
@@ -53,6 +57,9 @@ target_compile_definitions(ctrforce_core INTERFACE CTRFORCE_VERSION="${PROJECT_V
 
 add_library(ctrforce_warnings INTERFACE)
 target_compile_options(ctrforce_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<BOOL:${CTRFORCE_WERROR}>:-Werror>)
+if(CTRFORCE_NATIVE)
+  add_compile_options(-march=native)
+endif()
 if(CTRFORCE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

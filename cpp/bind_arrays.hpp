@@ -41,4 +41,18 @@ inline Eigen::Matrix3Xd points_from_rows(const Array& a, const char* name, long 
   return out;
 }
 
+/// Quaternions given as rows (K, 4) qw, qx, qy, qz to (4, K) columns; K must be `expected`.
+/// NaN marks a missing orientation; inf is an error.
+inline Eigen::Matrix4Xd quaternions_from_rows(const Array& a, const char* name, long expected) {
+  if (a.ndim() != 2 || a.shape(1) != 4 || static_cast<long>(a.shape(0)) != expected)
+    throw InputError(std::string(name) + ": expected an array of shape (" + std::to_string(expected) +
+                     ", 4) (qw, qx, qy, qz per sensor), got " + shape_of(a));
+  Eigen::Matrix4Xd out(4, expected);
+  const double* d = a.data();
+  for (long j = 0; j < expected; ++j)
+    for (int c = 0; c < 4; ++c) out(c, j) = d[4 * j + c];
+  if ((out.array().isInf()).any()) throw InputError(std::string(name) + ": non-finite value");
+  return out;
+}
+
 }  // namespace ctrforce::python

@@ -1,3 +1,5 @@
+#include <optional>
+
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -91,20 +93,34 @@ void bind_observer(py::module_& m) {
            "force_fractions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{}, "pcs_options"_a = PcsOptions{})
       .def(
           "update",
-          [](Estimator& e, double t, const Actuation& q, const Array& measured) {
-            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", e.model().sensor_count(), true);
+          [](Estimator& e, double t, const Actuation& q, const Array& measured,
+             const std::optional<Array>& orientations) {
+            const long ns = e.model().sensor_count();
+            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", ns, true);
+            const Eigen::Matrix4Xd o =
+                orientations ? quaternions_from_rows(*orientations, "orientations", ns) : Eigen::Matrix4Xd();
             py::gil_scoped_release release;
-            return e.update(t, q, m);
+            return e.update(t, q, m, o);
           },
-          "t"_a, "actuation"_a, "measured"_a,
-          "One sample: measured is (NS, 3) in the base frame (m); NaN rows are dropouts (predicted through).")
+          "t"_a, "actuation"_a, "measured"_a, "orientations"_a = py::none(),
+          "One sample: measured is (NS, 3) in the base frame (m); NaN rows are dropouts (predicted through). "
+          "orientations (optional, NS, 4): quaternions qw, qx, qy, qz (sensor to base; the coil axis is the "
+          "sensor's z), NaN rows for sensors without one; the iekf weighs the coil axes with "
+          "options.orientation_noise.")
       .def(
           "run",
-          [](Estimator& e, const Eigen::VectorXd& t, const Eigen::MatrixXd& q, const Eigen::MatrixXd& measured) {
+          [](Estimator& e, const Eigen::VectorXd& t, const Eigen::MatrixXd& q, const Eigen::MatrixXd& measured,
+             const std::optional<Eigen::MatrixXd>& orientations) {
             const Eigen::Index N = t.size(), nf = e.model().force_count(), ns = e.model().sensor_count();
             if (q.rows() != N || measured.rows() != N || measured.cols() != 3 * ns)
               throw InputError("Estimator.run: expected t (N,), q (N, 2n) and measured (N, 3*NS) with NS = " +
                                std::to_string(ns));
+            if (orientations && (orientations->rows() != N || orientations->cols() != 4 * ns))
+              throw InputError("Estimator.run: expected orientations (N, 4*NS) with NS = " + std::to_string(ns) +
+                               ", got (" + std::to_string(orientations->rows()) + ", " +
+                               std::to_string(orientations->cols()) + ")");
+            if (orientations && (orientations->array().isInf()).any())
+              throw InputError("Estimator.run: non-finite orientation (NaN marks a missing one; inf is an error)");
             if ((measured.array().isInf()).any() || !t.allFinite() || !q.allFinite())
               throw InputError("Estimator.run: non-finite value (NaN positions are dropouts; inf is an error)");
             Eigen::MatrixXd forces(N, 3 * nf), tips(N, 3), force_std = Eigen::MatrixXd::Zero(N, 3 * nf);
@@ -114,8 +130,13 @@ void bind_observer(py::module_& m) {
               py::gil_scoped_release release;
               for (Eigen::Index k = 0; k < N; ++k) {
                 const Eigen::VectorXd row = measured.row(k).transpose();
+                Eigen::Matrix4Xd quat(4, orientations ? ns : 0);
+                if (orientations) {
+                  const Eigen::VectorXd qrow = orientations->row(k).transpose();
+                  quat = Eigen::Map<const Eigen::Matrix4Xd>(qrow.data(), 4, ns);
+                }
                 const Estimate est = e.update(t(k), Actuation::from_q(q.row(k).transpose()),
-                                              Eigen::Map<const Eigen::Matrix3Xd>(row.data(), 3, ns));
+                                              Eigen::Map<const Eigen::Matrix3Xd>(row.data(), 3, ns), quat);
                 forces.row(k) = Eigen::Map<const Eigen::RowVectorXd>(est.forces.data(), 3 * nf);
                 tips.row(k) = est.tip.transpose();
                 residual(k) = est.residual;
@@ -132,8 +153,9 @@ void bind_observer(py::module_& m) {
             out["status"] = status;
             return out;
           },
-          "t"_a, "q"_a, "measured"_a,
-          "All samples in C++: t (N,), q (N, 2n), measured (N, 3*NS) as x_1,y_1,z_1,x_2,...; returns a dict "
+          "t"_a, "q"_a, "measured"_a, "orientations"_a = py::none(),
+          "All samples in C++: t (N,), q (N, 2n), measured (N, 3*NS) as x_1,y_1,z_1,x_2,..., optionally "
+          "orientations (N, 4*NS) as qw_1,qx_1,qy_1,qz_1,qw_2,...; returns a dict "
           "with forces (N, 3*NF), force_std (N, 3*NF; zeros for kpcs), tip (N, 3), residual (N,) and status (N "
           "strings).")
       .def("shape", &Estimator::shape, "Dense estimated backbone at the last sample.")

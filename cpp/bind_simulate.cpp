@@ -19,6 +19,9 @@ void bind_simulate(py::module_& m) {
       .def_readwrite("sensors", &Scenario::sensors)
       .def_readwrite("noise_rms", &Scenario::noise_rms)
       .def_readwrite("noise_seed", &Scenario::noise_seed)
+      .def_readwrite("orientations", &Scenario::orientations, "write sensor orientations (qw_k..qz_k)")
+      .def_readwrite("orientation_noise_rms", &Scenario::orientation_noise_rms,
+                     "RMS angle of the orientation error, rad")
       .def_readwrite("waypoints", &Scenario::waypoints)
       .def("path", &Scenario::path)
       .def("validate", &Scenario::validate, "robot"_a, "source"_a = "scenario");
@@ -33,6 +36,10 @@ void bind_simulate(py::module_& m) {
       .def_property_readonly(
           "measured", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
           "(NS, 3) measured sensor positions (with noise), m")
+      .def_property_readonly(
+          "measured_orientations",
+          [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured_orientations.transpose()); },
+          "(NS, 4) measured orientations qw, qx, qy, qz (scenarios with orientations = true; else (0, 4))")
       .def_property_readonly("true_sensors",
                              [](const SimulatedSample& s) { return Eigen::MatrixXd(s.true_sensors.transpose()); })
       .def_readonly("true_tip", &SimulatedSample::true_tip)

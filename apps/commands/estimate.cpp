@@ -61,7 +61,7 @@ int run(const EstimateArgs& a) {
   while (!StopOnSignal::received() && reader.next(sample)) {
     Estimate e;
     try {
-      e = estimator.update(sample.t, sample.q, sample.positions);
+      e = estimator.update(sample.t, sample.q, sample.positions, sample.orientations);
     } catch (const std::exception& ex) {
       throw std::runtime_error(reader.where() + ": " + ex.what());
     }

@@ -25,7 +25,7 @@ int run(const SimulateArgs& a) {
   sc.validate(robot, a.scenario);
   Output out(a.out);
   const CsvColumns<SimulatedSample> columns =
-      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()));
+      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()), sc.orientations);
   columns.write_header(out.stream());
   const long total = static_cast<long>(sc.path().size());
   const bool progress = isatty(fileno(stderr));

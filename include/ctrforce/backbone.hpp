@@ -5,12 +5,14 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace ctrforce {
 
-/// Position on a sampled backbone (s (N), positions (3, N)) at arc length x (linear between
-/// samples, clamped to the ends).
-inline Eigen::Vector3d at_arc_length(const Eigen::VectorXd& s, const Eigen::Matrix3Xd& p, double x) {
+/// Values sampled at s (N) (columns of p: (rows, N)) at arc length x: linear between samples,
+/// clamped to the ends.
+template <typename Samples>
+Eigen::VectorXd at_arc_length(const Eigen::VectorXd& s, const Samples& p, double x) {
   Eigen::Index i = 0;
   while (i + 2 < s.size() && s(i + 1) < x) ++i;
   const double w = std::clamp((x - s(i)) / (s(i + 1) - s(i)), 0.0, 1.0);
@@ -24,6 +26,16 @@ inline Eigen::Matrix3Xd points_at(const Eigen::VectorXd& s, const Eigen::Matrix3
   for (std::size_t j = 0; j < fractions.size(); ++j)
     out.col(static_cast<Eigen::Index>(j)) = at_arc_length(s, p, fractions[j] * beta1);
   return out;
+}
+
+/// Rotation at arc length x on a sampled backbone (s (N), rotations R_i): slerp between the
+/// samples around x (clamped to the ends).
+inline Eigen::Quaterniond rotation_at(const Eigen::VectorXd& s, const std::vector<Eigen::Matrix3d>& R, double x) {
+  Eigen::Index i = 0;
+  while (i + 2 < s.size() && s(i + 1) < x) ++i;
+  const double w = std::clamp((x - s(i)) / (s(i + 1) - s(i)), 0.0, 1.0);
+  const Eigen::Quaterniond a(R[static_cast<std::size_t>(i)]), b(R[static_cast<std::size_t>(i + 1)]);
+  return a.slerp(w, b).normalized();
 }
 
 }  // namespace ctrforce

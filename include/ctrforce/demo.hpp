@@ -86,7 +86,7 @@ inline DemoSummary run_demo(const std::string& out_dir, const std::function<void
   if (!log) throw InputError(d.log_path + ": cannot open for writing");
   if (!est_out) throw InputError(d.estimates_path + ": cannot open for writing");
   const CsvColumns<SimulatedSample> log_columns =
-      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()));
+      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()), sc.orientations);
   log_columns.write_header(log);
   Estimator estimator(robot, {1.0}, sc.sensors);
   const CsvColumns<Estimate> estimate_cols = estimate_columns(1);

@@ -31,6 +31,10 @@ struct Scenario {
   std::vector<double> sensors{1.0};
   double noise_rms = 0.0;  ///< m, RMS of the 3-D position error per sensor
   unsigned noise_seed = 1;
+  /// Write sensor orientations (qw_k..qz_k: the inner tube's material frame at the sensor, a
+  /// coil fixed in it) with a random rotation error of RMS angle orientation_noise_rms (rad).
+  bool orientations = false;
+  double orientation_noise_rms = 0.0;
 
   void validate(const Robot& robot, const std::string& source = "scenario") const {
     const int n2 = 2 * robot.tube_count();
@@ -52,6 +56,11 @@ struct Scenario {
     if (!(dt > 0) || !(dt <= 3600)) throw InputError(source + ": dt = " + Robot::num(dt) + " s must be in (0, 3600]");
     if (!(noise_rms >= 0) || !(noise_rms <= 1))
       throw InputError(source + ": noise_rms = " + Robot::num(noise_rms) + " m must be in [0, 1]");
+    if (!(orientation_noise_rms >= 0) || !(orientation_noise_rms <= 1))
+      throw InputError(source + ": orientation_noise_rms = " + Robot::num(orientation_noise_rms) +
+                       " rad must be in [0, 1]");
+    if (orientation_noise_rms > 0 && !orientations)
+      throw InputError(source + ": orientation_noise_rms needs orientations = true");
     if (step.size()) {
       const double count = step_count();
       if (!(count <= kMaxSamples))
@@ -113,7 +122,9 @@ struct Scenario {
 struct SimulatedSample {
   double t = 0.0;
   Actuation q;
-  Eigen::Matrix3Xd measured;      ///< (3, NS) with tracker noise
+  Eigen::Matrix3Xd measured;  ///< (3, NS) with tracker noise
+  /// (4, NS) measured orientations qw, qx, qy, qz (sensor to base) if the scenario writes them
+  Eigen::Matrix4Xd measured_orientations;
   Eigen::Matrix3Xd true_sensors;  ///< (3, NS) noise-free
   Eigen::Vector3d true_tip = Eigen::Vector3d::Zero();
   Eigen::Vector3d true_force = Eigen::Vector3d::Zero();  ///< resultant of all loads (N)

@@ -4,6 +4,7 @@
 // struct here plus its name in LoadSpec.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <random>
@@ -168,11 +169,38 @@ struct DistributedLoad {
     if (!(0 <= s_begin && s_begin <= s_end && s_end <= 1))
       throw InputError(where + ": need 0 <= s_begin <= s_end <= 1 (fractions of beta_1)");
   }
+  DistributedForce distributed(const LoadSample& s) const {
+    return {s_begin * s.robot_length, s_end * s.robot_length, per_length};
+  }
+};
+
+/// A contact patch sliding along the backbone: a uniform force per length (N/m) over a window
+/// of `width` (fraction of beta_1) whose centre moves linearly from `from` to `to` (fractions)
+/// over the path; the window is clipped to the robot.
+struct MovingDistributedLoad {
+  static constexpr const char* name = "moving_distributed";
+  Eigen::Vector3d per_length = Eigen::Vector3d::Zero();
+  double width = 0.2, from = 0.2, to = 0.9;
+  static MovingDistributedLoad read(LoadKeys& k) {
+    return {k.vec3("per_length", Eigen::Vector3d::Zero()), k.number("width", 0.2), k.number("from", 0.2),
+            k.number("to", 0.9)};
+  }
+  void validate(const std::string& where) const {
+    if (!(width > 0 && width <= 1)) throw InputError(where + ": need 0 < width <= 1 (fraction of beta_1)");
+    if (!(0 <= from && from <= 1 && 0 <= to && to <= 1))
+      throw InputError(where + ": need from and to in [0, 1] (fractions of beta_1)");
+  }
+  DistributedForce distributed(const LoadSample& s) const {
+    const double u = s.count > 1 ? static_cast<double>(s.index) / static_cast<double>(s.count - 1) : 0.0;
+    const double c = from + u * (to - from);
+    const double a = std::clamp(c - width / 2, 0.0, 1.0), b = std::clamp(c + width / 2, 0.0, 1.0);
+    return {a * s.robot_length, b * s.robot_length, per_length};
+  }
 };
 
 /// Every load kind, once: the registration list.
-using LoadKinds =
-    std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, ContactLoad, TurningLoad, DistributedLoad, MassLoad>;
+using LoadKinds = std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, ContactLoad, TurningLoad, DistributedLoad,
+                             MovingDistributedLoad, MassLoad>;
 
 namespace detail {
 template <typename Tuple>
@@ -211,10 +239,10 @@ inline Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSample& s, Loa
   return std::visit(
       [&](const auto& l) -> Eigen::Vector3d {
         using K = std::decay_t<decltype(l)>;
-        if constexpr (std::is_same_v<K, DistributedLoad>) {
-          const double a = l.s_begin * s.robot_length, b = l.s_end * s.robot_length;
-          loads.distributed_forces.push_back({a, b, l.per_length});
-          return (b - a) * l.per_length;
+        if constexpr (std::is_same_v<K, DistributedLoad> || std::is_same_v<K, MovingDistributedLoad>) {
+          const DistributedForce d = l.distributed(s);
+          loads.distributed_forces.push_back(d);
+          return (d.s_end - d.s_begin) * d.force_per_length_world;
         } else {
           const Eigen::Vector3d f = l.tip_force(s, state);
           loads.point_forces.push_back({s.robot_length, f});

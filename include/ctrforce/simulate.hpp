@@ -57,6 +57,23 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc,
     if (sc.noise_rms > 0)
       for (Eigen::Index j = 0; j < ns; ++j)
         for (int c = 0; c < 3; ++c) s.measured(c, j) += sc.noise_rms / std::sqrt(3.0) * gauss(noise_rng);
+    if (sc.orientations) {
+      s.measured_orientations.resize(4, ns);
+      for (Eigen::Index j = 0; j < ns; ++j) {
+        const double x = sc.sensors[static_cast<std::size_t>(j)] * s.q.robot_length();
+        // The inner tube's material frame: the Bishop frame turned by its twist theta_1.
+        const double th = at_arc_length(s.truth.s, s.truth.twist.topRows(1), x)(0);
+        Eigen::Quaterniond r = rotation_at(s.truth.s, s.truth.rotation, x) *
+                               Eigen::Quaterniond(Eigen::AngleAxisd(th, Eigen::Vector3d::UnitZ()));
+        if (sc.orientation_noise_rms > 0) {
+          Eigen::Vector3d v;
+          for (int c = 0; c < 3; ++c) v(c) = sc.orientation_noise_rms / std::sqrt(3.0) * gauss(noise_rng);
+          if (v.norm() > 0) r = Eigen::Quaterniond(Eigen::AngleAxisd(v.norm(), v.normalized())) * r;
+        }
+        if (r.w() < 0) r.coeffs() *= -1.0;  // one sign convention: qw >= 0
+        s.measured_orientations.col(j) << r.w(), r.x(), r.y(), r.z();
+      }
+    }
     on_sample(s);
   }
 }

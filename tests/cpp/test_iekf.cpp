@@ -90,11 +90,14 @@ Scores score(const std::vector<SimulatedSample>& sim, const std::vector<Estimate
   return s;
 }
 
-std::vector<Estimate> run(const std::vector<SimulatedSample>& sim, ObserverOptions o) {
+// `orientations`: pass the log's sensor orientations (if it has them).
+std::vector<Estimate> run(const std::vector<SimulatedSample>& sim, ObserverOptions o, bool orientations = false) {
   const Robot robot = load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml");
   Estimator est(robot, {1.0}, {1.0}, o);
   std::vector<Estimate> out;
-  for (const auto& s : sim) out.push_back(est.update(s.t, s.q, s.measured));
+  for (const auto& s : sim)
+    out.push_back(orientations ? est.update(s.t, s.q, s.measured, s.measured_orientations)
+                               : est.update(s.t, s.q, s.measured));
   return out;
 }
 
@@ -176,4 +179,46 @@ TEST(Iekf, DropoutsArePredictedThroughAndFlagged) {
   // Without measurements the uncertainty grows; the first update after the gap shrinks it.
   EXPECT_GT(est[44].force_covariance.trace(), est[39].force_covariance.trace());
   EXPECT_LT(est[45].force_covariance.trace(), est[44].force_covariance.trace());
+}
+
+TEST(Iekf, TheTipCoilsAxisSharpensTheLateralForce) {
+  const auto sim = simulate_file("tracking_turning_6dof_noisy.toml", 250);
+  ObserverOptions o = noisy_options();
+  o.orientation_noise = 0.008726646259971648 / std::sqrt(3.0);  // 0.5 deg RMS rotation error
+  const Scores positions = score(sim, run(sim, o));
+  const Scores both = score(sim, run(sim, o, true));
+  EXPECT_LT(both.lateral, 0.8 * positions.lateral) << positions.lateral << " -> " << both.lateral;
+  EXPECT_LE(both.tip, 0.003);
+  expect_honest_error_bars(both);
+  // orientation_noise = 0 ignores them: the positions-only estimate exactly.
+  o.orientation_noise = 0.0;
+  const auto ignored = run(sim, o, true), plain = run(sim, noisy_options());
+  EXPECT_EQ(ignored.back().forces, plain.back().forces);
+}
+
+// A sample where no step reaches an equilibrium holds the estimate, is flagged, and the log goes
+// on. Starved of fixed-point sweeps (2 per evaluation), the PCS model finds no equilibrium at
+// many of the contact log's samples.
+TEST(Iekf, ASampleWithoutEquilibriumHoldsTheEstimateAndTheLogGoesOn) {
+  const auto sim = simulate_file("tracking_contact_noisy.toml", 160);
+  const Robot robot = load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml");
+  PcsOptions starved;
+  starved.max_fixed_point_iterations = 2;
+  Estimator est(robot, {1.0}, {1.0}, noisy_options(), starved);
+  int held = 0, ok = 0;
+  Estimate previous;
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    const Estimate e = est.update(sim[k].t, sim[k].q, sim[k].measured);
+    ASSERT_TRUE(e.forces.allFinite() && e.tip.allFinite() && std::isfinite(e.residual)) << k;
+    if (e.status == SampleStatus::NoEquilibrium) {
+      ++held;
+      EXPECT_EQ(e.forces, previous.forces) << k;
+    } else {
+      EXPECT_EQ(e.status, SampleStatus::Ok) << k;
+      ++ok;
+    }
+    previous = e;
+  }
+  EXPECT_GT(held, 0);
+  EXPECT_GT(ok, 0);
 }

@@ -166,6 +166,35 @@ TEST(TrackerLog, MalformedRowsNameFileAndLine) {
   EXPECT_EQ(log_error("t,t\n"), "log.csv:1: duplicate column 't'");
 }
 
+TEST(TrackerLog, OrientationsAreOptionalPerSensorAndAllFourOrNone) {
+  const Robot r = two_tubes();
+  std::istringstream in(
+      "t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,qz_1,qw_1,qx_1,qy_1,x_2,y_2,z_2\n"
+      "0,0,0,0.19,0.1,0,0,0.18,0.1,0.9,0.2,0.3,0,0,0.1\n"
+      "0.01,0,0,0.19,0.1,0,0,0.18,,,,,0,0,0.1\n");
+  TrackerLogReader reader(in, "log.csv", r, 2);
+  EXPECT_TRUE(reader.has_orientations());
+  TrackerSample s;
+  ASSERT_TRUE(reader.next(s));
+  ASSERT_EQ(s.orientations.cols(), 2);
+  EXPECT_TRUE(s.orientations.col(0).isApprox(Eigen::Vector4d(0.9, 0.2, 0.3, 0.1)));  // qw, qx, qy, qz
+  EXPECT_TRUE(s.orientations.col(1).hasNaN());                                       // sensor 2 has none
+  ASSERT_TRUE(reader.next(s));
+  EXPECT_TRUE(s.orientations.col(0).hasNaN());  // an empty orientation is a dropout of it
+  EXPECT_TRUE(s.positions.allFinite());
+  // Without quaternion columns: no orientations.
+  std::istringstream plain(std::string(kHeader) + "0,0,0,0.19,0.1,0,0,0.18,x\n");
+  TrackerLogReader plain_reader(plain, "log.csv", r, 1);
+  EXPECT_FALSE(plain_reader.has_orientations());
+  ASSERT_TRUE(plain_reader.next(s));
+  EXPECT_EQ(s.orientations.cols(), 0);
+  EXPECT_EQ(log_error("t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,qw_1,qx_1\n"),
+            "log.csv:1: missing column 'qy_1' (sensor 1 has some of qw_1, qx_1, qy_1, qz_1: give all four)");
+  EXPECT_EQ(log_error("t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,qw_1,qx_1,qy_1,qz_1\n"
+                      "0,0,0,0.19,0.1,0,0,0.18,1,0,abc,0\n"),
+            "log.csv:2: column 'qy_1': 'abc' is not a number");
+}
+
 TEST(ObserverToml, ParsesKnownKeysAndRejectsOthers) {
   ObserverOptions o;
   PcsOptions p;

@@ -29,7 +29,8 @@ TEST(Scenario, ParsesAndReportsErrors) {
   EXPECT_EQ(scenario_error("samples = 10\n" + p), "<no error>");
   EXPECT_EQ(scenario_error("sample = 10\n" + p), "s.toml:1: unknown key 'sample'");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"push\"\n"),
-            "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, contact, turning, distributed, mass)");
+            "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, contact, turning, distributed, "
+            "moving_distributed, mass)");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"),
             "s.toml: load 1: key 'force' needs 3 values, got 2");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"),
@@ -94,6 +95,63 @@ TEST(Simulate, GroundTruthAndSeededNoise) {
   EXPECT_EQ(os.str().substr(0, 58), "t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3,x_1,y_1,z_1");
 }
 
+TEST(Simulate, OrientationsAreTheInnerTubesFrameAtTheSensor) {
+  Scenario sc = parse_scenario_toml(std::string("samples = 3\nsensors = [0.5, 1.0]\norientations = true\n") + kPath +
+                                        "[[load]]\ntype = \"tip\"\nforce = [0, 0.02, 0]\n",
+                                    "s.toml");
+  std::vector<SimulatedSample> a;
+  simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) { a.push_back(s); });
+  for (const SimulatedSample& s : a) {
+    ASSERT_EQ(s.measured_orientations.cols(), 2);
+    const Eigen::Vector4d q = s.measured_orientations.col(1);
+    EXPECT_GE(q(0), 0.0);
+    const Eigen::Matrix3d R = Eigen::Quaterniond(q(0), q(1), q(2), q(3)).toRotationMatrix();
+    EXPECT_LT((R - s.truth.tip_rotation()).norm(), 1e-7);  // the integrated R is orthonormal to ~1e-8
+    // The coil axis is the backbone tangent (what a 5-DOF coil measures).
+    const Eigen::Matrix3Xd axes = axes_from_quaternions(s.measured_orientations, "test");
+    EXPECT_LT((axes.col(1) - s.truth.rotation.back().col(2)).norm(), 1e-7);
+    EXPECT_NEAR(axes.col(0).norm(), 1.0, 1e-12);
+  }
+  std::ostringstream os;
+  const auto columns = simulated_columns(3, 2, true);
+  columns.write_header(os);
+  EXPECT_NE(os.str().find("x_2,y_2,z_2,qw_1,qx_1,qy_1,qz_1,qw_2"), std::string::npos) << os.str();
+  // Noise: RMS rotation angle as asked (many draws on one sample's two sensors).
+  sc.orientation_noise_rms = 0.01;
+  sc.samples = 40;
+  double sum2 = 0.0;
+  int count = 0;
+  simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) {
+    const Eigen::Vector4d q = s.measured_orientations.col(1);  // the tip coil
+    const Eigen::Matrix3d R = Eigen::Quaterniond(q(0), q(1), q(2), q(3)).toRotationMatrix();
+    sum2 += std::pow(Eigen::AngleAxisd(R * s.truth.tip_rotation().transpose()).angle(), 2);
+    ++count;
+  });
+  EXPECT_NEAR(std::sqrt(sum2 / count), 0.01, 0.004);
+  EXPECT_EQ(scenario_error("orientation_noise_rms = 0.01\n" + std::string(kPath)),
+            "s.toml: orientation_noise_rms needs orientations = true");
+}
+
+TEST(Simulate, MovingDistributedLoadSlidesAlongTheBackbone) {
+  const Scenario sc = parse_scenario_toml(std::string("samples = 5\n") + kPath +
+                                              "[[load]]\ntype = \"moving_distributed\"\nper_length = [0, 0.1, 0]\n"
+                                              "width = 0.2\nfrom = 0.05\nto = 0.9\n",
+                                          "s.toml");
+  const LoadSample first{0.0, 0, 5, 0.01, 0.2}, last{0.04, 4, 5, 0.01, 0.2};
+  LoadState state;
+  Loads l0, l4;
+  const Eigen::Vector3d f0 = apply_load(sc.loads[0], first, state, l0), f4 = apply_load(sc.loads[0], last, state, l4);
+  ASSERT_EQ(l0.distributed_forces.size(), 1u);
+  EXPECT_NEAR(l0.distributed_forces[0].s_begin, 0.0, 1e-15);  // clipped at the base
+  EXPECT_NEAR(l0.distributed_forces[0].s_end, 0.15 * 0.2, 1e-15);
+  EXPECT_NEAR(l4.distributed_forces[0].s_begin, 0.8 * 0.2, 1e-15);
+  EXPECT_NEAR(l4.distributed_forces[0].s_end, 1.0 * 0.2, 1e-15);
+  EXPECT_NEAR(f0.y(), 0.1 * 0.15 * 0.2, 1e-15);
+  EXPECT_NEAR(f4.y(), 0.1 * 0.2 * 0.2, 1e-15);
+  EXPECT_EQ(scenario_error(std::string(kPath) + "[[load]]\ntype = \"moving_distributed\"\nwidth = 0\n"),
+            "s.toml: load 1: need 0 < width <= 1 (fraction of beta_1)");
+}
+
 TEST(Simulate, HungMassIsItsWeightAtTheTip) {
   Scenario sc =
       parse_scenario_toml(std::string("samples = 2\n") + kPath + "[[load]]\ntype = \"mass\"\nmass = 0.002\n", "s.toml");
@@ -146,7 +204,7 @@ TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
     EXPECT_EQ(n, 3) << path;
     ++count;
   }
-  EXPECT_EQ(count, 22);
+  EXPECT_EQ(count, 25);
 }
 
 TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {

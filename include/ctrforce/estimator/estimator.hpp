@@ -64,13 +64,21 @@ class Estimator {
   }
 
   /// Process one sample: time t (s, non-decreasing), actuation q, measured sensor positions
-  /// (3, NS) in the base frame (non-finite entries: a dropout). Returns the estimate.
-  Estimate update(double t, const Actuation& q, const Eigen::Matrix3Xd& measured) {
+  /// (3, NS) in the base frame (non-finite entries: a dropout) and, optionally, sensor
+  /// orientations (4, NS) as quaternions qw, qx, qy, qz (sensor to base; the coil axis is the
+  /// sensor's z; a non-finite or zero column: none for that sensor). Returns the estimate.
+  Estimate update(double t, const Actuation& q, const Eigen::Matrix3Xd& measured,
+                  const Eigen::Matrix4Xd& orientations = Eigen::Matrix4Xd()) {
     const std::string sample_name = "sample " + std::to_string(sample_ + 1);
     q.validate(model().robot(), sample_name);
     if (measured.cols() != model().sensor_count())
       throw InputError(sample_name + ": expected " + std::to_string(model().sensor_count()) +
                        " sensor positions, got " + std::to_string(measured.cols()));
+    if (orientations.cols() != 0 && orientations.cols() != model().sensor_count())
+      throw InputError(sample_name + ": expected " + std::to_string(model().sensor_count()) +
+                       " sensor orientations, got " + std::to_string(orientations.cols()));
+    SensorReadings readings{
+        measured, orientations.cols() ? axes_from_quaternions(orientations, sample_name) : Eigen::Matrix3Xd()};
     if (!std::isfinite(t)) throw InputError(sample_name + ": non-finite time");
     if (started_ && t < t_)
       throw InputError(sample_name + ": time " + Robot::num(t) + " goes backwards (previous " + Robot::num(t_) + ")");
@@ -90,7 +98,7 @@ class Estimator {
       after = predict_or_hold(where, dt, q);
     } else {
       try {
-        after = method_->update(tracker_, where, dt, q, measured);
+        after = method_->update(tracker_, where, dt, q, readings);
       } catch (const ConvergenceError&) {
         status = SampleStatus::NoEquilibrium;
         after = predict_or_hold(where, dt, q);

@@ -1,8 +1,9 @@
 // ctrforce — the iterated extended Kalman estimator on the KPCS model: the paper's Wiener
 // forces (eq. 11-12, dF = omega_F dW) as the process model, optionally with force-rate states
-// (constant velocity), the sensor positions with noise position_noise as measurements, and per
-// sample Gauss-Newton on the MAP cost
-//   |x - x_prior|^2_{P_prior^-1} + |y - Y(F, tau0(F))|^2 / sigma^2
+// (constant velocity), the sensor positions (noise position_noise) and coil axes where the log
+// has orientations (noise orientation_noise; estimator/measurement.hpp) as measurements, and
+// per sample Gauss-Newton on the MAP cost
+//   |x - x_prior|^2_{P_prior^-1} + |r(F, tau0(F))|^2,  r = (y - h) / sigma (whitened)
 // to convergence. The proximal torsions are not a state: every iterate solves tau_L = 0
 // (Newton on tau0 folded into the same step by eliminating d tau0 with the analytic PCS
 // tangents, pcs/tangent.hpp). Steps that find no equilibrium or raise the cost are shortened.
@@ -16,8 +17,10 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
+#include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
 
 namespace ctrforce {
@@ -28,8 +31,9 @@ class IteratedKalman final : public EstimationMethod {
   static constexpr int kMaxShortenings = 6;
   /// Largest factor the innovation gate scales the prior covariance by.
   static constexpr double kMaxPriorScale = 1e6;
-  /// Fixed-point iterations above which the next linearisation refreshes the chord.
-  static constexpr int kChordIterations = 3;
+  /// Fixed-point sweeps above which the chord is refreshed (a good chord takes two; the Newton
+  /// fallback counts at least five).
+  static constexpr int kChordIterations = 2;
   /// Fixed-point tolerance as a fraction of position_noise.
   static constexpr double kFixedPointFraction = 1e-4;
   /// Cost increase still accepted (the cost is chi-square-like, O(measurements); this is far
@@ -37,6 +41,9 @@ class IteratedKalman final : public EstimationMethod {
   static constexpr double kCostSlack = 1e-3;
   /// Samples a set of tangents is reused for at most (the step check refreshes it sooner).
   static constexpr long kMaxTangentAge = 20;
+  /// Fixed-point sweeps a trial step may take: one without a quick equilibrium is shortened
+  /// (the start of a log takes wild first steps under the wide initial prior).
+  static constexpr int kTrialSweeps = 40;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
       : opt_(options), nf_(forces), n_(tubes), ns_(sensors), rates_(options.force_rate_noise > 0.0) {}
@@ -66,14 +73,13 @@ class IteratedKalman final : public EstimationMethod {
   }
 
   PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
-                  const Eigen::Matrix3Xd& measured) override {
+                  const SensorReadings& measured) override {
     const Eigen::VectorXd x_before = x_;
     const Eigen::MatrixXd P_before = P_;
     propagate(dt);
     const Eigen::VectorXd x_prior = x_;
     bool converged = false;
-    const Eigen::Map<const Eigen::VectorXd> y(measured.data(), 3 * ns_);
-    const double w = 1.0 / (opt_.position_noise * opt_.position_noise);
+    const WhitenedResidual residual(measured, opt_.position_noise, opt_.orientation_noise);
 
     Eigen::VectorXd x = x_prior, tau = tau0_;
     PcsState st;
@@ -92,30 +98,58 @@ class IteratedKalman final : public EstimationMethod {
     refresh_chord(tracker, q, x, tau, st);
     // The forces and q move little per sample: the last sample's tangents predict this one's
     // step, and the step's check below re-linearises when they no longer do.
-    const bool fresh = last_.sample < 0 || where.sample - last_.sample >= kMaxTangentAge;
-    Linear lin = fresh ? linearise(tracker, q, x, tau, st) : reuse(last_, st);
-    if (fresh) lin.sample = where.sample;
-    innovation_statistics(lin, y);
+    if (last_.sample < 0 || where.sample - last_.sample >= kMaxTangentAge ||
+        last_.axis_sensors != residual.axis_sensors()) {
+      last_ = linearise(tracker, q, x, tau, st, residual);
+      last_.sample = where.sample;
+    } else {
+      last_.refresh(st, residual);
+    }
+    Linear& lin = last_;  // kept for the next sample
     const Eigen::LLT<Eigen::MatrixXd> prior(P_);
     if (prior.info() != Eigen::Success)
       throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
-    const Eigen::MatrixXd P_inv = prior.solve(Eigen::MatrixXd::Identity(P_.rows(), P_.cols()));
-    auto cost = [&](const Eigen::VectorXd& xs, const PcsState& s) {
-      const Eigen::VectorXd d = xs - x_prior;
-      const Eigen::VectorXd r = y - Eigen::Map<const Eigen::VectorXd>(s.sensor_points.data(), 3 * ns_);
-      const double torsion = s.tau_L.squaredNorm() / (opt_.torsion_scale * opt_.torsion_scale);
-      return d.dot(P_inv * d) + w * r.squaredNorm() + torsion;
-    };
-    double J = cost(x, st);
+    Eigen::MatrixXd P_inv = prior.solve(Eigen::MatrixXd::Identity(P_.rows(), P_.cols()));
     const int f = 3 * nf_;
-    for (int it = 0; it < opt_.iterations; ++it) {
-      // IEKF step (information form): x+ = x_prior + A^-1 H^T R^-1 (y - Y~ - H (x_prior - x)).
+    // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
+    // linearisation and prior.
+    const double ridge = opt_.force_prior_std > 0 ? 1.0 / (opt_.force_prior_std * opt_.force_prior_std) : 0.0;
+    Eigen::LLT<Eigen::MatrixXd> info;
+    auto information = [&]() {
       Eigen::MatrixXd A = P_inv;
-      A.topLeftCorner(f, f).noalias() += w * lin.H.transpose() * lin.H;
-      const Eigen::LLT<Eigen::MatrixXd> info(A);
-      Eigen::VectorXd b = P_inv * (x_prior - x);
-      b.head(f).noalias() += w * lin.H.transpose() * (y - lin.Y - lin.H * (x_prior - x).head(f));
-      const Eigen::VectorXd dx = info.solve(b) + (x_prior - x);
+      A.topLeftCorner(f, f) += lin.HtH;
+      A.topLeftCorner(f, f).diagonal().array() += ridge;
+      info.compute(A);
+      if (info.info() != Eigen::Success)
+        throw ConvergenceError(where.describe() + ": information matrix lost definiteness", 0, 0);
+    };
+    information();
+    if (const double scale = innovation_statistics(lin, P_inv, ridge, info); scale != 1.0) {
+      P_ *= scale;
+      P_inv /= scale;
+      information();
+    }
+    bool info_current = true;  // info belongs to lin
+    auto cost = [&](const Eigen::VectorXd& xs, const Eigen::VectorXd& r, const PcsState& s) {
+      const Eigen::VectorXd d = xs - x_prior;
+      const double torsion = s.tau_L.squaredNorm() / (opt_.torsion_scale * opt_.torsion_scale);
+      return d.dot(P_inv * d) + r.squaredNorm() + torsion + ridge * xs.head(3 * nf_).squaredNorm();
+    };
+    double J = cost(x, residual.at(st), st);
+    for (int it = 0; it < opt_.iterations; ++it) {
+      // IEKF step (information form): the minimum of the cost linearised at x,
+      //   x+ = x_prior + A^-1 (H^T (r~ - H (x_prior - x)) - ridge F_prior).
+      if (!info_current) information();
+      info_current = true;
+      Eigen::VectorXd b = Eigen::VectorXd::Zero(x.size());
+      b.head(f).noalias() = lin.H.transpose() * (lin.r - lin.H * (x_prior - x).head(f));
+      b.head(f) -= ridge * x_prior.head(f);
+      Eigen::VectorXd dx = info.solve(b) + (x_prior - x);
+      // Trust region: far from the data (the first samples, model error) the linearisation can
+      // point at forces on another equilibrium branch; walk there in bounded steps instead.
+      const double biggest = dx.head(f).lpNorm<Eigen::Infinity>();
+      const bool clipped = opt_.iteration_force_step > 0 && biggest > opt_.iteration_force_step;
+      if (clipped) dx *= opt_.iteration_force_step / biggest;
       bool accepted = false;
       double lambda = 4.0;
       for (int shorten = 0; shorten <= kMaxShortenings && !accepted; ++shorten) {
@@ -127,59 +161,49 @@ class IteratedKalman final : public EstimationMethod {
         ++u_.evaluations;
         try {
           tracker.predict({}, (xt - x).head(f), taut - tau);
-          trial = evaluate(tracker, where, q, xt, taut);
+          trial = evaluate(tracker, where, q, xt, taut, kTrialSweeps);
         } catch (const ConvergenceError&) {
           tracker.set_force_point_guess(guess);
           continue;
         }
         refresh_chord(tracker, q, xt, taut, trial);
-        const double Jt = cost(xt, trial);
+        const Eigen::VectorXd rt = residual.at(trial);
+        const double Jt = cost(xt, rt, trial);
         if (!(Jt <= J + kCostSlack)) continue;
         accepted = true;
         // How well the linear model predicted the new point: when it did, a further
         // Gauss-Newton step would be negligible (converged without another linearisation).
-        const Eigen::VectorXd predicted = lin.Y + lin.H * (xt - x).head(f);
-        const double mismatch =
-            std::max(std::sqrt(w) * (Eigen::Map<const Eigen::VectorXd>(trial.sensor_points.data(), 3 * ns_) - predicted)
-                                        .lpNorm<Eigen::Infinity>(),
-                     trial.tau_L.lpNorm<Eigen::Infinity>() / opt_.torsion_scale);
+        const Eigen::VectorXd predicted = lin.r - lin.H * (xt - x).head(f);
+        const double mismatch = std::max((rt - predicted).lpNorm<Eigen::Infinity>(),
+                                         trial.tau_L.lpNorm<Eigen::Infinity>() / opt_.torsion_scale);
         x = xt;
         tau = taut;
         st = trial;
         J = Jt;
-        converged = lambda == 1.0 && mismatch < opt_.iteration_tolerance;
+        converged = !clipped && lambda == 1.0 && mismatch < opt_.iteration_tolerance;
       }
       if (!accepted || converged) break;
-      lin = linearise(tracker, q, x, tau, st);
+      lin = linearise(tracker, q, x, tau, st, residual);
       lin.sample = where.sample;
+      info_current = false;
     }
-    last_ = lin;
     if (points_.size() == 2) points_.erase(points_.begin());
     points_.push_back(st.force_points);
     // Posterior at the final linearisation.
-    Eigen::MatrixXd A = P_inv;
-    A.topLeftCorner(f, f).noalias() += w * lin.H.transpose() * lin.H;
-    P_ = A.llt().solve(Eigen::MatrixXd::Identity(A.rows(), A.cols()));
+    if (!info_current) information();
+    P_ = info.solve(Eigen::MatrixXd::Identity(P_.rows(), P_.cols()));
     P_ = 0.5 * (P_ + P_.transpose()).eval();
     x_ = x;
     tau0_ = tau;
     u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
-    identifiability(lin.H * std::sqrt(w));
+    lin.identify(u_.weakest_direction);
+    u_.weakest_singular_value = lin.weakest_singular_value;
+    u_.weakest_direction = lin.weakest_direction;
     return st;
   }
 
  private:
-  /// The reduced linear model at one iterate: sensor positions Y~ after the torsion Newton
-  /// step and their derivative H w.r.t. the forces with tau_L = 0 held.
-  struct Linear {
-    Eigen::MatrixXd H;               // (3 NS, 3 NF)
-    Eigen::VectorXd Y;               // (3 NS)
-    Eigen::VectorXd torsion_offset;  // J_tt^-1 tau_L (n)
-    Eigen::MatrixXd torsion_gain;    // J_tt^-1 J_tF (n, 3 NF)
-    Eigen::PartialPivLU<Eigen::MatrixXd> Jtt;
-    Eigen::MatrixXd JYt;  // (3 NS, n)
-    long sample = -1;     // where the tangents were taken
-  };
+  using Linear = ReducedLinearisation;
 
   /// A fresh fixed-point chord when the last evaluation needed many iterations.
   static void refresh_chord(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,
@@ -189,14 +213,6 @@ class IteratedKalman final : public EstimationMethod {
     const Eigen::MatrixXd chord =
         tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf), tau, st.force_points);
     if (chord.size() && chord.allFinite()) tracker.set_chord(chord);
-  }
-
-  /// The last tangents applied to a new evaluation: only Y~ and the torsion offset change.
-  Linear reuse(const Linear& last, const PcsState& st) const {
-    Linear lin = last;
-    lin.torsion_offset = last.Jtt.solve(st.tau_L);
-    lin.Y = Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), 3 * ns_) - last.JYt * lin.torsion_offset;
-    return lin;
   }
 
   int state_size() const { return (rates_ ? 6 : 3) * nf_; }
@@ -220,72 +236,51 @@ class IteratedKalman final : public EstimationMethod {
   }
 
   PcsState evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q, const Eigen::VectorXd& x,
-                    const Eigen::VectorXd& tau) const {
+                    const Eigen::VectorXd& tau, int max_sweeps = -1) const {
     // The fixed point far below the tracker noise, not at machine precision: sweeps are the cost.
     const double tol =
         std::max(tracker.model().options().fixed_point_tolerance, kFixedPointFraction * opt_.position_noise);
-    return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where, tol);
+    return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where, tol, max_sweeps);
   }
 
   Linear linearise(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x, const Eigen::VectorXd& tau,
-                   const PcsState& st) {
+                   const PcsState& st, const WhitenedResidual& residual) {
     ++u_.linearisations;
-    const Eigen::Map<const Eigen::Matrix3Xd> F(x.data(), 3, nf_);
-    const pcs::Tangents t = tracker.model().tangents(q, F, tau, st.force_points);
+    const pcs::Tangents t =
+        tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
     const int f = 3 * nf_;
-    Linear lin;
-    lin.Jtt.compute(t.tau_L.middleCols(f, n_));
-    lin.JYt = t.sensors.middleCols(f, n_);
-    lin.torsion_gain = lin.Jtt.solve(t.tau_L.leftCols(f));
-    lin.torsion_offset = lin.Jtt.solve(st.tau_L);
-    lin.H = t.sensors.leftCols(f) - lin.JYt * lin.torsion_gain;
-    lin.Y = Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), 3 * ns_) - lin.JYt * lin.torsion_offset;
     tracker.set_prediction(t.force_points.leftCols(f), t.force_points.middleCols(f, n_));
-    return lin;
+    return Linear::from(t, st, residual, nf_);
   }
 
-  /// Normalised innovation squared per measurement at the prior, nu^T S^-1 nu / (3 NS). Above
-  /// innovation_gate the random-walk prior is too confident for what happened (a contact onset
-  /// or release): its covariance is scaled up until the innovation is plausible (NIS = 1), so
-  /// the update follows the jump at once instead of a Kalman lag.
-  void innovation_statistics(const Linear& lin, const Eigen::Ref<const Eigen::VectorXd>& y) {
+  /// Normalised innovation squared per measurement at the prior, nu^T S^-1 nu / m with
+  /// S = H P H^T + I (whitened), by Woodbury from the information matrix `info` (the forces'
+  /// marginal posterior depends only on their marginal prior, so the rate states drop out):
+  ///   nu^T S^-1 nu = |nu|^2 - b^T A^-1 b,  b = [H^T nu; 0].
+  /// Above innovation_gate the random-walk prior is too confident for what happened (a contact
+  /// onset or release): returns the factor on the prior covariance that makes the innovation
+  /// plausible (NIS = 1; else 1), so the update follows the jump at once instead of a Kalman lag.
+  double innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv, double ridge,
+                               const Eigen::LLT<Eigen::MatrixXd>& info) {
     const int f = 3 * nf_;
-    const Eigen::MatrixXd HPH = lin.H * P_.topLeftCorner(f, f) * lin.H.transpose();
-    const Eigen::VectorXd nu = y - lin.Y;
-    auto nis = [&](double scale) {
-      Eigen::MatrixXd S = scale * HPH;
-      S.diagonal().array() += opt_.position_noise * opt_.position_noise;
-      return nu.dot(S.llt().solve(nu)) / static_cast<double>(3 * ns_);
+    const Eigen::VectorXd& nu = lin.r;
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(P_inv.rows());
+    b.head(f).noalias() = lin.H.transpose() * nu;
+    const double m = static_cast<double>(nu.size()), nn = nu.squaredNorm();
+    auto nis_from = [&](const Eigen::LLT<Eigen::MatrixXd>& factor) {
+      return std::max(0.0, nn - b.dot(factor.solve(b))) / m;
     };
-    u_.normalized_innovation = nis(1.0);
-    if (!(opt_.innovation_gate > 0.0) || !(u_.normalized_innovation > opt_.innovation_gate)) return;
+    u_.normalized_innovation = nis_from(info);
+    if (!(opt_.innovation_gate > 0.0) || !(u_.normalized_innovation > opt_.innovation_gate)) return 1.0;
     double scale = 1.0, value = u_.normalized_innovation;
     for (int k = 0; k < 4 && value > 1.0 && scale < kMaxPriorScale; ++k) {
       scale = std::min(scale * value, kMaxPriorScale);
-      value = nis(scale);
+      Eigen::MatrixXd A = P_inv / scale;
+      A.topLeftCorner(f, f) += lin.HtH;
+      A.topLeftCorner(f, f).diagonal().array() += ridge;
+      value = nis_from(Eigen::LLT<Eigen::MatrixXd>(A));
     }
-    P_ *= scale;
-  }
-
-  /// Smallest singular value of the whitened force Jacobian and its right singular vector
-  /// (inverse iteration on H^T H, warm-started from the last sample's direction).
-  void identifiability(const Eigen::MatrixXd& Hw) {
-    const Eigen::MatrixXd M = Hw.transpose() * Hw;
-    if (M.rows() <= 6) {
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
-      u_.weakest_singular_value = std::sqrt(std::max(0.0, es.eigenvalues()(0)));
-      u_.weakest_direction = es.eigenvectors().col(0);
-      return;
-    }
-    const double shift = 1e-12 * std::max(1e-300, M.diagonal().maxCoeff());
-    Eigen::MatrixXd Ms = M;
-    Ms.diagonal().array() += shift;
-    const Eigen::LLT<Eigen::MatrixXd> llt(Ms);
-    Eigen::VectorXd v = u_.weakest_direction.size() == M.rows() ? u_.weakest_direction
-                                                                : Eigen::VectorXd(Eigen::VectorXd::Ones(M.rows()));
-    for (int k = 0; k < 4; ++k) v = llt.solve(v).normalized();
-    u_.weakest_singular_value = std::sqrt(std::max(0.0, v.dot(M * v)));
-    u_.weakest_direction = v;
+    return scale;
   }
 
   ObserverOptions opt_;

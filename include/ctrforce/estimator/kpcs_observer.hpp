@@ -46,8 +46,10 @@ class KpcsObserver final : public EstimationMethod {
   }
 
   /// One sample (dt >= 0 since the previous); returns the model state at the new estimate.
+  /// The paper's observer measures positions only (readings.axes are not used).
   PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
-                  const Eigen::Matrix3Xd& measured) override {
+                  const SensorReadings& readings) override {
+    const Eigen::Matrix3Xd& measured = readings.positions;
     const Eigen::VectorXd dq = have_output_ ? Eigen::VectorXd(q.q() - last_q_.q()) : Eigen::VectorXd();
     const long sample = where.sample;
     if (needs_switch(sample, q)) linearise(tracker, q, sample, mode_.index + 1);

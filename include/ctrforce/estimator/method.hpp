@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/types.hpp"
 
@@ -29,10 +30,11 @@ class EstimationMethod {
   virtual ~EstimationMethod() = default;
   /// First sample: set up the state at actuation q (force-free start).
   virtual void start(PcsTracker& tracker, const Actuation& q, long sample) = 0;
-  /// One sample (dt >= 0 since the previous); returns the model state at the new estimate.
-  /// `where` names the sample in errors.
+  /// One sample (dt >= 0 since the previous; finite positions); returns the model state at the
+  /// new estimate. `where` names the sample in errors. Methods that do not use coil axes
+  /// ignore SensorReadings::axes.
   virtual PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
-                          const Eigen::Matrix3Xd& measured) = 0;
+                          const SensorReadings& measured) = 0;
   virtual Eigen::Matrix3Xd forces() const = 0;  ///< (3, NF), N, base frame
   virtual Eigen::VectorXd tau0() const = 0;     ///< (n), 1/m
   /// ||Omega_F|| of eq. 12 at a state.

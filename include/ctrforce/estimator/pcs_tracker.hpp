@@ -79,11 +79,13 @@ class PcsTracker {
 
   /// The model at (q, F, tau0), warm-started; ConvergenceError naming `where` and the forces
   /// when no start reaches the fixed point.
-  /// `tolerance` > 0: the fixed point's (m) instead of the model's option.
+  /// `tolerance` > 0: the fixed point's (m) instead of the model's option. `max_sweeps` > 0:
+  /// a trial point the caller can do without (bounded effort, no continuation).
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const SampleId& where,
-                    double tolerance = -1.0) {
-    PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_, tolerance);
-    if (!ok(st) && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0) st = homotopy(q, F, tau0);
+                    double tolerance = -1.0, int max_sweeps = -1) {
+    PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_, tolerance, max_sweeps);
+    if (!ok(st) && max_sweeps <= 0 && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0)
+      st = homotopy(q, F, tau0);
     if (!ok(st)) {
       std::ostringstream os;
       os.precision(3);

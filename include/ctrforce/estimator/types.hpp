@@ -47,11 +47,22 @@ struct ObserverOptions {
   /// position_noise (sensor positions) and torsion_scale (distal torsions).
   int iterations = 6;
   double iteration_tolerance = 0.05;
+  /// IEKF: trust region, the largest change of any force component in one Gauss-Newton
+  /// iteration (N); a longer step is scaled down and the next iteration re-linearises. It keeps
+  /// the first samples and strong model error from jumping to forces on another equilibrium
+  /// branch. 0 disables it.
+  double iteration_force_step = 0.05;
   /// IEKF: normalised innovation (per measurement) above which the force prior is widened so
   /// that a sudden change (contact onset, release) is followed at once; 0 disables it.
   double innovation_gate = 6.0;
   /// IEKF: prior standard deviation of every force component at the first sample (N).
   double initial_force_std = 0.5;
+  /// IEKF: scale of the contact forces (N): a zero-mean pseudo-measurement F = 0 with this
+  /// standard deviation at every sample. Directions the sensors see well are not affected (their
+  /// information is orders larger); directions they barely see (equivalent force sets, paper
+  /// sec. 5.5, where model error would otherwise drive the forces far out) stay within it.
+  /// 0 disables it (the pure Wiener prior).
+  double force_prior_std = 0.05;
   /// IEKF: random-walk intensity of force-rate states (N/s/sqrt(s)); > 0 adds a constant-
   /// velocity model (for ramps), 0 keeps the paper's Wiener forces.
   double force_rate_noise = 0.0;
@@ -75,6 +86,10 @@ struct ObserverOptions {
   /// RMS tracker noise per coordinate (m): the IEKF's measurement noise (set it to your
   /// tracker's for calibrated error bars); the observer's measurement scale.
   double position_noise = 1e-3;
+  /// Coil-axis noise of sensors that report an orientation (qw_k..qz_k in the log), rad,
+  /// 1-sigma per direction of the axis tilt: the IEKF's orientation measurement noise (an EM
+  /// coil's is ~0.01); 0 ignores orientations. kpcs never uses them.
+  double orientation_noise = 0.01;
   double torsion_scale = 0.1;  ///< tau_L pseudo-measurement scale (1/m)
   double force_scale = 0.01;   ///< force scale (N) for the state scaling
   double default_dt = 0.01;    ///< s, step used for the first sample (no previous time)
@@ -173,10 +188,14 @@ inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::field
       {"iterations", &O::iterations, Bound::at_least(1).up_to(100), "", "iekf: Gauss-Newton iterations per sample"},
       {"iteration_tolerance", &O::iteration_tolerance, Bound::positive().up_to(1e3), "",
        "iekf: stop when the linear model predicts a full step to this many noise levels"},
+      {"iteration_force_step", &O::iteration_force_step, Bound::non_negative().up_to(1e3), "N",
+       "iekf: trust region, largest force change per Gauss-Newton iteration (0: off)"},
       {"innovation_gate", &O::innovation_gate, Bound::non_negative().up_to(1e9), "",
        "iekf: normalised innovation above which the force prior widens (0: off)"},
       {"initial_force_std", &O::initial_force_std, Bound::positive().up_to(1e3), "N",
        "iekf: prior standard deviation of the forces at the first sample"},
+      {"force_prior_std", &O::force_prior_std, Bound::non_negative().up_to(1e6), "N",
+       "iekf: scale of the contact forces: F = 0 pseudo-measurement per sample (0: off)"},
       {"force_rate_noise", &O::force_rate_noise, Bound::non_negative().up_to(1e6), "N/s/sqrt(s)",
        "iekf: > 0 adds force-rate states (constant-velocity model) with this intensity"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
@@ -202,6 +221,8 @@ inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::field
        "state switching: exterior length change"},
       {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0), "m",
        "RMS tracker noise per coordinate (iekf: measurement noise; kpcs: weight)"},
+      {"orientation_noise", &O::orientation_noise, Bound::non_negative().up_to(1.0), "rad",
+       "iekf: 1-sigma of a measured coil axis per direction (0: orientations unused)"},
       {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m",
        "scale of the tau_L = 0 pseudo-measurement"},
       {"force_scale", &O::force_scale, Bound::closed(1e-9, 1e3), "N", "force scale of the state scaling"},

@@ -70,6 +70,11 @@ inline Scenario parse_scenario_toml(const std::string& text, const std::string& 
       sc.sensors = detail::toml_array(node, where, k);
     } else if (k == "noise_rms") {
       sc.noise_rms = detail::toml_number(root, k, source);
+    } else if (k == "orientations") {
+      if (!node.is_boolean()) throw InputError(where + ": key 'orientations' must be true or false");
+      sc.orientations = *node.value<bool>();
+    } else if (k == "orientation_noise_rms") {
+      sc.orientation_noise_rms = detail::toml_number(root, k, source);
     } else if (k == "noise_seed") {
       sc.noise_seed = static_cast<unsigned>(detail::toml_integer(node, where, k, 0, 4294967295LL));
     } else if (k == "path") {

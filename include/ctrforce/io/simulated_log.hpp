@@ -10,7 +10,8 @@
 
 namespace ctrforce {
 
-inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors) {
+/// `orientations`: qw_k..qz_k after the positions (scenarios with orientations = true).
+inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors, bool orientations = false) {
   using S = SimulatedSample;
   CsvColumns<S> c;
   c.add("t", [](const S& s) { return s.t; });
@@ -18,6 +19,10 @@ inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors) {
   for (int i = 0; i < tubes; ++i) c.add("beta_" + std::to_string(i + 1), [i](const S& s) { return s.q.beta(i); });
   for (int k = 0; k < sensors; ++k)
     c.add_xyz("", "_" + std::to_string(k + 1), [k](const S& s, int a) { return s.measured(a, k); });
+  for (int k = 0; k < sensors && orientations; ++k)
+    for (int a = 0; a < 4; ++a)
+      c.add(std::string(1, 'q') + "wxyz"[a] + "_" + std::to_string(k + 1),
+            [k, a](const S& s) { return s.measured_orientations(a, k); });
   c.add_xyz("true_f", "", [](const S& s, int a) { return s.true_force(a); });
   c.add_xyz("true_tip_", "", [](const S& s, int a) { return s.true_tip(a); });
   for (int k = 0; k < sensors; ++k)
@@ -37,7 +42,9 @@ inline void write_simulated_header(std::ostream& os, int tubes, int sensors) {
 
 /// One row; builds the schema each call: in a loop, build simulated_columns() once.
 inline void write_simulated_row(std::ostream& os, const SimulatedSample& s) {
-  simulated_columns(static_cast<int>(s.q.alpha.size()), static_cast<int>(s.measured.cols())).write_row(os, s, 15);
+  simulated_columns(static_cast<int>(s.q.alpha.size()), static_cast<int>(s.measured.cols()),
+                    s.measured_orientations.cols() > 0)
+      .write_row(os, s, 15);
 }
 
 }  // namespace ctrforce

@@ -22,7 +22,10 @@ struct TrackerSample {
   double t = 0.0;
   Actuation q;
   Eigen::Matrix3Xd positions;  ///< (3, NS) measured sensor positions, base frame, m (NaN: dropout)
-  long line = 0;               ///< 1-based line number in the log
+  /// (4, NS) sensor orientations qw, qx, qy, qz (sensor to base) where the log has the columns
+  /// qw_k..qz_k (NaN for a sensor without them, or a dropout); empty if it has none.
+  Eigen::Matrix4Xd orientations;
+  long line = 0;  ///< 1-based line number in the log
 };
 
 /// Streaming reader of tracker logs: header required, columns by name, extra columns ignored.
@@ -52,7 +55,27 @@ class TrackerLogReader {
       want_index_.push_back(it->second);
       want_name_.push_back(w);
     }
+    // Optional orientations: all four quaternion columns of a sensor, or none.
+    for (int k = 1; k <= sensors; ++k) {
+      const std::string sfx = "_" + std::to_string(k);
+      int present = 0;
+      for (const char* c : {"qw", "qx", "qy", "qz"}) present += index.count(c + sfx) ? 1 : 0;
+      if (present == 0) {
+        quaternion_index_.push_back(-1);
+        continue;
+      }
+      for (const char* c : {"qw", "qx", "qy", "qz"})
+        if (!index.count(c + sfx))
+          throw InputError(where() + ": missing column '" + c + sfx + "' (sensor " + std::to_string(k) +
+                           " has some of qw" + sfx + ", qx" + sfx + ", qy" + sfx + ", qz" + sfx + ": give all four)");
+      quaternion_index_.push_back(index["qw" + sfx]);
+      for (const char* c : {"qx", "qy", "qz"}) quaternion_index_.push_back(index[c + sfx]);
+      has_orientations_ = true;
+    }
   }
+
+  /// Whether the log has orientation (quaternion) columns for any sensor.
+  bool has_orientations() const { return has_orientations_; }
 
   /// Next sample; false at the end of the log.
   bool next(TrackerSample& out) {
@@ -66,20 +89,8 @@ class TrackerLogReader {
                        std::to_string(fields.size()));
     std::vector<double> v(want_index_.size());
     const std::size_t first_position = 1 + 2 * static_cast<std::size_t>(robot_.tube_count());
-    for (std::size_t j = 0; j < want_index_.size(); ++j) {
-      const std::string& f = fields[want_index_[j]];
-      // A tracker dropout: an empty or nan position (the estimator predicts through the row).
-      if (j >= first_position && (f.empty() || f == "nan" || f == "NaN" || f == "NAN")) {
-        v[j] = std::numeric_limits<double>::quiet_NaN();
-        continue;
-      }
-      char* end = nullptr;
-      const double x = f.empty() ? 0.0 : std::strtod(f.c_str(), &end);
-      if (f.empty() || end != f.c_str() + f.size())
-        throw InputError(where() + ": column '" + want_name_[j] + "': '" + f + "' is not a number");
-      if (!std::isfinite(x)) throw InputError(where() + ": column '" + want_name_[j] + "' is not finite");
-      v[j] = x;
-    }
+    for (std::size_t j = 0; j < want_index_.size(); ++j)
+      v[j] = field(fields[want_index_[j]], want_name_[j], j >= first_position);
     const int n = robot_.tube_count();
     out.t = v[0];
     if (have_previous_ && out.t < previous_t_)
@@ -89,6 +100,21 @@ class TrackerLogReader {
                       Eigen::Map<const Eigen::VectorXd>(v.data() + 1 + n, n));
     out.q.validate(robot_, where());
     out.positions = Eigen::Map<const Eigen::Matrix3Xd>(v.data() + 1 + 2 * n, 3, sensors_);
+    if (has_orientations_) {
+      out.orientations.setConstant(4, sensors_, std::numeric_limits<double>::quiet_NaN());
+      std::size_t j = 0;
+      for (int k = 0; k < sensors_; ++k) {
+        if (quaternion_index_[j] < 0) {
+          ++j;
+          continue;
+        }
+        for (int c = 0; c < 4; ++c, ++j)
+          out.orientations(c, k) = field(fields[static_cast<std::size_t>(quaternion_index_[j])],
+                                         std::string(1, 'q') + "wxyz"[c] + "_" + std::to_string(k + 1), true);
+      }
+    } else {
+      out.orientations.resize(4, 0);
+    }
     out.line = line_;
     previous_t_ = out.t;
     have_previous_ = true;
@@ -98,6 +124,19 @@ class TrackerLogReader {
   std::string where() const { return source_ + ":" + std::to_string(line_); }
 
  private:
+  /// One numeric field; `may_drop`: an empty or nan field is a tracker dropout (NaN; the
+  /// estimator predicts through the row), not an error.
+  double field(const std::string& f, const std::string& name, bool may_drop) const {
+    if (may_drop && (f.empty() || f == "nan" || f == "NaN" || f == "NAN"))
+      return std::numeric_limits<double>::quiet_NaN();
+    char* end = nullptr;
+    const double x = f.empty() ? 0.0 : std::strtod(f.c_str(), &end);
+    if (f.empty() || end != f.c_str() + f.size())
+      throw InputError(where() + ": column '" + name + "': '" + f + "' is not a number");
+    if (!std::isfinite(x)) throw InputError(where() + ": column '" + name + "' is not finite");
+    return x;
+  }
+
   bool next_line(std::string& text) {
     if (!std::getline(in_, text)) return false;
     ++line_;
@@ -125,6 +164,8 @@ class TrackerLogReader {
   long line_ = 0;
   std::vector<int> want_index_;
   std::vector<std::string> want_name_;
+  std::vector<int> quaternion_index_;  // per sensor: -1 (none) or the four columns qw, qx, qy, qz
+  bool has_orientations_ = false;
   double previous_t_ = 0.0;
   bool have_previous_ = false;
 };

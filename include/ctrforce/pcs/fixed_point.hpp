@@ -8,12 +8,11 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/pcs/sweep.hpp"
+#include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/solver/newton.hpp"
 
 namespace ctrforce::pcs {
 
-/// Forward-difference step (m) of the fixed point's Newton Jacobian: positions are O(0.1 m).
-constexpr double kFixedPointDifferenceStep = 1e-7;
 /// Plain iteration must contract at least this much per step, else Newton takes over.
 constexpr double kPlainContraction = 0.5;
 
@@ -24,14 +23,14 @@ namespace detail {
 /// the iterations used; `out` holds the last sweep, `P` the current point.
 inline int contract(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
                     const Eigen::VectorXd& tau0, Eigen::Matrix3Xd& P, const Eigen::MatrixXd* chord, double tol_P,
-                    PcsState& out) {
+                    int max_sweeps, PcsState& out) {
   const int nf = d.force_count(), nf3 = 3 * nf;
   const bool use_chord = chord && chord->rows() == nf3 && chord->cols() == nf3;
   Eigen::MatrixXd K = use_chord ? *chord : Eigen::MatrixXd();
   Eigen::VectorXd g_prev, s_prev;
   double previous = std::numeric_limits<double>::infinity();
   int it = 0;
-  for (; it < d.options.max_fixed_point_iterations; ++it) {
+  for (; it < max_sweeps; ++it) {
     sweep(d, q, g, F, tau0, P, false, false, out);
     out.fixed_point_change = (out.force_points - P).colwise().norm().maxCoeff();
     if (!std::isfinite(out.fixed_point_change)) return it;
@@ -64,7 +63,7 @@ inline int contract(const Definition& d, const Actuation& q, const Grid& g, cons
 /// The fixed point from one start (the guess, or the unloaded shape without one).
 inline PcsState fixed_point_from(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd* P_guess, bool record,
-                                 const Eigen::MatrixXd* chord, double tol_P) {
+                                 const Eigen::MatrixXd* chord, double tol_P, int max_sweeps) {
   const int nf = d.force_count(), nf3 = 3 * nf;
   PcsState out;
   Eigen::Matrix3Xd P;
@@ -79,26 +78,33 @@ inline PcsState fixed_point_from(const Definition& d, const Actuation& q, const 
     out.converged = true;
     return out;
   }
-  int iterations = contract(d, q, g, F, tau0, P, chord, tol_P, out);
-  if (!out.converged && iterations < d.options.max_fixed_point_iterations) {
-    // Large loads make xi_P expansive: damped Newton on G(P) = xi(P) - P.
+  int iterations = contract(d, q, g, F, tau0, P, chord, tol_P, max_sweeps, out);
+  if (!out.converged && iterations < max_sweeps) {
+    // Large loads make xi_P expansive (and a chord from elsewhere can be poor): damped Newton
+    // on G(P) = xi(P) - P with the analytic Jacobian d xi/dP - I (one explicit tangent pass).
     PcsState work;
     auto G = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r) {
       sweep(d, q, g, F, tau0, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf), false, false, work);
       r = Eigen::Map<const Eigen::VectorXd>(work.force_points.data(), nf3) - x;
       return r.allFinite();
     };
+    auto dG = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+      if (!G(x, r)) return false;
+      J = fixed_point_derivative(d, q, g, F, tau0, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf));
+      J.diagonal().array() -= 1.0;
+      return J.allFinite();
+    };
     solver::NewtonOptions opt;
     opt.norm = solver::Norm::Euclidean;
     opt.residual_tolerance = tol_P;
     opt.step_tolerance = tol_P;
-    opt.max_iterations = d.options.max_fixed_point_iterations - iterations;
+    opt.max_iterations = std::max(1, (max_sweeps - iterations) / 4);  // an iteration: a Jacobian and a sweep
     opt.max_line_search_steps = 10;
     opt.nonmonotone = true;  // near a fold |G| has shallow minima without a root: walk on
     Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(P.data(), nf3);
-    const solver::NewtonSummary s =
-        solver::newton_solve(G, solver::forward_difference_jacobian(G, 0.0, kFixedPointDifferenceStep), x, opt);
-    iterations += std::max(1, s.iterations);
+    const solver::NewtonSummary s = solver::newton_solve(G, dG, x, opt);
+    // Counted as sweeps (a tangent pass costs about two): the caller's measure of effort.
+    iterations += s.residual_evaluations + 3 * s.jacobian_evaluations;
     P = Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf);
     sweep(d, q, g, F, tau0, P, false, false, out);
     out.fixed_point_change = (out.force_points - P).colwise().norm().maxCoeff();
@@ -121,14 +127,17 @@ inline PcsState fixed_point_from(const Definition& d, const Actuation& q, const 
 /// The P fixed point from `P_guess` (simplified Newton when `chord` = (I - d xi/dP)^{-1} from a
 /// nearby linearisation is given); if that start fails (under large loads a guess can lie
 /// outside the basin of the solution), once more from the unloaded shape. `tolerance` <= 0:
-/// options.fixed_point_tolerance.
+/// options.fixed_point_tolerance. `max_sweeps` > 0: a quick answer or none (at most that many
+/// sweeps, no second start), for trial points a caller can do without.
 inline PcsState fixed_point(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
                             const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd* P_guess, bool record,
-                            const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0) {
+                            const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0, int max_sweeps = -1) {
   const double tol_P = tolerance > 0 ? tolerance : d.options.fixed_point_tolerance;
-  PcsState st = detail::fixed_point_from(d, q, g, F, tau0, P_guess, record, chord, tol_P);
-  if (st.converged || !P_guess) return st;
-  PcsState cold = detail::fixed_point_from(d, q, g, F, tau0, nullptr, record, nullptr, tol_P);
+  const int limit = max_sweeps > 0 ? std::min(max_sweeps, d.options.max_fixed_point_iterations)
+                                   : d.options.max_fixed_point_iterations;
+  PcsState st = detail::fixed_point_from(d, q, g, F, tau0, P_guess, record, chord, tol_P, limit);
+  if (st.converged || !P_guess || max_sweeps > 0) return st;
+  PcsState cold = detail::fixed_point_from(d, q, g, F, tau0, nullptr, record, nullptr, tol_P, limit);
   cold.fixed_point_iterations += st.fixed_point_iterations;
   return cold.converged ? cold : st;
 }

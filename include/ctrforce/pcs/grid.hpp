@@ -2,7 +2,9 @@
 // force and sensor locations) and h equal pieces per section.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <vector>
 
 #include <Eigen/Core>
@@ -52,6 +54,7 @@ struct Grid {
   std::vector<Piece> pieces;
   std::vector<double> force_s, sensor_s;
   std::vector<int> force_corner, sensor_corner;
+  std::vector<int> force_order, sensor_order;  ///< indices sorted by corner (sweeps walk them once)
 
   Grid() = default;
   Grid(const Grid&) = delete;  // pieces point into sections
@@ -72,22 +75,25 @@ inline void make_grid(const Definition& d, const Actuation& q, int pieces_per_se
   for (const Section& sec : g.sections)
     for (int k = 0; k < h; ++k)
       g.pieces.push_back({sec.s_begin + sec.length() * k / h, sec.length() / h, sec.tube_count, &sec});
+  // Nearest corner by bisection: the corners are increasing.
+  std::vector<double> corner_s(g.pieces.size() + 1, 0.0);
+  for (std::size_t j = 0; j < g.pieces.size(); ++j) corner_s[j + 1] = g.pieces[j].s0 + g.pieces[j].len;
   auto corner_of = [&](double s) {
-    int best = 0;
-    double dist = std::abs(s);
-    for (std::size_t j = 0; j < g.pieces.size(); ++j) {
-      const double c = g.pieces[j].s0 + g.pieces[j].len;
-      if (std::abs(c - s) < dist) {
-        dist = std::abs(c - s);
-        best = static_cast<int>(j) + 1;
-      }
-    }
-    return best;
+    const auto it = std::lower_bound(corner_s.begin(), corner_s.end(), s);
+    std::size_t best = static_cast<std::size_t>(it - corner_s.begin());
+    if (best == corner_s.size() || (best > 0 && std::abs(corner_s[best - 1] - s) <= std::abs(corner_s[best] - s)))
+      --best;
+    return static_cast<int>(best);
   };
-  g.force_corner.clear();
-  g.sensor_corner.clear();
-  for (double s : g.force_s) g.force_corner.push_back(corner_of(s));
-  for (double s : g.sensor_s) g.sensor_corner.push_back(corner_of(s));
+  auto locate = [&](const std::vector<double>& where, std::vector<int>& corner, std::vector<int>& order) {
+    corner.clear();
+    for (double s : where) corner.push_back(corner_of(s));
+    order.resize(corner.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return corner[a] < corner[b]; });
+  };
+  locate(g.force_s, g.force_corner, g.force_order);
+  locate(g.sensor_s, g.sensor_corner, g.sensor_order);
 }
 
 }  // namespace ctrforce::pcs

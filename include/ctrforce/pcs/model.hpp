@@ -50,14 +50,15 @@ class PcsModel {
 
   /// PCS shape with the P fixed point solved (Fig. 3). `P_guess` (3, NF) speeds it up, and so
   /// does `chord` = (I - d xi/dP)^{-1} from a nearby PcsJacobians (simplified Newton).
-  /// `tolerance` > 0 overrides options().fixed_point_tolerance (m) for this evaluation.
+  /// `tolerance` > 0 overrides options().fixed_point_tolerance (m) for this evaluation;
+  /// `max_sweeps` > 0 bounds its effort (not converged beyond; see pcs::fixed_point).
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                     const Eigen::Matrix3Xd* P_guess = nullptr, bool record = false,
-                    const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0) const {
+                    const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0, int max_sweeps = -1) const {
     check_inputs(q, F, tau0);
     pcs::Grid g;
     pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord, tolerance);
+    return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord, tolerance, max_sweeps);
   }
 
   /// Proximal torsions with vanishing distal torsions (Theorem 1's goal) by damped Newton on

@@ -36,13 +36,39 @@ inline void advance(Eigen::Matrix3d& R, Eigen::Vector3d& p, const Eigen::Vector2
   R = R * (Eigen::Matrix3d::Identity() + b * W + a * W * W);
 }
 
-/// Moment about x of the forces distal to piece `pc` (paper eq. 1), world frame.
-inline Eigen::Vector3d distal_moment(const Grid& g, const Piece& pc, const Eigen::Matrix3Xd& P,
-                                     const Eigen::Matrix3Xd& F, const Eigen::Vector3d& x, double tol) {
-  Eigen::Vector3d m = Eigen::Vector3d::Zero();
-  for (Eigen::Index k = 0; k < F.cols(); ++k)
-    if (g.force_s[static_cast<std::size_t>(k)] > pc.s0 + tol) m += (P.col(k) - x).cross(F.col(k));
-  return m;
+/// The forces distal to each piece as running sums (paper eq. 1): per piece j, the sum of
+/// F_k and of P_k x F_k over the forces beyond it, so that the moment about x is
+/// m_j(x) = sum (P_k - x) x F_k = moment[j] - x x force[j]: O(NF + pieces) per sweep, not their
+/// product. A force at corner c acts on the pieces before it (j < c).
+struct DistalLoads {
+  std::vector<Eigen::Vector3d> force, moment;
+
+  DistalLoads(const Grid& g, const Eigen::Matrix3Xd& P, const Eigen::Matrix3Xd& F) {
+    const std::size_t K = g.pieces.size();
+    force.assign(K + 1, Eigen::Vector3d::Zero());
+    moment.assign(K + 1, Eigen::Vector3d::Zero());
+    for (Eigen::Index k = 0; k < F.cols(); ++k) {
+      const int c = g.force_corner[static_cast<std::size_t>(k)];
+      if (c < 1) continue;  // at the base: acts on no piece
+      force[static_cast<std::size_t>(c - 1)] += F.col(k);
+      moment[static_cast<std::size_t>(c - 1)] += P.col(k).cross(F.col(k));
+    }
+    for (std::size_t j = K; j-- > 0;) {
+      force[j] += force[j + 1];
+      moment[j] += moment[j + 1];
+    }
+  }
+  Eigen::Vector3d moment_about(std::size_t piece, const Eigen::Vector3d& x) const {
+    return moment[piece] - x.cross(force[piece]);
+  }
+};
+
+/// Calls `fn(index)` for the points (forces or sensors) at corner `c`; corners are visited in
+/// increasing order and `next` keeps the place in `order` (Grid::force_order / sensor_order).
+template <typename Fn>
+void points_at(const std::vector<int>& corner, const std::vector<int>& order, std::size_t& next, int c, Fn&& fn) {
+  for (; next < order.size() && corner[static_cast<std::size_t>(order[next])] <= c; ++next)
+    if (corner[static_cast<std::size_t>(order[next])] == c) fn(order[next]);
 }
 
 /// The Bishop curvature the stack bends to under moment m at orientation R (paper eq. 4);
@@ -79,6 +105,7 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
   out.tau_L.resize(n);
   out.force_points.resize(3, nf);
   out.sensor_points.resize(3, ns);
+  out.sensor_frames.resize(3, 3 * ns);
   std::vector<double> rs;
   std::vector<Eigen::Vector3d> rp;
   std::vector<Eigen::Matrix3d> rR;
@@ -88,13 +115,16 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
     rR.push_back(Rs);
   };
   if (record) keep(0.0, p, R);
+  std::size_t next_force = 0, next_sensor = 0;
   auto at_corner = [&](int corner) {
-    for (int k = 0; k < nf; ++k)
-      if (g.force_corner[k] == corner) out.force_points.col(k) = p;
-    for (int k = 0; k < ns; ++k)
-      if (g.sensor_corner[k] == corner) out.sensor_points.col(k) = p;
+    points_at(g.force_corner, g.force_order, next_force, corner, [&](int k) { out.force_points.col(k) = p; });
+    points_at(g.sensor_corner, g.sensor_order, next_sensor, corner, [&](int k) {
+      out.sensor_points.col(k) = p;
+      out.sensor_frames.middleCols<3>(3 * k) = R;
+    });
   };
   at_corner(0);
+  const DistalLoads loads(g, P, F);
   const double tol = 1e-12 * std::max(1.0, q.beta(0));
   const bool midpoint = d.options.midpoint;
   Eigen::VectorXd tau_piece(n), theta_mid(n), sn(n), cs(n);  // per-piece work, allocated once
@@ -108,7 +138,7 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
       }
     };
     auto curvature = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& pcur) {
-      return bishop_curvature(d, pc, Rc, distal_moment(g, pc, P, F, pcur, tol), sn, cs);
+      return bishop_curvature(d, pc, Rc, loads.moment_about(j, pcur), sn, cs);
     };
     auto dtau = [&](int i, const Eigen::Vector2d& u) { return torsion_rate(d, pc, i, u, sn, cs); };
     const double l = pc.len;

@@ -27,13 +27,15 @@ namespace ctrforce::pcs {
 /// Derivatives of one converged evaluation w.r.t. the stacked inputs v = [F (3 NF, stacked by
 /// force); tau0 (n); alpha (n)], through the fixed point.
 struct Tangents {
-  Eigen::MatrixXd tau_L;                       ///< (n, m) distal torsions
-  Eigen::MatrixXd sensors;                     ///< (3 NS, m) sensor positions
-  Eigen::MatrixXd sensor_rotations;            ///< (3 NS, m) world-frame rotation increments at the sensors
-  Eigen::MatrixXd force_points;                ///< (3 NF, m) force-point positions
-  int force_columns = 0, torsion_columns = 0;  ///< 3 NF and n: column offsets of tau0 and alpha
-  /// (I - d xi/dP)^{-1} of the explicit sweep (3 NF, 3 NF): a chord for the Fig. 3 fixed point
-  /// (filled by fixed_point_chord()).
+  Eigen::MatrixXd tau_L;             ///< (n, m) distal torsions
+  Eigen::MatrixXd sensors;           ///< (3 NS, m) sensor positions
+  Eigen::MatrixXd sensor_rotations;  ///< (3 NS, m) world-frame rotation increments at the sensors
+  Eigen::MatrixXd force_points;      ///< (3 NF, m) force-point positions
+  /// d xi/dP of the explicit sweep (3 NF, 3 NF), filled by the explicit pass only
+  /// (fixed_point_derivative()): I minus it is the Jacobian of the Fig. 3 fixed point.
+  Eigen::MatrixXd fixed_point_derivative;
+  /// (I - d xi/dP)^{-1} (3 NF, 3 NF): a chord for the fixed point near this evaluation
+  /// (filled by PcsModel::tangents(..., with_chord = true)).
   Eigen::MatrixXd fixed_point_inverse;
 };
 
@@ -127,11 +129,13 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
   // X = [Phi | H0 | H1] (D, D + 6).
   Block X = Block::Zero(D, C);
   X.leftCols(D).setIdentity();
+  std::size_t next_force = 0;
   auto record_and_jump = [&](int c) {
     if (slot[c] >= 0) stored[slot[c]] = X;
-    for (int k = 0; k < nf && self_consistent; ++k)
-      if (g.force_corner[k] == c)
+    if (self_consistent)
+      points_at(g.force_corner, g.force_order, next_force, c, [&](int k) {
         X.template middleRows<3>(MU) += skew(F.col(k)).lazyProduct(X.template middleRows<3>(POS));
+      });
   };
 
   Eigen::VectorXd theta(n), tau = tau0, tau_piece(n), theta_mid(n), sn(n), cs(n), snm(n), csm(n);
@@ -143,20 +147,19 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
   Row2 U0(2, C), U(2, C);
   Row3 Phih(3, C), Ph(3, C), dm(3, C);
   RowN Thm(n, C), Tp(n, C);
+  const DistalLoads loads(g, P, F);
   for (int j = 0; j < K; ++j) {
     const Piece& pc = g.pieces[j];
     const int nt = pc.tube_count;
     const double l = pc.len, h = 0.5 * l;
-    Vector3d n_sigma = Vector3d::Zero();
-    for (int k = 0; k < nf; ++k)
-      if (g.force_s[k] > pc.s0 + tol) n_sigma += F.col(k);
+    const Vector3d& n_sigma = loads.force[static_cast<std::size_t>(j)];
     double S = 0.0;
     for (int i = 0; i < nt; ++i) S += d.EI(i);
     for (int i = 0; i < nt; ++i) {
       sn(i) = std::sin(theta(i));
       cs(i) = std::cos(theta(i));
     }
-    const Vector3d m0 = distal_moment(g, pc, P, F, p, tol);
+    const Vector3d m0 = loads.moment_about(static_cast<std::size_t>(j), p);
     const Eigen::Vector2d u0 = bishop_curvature(d, pc, R, m0, sn, cs);
     const Matrix3d Sn = skew(n_sigma);
     // du = (R^T ([m]x dphi + dmu + [n]x dp + direct))_xy / S - sum k_i (c_i, s_i) dtheta_i / S.
@@ -203,7 +206,7 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
         snm(i) = std::sin(theta_mid(i));
         csm(i) = std::cos(theta_mid(i));
       }
-      const Vector3d mh = distal_moment(g, pc, P, F, ph, tol);
+      const Vector3d mh = loads.moment_about(static_cast<std::size_t>(j), ph);
       u = bishop_curvature(d, pc, Rh, mh, snm, csm);
       curvature_tangent(Rh, mh, Phih, Ph, Thm, snm, csm, ph, U);
     } else {
@@ -239,20 +242,26 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
     record_and_jump(j + 1);
   }
 
-  if (!self_consistent) {  // xi_P: a force point moved by dP_k adds -[F_k]x dP_k to the moments proximal to it
-    MatrixXd xi_P(3 * nf, 3 * nf);
-    for (int k = 0; k < nf; ++k) {
-      const Block& Xk = stored[slot[g.force_corner[k]]];
-      const MatrixXd Wk = Xk.leftCols(D).partialPivLu().solve(MatrixXd(-Xk.middleCols(D, 3) * skew(F.col(k))));
-      for (int r = 0; r < nf; ++r) {
-        const Block& Xr = stored[slot[g.force_corner[r]]];
-        xi_P.block(3 * r, 3 * k, 3, 3) = g.force_corner[r] <= g.force_corner[k]
-                                             ? MatrixXd(-Xr.block(POS, D, 3, 3) * skew(F.col(k)))
-                                             : MatrixXd(Xr.block(POS, 0, 3, D) * Wk);
-      }
+  if (!self_consistent) {
+    // xi_P: a force point moved by dP_k adds -[F_k]x dP_k to the moments proximal to it. The
+    // positions at every force corner, stacked, map it on through the fundamental matrices.
+    MatrixXd Ypos(3 * nf, D), Ymu(3 * nf, 3);
+    for (int r = 0; r < nf; ++r) {
+      const Block& Xr = stored[slot[g.force_corner[r]]];
+      Ypos.middleRows(3 * r, 3) = Xr.block(POS, 0, 3, D);
+      Ymu.middleRows(3 * r, 3) = Xr.block(POS, D, 3, 3);
     }
     Tangents t;
-    t.fixed_point_inverse = (MatrixXd::Identity(3 * nf, 3 * nf) - xi_P).partialPivLu().inverse();
+    t.fixed_point_derivative.resize(3 * nf, 3 * nf);
+    for (int k = 0; k < nf; ++k) {
+      const Block& Xk = stored[slot[g.force_corner[k]]];
+      const Matrix3d Sk = skew(F.col(k));
+      const MatrixXd Wk = Xk.leftCols(D).partialPivLu().solve(MatrixXd(-Xk.middleCols(D, 3) * Sk));
+      auto col = t.fixed_point_derivative.middleCols(3 * k, 3);
+      col.noalias() = Ypos * Wk;
+      for (int r = 0; r < nf; ++r)
+        if (g.force_corner[r] <= g.force_corner[k]) col.middleRows(3 * r, 3).noalias() = -Ymu.middleRows(3 * r, 3) * Sk;
+    }
     return t;
   }
   // Tip conditions: dmu = 0 beyond the last force.
@@ -289,8 +298,6 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
     out.rightCols(2 * n).noalias() = CPhi * E + CPhi.middleCols(MU, 3) * mu0_base;
   };
   Tangents t;
-  t.force_columns = 3 * nf;
-  t.torsion_columns = n;
   t.tau_L = MatrixXd::Zero(n, m);
   t.sensors.resize(3 * ns, m);
   t.sensor_rotations.resize(3 * ns, m);
@@ -323,13 +330,21 @@ inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g,
                         [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, true); });
 }
 
-/// (I - d xi/dP)^{-1} at (q, F, tau0, P) from one explicit tangent pass (Tangents::fixed_point_inverse).
+/// d xi/dP at (q, F, tau0, P) from one explicit tangent pass (P need not be the fixed point).
+inline Eigen::MatrixXd fixed_point_derivative(const Definition& d, const Actuation& q, const Grid& g,
+                                              const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                              const Eigen::Matrix3Xd& P) {
+  return dispatch_tubes(d.robot.tube_count(),
+                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, false); })
+      .fixed_point_derivative;
+}
+
+/// (I - d xi/dP)^{-1} at (q, F, tau0, P): a chord for the fixed point near P.
 inline Eigen::MatrixXd fixed_point_chord(const Definition& d, const Actuation& q, const Grid& g,
                                          const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                                          const Eigen::Matrix3Xd& P) {
-  return dispatch_tubes(d.robot.tube_count(),
-                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, false); })
-      .fixed_point_inverse;
+  const Eigen::MatrixXd xi_P = fixed_point_derivative(d, q, g, F, tau0, P);
+  return (Eigen::MatrixXd::Identity(xi_P.rows(), xi_P.cols()) - xi_P).partialPivLu().inverse();
 }
 
 }  // namespace ctrforce::pcs

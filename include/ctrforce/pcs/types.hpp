@@ -37,8 +37,11 @@ struct PcsState {
   Eigen::VectorXd tau_L;           ///< (n) distal torsion of each tube, 1/m (paper eq. 10)
   Eigen::Matrix3Xd force_points;   ///< (3, NF) positions of the force locations, m
   Eigen::Matrix3Xd sensor_points;  ///< (3, NS) positions of the sensor locations, m
+  /// (3, 3 NS) backbone (Bishop) frame at each sensor: columns 3k..3k+2 are R_base_bishop at
+  /// sensor k (the third column is the unit tangent).
+  Eigen::Matrix3Xd sensor_frames;
   Eigen::Vector3d tip = Eigen::Vector3d::Zero();
-  int fixed_point_iterations = 0;
+  int fixed_point_iterations = 0;   ///< sweeps the Fig. 3 fixed point took (a Newton Jacobian counts 3)
   double fixed_point_change = 0.0;  ///< last position update of the fixed point, m
   bool converged = false;
   Eigen::VectorXd s;                      ///< (N) dense backbone samples (if recorded), m

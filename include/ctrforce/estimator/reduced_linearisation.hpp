@@ -1,0 +1,83 @@
+// ctrforce — the PCS model linearised for an estimator's Gauss-Newton step: the whitened
+// sensor residual and its derivative w.r.t. the forces, with the torsion solve (tau_L = 0)
+// eliminated through the analytic tangents (pcs/tangent.hpp), and the identifiability figure
+// of that derivative (paper sec. 5.5).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "ctrforce/estimator/measurement.hpp"
+#include "ctrforce/pcs/tangent.hpp"
+#include "ctrforce/pcs/types.hpp"
+
+namespace ctrforce {
+
+/// The reduced linear model at one iterate (whitened, m = WhitenedResidual::size() rows): the
+/// residual r~ after the torsion Newton step and the derivative H of the prediction w.r.t. the
+/// forces with tau_L = 0 held, so that r(F + dF) ~ r~ - H dF with the torsions following.
+struct ReducedLinearisation {
+  Eigen::MatrixXd H;               ///< (m, 3 NF)
+  Eigen::MatrixXd HtH;             ///< H^T H (3 NF, 3 NF)
+  Eigen::VectorXd r;               ///< (m)
+  Eigen::VectorXd torsion_offset;  ///< J_tt^-1 tau_L (n): the torsion Newton step is -(offset + gain dF)
+  Eigen::MatrixXd torsion_gain;    ///< J_tt^-1 J_tF (n, 3 NF)
+  Eigen::PartialPivLU<Eigen::MatrixXd> Jtt;
+  Eigen::MatrixXd JYt;            ///< (m, n) prediction w.r.t. tau0
+  std::vector<int> axis_sensors;  ///< whose axis rows H has (a reuse needs the same)
+  long sample = -1;               ///< where the tangents were taken (-1: none yet)
+  bool identified = false;        ///< weakest_* below are set
+  double weakest_singular_value = 0.0;
+  Eigen::VectorXd weakest_direction;
+
+  /// From the tangents `t` at the evaluation `st`, for `forces` force locations.
+  static ReducedLinearisation from(const pcs::Tangents& t, const PcsState& st, const WhitenedResidual& residual,
+                                   int forces) {
+    const int f = 3 * forces, n = static_cast<int>(t.tau_L.rows());
+    const Eigen::MatrixXd Hv = residual.prediction_jacobian(t, st);  // (m, 3 NF + 2 n)
+    ReducedLinearisation lin;
+    lin.axis_sensors = residual.axis_sensors();
+    lin.Jtt.compute(t.tau_L.middleCols(f, n));
+    lin.JYt = Hv.middleCols(f, n);
+    lin.torsion_gain = lin.Jtt.solve(t.tau_L.leftCols(f));
+    lin.H = Hv.leftCols(f) - lin.JYt * lin.torsion_gain;
+    lin.HtH.setZero(f, f);
+    lin.HtH.selfadjointView<Eigen::Lower>().rankUpdate(lin.H.transpose());
+    lin.HtH.triangularView<Eigen::StrictlyUpper>() = lin.HtH.transpose();
+    lin.refresh(st, residual);
+    return lin;
+  }
+
+  /// The same tangents at a new evaluation: only r~ and the torsion offset change.
+  void refresh(const PcsState& st, const WhitenedResidual& residual) {
+    torsion_offset = Jtt.solve(st.tau_L);
+    r = residual.at(st) + JYt * torsion_offset;
+  }
+
+  /// Smallest singular value of H and its right singular vector, once per linearisation
+  /// (above six states by inverse iteration on H^T H, warm-started from `warm`).
+  void identify(const Eigen::VectorXd& warm) {
+    if (identified) return;
+    const Eigen::MatrixXd& M = HtH;
+    if (M.rows() <= 6) {
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
+      weakest_singular_value = std::sqrt(std::max(0.0, es.eigenvalues()(0)));
+      weakest_direction = es.eigenvectors().col(0);
+    } else {
+      const double shift = 1e-12 * std::max(1e-300, M.diagonal().maxCoeff());
+      Eigen::MatrixXd Ms = M;
+      Ms.diagonal().array() += shift;
+      const Eigen::LLT<Eigen::MatrixXd> llt(Ms);
+      Eigen::VectorXd v = warm.size() == M.rows() ? warm : Eigen::VectorXd(Eigen::VectorXd::Ones(M.rows()));
+      for (int k = 0; k < 4; ++k) v = llt.solve(v).normalized();
+      weakest_singular_value = std::sqrt(std::max(0.0, v.dot(M * v)));
+      weakest_direction = v;
+    }
+    identified = true;
+  }
+};
+
+}  // namespace ctrforce
