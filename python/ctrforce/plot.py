@@ -18,30 +18,35 @@ def _axes(ax=None, projection=None):
 
 
 def error_along_backbone(fraction, errors, ax=None, title="", label="", color="C0"):
-    """Mean and spread (min-max band, +-1 std) of position errors along the backbone.
+    """Mean and spread (min-max band, +-1 std over the samples) of position errors along the
+    backbone; call again on the same ``ax`` with another ``label`` and ``color`` to compare.
 
     fraction: (M,) arc length / beta_1; errors: (N_samples, M) distances in m.
     """
     fig, ax = _axes(ax)
     mm = 1e3 * np.asarray(errors)
     mean, std = mm.mean(axis=0), mm.std(axis=0)
-    ax.fill_between(fraction, mm.min(axis=0), mm.max(axis=0), color=color, alpha=0.15, lw=0)
-    ax.fill_between(fraction, mean - std, mean + std, color=color, alpha=0.3, lw=0)
-    ax.plot(fraction, mean, color=color, label=label or "mean")
+    name = f"{label}: " if label else ""
+    ax.fill_between(fraction, mm.min(axis=0), mm.max(axis=0), color=color, alpha=0.15, lw=0, label=f"{name}min-max")
+    ax.fill_between(fraction, mean - std, mean + std, color=color, alpha=0.3, lw=0, label=f"{name}mean +- 1 std")
+    ax.plot(fraction, mean, color=color, label=f"{name}mean")
     ax.set_xlabel("arc length / robot length")
     ax.set_ylabel("position error (mm)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    if label:
-        ax.legend()
+    ax.legend(fontsize=7)
     return fig
 
 
-def forces_vs_time(t, estimated, true=None, ax=None, title=""):
-    """Estimated force components (solid) against the truth (dashed). (N, 3) arrays in N."""
+def forces_vs_time(t, estimated, true=None, ax=None, title="", std=None):
+    """Estimated force components (solid) against the truth (dashed). (N, 3) arrays in N;
+    ``std`` (N, 3): a +-1 sigma band around the estimate (methods with error bars)."""
     fig, ax = _axes(ax)
     for c, name in enumerate("xyz"):
         ax.plot(t, estimated[:, c], color=f"C{c}", label=f"f{name} estimated")
+        if std is not None:
+            lo, hi = estimated[:, c] - std[:, c], estimated[:, c] + std[:, c]
+            ax.fill_between(t, lo, hi, color=f"C{c}", alpha=0.2, lw=0, label=f"f{name} +- 1 sigma")
         if true is not None:
             ax.plot(t, true[:, c], color=f"C{c}", ls="--", label=f"f{name} true")
     ax.set_xlabel("t (s)")
@@ -52,34 +57,58 @@ def forces_vs_time(t, estimated, true=None, ax=None, title=""):
     return fig
 
 
-def shapes_3d(shapes, forces=None, ax=None, title="", scale=1.0):
-    """Backbones in 3-D with force arrows.
+def shapes_3d(shapes, forces=None, ax=None, title="", scale=1.0, estimated=None, estimated_forces=None):
+    """Backbones in 3-D with force arrows, on equal axes (mm).
 
     shapes: list of (N_i, 3) positions (m); forces: list of (points (K, 3), forces (K, 3) in N)
-    per shape, drawn as arrows of length scale * |f| (m per N).
+    per shape, drawn as arrows of length scale * |f| (m per N). ``estimated`` /
+    ``estimated_forces``: the estimates of the same samples, drawn dashed with blue arrows.
     """
     fig, ax = _axes(ax, projection="3d")
+    drawn = []
+
+    def arrows(spec, color, label):
+        if spec is None:
+            return
+        pts, f = spec
+        pts, f = 1e3 * np.asarray(pts), 1e3 * scale * np.asarray(f)
+        ax.quiver(pts[:, 0], pts[:, 1], pts[:, 2], f[:, 0], f[:, 1], f[:, 2], color=color, arrow_length_ratio=0.2)
+        drawn.extend([pts, pts + f])
+        if label:
+            ax.plot([], [], color=color, label=label)
+
     for i, p in enumerate(shapes):
         p = 1e3 * np.asarray(p)
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=f"C{i % 10}")
-        if forces is not None and forces[i] is not None:
-            pts, f = forces[i]
-            pts, f = 1e3 * np.asarray(pts), 1e3 * scale * np.asarray(f)
-            ax.quiver(pts[:, 0], pts[:, 1], pts[:, 2], f[:, 0], f[:, 1], f[:, 2], color="r", arrow_length_ratio=0.2)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=f"C{i % 10}", label="truth (Cosserat)" if i == 0 else None)
+        drawn.append(p)
+        arrows(forces[i] if forces is not None else None, "r", "true force" if i == 0 else "")
+    for i, p in enumerate(estimated or []):
+        p = 1e3 * np.asarray(p)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=f"C{i % 10}", ls="--", label="estimate" if i == 0 else None)
+        drawn.append(p)
+        arrows(estimated_forces[i] if estimated_forces is not None else None, "b", "estimated force" if i == 0 else "")
+    pts = np.vstack(drawn)
+    centre, half = (pts.max(axis=0) + pts.min(axis=0)) / 2, (pts.max(axis=0) - pts.min(axis=0)).max() / 2
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
     ax.set_title(title)
+    ax.legend(fontsize=7)
     return fig
 
 
-def tip_error_vs_sample(errors_by_label, ax=None, title=""):
-    """Tip position error per sample for several estimates: dict label -> (N,) in m."""
+def tip_error_vs_sample(errors_by_label, ax=None, title="", relative=False):
+    """Tip position error per sample for several estimates: dict label -> (N,) in m, or with
+    ``relative`` as fractions of the robot length (J_e), plotted in %."""
     fig, ax = _axes(ax)
     for i, (label, e) in enumerate(errors_by_label.items()):
-        ax.plot(1e3 * np.asarray(e), color=f"C{i}", label=label)
+        ax.plot((100 if relative else 1e3) * np.asarray(e), color=f"C{i}", label=label)
     ax.set_xlabel("sample")
-    ax.set_ylabel("tip position error (mm)")
+    ax.set_ylabel("J_e (% of robot length)" if relative else "tip position error (mm)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()

@@ -3,9 +3,10 @@
     python -m ctrforce.report --out report/          # full size (a few minutes)
     python -m ctrforce.report --out report/ --quick  # reduced experiment analogue (CI)
 
-Writes PNG figures (counterparts of the paper's Figs. 4-7, 9, 11, 12, 14, 15) and report.md:
-a table of this project's numbers next to the paper's. Everything is computed here: Cosserat
-ground truth, the unloaded PCC baseline, and the KPCS estimator.
+Writes PNG figures (counterparts of the paper's Figs. 4-9, 11, 12, 14, 15) and report.md:
+tables of this project's numbers next to the paper's, for both estimation methods (the paper's
+switched observer, kpcs, and the iterated Kalman estimator, iekf), and the tracking benchmark.
+Everything is computed here: Cosserat ground truth, the unloaded PCC baseline, the estimators.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import time
 import numpy as np
 
 import ctrforce
-from ctrforce import plot
+from ctrforce import plot, tracking
 
 GRID = np.linspace(0.0, 1.0, 41)  # arc length / robot length
 
@@ -41,12 +42,48 @@ SIMULATIONS = [
 ]
 
 
-def run_simulation(robot, scenario, forces):
-    samples = ctrforce.simulate(robot, scenario)
+METHODS = ("kpcs", "iekf")
+COLORS = {"kpcs": "C2", "iekf": "C1"}
+
+
+def options_for(method, scenario=None):
+    """Estimator options of `method`: with a simulated log's `scenario` the iekf is told its
+    noise (tracking.iekf_noise); otherwise, and for kpcs, the defaults."""
+    opt = ctrforce.ObserverOptions()
+    opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
+    if method == "iekf" and scenario is not None:
+        for k, v in tracking.iekf_noise(scenario).items():
+            setattr(opt, k, v)
+    return opt
+
+
+def resultant_std(e):
+    """1-sigma of the resultant force (3,) from an estimate's covariance (zeros without one)."""
+    nf = e.forces.shape[0]
+    if not e.force_covariance.size:
+        return np.zeros(3)
+    S = e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2))
+    return np.sqrt(np.maximum(np.diag(S), 0.0))
+
+
+def run_simulation(robot, scenario, forces, method="kpcs", samples=None):
+    samples = samples if samples is not None else ctrforce.simulate(robot, scenario)
     forces = forces or list(scenario.sensors)
-    est = ctrforce.Estimator(robot, forces, list(scenario.sensors))
+    opt = options_for(method, scenario)
+    est = ctrforce.Estimator(robot, forces, list(scenario.sensors), opt)
     pcc_model = ctrforce.PcsModel(robot, [], [1.0])
-    out = {"t": [], "pcc_err": [], "kpcs_err": [], "force": [], "true_force": [], "pcc_tip": [], "kpcs_tip": []}
+    out = {
+        "t": [],
+        "pcc_err": [],
+        "est_err": [],
+        "force": [],
+        "force_std": [],
+        "true_force": [],
+        "pcc_tip": [],
+        "est_tip": [],
+        "shapes": [],
+        "point_forces": [],
+    }
     for s in samples:
         e = est.update(s.t, s.q, s.measured)
         shape = est.shape()
@@ -54,18 +91,23 @@ def run_simulation(robot, scenario, forces):
         beta1 = s.q.beta[0]
         out["t"].append(s.t)
         out["pcc_err"].append(_errors_along(pcc.s, pcc.positions, s.truth))
-        out["kpcs_err"].append(_errors_along(shape.s, shape.positions, s.truth))
+        out["est_err"].append(_errors_along(shape.s, shape.positions, s.truth))
         out["force"].append(e.forces.sum(axis=0))
+        out["force_std"].append(resultant_std(e))
         out["true_force"].append(s.true_force)
         out["pcc_tip"].append(np.linalg.norm(pcc.tip_position - s.true_tip) / beta1)
-        out["kpcs_tip"].append(np.linalg.norm(e.tip - s.true_tip) / beta1)
+        out["est_tip"].append(np.linalg.norm(e.tip - s.true_tip) / beta1)
+        out["shapes"].append(shape.positions)
+        out["point_forces"].append((np.asarray(shape.positions)[-1:], e.forces.sum(axis=0)[None, :]))
+    shapes, point_forces = out.pop("shapes"), out.pop("point_forces")
     out = {k: np.asarray(v) for k, v in out.items()}
+    out["shapes"], out["point_forces"] = shapes, point_forces
     out["beta1"] = np.array([s.q.beta[0] for s in samples])
     # Per-sample time of the C++ loop (Estimator.run), this machine, this run.
     t = np.array([s.t for s in samples])
     q = np.array([s.q.q for s in samples])
     meas = np.array([s.measured.reshape(-1) for s in samples])
-    runner = ctrforce.Estimator(robot, forces, list(scenario.sensors))
+    runner = ctrforce.Estimator(robot, forces, list(scenario.sensors), opt)
     t0 = time.perf_counter()
     runner.run(t, q, meas)
     out["us_per_sample"] = 1e6 * (time.perf_counter() - t0) / len(t)
@@ -95,44 +137,56 @@ def perturbed(robot, factor):
     return ctrforce.Robot(tubes, list(robot.sensor_fractions), robot.name + f" (precurvature x{factor})")
 
 
+TRACKER_NOISE_ONLY = "iekf, told only the tracker noise"
+
+
 def run_experiment(robot, scenario, truth_robot, skip=15):
-    """Paper sec. 5.4 analogue: J_e with the known weight vs with the estimated force."""
+    """Paper sec. 5.4 analogue: J_e with the known weight vs with the force estimated by each
+    method (same simulated log)."""
     samples = ctrforce.simulate(truth_robot, scenario)
-    est = ctrforce.Estimator(robot, [1.0], [1.0])
     known_model, tau0 = ctrforce.PcsModel(robot, [1.0], [1.0]), None  # known weight, tracked along the path
-    je_known, je_est, forces, true_forces, tips = [], [], [], [], []
-    failures, stopped = 0, ""
-    for k, s in enumerate(samples):
-        try:
-            e = est.update(s.t, s.q, s.measured)
-        except ctrforce.ConvergenceError as err:  # reported, not hidden: the run stops here
-            stopped = f"estimator stopped at sample {k + 1}: {str(err).split(':', 2)[-1].strip()[:90]}"
-            break
-        beta1 = s.q.beta[0]
+    je_known, failures = [], 0
+    for s in samples:
         try:
             known, tau0 = known_model.solve(s.q, s.true_force[None, :], tau0)
-            je_known.append(np.linalg.norm(known.tip_position - s.true_tip) / beta1)
+            je_known.append(np.linalg.norm(known.tip_position - s.true_tip) / s.q.beta[0])
         except ctrforce.ConvergenceError:  # the known-weight PCS model found no equilibrium here
             je_known.append(np.nan)
             failures, tau0 = failures + 1, None
-        je_est.append(np.linalg.norm(e.tip - s.true_tip) / beta1)
-        forces.append(e.forces[0])
-        true_forces.append(s.true_force)
-        tips.append((s.truth.positions, e.tip, e.forces[0]))
     known = np.array(je_known[skip:])
-    n = len(je_est)
-    return {
+    out = {
         "snaps": [k + 1 for k, s in enumerate(samples) if s.snapped],
         "min_margin": min(s.truth.stability.margin for s in samples),
-        "stopped": stopped,
         "known_failures": failures,
         "je_known": known[np.isfinite(known)],
-        "je_est": np.array(je_est[skip:]),
-        "t": np.array([s.t for s in samples[:n]]),
-        "force": np.array(forces),
-        "true_force": np.array(true_forces),
-        "shapes": tips,
+        "t": np.array([s.t for s in samples]),
+        "true_force": np.array([s.true_force for s in samples]),
+        "methods": {},
     }
+    # At the defaults (position_noise = 1 mm covers the model error, not only the tracker
+    # noise), and the iekf once more told only the tracker noise.
+    runs = {m: options_for(m) for m in METHODS} | {TRACKER_NOISE_ONLY: options_for("iekf", scenario)}
+    for method, options in runs.items():
+        est = ctrforce.Estimator(robot, [1.0], [1.0], options)
+        je, forces, std, no_equilibrium, stopped = [], [], [], 0, ""
+        for k, s in enumerate(samples):
+            try:
+                e = est.update(s.t, s.q, s.measured)
+            except ctrforce.ConvergenceError as err:  # only a run that cannot start throws
+                stopped = f"stopped at sample {k + 1}: {err}"
+                break
+            no_equilibrium += str(e.status) == str(ctrforce.SampleStatus.NoEquilibrium)
+            je.append(np.linalg.norm(e.tip - s.true_tip) / s.q.beta[0])
+            forces.append(e.forces[0])
+            std.append(resultant_std(e))
+        out["methods"][method] = {
+            "je": np.array(je[skip:]),
+            "force": np.array(forces),
+            "force_std": np.array(std),
+            "no_equilibrium": no_equilibrium,
+            "stopped": stopped,
+        }
+    return out
 
 
 def main(argv=None):
@@ -163,62 +217,90 @@ def main(argv=None):
     for key, title, file, forces in SIMULATIONS:
         # Full size even with --quick: the observer's convergence depends on the sampling density.
         sc = ctrforce.load_scenario(str(data / "scenarios" / file))
-        r = run_simulation(table2, sc, forces)
-        sims[key] = r
-        half = len(r["t"]) // 2
-        fig = plot.error_along_backbone(GRID, r["pcc_err"], title=f"Fig. 4: unloaded PCC vs Cosserat, {title}")
+        samples = ctrforce.simulate(table2, sc)
+        res = {m: run_simulation(table2, sc, forces, m, samples) for m in METHODS}
+        sims[key] = res
+        r0 = res[METHODS[0]]
+        half = len(r0["t"]) // 2
+        fig = plot.error_along_backbone(GRID, r0["pcc_err"], title=f"Fig. 4: unloaded PCC vs Cosserat, {title}")
         fig.savefig(out / f"fig4_{key}.png", dpi=110)
         plt.close(fig)
         fignum = "9" if key.startswith("distributed") else "7"
-        fig = plot.error_along_backbone(
-            GRID, r["kpcs_err"][half:], color="C2", title=f"Fig. {fignum}: KPCS (estimated forces) vs Cosserat, {title}"
-        )
+        fig = None
+        for m in METHODS:
+            fig = plot.error_along_backbone(
+                GRID,
+                res[m]["est_err"][half:],
+                ax=fig.axes[0] if fig else None,
+                color=COLORS[m],
+                label=m,
+                title=f"Fig. {fignum}: estimated shape vs Cosserat, 2nd half, {title}",
+            )
         fig.savefig(out / f"fig{fignum}_{key}.png", dpi=110)
         plt.close(fig)
         fignum = {"constant_tip": "5", "variable_tip": "6"}.get(key, "8")
-        fig = plot.forces_vs_time(
-            r["t"],
-            r["force"],
-            r["true_force"],
-            title=f"Fig. {fignum}: {'resultant ' if fignum == '8' else ''}force, {title}",
-        )
+        fig, axes = plt.subplots(1, len(METHODS), figsize=(11, 4.2), sharey=True)
+        for ax, m in zip(axes, METHODS):
+            r = res[m]
+            plot.forces_vs_time(
+                r["t"],
+                r["force"],
+                r["true_force"],
+                ax=ax,
+                std=r["force_std"] if r["force_std"].any() else None,
+                title=f"{m}: {'resultant ' if fignum == '8' else ''}force",
+            )
+        fig.suptitle(f"Fig. {fignum}: {title}")
+        fig.tight_layout()
         fig.savefig(out / f"fig{fignum}_{key}.png", dpi=110)
         plt.close(fig)
-        ferr = np.linalg.norm(r["force"][half:] - r["true_force"][half:], axis=1) / np.linalg.norm(
-            r["true_force"][half:], axis=1
-        )
-        rows.append(
-            (
-                title,
-                100 * r["pcc_tip"].mean(),
-                100 * (r["kpcs_err"][half:].mean(axis=1) / r["beta1"][half:]).mean(),
-                100 * r["kpcs_tip"][half:].mean(),
-                100 * ferr.mean(),
-                len(r["estimator_forces"]),
-                len(r["samples"][0].measured),
-                r["us_per_sample"],
+        for m in METHODS:
+            r = res[m]
+            ferr = np.linalg.norm(r["force"][half:] - r["true_force"][half:], axis=1) / np.linalg.norm(
+                r["true_force"][half:], axis=1
             )
-        )
+            rows.append(
+                (
+                    title,
+                    m,
+                    100 * r["pcc_tip"].mean(),
+                    100 * (r["est_err"][half:].mean(axis=1) / r["beta1"][half:]).mean(),
+                    100 * r["est_tip"][half:].mean(),
+                    100 * ferr.mean(),
+                    len(r["estimator_forces"]),
+                    len(r["samples"][0].measured),
+                    r["us_per_sample"],
+                )
+            )
 
-    s = sims["constant_tip"]["samples"]
+    r = sims["constant_tip"]["iekf"]
+    s = r["samples"]
     idx = np.linspace(0, len(s) - 1, 4).astype(int)
     fig = plot.shapes_3d(
         [s[i].truth.positions for i in idx],
         [(s[i].true_tip[None, :], s[i].true_force[None, :]) for i in idx],
         scale=1.0,
-        title="Fig. 11 analogue: Cosserat shapes with the tip force (1 m/N)",
+        estimated=[r["shapes"][i] for i in idx],
+        estimated_forces=[r["point_forces"][i] for i in idx],
+        title="Fig. 11 analogue: Cosserat shapes and the iekf estimate, tip force (1 m/N)",
     )
     fig.savefig(out / "fig11_shapes.png", dpi=110)
     plt.close(fig)
 
     md += ["## Simulations (paper sec. 5.2, Table 2 robot)", ""]
     md += [
-        "| scenario | unloaded PCC tip error (% of length) | KPCS mean shape error, 2nd half (%) | KPCS tip error, 2nd half (%) "
-        "| resultant force error, 2nd half (%) | forces / sensors | us per sample (this run) |",
-        "|---|---|---|---|---|---|---|",
+        "Both methods on the same logs: `kpcs` (the paper's switched observer, at its defaults) and "
+        "`iekf` (the iterated Kalman estimator, the default, told the logs are noise-free: "
+        "`position_noise = 1e-5`).",
+        "",
+        "| scenario | method | unloaded PCC tip error (% of length) | mean shape error, 2nd half (%) "
+        "| tip error, 2nd half (%) | resultant force error, 2nd half (%) | forces / sensors | us per sample (this run) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        md.append(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.3f} | {r[4]:.1f} | {r[5]} / {r[6]} | {r[7]:.0f} |")
+        md.append(
+            f"| {r[0]} | {r[1]} | {r[2]:.1f} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.1f} | {r[6]} / {r[7]} | {r[8]:.0f} |"
+        )
     md += [
         "",
         "The paper reports an unloaded-model tip error of 25-35 % of the length under its tip loads "
@@ -226,7 +308,9 @@ def main(argv=None):
         "of the length for the distributed load (Fig. 9). It needs 3.8 / 6.2 / 20 ms per sample "
         "for 1 / 3 / 15 points. This project's benchmark figures are in BENCHMARKS.md.",
         "The distributed cases estimate k point forces. As in the paper, the individual forces need "
-        "not match the discretised load (equivalent force sets), but the shape does.",
+        "not match the discretised load (equivalent force sets), but the shape does. Bands: the "
+        "spread over the samples (min-max, and mean +- 1 std); in the force plots the iekf's +- 1 "
+        "sigma error bars.",
         "",
     ]
     for key, title, _, _ in SIMULATIONS:
@@ -234,9 +318,27 @@ def main(argv=None):
     md += [
         "",
         "![Fig. 5](fig5_constant_tip.png) ![Fig. 6](fig6_variable_tip.png)",
+        "![Fig. 8 (3)](fig8_distributed_3.png) ![Fig. 8 (15)](fig8_distributed_15.png)",
         "![Fig. 7a](fig7_constant_tip.png) ![Fig. 7b](fig7_variable_tip.png)",
         "![Fig. 9 (3)](fig9_distributed_3.png) ![Fig. 9 (15)](fig9_distributed_15.png)",
         "![Fig. 11](fig11_shapes.png)",
+        "",
+    ]
+
+    # --- Tracking benchmark (changing forces) -----------------------------------------------
+    quick_tracking = [("tracking_contact_noisy", None)] if args.quick else None
+    md += [
+        "## Tracking: forces that change (contact onset and release, sliding, wandering)",
+        "",
+        "Scored from sample 20 and outside the 10 samples after each onset or release "
+        "(`python -m ctrforce.tracking`; the definitions are in its docstring)"
+        + (", reduced to one scenario with `--quick`." if args.quick else "."),
+        "",
+        tracking.table(data, scenarios=quick_tracking),
+        "",
+        "What a 6-DOF tip coil's axis adds (0.5 mm / 0.5 deg noise):",
+        "",
+        tracking.orientation_table(data, samples=150 if args.quick else None),
         "",
     ]
 
@@ -252,22 +354,10 @@ def main(argv=None):
             if args.quick:  # the first 120 samples of the path
                 sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
             r = run_experiment(table1, sc, truth_robot)
-            groups[f"path {p}, {m} g"] = {"known weight": r["je_known"], "estimated force": r["je_est"]}
-            k, e = r["je_known"], r["je_est"]
-            exp_rows.append(
-                (
-                    p,
-                    m,
-                    _percent(np.mean, k),
-                    _percent(np.mean, e),
-                    _percent(np.median, k),
-                    _percent(np.median, e),
-                    r["known_failures"],
-                    r["stopped"] or "ran to the end",
-                    ", ".join(map(str, r["snaps"])) or "none",
-                    r["min_margin"],
-                )
-            )
+            groups[f"path {p}, {m} g"] = {"known weight": r["je_known"]} | {
+                f"estimated ({meth})": r["methods"][meth]["je"] for meth in METHODS
+            }
+            exp_rows.append((p, m, r))
             if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
                 first = (p, m, r)
     fig = plot.je_boxes(groups, title="Fig. 15: J_e with the known weight vs with the estimated force")
@@ -275,15 +365,26 @@ def main(argv=None):
     plt.close(fig)
     p, m, r = first
     fig = plot.tip_error_vs_sample(
-        {"known weight": r["je_known"], "estimated force": r["je_est"]},
+        {"known weight": r["je_known"]} | {f"estimated ({meth})": r["methods"][meth]["je"] for meth in METHODS},
+        relative=True,
         title=f"Fig. 12 analogue: J_e along path {p}, {m} g (first 15 samples skipped)",
     )
-    fig.axes[0].set_ylabel("J_e x 1000 (tip error / length)")
     fig.savefig(out / "fig12_tip_error.png", dpi=110)
     plt.close(fig)
-    fig = plot.forces_vs_time(
-        r["t"], r["force"], r["true_force"], title=f"Fig. 14: estimated tip force, path {p}, {m} g"
-    )
+    fig, axes = plt.subplots(1, len(METHODS), figsize=(11, 4.2), sharey=True)
+    for ax, meth in zip(axes, METHODS):
+        rm = r["methods"][meth]
+        n = len(rm["force"])
+        plot.forces_vs_time(
+            r["t"][:n],
+            rm["force"],
+            r["true_force"][:n],
+            ax=ax,
+            std=rm["force_std"] if rm["force_std"].any() else None,
+            title=meth,
+        )
+    fig.suptitle(f"Fig. 14: estimated tip force, path {p}, {m} g")
+    fig.tight_layout()
     fig.savefig(out / "fig14_force.png", dpi=110)
     plt.close(fig)
 
@@ -291,39 +392,64 @@ def main(argv=None):
         "## Experiment analogue (paper sec. 5.4, Table 1 robot)",
         "",
         "The truth is Cosserat on the two-tube robot with precurvatures +5 % and 0.5 mm tracker "
-        "noise. The estimator and the known-weight model use the nominal robot. The first 15 samples "
-        "of each path are skipped, as in the paper. J_e = |tip error| / robot length.",
+        "noise. Both estimators and the known-weight model use the nominal robot, both at their "
+        "defaults. For the iekf that means position_noise = 1 mm: with a model 5 % off, the residual "
+        "is mostly model error, and the noise level must cover it. Told only the tracker's 0.29 mm, "
+        "the iekf trusts the model too much and fits the model error with forces, on some paths on "
+        "another equilibrium branch: mean J_e "
+        + f"{np.mean([_percent(np.mean, r['methods'][TRACKER_NOISE_ONLY]['je']) for _, _, r in exp_rows]):.2f} % "
+        + f"over these {len(exp_rows)} runs instead of "
+        + f"{np.mean([_percent(np.mean, r['methods']['iekf']['je']) for _, _, r in exp_rows]):.2f} %. "
+        "The first 15 samples of each path are skipped, as in the paper. J_e = |tip error| / robot length.",
         "",
-        "| path | mass | J_e known weight, mean (%) | J_e estimated force, mean (%) | ratio of means "
-        "| medians, known / estimated (%) | known-weight PCS without equilibrium (samples) | truth snaps at sample "
-        "| smallest truth stability margin | estimator |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| path | mass | J_e known weight, mean (%) | J_e kpcs, mean (%) | J_e iekf, mean (%) "
+        "| ratio to known, kpcs / iekf | medians, known / kpcs / iekf (%) | known-weight PCS without "
+        "equilibrium (samples) | no-equilibrium samples, kpcs / iekf | truth snaps at sample "
+        "| smallest truth stability margin |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for p, m, k, e, mk, me, fails, status, snaps, margin in exp_rows:
+    notes = []
+    for p, m, r in exp_rows:
+        k = r["je_known"]
+        e = {meth: r["methods"][meth]["je"] for meth in METHODS}
+        mk = _percent(np.mean, k)
         md.append(
-            f"| {p} | {m} g | {k:.2f} | {e:.2f} | {e / k:.2f} | {mk:.2f} / {me:.2f} | {fails} | {snaps} "
-            f"| {margin:.3f} | {status} |"
+            f"| {p} | {m} g | {mk:.2f} | {_percent(np.mean, e['kpcs']):.2f} | {_percent(np.mean, e['iekf']):.2f} "
+            f"| {_percent(np.mean, e['kpcs']) / mk:.2f} / {_percent(np.mean, e['iekf']) / mk:.2f} "
+            f"| {_percent(np.median, k):.2f} / {_percent(np.median, e['kpcs']):.2f} / "
+            f"{_percent(np.median, e['iekf']):.2f} | {r['known_failures']} "
+            f"| {r['methods']['kpcs']['no_equilibrium']} / {r['methods']['iekf']['no_equilibrium']} "
+            f"| {', '.join(map(str, r['snaps'])) or 'none'} | {r['min_margin']:.3f} |"
         )
+        for meth in METHODS:
+            if r["methods"][meth]["stopped"]:
+                notes.append(f"- path {p}, {m} g, {meth}: {r['methods'][meth]['stopped']}")
+    md += notes
     lines = []
     for m in masses:
-        rows = [r for r in exp_rows if r[1] == m and r[7] == "ran to the end"]  # r[7]: estimator status
-        if not rows:
-            lines.append(f"- {m} g: the estimator completed none of the runs.")
-            continue
-        k, e = np.mean([r[2] for r in rows]), np.mean([r[3] for r in rows])
-        verdict = "halves it" if e <= 0.5 * k else ("reduces it, but not by half" if e < k else "does not reduce it")
-        lines.append(
-            f"- {m} g ({len(rows)} of {len(paths)} paths completed): known weight {k:.2f} %, "
-            f"estimated force {e:.2f} % (mean of the path means): estimation {verdict}."
-        )
+        runs = [r for p, mm, r in exp_rows if mm == m]
+        k = np.mean([_percent(np.mean, r["je_known"]) for r in runs])
+        for meth in METHODS:
+            done = [r for r in runs if not r["methods"][meth]["stopped"]]
+            if not done:
+                lines.append(f"- {m} g, {meth}: no run could start.")
+                continue
+            e = np.mean([_percent(np.mean, r["methods"][meth]["je"]) for r in done])
+            verdict = (
+                "halves it" if e <= 0.5 * k else ("reduces it, but not by half" if e < k else "does not reduce it")
+            )
+            lines.append(
+                f"- {m} g, {meth} ({len(done)} of {len(paths)} paths ran to the end): known weight {k:.2f} %, "
+                f"estimated force {e:.2f} % (mean of the path means): estimation {verdict}."
+            )
     md += ["", "Does estimation halve J_e (the paper's Fig. 15 claim: below half, about 1.5 % of the length)?", ""]
     md += lines
     md += [
         "",
-        "The means include each run's load transient after the 15 skipped samples: the estimator "
-        "starts force-free, 0.1-0.4 N (3-12 cm of tip deflection) away from the truth. A run the "
-        "estimator did not complete stopped where its PCS model found no equilibrium at the "
-        "estimated force (the message names the sample). The known-weight model is the nominal PCS "
+        "The means include each run's load transient after the 15 skipped samples: the estimators "
+        "start force-free, 0.1-0.4 N (3-12 cm of tip deflection) away from the truth. A sample where "
+        "no update step reached a PCS equilibrium holds the previous estimate and is counted in the "
+        "no-equilibrium column; no run stops. The known-weight model is the nominal PCS "
         "with the true weight, its torsion tracked along the path; at 40 g it often sits on another "
         "equilibrium branch than the truth, or has none.",
         "The truth is on stable equilibria only: the simulator tests the elastic stability of every "

@@ -34,17 +34,22 @@ def _load_events(samples):
     return onsets, releases
 
 
-def estimate(robot, scenario, samples, method="iekf", forces=None, **options):
-    """Run the estimator over simulated samples; returns (estimates, seconds of Estimator.update)."""
+def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=True, **options):
+    """Run the estimator over simulated samples; returns (estimates, seconds of Estimator.update).
+    ``orientations``: pass the sensor orientations when the scenario writes them."""
     opt = ctrforce.ObserverOptions()
     opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
     for k, v in options.items():
         setattr(opt, k, v)
     est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
+    use = orientations and scenario.orientations
     out = []
     t0 = time.perf_counter()
     for s in samples:
-        out.append(est.update(s.t, s.q, s.measured))
+        if use:
+            out.append(est.update(s.t, s.q, s.measured, s.measured_orientations))
+        else:
+            out.append(est.update(s.t, s.q, s.measured))
     return out, time.perf_counter() - t0
 
 
@@ -95,51 +100,89 @@ def _statuses():
     return [ctrforce.SampleStatus.Ok, ctrforce.SampleStatus.Predicted, ctrforce.SampleStatus.NoEquilibrium]
 
 
-def run(robot, scenario, method="iekf", forces=None, samples=None, **options):
+def run(robot, scenario, method="iekf", forces=None, samples=None, orientations=True, **options):
     """Simulate (unless samples are given), estimate and score; adds us_per_sample."""
     samples = samples if samples is not None else ctrforce.simulate(robot, scenario)
-    est, seconds = estimate(robot, scenario, samples, method, forces, **options)
+    est, seconds = estimate(robot, scenario, samples, method, forces, orientations, **options)
     out = score(samples, est)
     out["us_per_sample"] = 1e6 * seconds / len(samples)
     return out
 
 
+# (scenario, force locations: None = the tip, N = k/N for k = 1..N)
 SCENARIOS = [
-    "tracking_contact",
-    "tracking_contact_noisy",
-    "tracking_turning",
-    "tracking_turning_noisy",
-    "tracking_wiener",
-    "tracking_wiener_noisy",
+    ("tracking_contact", None),
+    ("tracking_contact_noisy", None),
+    ("tracking_turning", None),
+    ("tracking_turning_noisy", None),
+    ("tracking_wiener", None),
+    ("tracking_wiener_noisy", None),
+    ("tracking_moving_distributed_3", 3),
+    ("tracking_moving_distributed_15", 15),
+]
+ORIENTATION_SCENARIO = "tracking_turning_6dof_noisy"
+
+HEADER = [
+    "| scenario | method | tip error (% beta_1) | force error (%) | lateral error (%) | settle (samples) "
+    "| left after release (%) | 1-sigma coverage x/y/z | us/sample (Python loop) |",
+    "|---|---|---|---|---|---|---|---|---|",
 ]
 
 
-def table(root, methods=("kpcs", "iekf")):
-    """Markdown table of both methods on the shipped tracking scenarios. The iekf runs with
-    position_noise = the log's noise per coordinate (1e-5 m for noise-free logs); kpcs with its
-    defaults (its position_noise is a weight, tuned at 1e-3)."""
+def iekf_noise(scenario):
+    """The iekf's noise options for a simulated log: its noise per coordinate / direction
+    (position_noise 1e-5 m for a noise-free log)."""
+    out = {"position_noise": scenario.noise_rms / np.sqrt(3) if scenario.noise_rms > 0 else 1e-5}
+    if scenario.orientations:
+        out["orientation_noise"] = max(scenario.orientation_noise_rms, 1e-5) / np.sqrt(3)
+    return out
+
+
+def _row(name, label, r):
+    cov = "/".join(f"{100 * c:.0f}" for c in r["coverage"]) if "coverage" in r else "-"
+    settle = ", ".join(str(s) for s in r["settle_samples"]) or "-"
+    left = ", ".join(f"{v:.1f}" for v in r["left_after_release_pct"]) or "-"
+    return (
+        f"| {name} | {label} | {r['tip_error_pct']:.3f} | {r['force_error_pct']:.1f} | "
+        f"{r['lateral_error_pct']:.1f} | {settle} | {left} | {cov} | {r['us_per_sample']:.0f} |"
+    )
+
+
+def table(root, methods=("kpcs", "iekf"), scenarios=None, samples=None):
+    """Markdown table of both methods on the shipped tracking scenarios (``scenarios``: a subset
+    of SCENARIOS, ``samples``: shortened runs). The iekf runs with the log's noise (iekf_noise);
+    kpcs with its defaults (its position_noise is a weight, tuned at 1e-3)."""
     from pathlib import Path
 
     robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
-    rows = [
-        "| scenario | method | tip error (% beta_1) | force error (%) | lateral error (%) | settle (samples) "
-        "| left after release (%) | 1-sigma coverage x/y/z | us/sample (Python loop) |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for name in SCENARIOS:
+    rows = list(HEADER)
+    for name, count in scenarios or SCENARIOS:
         scenario = ctrforce.load_scenario(str(Path(root) / "scenarios" / f"{name}.toml"))
-        samples = ctrforce.simulate(robot, scenario)
-        noise = scenario.noise_rms / np.sqrt(3) if scenario.noise_rms > 0 else 1e-5
+        if samples:
+            scenario.samples = samples
+        sim = ctrforce.simulate(robot, scenario)
+        forces = [k / count for k in range(1, count + 1)] if count else None
         for method in methods:
-            extra = {"position_noise": noise} if method == "iekf" else {}
-            r = run(robot, scenario, method, samples=samples, **extra)
-            cov = "/".join(f"{100 * c:.0f}" for c in r["coverage"]) if "coverage" in r else "-"
-            settle = ", ".join(str(s) for s in r["settle_samples"]) or "-"
-            left = ", ".join(f"{v:.1f}" for v in r["left_after_release_pct"]) or "-"
-            rows.append(
-                f"| {name} | {method} | {r['tip_error_pct']:.3f} | {r['force_error_pct']:.1f} | "
-                f"{r['lateral_error_pct']:.1f} | {settle} | {left} | {cov} | {r['us_per_sample']:.0f} |"
-            )
+            extra = iekf_noise(scenario) if method == "iekf" else {}
+            rows.append(_row(name, method, run(robot, scenario, method, forces, samples=sim, **extra)))
+    return "\n".join(rows)
+
+
+def orientation_table(root, samples=None):
+    """What a 6-DOF tip coil's axis adds: the iekf on ORIENTATION_SCENARIO with positions only
+    and with positions + coil axis (kpcs uses positions only)."""
+    from pathlib import Path
+
+    robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
+    scenario = ctrforce.load_scenario(str(Path(root) / "scenarios" / f"{ORIENTATION_SCENARIO}.toml"))
+    if samples:
+        scenario.samples = samples
+    samples = ctrforce.simulate(robot, scenario)
+    rows = list(HEADER)
+    rows.append(_row(ORIENTATION_SCENARIO, "kpcs (positions)", run(robot, scenario, "kpcs", samples=samples)))
+    for label, use in (("iekf, positions only", False), ("iekf, positions + coil axis", True)):
+        r = run(robot, scenario, "iekf", samples=samples, orientations=use, **iekf_noise(scenario))
+        rows.append(_row(ORIENTATION_SCENARIO, label, r))
     return "\n".join(rows)
 
 
@@ -147,4 +190,7 @@ if __name__ == "__main__":
     import sys
     from pathlib import Path
 
-    print(table(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[2]))
+    root = sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[2]
+    print(table(root))
+    print()
+    print(orientation_table(root))

@@ -13,6 +13,7 @@ def test_report_at_reduced_size(tmp_path):
         "fig4_constant_tip",
         "fig4_distributed_3",
         "fig5_constant_tip",
+        "fig8_distributed_3",
         "fig6_variable_tip",
         "fig7_constant_tip",
         "fig9_distributed_3",
@@ -28,11 +29,15 @@ def test_report_at_reduced_size(tmp_path):
     md = (tmp_path / "report.md").read_text()
     assert "| constant tip force |" in md and "| distributed force, 15 sensors |" in md
     assert "| 1 | 20 g |" in md
-    assert "Does estimation halve J_e" in md and "- 20 g (" in md  # the Fig. 15 question, answered per mass
-    # The constant-tip-force row carries the accuracy figures.
-    row = next(line for line in md.splitlines() if line.startswith("| constant tip force |"))
-    pcc, shape, tip, force = (float(v) for v in re.findall(r"\|\s*([0-9.]+)", row)[:4])
-    assert 25 < pcc < 35 and tip < 0.5 and force < 5
+    # The Fig. 15 question, answered per mass and method.
+    assert "Does estimation halve J_e" in md and "- 20 g, kpcs (" in md and "- 20 g, iekf (" in md
+    # The constant-tip-force rows carry the accuracy figures, for both methods.
+    for method in ("kpcs", "iekf"):
+        row = next(line for line in md.splitlines() if line.startswith(f"| constant tip force | {method} |"))
+        pcc, shape, tip, force = (float(v) for v in re.findall(r"\|\s*([0-9.]+)", row)[:4])
+        assert 25 < pcc < 35 and tip < 0.5 and force < 5, row
+    assert "| tracking_contact_noisy | iekf |" in md and "positions + coil axis" in md
+    assert "stopped" not in md  # no run stops on a hard sample
     # forces / sensors column: 1 / 1 for the tip force; 3 / 3 and 15 / 15 for the distributed loads
     # (regression: it printed the force count twice).
     for title, pair in [("constant tip force", "1 / 1"), ("distributed force, 15 sensors", "15 / 15")]:

@@ -12,12 +12,19 @@ from ctrforce import tracking
 ROOT = Path(os.environ.get("CTRFORCE_SOURCE_DIR", Path(__file__).resolve().parents[2]))
 
 
-def test_iekf_follows_a_contact_the_observer_lags():
+def simulated(name, samples, seed=None):
+    """The Table 2 robot, a shipped scenario shortened to `samples` (noise seed `seed`) and its
+    Cosserat truth."""
     robot = ctrforce.load_robot(str(ROOT / "robots" / "paper_table2.toml"))
-    scenario = ctrforce.load_scenario(str(ROOT / "scenarios" / "tracking_contact_noisy.toml"))
-    scenario.samples = 300
-    scenario.noise_seed = 4242
-    samples = ctrforce.simulate(robot, scenario)
+    scenario = ctrforce.load_scenario(str(ROOT / "scenarios" / f"{name}.toml"))
+    scenario.samples = samples
+    if seed is not None:
+        scenario.noise_seed = seed
+    return robot, scenario, ctrforce.simulate(robot, scenario)
+
+
+def test_iekf_follows_a_contact_the_observer_lags():
+    robot, scenario, samples = simulated("tracking_contact_noisy", 300, 4242)
     noise = scenario.noise_rms / np.sqrt(3)
     iekf = tracking.run(robot, scenario, "iekf", samples=samples, position_noise=noise)
     kpcs = tracking.run(robot, scenario, "kpcs", samples=samples, position_noise=noise)
@@ -30,3 +37,61 @@ def test_iekf_follows_a_contact_the_observer_lags():
     assert all(0.55 <= c <= 0.90 for c in iekf["coverage"])
     assert "coverage" not in kpcs  # no error bars from the paper's observer
     assert iekf["status"][str(ctrforce.SampleStatus.Ok)] == 300
+
+
+def test_moving_distributed_load_with_three_point_forces():
+    robot, scenario, samples = simulated("tracking_moving_distributed_3", 120, 77)
+    forces = [1 / 3, 2 / 3, 1.0]
+    r = tracking.run(robot, scenario, "iekf", forces, samples=samples, **tracking.iekf_noise(scenario))
+    assert r["tip_error_pct"] <= 0.3  # the shape is matched
+    assert r["status"][str(ctrforce.SampleStatus.Ok)] == 120
+    # Point forces represent the patch only up to equivalent force sets (paper sec. 5.5): the
+    # resultant is weakly determined. The force scale prior keeps it bounded; without it, model
+    # error drives the weakly seen directions far out.
+    assert r["force_error_pct"] <= 100
+    free = tracking.run(
+        robot, scenario, "iekf", forces, samples=samples, force_prior_std=0.0, **tracking.iekf_noise(scenario)
+    )
+    assert free["force_error_pct"] > 5 * r["force_error_pct"]
+
+
+def test_orientations_reach_the_estimator_and_are_checked():
+    robot, scenario, samples = simulated("tracking_turning_6dof_noisy", 30)
+    assert samples[0].measured_orientations.shape == (1, 4)
+    est = ctrforce.Estimator(robot, [1.0], [1.0])
+    s = samples[0]
+    e = est.update(s.t, s.q, s.measured, s.measured_orientations)
+    assert np.isfinite(e.forces).all()
+    for bad in (np.zeros(4), np.zeros((2, 4)), np.zeros((1, 3))):
+        try:
+            est.update(s.t, s.q, s.measured, bad)
+        except ctrforce.InputError as err:
+            assert "orientations: expected an array of shape (1, 4)" in str(err)
+        else:
+            raise AssertionError(f"accepted orientations of shape {bad.shape}")
+    try:
+        est.update(s.t, s.q, s.measured, 2 * s.measured_orientations)
+    except ctrforce.InputError as err:
+        assert "quaternion (qw, qx, qy, qz) has norm 2" in str(err)
+    else:
+        raise AssertionError("accepted a quaternion of norm 2")
+
+
+def test_run_takes_orientations_like_update():
+    robot, scenario, samples = simulated("tracking_turning_6dof_noisy", 25)
+    t = np.array([s.t for s in samples])
+    q = np.array([s.q.q for s in samples])
+    meas = np.array([s.measured.reshape(-1) for s in samples])
+    quat = np.array([s.measured_orientations.reshape(-1) for s in samples])
+    run = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, meas, quat)
+    est = ctrforce.Estimator(robot, [1.0], [1.0])
+    one = [est.update(s.t, s.q, s.measured, s.measured_orientations) for s in samples]
+    assert np.array_equal(run["forces"], np.array([e.forces.reshape(-1) for e in one]))
+    plain = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, meas)
+    assert not np.array_equal(plain["forces"], run["forces"])  # the coil axis entered
+    try:
+        ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, meas, quat[:, :3])
+    except ctrforce.InputError as err:
+        assert "orientations (N, 4*NS)" in str(err)
+    else:
+        raise AssertionError("accepted orientations of the wrong width")
