@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "command.hpp"
+#include "ctrforce/estimator/plausibility.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/observer.hpp"
 
@@ -14,6 +15,7 @@ namespace {
 struct EstimateArgs {
   std::string robot, log, sensors, forces = "tip", config, out, shape_out, method;
   bool print_config = false;
+  PlausibilityOptions plausibility;
 };
 
 int run(const EstimateArgs& a) {
@@ -56,7 +58,9 @@ int run(const EstimateArgs& a) {
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
   TrackerSample sample;
-  long count = 0;
+  long count = 0, warnings = 0;
+  constexpr long kMaxWarnings = 10;  // then one line saying the rest are not shown
+  PlausibilityCheck plausible(a.plausibility);
   StopOnSignal stop;
   while (!StopOnSignal::received() && reader.next(sample)) {
     Estimate e;
@@ -64,6 +68,12 @@ int run(const EstimateArgs& a) {
       e = estimator.update(sample.t, sample.q, sample.positions, sample.orientations);
     } catch (const std::exception& ex) {
       throw std::runtime_error(reader.where() + ": " + ex.what());
+    }
+    for (const std::string& w : plausible.check(sample.positions, e.sensors, sample.q.robot_length())) {
+      if (++warnings <= kMaxWarnings)
+        std::cerr << "warning: " << reader.where() << ": sample " << e.sample << ": " << w << "\n";
+      else if (warnings == kMaxWarnings + 1)
+        std::cerr << "warning: more implausible measurements follow; not shown (--warn-distance, --warn-jump)\n";
     }
     columns.write_row(out.stream(), e, 12);
     if (shapes) {
@@ -98,6 +108,13 @@ Command register_estimate(CLI::App& parent) {
   c->add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
   c->add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
   c->add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");
+  c->add_option("--warn-distance", a->plausibility.max_distance,
+                "Warn when a sensor is farther than this from the estimated robot, in robot lengths (default 5; 0: "
+                "off)")
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--warn-jump", a->plausibility.max_jump,
+                "Warn when a sensor moves more than this between samples, in robot lengths (default 0.5; 0: off)")
+      ->check(CLI::NonNegativeNumber);
   c->add_flag("--print-config", a->print_config,
               "Print every estimator option with its value (defaults, or --config's) as TOML");
   return {c, [a] { return run(*a); }};

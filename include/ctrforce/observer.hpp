@@ -19,5 +19,10 @@
 //   estimator/method.hpp         the interface of an estimation method
 //   estimator/kpcs_mode.hpp      one mode: eq. 16 linearisation and its Lyapunov gain
 //   estimator/kpcs_observer.hpp  the switched observer (eq. 18) as an estimation method
+//   estimator/measurement.hpp    sensor readings (positions, coil axes) and the whitened residual
+//   estimator/reduced_linearisation.hpp  the iekf's linear model with the torsion solve eliminated
+//   estimator/iekf.hpp           the iterated extended Kalman estimator as an estimation method
+//   estimator/plausibility.hpp   warnings for implausible measurements (frame, units, jumps)
 //   estimator/estimator.hpp      the streaming Estimator facade
 #include "ctrforce/estimator/estimator.hpp"
+#include "ctrforce/estimator/plausibility.hpp"

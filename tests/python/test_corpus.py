@@ -1,7 +1,8 @@
 """The malformed-input corpus (tests/corpus/*.toml): each case is a command line, the files it
 reads and its expected outcome. An error must be a clean failure: a non-zero exit (never a
 signal), one `error: ...` line on stderr containing the expected text, within the time limit.
-A success must exit 0 with every expected output written and free of NaN/inf."""
+A success must exit 0 with every expected output written and free of NaN/inf (and the expected
+warning on stderr, where the case names one)."""
 
 import os
 import subprocess
@@ -38,6 +39,8 @@ def test_corpus_case(cli, tmp_path, path):
         assert "nan" not in p.stdout.lower()
         return
     assert p.returncode == 0, p.stderr
+    if "stderr" in case:  # a warning
+        assert case["stderr"] in p.stderr, p.stderr
     if "stdout" in case:
         assert p.stdout.startswith(case["stdout"]), p.stdout[:200]
     for name in case.get("absent", []):
