@@ -6,6 +6,7 @@
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
 #include "ctrforce/solver/num_diff.hpp"
+#include "ctrforce/solver/spd_inverse.hpp"
 
 using namespace ctrforce;
 using namespace ctrforce::solver;
@@ -145,3 +146,24 @@ TEST(NumDiff, CentralIsSecondOrderAndForwardFirst) {
 }
 
 }  // namespace
+
+TEST(SpdInverse, MatchesTheDenseSolveAndIsExactlySymmetric) {
+  // Sizes around the column block (32) and the estimator's 150 states; spread-out spectra as
+  // the Kalman information matrix has (well and barely observed force directions).
+  std::srand(7);
+  for (const Eigen::Index n : {1, 2, 5, 31, 32, 33, 64, 100, 150}) {
+    const Eigen::MatrixXd Q = Eigen::MatrixXd::Random(n, n).householderQr().householderQ();
+    Eigen::VectorXd spectrum(n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      spectrum(i) = std::pow(10.0, 6.0 * static_cast<double>(i) / std::max<Eigen::Index>(1, n - 1) - 2.0);
+    const Eigen::MatrixXd A = Q * spectrum.asDiagonal() * Q.transpose();
+    const Eigen::LLT<Eigen::MatrixXd> llt(A);
+    ASSERT_EQ(llt.info(), Eigen::Success);
+    const Eigen::MatrixXd inv = ctrforce::solver::spd_inverse(llt);
+    const Eigen::MatrixXd reference = llt.solve(Eigen::MatrixXd::Identity(n, n));
+    EXPECT_EQ((inv - inv.transpose()).norm(), 0.0) << n;
+    // Both are backward stable: they agree to the condition number (1e6) times the rounding.
+    EXPECT_LT((inv - reference).norm(), 1e-9 * reference.norm()) << n;
+    EXPECT_LT((A * inv - Eigen::MatrixXd::Identity(n, n)).norm(), 1e-8) << n;
+  }
+}

@@ -22,6 +22,7 @@
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
+#include "ctrforce/solver/spd_inverse.hpp"
 
 namespace ctrforce {
 
@@ -109,7 +110,7 @@ class IteratedKalman final : public EstimationMethod {
     const Eigen::LLT<Eigen::MatrixXd> prior(P_);
     if (prior.info() != Eigen::Success)
       throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
-    Eigen::MatrixXd P_inv = prior.solve(Eigen::MatrixXd::Identity(P_.rows(), P_.cols()));
+    Eigen::MatrixXd P_inv = solver::spd_inverse(prior);
     const int f = 3 * nf_;
     // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
     // linearisation and prior.
@@ -191,8 +192,7 @@ class IteratedKalman final : public EstimationMethod {
     points_.push_back(st.force_points);
     // Posterior at the final linearisation.
     if (!info_current) information();
-    P_ = info.solve(Eigen::MatrixXd::Identity(P_.rows(), P_.cols()));
-    P_ = 0.5 * (P_ + P_.transpose()).eval();
+    P_ = solver::spd_inverse(info);  // exactly symmetric
     x_ = x;
     tau0_ = tau;
     u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
