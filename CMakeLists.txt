@@ -39,10 +39,36 @@ option(CTRFORCE_SANITIZE "Build with ASan + UBSan" OFF)
 # twice as fast for the iekf with many points, but the binaries run only on CPUs like it.
 option(CTRFORCE_NATIVE "Compile for this machine's CPU (-march=native): not portable" OFF)
 
+# A wheel must run on machines without the build dependencies: SUNDIALS linked statically,
+# toml++ header-only and the C++ runtime static, so _core and the bundled CLI need nothing but
+# the C library (auditwheel then names a manylinux policy). On by default under
+# scikit-build-core (`pip wheel .`); a plain CMake build links the Debian shared libraries.
+if(DEFINED SKBUILD)
+  set(_portable_default ON)
+else()
+  set(_portable_default OFF)
+endif()
+option(CTRFORCE_PORTABLE "Link SUNDIALS, toml++ and the C++ runtime statically (wheels)" ${_portable_default})
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.0 REQUIRED COMPONENTS arkode cvode nvecserial)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
+if(CTRFORCE_PORTABLE)
+  if(NOT DEFINED SKBUILD)
+    message(FATAL_ERROR "CTRFORCE_PORTABLE is for wheels (pip wheel .); the CMake package links the shared libraries")
+  endif()
+  set(_sundials SUNDIALS::arkode_static SUNDIALS::cvode_static SUNDIALS::nvecserial_static)
+  add_library(ctrforce_toml_header_only INTERFACE)
+  get_target_property(_toml_include tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(ctrforce_toml_header_only SYSTEM INTERFACE ${_toml_include})
+  target_compile_definitions(ctrforce_toml_header_only INTERFACE TOML_HEADER_ONLY=1)
+  set(_toml ctrforce_toml_header_only)
+  add_link_options(-static-libstdc++ -static-libgcc)
+else()
+  set(_sundials SUNDIALS::arkode SUNDIALS::cvode SUNDIALS::nvecserial)
+  set(_toml tomlplusplus::tomlplusplus)
+endif()
 
 # --- header-based core library -------------------------------------------------------------
 add_library(ctrforce_core INTERFACE)
@@ -51,8 +77,7 @@ set_target_properties(ctrforce_core PROPERTIES EXPORT_NAME core)
 target_include_directories(ctrforce_core INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_compile_features(ctrforce_core INTERFACE cxx_std_17)
-target_link_libraries(ctrforce_core INTERFACE Eigen3::Eigen SUNDIALS::arkode SUNDIALS::cvode SUNDIALS::nvecserial
-  tomlplusplus::tomlplusplus)
+target_link_libraries(ctrforce_core INTERFACE Eigen3::Eigen ${_sundials} ${_toml})
 target_compile_definitions(ctrforce_core INTERFACE CTRFORCE_VERSION="${PROJECT_VERSION}")
 
 add_library(ctrforce_warnings INTERFACE)
@@ -61,8 +86,10 @@ if(CTRFORCE_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(CTRFORCE_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # Every report is fatal (no recovery), so a test or a CLI run that triggers one fails.
+  set(_sanitizers -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all)
+  add_compile_options(${_sanitizers} -fno-omit-frame-pointer)
+  add_link_options(${_sanitizers})
 endif()
 
 # --- command-line tool ---------------------------------------------------------------------
@@ -90,8 +117,31 @@ if(CTRFORCE_BUILD_PYTHON)
     COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/scenarios ${_stage}/data/scenarios
     COMMENT "Staging the ctrforce Python package")
   add_dependencies(_core ctrforce_python_stage)
+  # Type stubs of the extension (pybind11-stubgen, when installed: scripts/requirements-dev.txt
+  # and the wheel's build requirements). --exit-code fails the build on a signature or default
+  # that is not valid Python (e.g. a missing __repr__), so the stubs are checked with every build.
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pybind11_stubgen" RESULT_VARIABLE _no_stubgen
+    OUTPUT_QUIET ERROR_QUIET)
+  if(_no_stubgen EQUAL 0)
+    set(_stubs_default ON)
+  else()
+    set(_stubs_default OFF)
+  endif()
+  option(CTRFORCE_STUBS "Generate ctrforce/_core/*.pyi with pybind11-stubgen" ${_stubs_default})
+  if(CTRFORCE_STUBS)
+    add_custom_command(TARGET _core POST_BUILD
+      COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_BINARY_DIR}/stubs
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_BINARY_DIR}/python
+        ${Python_EXECUTABLE} -m pybind11_stubgen ctrforce._core --exit-code -o ${CMAKE_BINARY_DIR}/stubs
+        --enum-class-locations=ShapeModelKind:ctrforce._core
+      COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_BINARY_DIR}/stubs/ctrforce ${_stage}
+      COMMENT "Generating the type stubs of ctrforce._core (pybind11-stubgen)" VERBATIM)
+  endif()
   if(DEFINED SKBUILD)
     install(TARGETS _core LIBRARY DESTINATION ctrforce)
+    if(CTRFORCE_STUBS)
+      install(DIRECTORY ${CMAKE_BINARY_DIR}/stubs/ctrforce/ DESTINATION ctrforce)
+    endif()
     # Shipped robots and scenarios, for the report and notebooks (ctrforce.data_dir()).
     install(DIRECTORY robots scenarios DESTINATION ctrforce/data)
   endif()
@@ -119,14 +169,27 @@ endif()
 # --- tests ---------------------------------------------------------------------------------
 if(CTRFORCE_BUILD_TESTS)
   enable_testing()
+  # The wheel as a user installs it (scripts/wheel_check.sh) and the sanitizer job
+  # (scripts/sanitize.sh) each build in a tree of their own, so both are opt-in (scripts/test.sh
+  # turns them on). With the sanitizer job on, the C++ tests run there, under ASan + UBSan,
+  # instead of in this tree: compiling them twice would double the test command's time.
+  option(CTRFORCE_TEST_WHEEL "Register the wheel build-install-run check with ctest" OFF)
+  option(CTRFORCE_TEST_SANITIZERS "Run the C++ tests and the CLI corpus under ASan + UBSan (own build tree)" OFF)
   find_package(GTest REQUIRED)
   file(GLOB _test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*.cpp)
   add_executable(ctrforce_tests ${_test_sources})
   target_link_libraries(ctrforce_tests PRIVATE ctrforce_core GTest::gtest_main ctrforce_warnings)
   target_compile_definitions(ctrforce_tests PRIVATE
     CTRFORCE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" CTRFORCE_CLI="$<TARGET_FILE:ctrforce_cli>")
-  include(GoogleTest)
-  gtest_discover_tests(ctrforce_tests DISCOVERY_TIMEOUT 60)
+  if(CTRFORCE_TEST_SANITIZERS AND NOT DEFINED SKBUILD)
+    set_target_properties(ctrforce_tests PROPERTIES EXCLUDE_FROM_ALL ON)  # built by the job's tree
+    add_test(NAME sanitizers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/sanitize.sh)  # tree: build/sanitize
+    # COST: ctest starts the longest jobs first.
+    set_tests_properties(sanitizers PROPERTIES TIMEOUT 4200 COST 1000 ENVIRONMENT "VENV_PY=${Python_EXECUTABLE}")
+  else()
+    include(GoogleTest)
+    gtest_discover_tests(ctrforce_tests DISCOVERY_TIMEOUT 60)
+  endif()
   # The exported CMake package, used as a C++ user would: install into the build tree, then
   # configure, build and run a small consumer with find_package(ctrforce).
   if(NOT DEFINED SKBUILD)
@@ -134,6 +197,11 @@ if(CTRFORCE_BUILD_TESTS)
       COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUILD_DIR=${CMAKE_BINARY_DIR}
         -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/cmake/run_consumer.cmake)
     set_tests_properties(cmake_package_consumer PROPERTIES TIMEOUT 600)
+  endif()
+  if(CTRFORCE_TEST_WHEEL AND CTRFORCE_BUILD_PYTHON AND NOT DEFINED SKBUILD)
+    add_test(NAME wheel_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/wheel_check.sh
+      ${CMAKE_BINARY_DIR}/wheel_check)
+    set_tests_properties(wheel_install PROPERTIES TIMEOUT 3000 COST 500 ENVIRONMENT "VENV_PY=${Python_EXECUTABLE}")
   endif()
   if(CTRFORCE_BUILD_PYTHON)
     add_test(NAME pytest

@@ -24,9 +24,10 @@ void bind_cosserat(py::module_& m) {
   py::class_<CosseratOptions> cosseratoptions_cls(m, "CosseratOptions",
                                                   "Options of the exact Cosserat solver (see docs/options.md).");
   bind_option_fields<CosseratOptions>(cosseratoptions_cls);
-  cosseratoptions_cls.def(py::init<>())
-      .def_readwrite("integrator", &CosseratOptions::integrator)
-      .def("validate", &CosseratOptions::validate, "source"_a = "CosseratOptions");
+  cosseratoptions_cls.def(py::init<>(), "The defaults (docs/options.md).")
+      .def_readwrite("integrator", &CosseratOptions::integrator, "CosseratIntegrator: ODE method")
+      .def("validate", &CosseratOptions::validate, "source"_a = "CosseratOptions",
+           "Raise InputError naming source and the key.");
 
   py::class_<CosseratStability>(m, "CosseratStability",
                                 "Elastic stability of an equilibrium (Jacobi test of the energy's second variation).")
@@ -44,12 +45,13 @@ void bind_cosserat(py::module_& m) {
       });
 
   py::class_<CosseratResult>(m, "CosseratResult", "A solved backbone; arrays are copies.")
-      .def("converged", &CosseratResult::converged)
-      .def_readonly("message", &CosseratResult::message)
-      .def_readonly("iterations", &CosseratResult::iterations)
-      .def_readonly("continuation_steps", &CosseratResult::continuation_steps)
-      .def_readonly("jacobian_evaluations", &CosseratResult::jacobian_evaluations)
-      .def_readonly("residual", &CosseratResult::residual)
+      .def("converged", &CosseratResult::converged, "True if the shooting residual met the tolerance")
+      .def_readonly("message", &CosseratResult::message, "why the solve stopped (empty on success)")
+      .def_readonly("iterations", &CosseratResult::iterations, "Newton iterations, all continuation steps included")
+      .def_readonly("continuation_steps", &CosseratResult::continuation_steps,
+                    "load continuation steps (0: the direct solve converged)")
+      .def_readonly("jacobian_evaluations", &CosseratResult::jacobian_evaluations, "shooting Jacobians computed")
+      .def_readonly("residual", &CosseratResult::residual, "final scaled shooting residual, 1/m")
       .def_readonly("s", &CosseratResult::s, "(N,) arc length, m")
       .def_property_readonly(
           "positions", [](const CosseratResult& r) { return rows(r.position); },
@@ -73,15 +75,20 @@ void bind_cosserat(py::module_& m) {
       .def_readonly("stability", &CosseratResult::stability, "CosseratStability of this equilibrium")
       .def_property_readonly(
           "stable", [](const CosseratResult& r) { return r.stability.stable; }, "stability.stable")
-      .def_property_readonly("tip_position", &CosseratResult::tip_position)
+      .def_property_readonly("tip_position", &CosseratResult::tip_position, "(3,) tip position, m (alias of tip)")
       .def_property_readonly("tip", &CosseratResult::tip_position, "(3,) tip position, m (as ShapeResult.tip)")
-      .def_property_readonly("tip_rotation", &CosseratResult::tip_rotation);
+      .def_property_readonly("tip_rotation", &CosseratResult::tip_rotation,
+                             "(3, 3) R_base_tip: the innermost tube's material frame at the tip")
+      .def("__repr__", [](const CosseratResult& r) {
+        return std::string("CosseratResult(converged=") + (r.converged() ? "True" : "False") +
+               ", tip=" + detail::format_vector(r.tip_position()) + ", residual=" + Robot::num(r.residual) + ")";
+      });
 
   py::class_<CosseratSolver>(m, "CosseratSolver",
                              "Exact Cosserat CTR solver (Rucker 2010). Not thread-safe: one per thread.")
       .def(py::init<Robot, CosseratOptions>(), "robot"_a, "options"_a = CosseratOptions{})
-      .def_property_readonly("robot", &CosseratSolver::robot)
-      .def_property_readonly("unknown_count", &CosseratSolver::unknown_count)
+      .def_property_readonly("robot", &CosseratSolver::robot, "the Robot this solver was made for")
+      .def_property_readonly("unknown_count", &CosseratSolver::unknown_count, "number of shooting unknowns (2 + n)")
       .def(
           "solve",
           [](CosseratSolver& s, const Actuation& q, const Loads& loads, const std::optional<Eigen::VectorXd>& guess) {
@@ -94,14 +101,19 @@ void bind_cosserat(py::module_& m) {
           [](CosseratSolver& s, const Actuation& q, const Loads& loads, const std::optional<Eigen::VectorXd>& guess) {
             return guess ? s.try_solve(q, loads, *guess) : s.try_solve(q, loads);
           },
-          "actuation"_a, "loads"_a = Loads{}, "guess"_a = py::none(), py::call_guard<py::gil_scoped_release>())
+          "actuation"_a, "loads"_a = Loads{}, "guess"_a = py::none(), py::call_guard<py::gil_scoped_release>(),
+          "Solve without raising: check result.converged() and result.message.")
       .def(
           "equilibria",
           [](CosseratSolver& s, const Actuation& q, const Loads& loads) { return s.equilibria(q, loads); },
           "actuation"_a, "loads"_a = Loads{}, py::call_guard<py::gil_scoped_release>(),
           "Every distinct equilibrium the branch search finds, with energy and stability, lowest energy first.")
       .def("shooting_residual", &CosseratSolver::shooting_residual, "actuation"_a, "loads"_a, "unknowns"_a,
-           py::call_guard<py::gil_scoped_release>());
+           py::call_guard<py::gil_scoped_release>(),
+           "Scaled boundary residual at the tip (1/m) for the shooting unknowns (see CosseratResult.unknowns).")
+      .def("__repr__", [](const CosseratSolver& s) {
+        return "CosseratSolver(tubes=" + std::to_string(s.robot().tube_count()) + ")";
+      });
 }
 
 }  // namespace ctrforce::python

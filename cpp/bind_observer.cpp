@@ -16,7 +16,10 @@ using namespace pybind11::literals;
 namespace ctrforce::python {
 
 void bind_observer(py::module_& m) {
-  py::enum_<Switching>(m, "Switching").value("Dwell", Switching::Dwell).value("State", Switching::State);
+  py::enum_<Switching>(m, "Switching", "When the kpcs observer re-linearises (ObserverOptions.switching).")
+      .value("Dwell", Switching::Dwell, "every dwell_samples samples")
+      .value("State", Switching::State,
+             "also when the force, rotation or insertion moved past its state_switch_* threshold");
   py::enum_<EstimatorMethod>(m, "EstimatorMethod", "Estimation method (ObserverOptions.method).")
       .value("Iekf", EstimatorMethod::Iekf, "iterated extended Kalman estimator on the KPCS model")
       .value("Kpcs", EstimatorMethod::Kpcs, "the paper's switched observer (eq. 18, Theorem 3)");
@@ -28,21 +31,26 @@ void bind_observer(py::module_& m) {
   py::class_<ObserverOptions> observeroptions_cls(m, "ObserverOptions",
                                                   "Options of the KPCS observer (see docs/options.md).");
   bind_option_fields<ObserverOptions>(observeroptions_cls);
-  observeroptions_cls.def(py::init<>())
+  observeroptions_cls.def(py::init<>(), "The defaults (docs/options.md).")
       .def_readwrite("switching", &ObserverOptions::switching, "dwell time only, or also state-based switching")
       .def_readwrite("method", &ObserverOptions::method, "estimation method: EstimatorMethod.Iekf (default) or Kpcs")
-      .def("validate", &ObserverOptions::validate, "source"_a = "observer options");
+      .def("validate", &ObserverOptions::validate, "source"_a = "observer options",
+           "Raise InputError naming source and the key.");
 
-  py::class_<ObserverMode>(m, "ObserverMode")
-      .def_readonly("index", &ObserverMode::index)
-      .def_readonly("first_sample", &ObserverMode::first_sample)
-      .def_readonly("A", &ObserverMode::A)
-      .def_readonly("C", &ObserverMode::C)
-      .def_readonly("L", &ObserverMode::L)
-      .def_readonly("theta", &ObserverMode::theta)
-      .def_readonly("force_damping", &ObserverMode::force_damping)
-      .def_readonly("max_real_eig_design", &ObserverMode::max_real_eig_design)
-      .def_readonly("max_real_eig_closed_loop", &ObserverMode::max_real_eig_closed_loop)
+  py::class_<ObserverMode>(m, "ObserverMode",
+                           "One linearisation of the kpcs switched observer, its gain and Theorem 3 figures.")
+      .def_readonly("index", &ObserverMode::index, "mode number, 0 first")
+      .def_readonly("first_sample", &ObserverMode::first_sample, "sample at which the mode began")
+      .def_readonly("A", &ObserverMode::A, "state matrix, scaled coordinates")
+      .def_readonly("C", &ObserverMode::C, "output matrix, scaled coordinates (with the force-prior rows)")
+      .def_readonly("L", &ObserverMode::L, "observer gain of this mode")
+      .def_readonly("theta", &ObserverMode::theta, "decay rate used, 1/s (raised above -min Re eig(A) when needed)")
+      .def_readonly("force_damping", &ObserverMode::force_damping,
+                    "damping weight this mode used (ObserverOptions.force_damping, scheduled)")
+      .def_readonly("max_real_eig_design", &ObserverMode::max_real_eig_design,
+                    "max Re eig(A - L C) of the design, 1/s (<= -theta)")
+      .def_readonly("max_real_eig_closed_loop", &ObserverMode::max_real_eig_closed_loop,
+                    "max Re eig of the error dynamics actually achieved, 1/s (< 0)")
       .def_property_readonly(
           "theorem3_k", [](const ObserverMode& m) { return theorem3(m).k; },
           "Theorem 3: ||L^T W|| / lambda_max(W), W from the Theorem's Lyapunov equation")
@@ -51,23 +59,28 @@ void bind_observer(py::module_& m) {
           "Theorem 3: 0.5 + theta lambda_min(W) / lambda_max(W)")
       .def(
           "theorem3_holds", [](const ObserverMode& m, double a11, double a21) { return theorem3(m).holds(a11, a21); },
-          "a11"_a, "a21"_a, "Theorem 3's condition a11 + k a21 < rhs for this mode");
+          "a11"_a, "a21"_a, "Theorem 3's condition a11 + k a21 < rhs for this mode")
+      .def("__repr__", [](const ObserverMode& o) {
+        return "ObserverMode(index=" + std::to_string(o.index) + ", first_sample=" + std::to_string(o.first_sample) +
+               ", theta=" + Robot::num(o.theta) + ")";
+      });
 
-  py::class_<Estimate>(m, "Estimate")
-      .def_readonly("t", &Estimate::t)
-      .def_readonly("sample", &Estimate::sample)
+  py::class_<Estimate>(m, "Estimate", "The estimate at one sample (forces, torsions, shape, error bars).")
+      .def_readonly("t", &Estimate::t, "sample time, s")
+      .def_readonly("sample", &Estimate::sample, "sample index, 0 first")
       .def_property_readonly(
           "forces", [](const Estimate& e) { return Eigen::MatrixXd(e.forces.transpose()); },
           "(NF, 3) estimated forces, base frame, N")
-      .def_readonly("tau0", &Estimate::tau0)
-      .def_readonly("tip", &Estimate::tip)
+      .def_readonly("tau0", &Estimate::tau0, "(n,) estimated proximal torsions, 1/m")
+      .def_readonly("tip", &Estimate::tip, "(3,) estimated tip position, base frame, m")
       .def_property_readonly(
           "sensors", [](const Estimate& e) { return Eigen::MatrixXd(e.sensors.transpose()); },
           "(NS, 3) estimated sensor positions, m")
-      .def_readonly("residual", &Estimate::residual)
-      .def_readonly("distal_torsion", &Estimate::distal_torsion)
-      .def_readonly("force_diffusion", &Estimate::force_diffusion)
-      .def_readonly("mode", &Estimate::mode)
+      .def_readonly("residual", &Estimate::residual, "RMS distance measured vs estimated sensors, m")
+      .def_readonly("distal_torsion", &Estimate::distal_torsion, "max |tau_L| (0 at equilibrium), 1/m")
+      .def_readonly("force_diffusion", &Estimate::force_diffusion,
+                    "||Omega_F|| (paper eq. 12) at this sample, N/sqrt(s)")
+      .def_readonly("mode", &Estimate::mode, "kpcs observer mode index (0 for iekf)")
       .def_readonly("status", &Estimate::status, "SampleStatus: ok, predicted (dropout) or no-equilibrium (held)")
       .def_readonly("force_covariance", &Estimate::force_covariance,
                     "(3 NF, 3 NF) covariance of the stacked forces, N^2 (iekf; empty for kpcs)")
@@ -85,7 +98,12 @@ void bind_observer(py::module_& m) {
       .def_readonly("weakest_singular_value", &Estimate::weakest_singular_value,
                     "smallest singular value of the whitened force Jacobian (identifiability, 1/N)")
       .def_readonly("weakest_direction", &Estimate::weakest_direction,
-                    "(3 NF) unit force direction the sensors see least (paper sec. 5.5)");
+                    "(3 NF) unit force direction the sensors see least (paper sec. 5.5)")
+      .def("__repr__", [](const Estimate& e) {
+        return "Estimate(sample=" + std::to_string(e.sample) + ", t=" + Robot::num(e.t) + ", forces=" +
+               detail::format_vector(Eigen::Map<const Eigen::VectorXd>(e.forces.data(), e.forces.size())) +
+               ", status=" + status_name(e.status) + ")";
+      });
 
   py::class_<Estimator>(m, "Estimator",
                         "Streaming force and shape estimator (one per thread); the method is options.method.")
@@ -159,9 +177,14 @@ void bind_observer(py::module_& m) {
           "with forces (N, 3*NF), force_std (N, 3*NF; zeros for kpcs), tip (N, 3), residual (N,) and status (N "
           "strings).")
       .def("shape", &Estimator::shape, "Dense estimated backbone at the last sample.")
-      .def("reset", &Estimator::reset)
-      .def_property_readonly("mode", &Estimator::mode)
-      .def_property_readonly("samples", &Estimator::samples);
+      .def("reset", &Estimator::reset, "Forget every sample: the next update starts a new run.")
+      .def_property_readonly("mode", &Estimator::mode, "the current kpcs ObserverMode (kpcs only)")
+      .def_property_readonly("samples", &Estimator::samples, "samples processed since the start or reset")
+      .def("__repr__", [](const Estimator& e) {
+        return "Estimator(forces=" + std::to_string(e.model().force_count()) +
+               ", sensors=" + std::to_string(e.model().sensor_count()) + ", samples=" + std::to_string(e.samples()) +
+               ")";
+      });
 }
 
 }  // namespace ctrforce::python

@@ -34,7 +34,9 @@ void bind_option_fields(Class& cls) {
     out += "(";
     bool first = true;
     for (const auto& f : Options::fields()) {
-      out += (first ? "" : ", ") + f.name + "=" + f.format(o);
+      std::string value = f.format(o);
+      if (f.is_bool()) value = value == "true" ? "True" : "False";  // Python, not TOML
+      out += (first ? "" : ", ") + f.name + "=" + value;
       first = false;
     }
     return out + ")";

@@ -19,16 +19,17 @@ void bind_robot(py::module_& m) {
            }),
            "outer_diameter"_a, "inner_diameter"_a, "straight_length"_a, "curved_length"_a, "youngs_modulus"_a,
            "shear_modulus"_a, "precurvature"_a)
-      .def_readwrite("outer_diameter", &Tube::outer_diameter)
-      .def_readwrite("inner_diameter", &Tube::inner_diameter)
-      .def_readwrite("straight_length", &Tube::straight_length)
-      .def_readwrite("curved_length", &Tube::curved_length)
-      .def_readwrite("youngs_modulus", &Tube::youngs_modulus)
-      .def_readwrite("shear_modulus", &Tube::shear_modulus)
-      .def_readwrite("precurvature", &Tube::precurvature)
-      .def_property_readonly("length", &Tube::length)
-      .def_property_readonly("bending_stiffness", &Tube::bending_stiffness)
-      .def_property_readonly("torsional_stiffness", &Tube::torsional_stiffness)
+      .def_readwrite("outer_diameter", &Tube::outer_diameter, "outer diameter, m")
+      .def_readwrite("inner_diameter", &Tube::inner_diameter, "inner diameter, m (0 for a rod)")
+      .def_readwrite("straight_length", &Tube::straight_length, "proximal straight part, m")
+      .def_readwrite("curved_length", &Tube::curved_length, "distal precurved part, m")
+      .def_readwrite("youngs_modulus", &Tube::youngs_modulus, "Young's modulus E, Pa")
+      .def_readwrite("shear_modulus", &Tube::shear_modulus, "shear modulus G, Pa")
+      .def_readwrite("precurvature", &Tube::precurvature,
+                     "curvature of the curved part, 1/m (bends toward the tube's x)")
+      .def_property_readonly("length", &Tube::length, "straight_length + curved_length, m")
+      .def_property_readonly("bending_stiffness", &Tube::bending_stiffness, "E I, N m^2")
+      .def_property_readonly("torsional_stiffness", &Tube::torsional_stiffness, "G J, N m^2")
       .def("__repr__", [](const Tube& t) {
         return "Tube(od=" + Robot::num(t.outer_diameter) + ", id=" + Robot::num(t.inner_diameter) +
                ", length=" + Robot::num(t.length()) + ", precurvature=" + Robot::num(t.precurvature) + ")";
@@ -41,53 +42,87 @@ void bind_robot(py::module_& m) {
              return r;
            }),
            "tubes"_a, "sensor_fractions"_a = std::vector<double>{}, "name"_a = "")
-      .def_readwrite("name", &Robot::name)
-      .def_readwrite("tubes", &Robot::tubes)
-      .def_readwrite("sensor_fractions", &Robot::sensor_fractions)
-      .def_property_readonly("tube_count", &Robot::tube_count)
-      .def("validate", &Robot::validate, "source"_a = "robot");
+      .def_readwrite("name", &Robot::name, "robot name (the TOML file's name key)")
+      .def_readwrite("tubes", &Robot::tubes, "list of Tube, innermost first")
+      .def_readwrite("sensor_fractions", &Robot::sensor_fractions,
+                     "tracked points as fractions of beta_1 (0 base, 1 tip)")
+      .def_property_readonly("tube_count", &Robot::tube_count, "number of tubes n")
+      .def("validate", &Robot::validate, "source"_a = "robot",
+           "Raise InputError (naming source, the tube and the key) if a value is outside its physical range.")
+      .def("__repr__", [](const Robot& r) {
+        return "Robot(name=\"" + r.name + "\", tubes=" + std::to_string(r.tube_count()) +
+               ", sensors=" + std::to_string(r.sensor_fractions.size()) + ")";
+      });
 
   m.def("load_robot", &load_robot, "path"_a, "Load and validate a robot TOML file (README, File formats).");
-  m.def("parse_robot_toml", &parse_robot_toml, "text"_a, "source"_a = "<string>");
+  m.def("parse_robot_toml", &parse_robot_toml, "text"_a, "source"_a = "<string>",
+        "Parse and validate a robot from TOML text; errors name source.");
 
   py::class_<Actuation>(m, "Actuation", "alpha (n,) rad, beta (n,) m exterior lengths, innermost first.")
       .def(py::init<Eigen::VectorXd, Eigen::VectorXd>(), "alpha"_a, "beta"_a)
-      .def_readwrite("alpha", &Actuation::alpha)
-      .def_readwrite("beta", &Actuation::beta)
-      .def_property_readonly("q", &Actuation::q)
+      .def_readwrite("alpha", &Actuation::alpha, "(n,) tube base rotations, rad, innermost first")
+      .def_readwrite("beta", &Actuation::beta, "(n,) exterior tube lengths, m (beta_1 >= beta_2 >= ... > 0)")
+      .def_property_readonly("q", &Actuation::q, "(2n,) [alpha; beta]")
       .def_static("from_q", &Actuation::from_q, "q"_a, "tube_count"_a = -1,
                   "Split q = [alpha; beta] (2n,); tube_count >= 0 also checks the length.")
-      .def("validate", &Actuation::validate, "robot"_a, "source"_a = "actuation");
+      .def("validate", &Actuation::validate, "robot"_a, "source"_a = "actuation",
+           "Raise InputError if the actuation does not fit the robot (sizes, order, lengths).")
+      .def("__repr__", [](const Actuation& a) {
+        return "Actuation(alpha=" + detail::format_vector(a.alpha) + ", beta=" + detail::format_vector(a.beta) + ")";
+      });
 
   m.def("transition_points", &transition_points, "robot"_a, "actuation"_a,
         "Sorted transition points in [0, beta_1] (m).");
 
   py::class_<Loads>(m, "Loads", "Point and uniform distributed forces, base frame.")
-      .def(py::init<>())
-      .def_static("tip", &Loads::tip, "force"_a, "robot_length"_a)
+      .def(py::init<>(), "No loads; add them with add_point_force and add_distributed_force.")
+      .def_static(
+          "tip", [](const Eigen::Vector3d& f, const Actuation& q) { return Loads::tip(f, q.robot_length()); },
+          "force"_a, "actuation"_a, "One force (3,) N, base frame, at the tip of the robot at this actuation (beta_1).")
+      .def_static("tip", &Loads::tip, "force"_a, "robot_length"_a,
+                  "One force (3,) N at arc length robot_length (m). It is at the tip only if robot_length equals "
+                  "the actuation's beta_1; prefer Loads.tip(force, actuation).")
       .def(
           "add_point_force",
           [](Loads& l, double s, const Eigen::Vector3d& f) -> Loads& {
             l.point_forces.push_back({s, f});
             return l;
           },
-          "s"_a, "force"_a, py::return_value_policy::reference_internal)
+          "s"_a, "force"_a, py::return_value_policy::reference_internal,
+          "Add a point force (3,) N, base frame, at arc length s (m, 0 at the base); returns self.")
       .def(
           "add_distributed_force",
           [](Loads& l, double s0, double s1, const Eigen::Vector3d& w) -> Loads& {
             l.distributed_forces.push_back({s0, s1, w});
             return l;
           },
-          "s_begin"_a, "s_end"_a, "force_per_length"_a, py::return_value_policy::reference_internal)
+          "s_begin"_a, "s_end"_a, "force_per_length"_a, py::return_value_policy::reference_internal,
+          "Add a uniform distributed force (3,) N/m, base frame, on s in [s_begin, s_end] (m); returns self.")
       .def("internal_force", &Loads::internal_force, "s"_a, "Internal force n(s) (N): all loads distal to s.")
-      .def("scaled", &Loads::scaled, "factor"_a)
-      .def_property_readonly("point_forces",
-                             [](const Loads& l) {
-                               py::list out;
-                               for (const auto& f : l.point_forces) out.append(py::make_tuple(f.s, f.force_world));
-                               return out;
-                             })
-      .def("validate", &Loads::validate, "robot_length"_a, "source"_a = "loads");
+      .def("scaled", &Loads::scaled, "factor"_a, "A copy with every load multiplied by factor.")
+      .def_property_readonly(
+          "point_forces",
+          [](const Loads& l) {
+            py::list out;
+            for (const auto& f : l.point_forces) out.append(py::make_tuple(f.s, f.force_world));
+            return out;
+          },
+          "list of (s, force): arc length (m) and force (3,) N, base frame")
+      .def_property_readonly(
+          "distributed_forces",
+          [](const Loads& l) {
+            py::list out;
+            for (const auto& f : l.distributed_forces)
+              out.append(py::make_tuple(f.s_begin, f.s_end, f.force_per_length_world));
+            return out;
+          },
+          "list of (s_begin, s_end, force_per_length): m, m, (3,) N/m, base frame")
+      .def("validate", &Loads::validate, "robot_length"_a, "source"_a = "loads",
+           "Raise InputError if a load is not finite or lies outside [0, robot_length].")
+      .def("__repr__", [](const Loads& l) {
+        return "Loads(point_forces=" + std::to_string(l.point_forces.size()) +
+               ", distributed_forces=" + std::to_string(l.distributed_forces.size()) + ")";
+      });
 }
 
 }  // namespace ctrforce::python

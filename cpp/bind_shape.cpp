@@ -17,22 +17,26 @@ void bind_shape(py::module_& m) {
       .value("Pcc", ShapeModelKind::Pcc, "unloaded, torsionally rigid PCC baseline (no loads)");
 
   py::class_<ShapeOptions>(m, "ShapeOptions", "Options of the models behind ctrforce.shape().")
-      .def(py::init<>())
-      .def_readwrite("cosserat", &ShapeOptions::cosserat)
-      .def_readwrite("pcs", &ShapeOptions::pcs);
+      .def(py::init<>(), "The defaults (docs/options.md).")
+      .def_readwrite("cosserat", &ShapeOptions::cosserat, "CosseratOptions of the exact model")
+      .def_readwrite("pcs", &ShapeOptions::pcs, "PcsOptions of the PCS and PCC models")
+      .def("__repr__", [](const ShapeOptions& o) {
+        return "ShapeOptions(cosserat=" + std::string(py::repr(py::cast(o.cosserat))) +
+               ", pcs=" + std::string(py::repr(py::cast(o.pcs))) + ")";
+      });
 
   py::class_<ShapeResult>(m, "ShapeResult", "A backbone from any model; arrays are copies.")
-      .def_readonly("model", &ShapeResult::model)
+      .def_readonly("model", &ShapeResult::model, "ShapeModelKind that computed it")
       .def_readonly("s", &ShapeResult::s, "(N,) arc length, m")
       .def_property_readonly(
           "positions", [](const ShapeResult& r) { return Eigen::MatrixXd(r.positions.transpose()); },
           "(N, 3) backbone positions, base frame, m")
       .def_readonly("rotations", &ShapeResult::rotations, "N (3, 3) Bishop frames R_base_bishop")
       .def_readonly("tip", &ShapeResult::tip, "(3,) tip position, m")
-      .def_readonly("converged", &ShapeResult::converged)
+      .def_readonly("converged", &ShapeResult::converged, "the model found an equilibrium")
       .def_readonly("residual", &ShapeResult::residual,
                     "equilibrium residual, 1/m (Cosserat shooting residual, PCS distal torsion, 0 for PCC)")
-      .def_readonly("message", &ShapeResult::message)
+      .def_readonly("message", &ShapeResult::message, "why it did not converge (empty on success)")
       .def_readonly("stability", &ShapeResult::stability, "CosseratStability (computed only by the Cosserat model)")
       .def_readonly("energy", &ShapeResult::energy, "total potential energy, J (Cosserat; NaN otherwise)")
       .def("__repr__", [](const ShapeResult& r) {

@@ -13,26 +13,32 @@ namespace ctrforce::python {
 
 void bind_simulate(py::module_& m) {
   py::class_<Scenario>(m, "Scenario", "Actuator path, loads, sensors and tracker noise (scenarios/*.toml).")
-      .def_readwrite("name", &Scenario::name)
-      .def_readwrite("samples", &Scenario::samples)
-      .def_readwrite("dt", &Scenario::dt)
-      .def_readwrite("sensors", &Scenario::sensors)
-      .def_readwrite("noise_rms", &Scenario::noise_rms)
-      .def_readwrite("noise_seed", &Scenario::noise_seed)
+      .def_readwrite("name", &Scenario::name, "scenario name")
+      .def_readwrite("samples", &Scenario::samples, "number of samples (with waypoints; a step path sets its own)")
+      .def_readwrite("dt", &Scenario::dt, "sample period, s")
+      .def_readwrite("sensors", &Scenario::sensors, "tracked points as fractions of beta_1")
+      .def_readwrite("noise_rms", &Scenario::noise_rms, "RMS of the 3-D position error per sensor, m")
+      .def_readwrite("noise_seed", &Scenario::noise_seed, "seed of the tracker noise")
       .def_readwrite("orientations", &Scenario::orientations, "write sensor orientations (qw_k..qz_k)")
       .def_readwrite("orientation_noise_rms", &Scenario::orientation_noise_rms,
                      "RMS angle of the orientation error, rad")
-      .def_readwrite("waypoints", &Scenario::waypoints)
-      .def("path", &Scenario::path)
-      .def("validate", &Scenario::validate, "robot"_a, "source"_a = "scenario");
-  m.def("parse_scenario_toml", &parse_scenario_toml, "text"_a, "source"_a = "<string>");
+      .def_readwrite("waypoints", &Scenario::waypoints, "actuator path: list of q = [alpha; beta] (2n,)")
+      .def("path", &Scenario::path, "The actuations q (2n,) of every sample, in order.")
+      .def("validate", &Scenario::validate, "robot"_a, "source"_a = "scenario",
+           "Raise InputError naming source and the key if the scenario does not fit the robot.")
+      .def("__repr__", [](const Scenario& s) {
+        return "Scenario(name=\"" + s.name + "\", samples=" + std::to_string(s.samples) + ", dt=" + Robot::num(s.dt) +
+               ", loads=" + std::to_string(s.loads.size()) + ", sensors=" + std::to_string(s.sensors.size()) + ")";
+      });
+  m.def("parse_scenario_toml", &parse_scenario_toml, "text"_a, "source"_a = "<string>",
+        "Parse a scenario from TOML text; errors name source and the key.");
   m.def(
       "load_scenario", [](const std::string& path) { return parse_scenario_toml(read_text_file(path), path); },
-      "path"_a);
+      "path"_a, "Load a scenario TOML file (README, File formats).");
 
-  py::class_<SimulatedSample>(m, "SimulatedSample")
-      .def_readonly("t", &SimulatedSample::t)
-      .def_readonly("q", &SimulatedSample::q)
+  py::class_<SimulatedSample>(m, "SimulatedSample", "One simulated tracker sample with its Cosserat ground truth.")
+      .def_readonly("t", &SimulatedSample::t, "sample time, s")
+      .def_readonly("q", &SimulatedSample::q, "(2n,) actuation [alpha; beta]")
       .def_property_readonly(
           "measured", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
           "(NS, 3) measured sensor positions (with noise), m")
@@ -40,18 +46,23 @@ void bind_simulate(py::module_& m) {
           "measured_orientations",
           [](const SimulatedSample& s) { return Eigen::MatrixXd(s.measured_orientations.transpose()); },
           "(NS, 4) measured orientations qw, qx, qy, qz (scenarios with orientations = true; else (0, 4))")
-      .def_property_readonly("true_sensors",
-                             [](const SimulatedSample& s) { return Eigen::MatrixXd(s.true_sensors.transpose()); })
-      .def_readonly("true_tip", &SimulatedSample::true_tip)
+      .def_property_readonly(
+          "true_sensors", [](const SimulatedSample& s) { return Eigen::MatrixXd(s.true_sensors.transpose()); },
+          "(NS, 3) true sensor positions, m")
+      .def_readonly("true_tip", &SimulatedSample::true_tip, "(3,) true tip position, m")
       .def_readonly("true_force", &SimulatedSample::true_force, "resultant of all loads, N")
-      .def_readonly("loads", &SimulatedSample::loads)
+      .def_readonly("loads", &SimulatedSample::loads, "the Loads applied at this sample")
       .def_readonly("truth", &SimulatedSample::truth, "the Cosserat solution (CosseratResult)")
       .def_readonly("tip_jump_m", &SimulatedSample::tip_jump_m, "tip displacement from the previous sample, m")
       .def_readonly("snapped", &SimulatedSample::snapped,
                     "the stable branch ended here (stability lost or a fold); the robot jumped to the nearest "
                     "stable equilibrium")
       .def_readonly("snap_energy_released_j", &SimulatedSample::snap_energy_released_j,
-                    "energy released by the snap, J (0 without one)");
+                    "energy released by the snap, J (0 without one)")
+      .def("__repr__", [](const SimulatedSample& s) {
+        return "SimulatedSample(t=" + Robot::num(s.t) + ", true_tip=" + detail::format_vector(s.true_tip) +
+               ", true_force=" + detail::format_vector(s.true_force) + ")";
+      });
 
   m.def(
       "simulate",

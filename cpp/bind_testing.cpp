@@ -18,11 +18,11 @@ void bind_testing(py::module_& m) {
   t.def("paper_path", &testing::paper_path, "u"_a, "The paper's simulation path (sec. 5.2) at u in [0, 1].");
   py::class_<testing::TruthSample>(t, "TruthSample", "A tracker sample with its Cosserat ground truth.")
       .def_readonly("t", &testing::TruthSample::t, "s")
-      .def_readonly("q", &testing::TruthSample::q)
+      .def_readonly("q", &testing::TruthSample::q, "(2n,) actuation [alpha; beta]")
       .def_property_readonly(
           "measured", [](const testing::TruthSample& s) { return Eigen::MatrixXd(s.measured.transpose()); },
           "(NS, 3) sensor positions with noise, m")
-      .def_readonly("truth", &testing::TruthSample::truth);
+      .def_readonly("truth", &testing::TruthSample::truth, "the Cosserat solution (CosseratResult)");
   t.def("truth_along", &testing::truth_along, "robot"_a, "path"_a, "samples"_a, "dt"_a, "loads"_a, "sensors"_a,
         "noise_rms"_a = 0.0, "seed"_a = 1u, "options"_a = CosseratOptions{},
         "Cosserat truth along path(u), u = k / (samples - 1): loads(q, t) -> Loads per sample, sensors at fractions of "
@@ -31,7 +31,8 @@ void bind_testing(py::module_& m) {
         "Unloaded one-tube shape at arc length s (bends toward +x at alpha = 0).");
   t.def("elastica_tip", &testing::elastica_tip, "alpha"_a,
         "Cantilever elastica tip (deflection, axial) / L for alpha = P L^2 / EI.");
-  t.def("mean_shape_error", &testing::mean_shape_error, "s1"_a, "p1"_a, "s2"_a, "p2"_a, "length"_a);
+  t.def("mean_shape_error", &testing::mean_shape_error, "s1"_a, "p1"_a, "s2"_a, "p2"_a, "length"_a,
+        "Mean distance between two backbones (s (N,), positions (3, N)) over [0, length], m.");
 }
 
 }  // namespace ctrforce::python

@@ -10,8 +10,10 @@ namespace py = pybind11;
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ctrforce core (C++): robot model, Cosserat and PCS models, KPCS observer";
   m.attr("__version__") = ctrforce::version();
-  py::register_exception<ctrforce::InputError>(m, "InputError", PyExc_ValueError);
-  py::register_exception<ctrforce::ConvergenceError>(m, "ConvergenceError", PyExc_RuntimeError);
+  py::register_exception<ctrforce::InputError>(m, "InputError", PyExc_ValueError).attr("__doc__") =
+      "Bad input (a file, a key, a shape or a value out of range); the message names it.";
+  py::register_exception<ctrforce::ConvergenceError>(m, "ConvergenceError", PyExc_RuntimeError).attr("__doc__") =
+      "A solver found no equilibrium; the message gives the sample or actuation and the residual.";
   ctrforce::python::bind_robot(m);
   ctrforce::python::bind_cosserat(m);
   ctrforce::python::bind_pcs(m);

@@ -67,6 +67,13 @@ def resultant_std(e):
 
 
 def run_simulation(robot, scenario, forces, method="kpcs", samples=None):
+    """Estimate one simulated scenario with `method` and return the report's per-sample arrays.
+
+    forces: force locations as fractions of beta_1 (default: the scenario's sensors); samples:
+    precomputed ``ctrforce.simulate`` output. The dict holds t (s), pcc_err / est_err (shape errors,
+    m), force / force_std / true_force (N), pcc_tip / est_tip (tip error / beta_1), beta1 (m),
+    us_per_sample (C++ loop time here), shapes, point_forces and samples.
+    """
     samples = samples if samples is not None else ctrforce.simulate(robot, scenario)
     forces = forces or list(scenario.sensors)
     opt = options_for(method, scenario)
@@ -122,6 +129,7 @@ def _percent(stat, a):
 
 
 def perturbed(robot, factor):
+    """A copy of `robot` with every precurvature multiplied by `factor` (model-mismatch truth)."""
     tubes = [
         ctrforce.Tube(
             t.outer_diameter,
@@ -190,6 +198,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
 
 
 def main(argv=None):
+    """``python -m ctrforce.report [--out DIR] [--quick]``: write report.md and the figures."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="report", help="output folder (default: report/)")
     ap.add_argument("--quick", action="store_true", help="reduced experiment analogue: path 1, 20 g, 120 samples")

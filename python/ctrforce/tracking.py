@@ -4,7 +4,11 @@ Scores (counted from sample 20 and outside the 10 samples after each onset or re
 
 - ``tip_error_pct``: mean |tip - true tip| / beta_1, %;
 - ``force_error_pct``: mean |F - F_true| of the resultant over the RMS true force, %;
-- ``lateral_error_pct``: the same for the part perpendicular to the true tip tangent;
+- ``lateral_error_of_force_pct``: mean |part of F - F_true perpendicular to the true tip tangent|
+  over the RMS true force, % (the issue's "force error relative to the force ... its part
+  perpendicular to the tip tangent");
+- ``lateral_error_pct``: the same lateral error over the RMS lateral part of the true force, %
+  (stricter where the force is nearly along the tangent: 17 deg off it in the contact scenario);
 - ``settle_samples``: per onset, samples until the force error stays within 30 % of the contact
   force for 10 samples;
 - ``left_after_release_pct``: per release, the mean |F| over samples 20-29 after it, over the
@@ -54,6 +58,11 @@ def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=
 
 
 def score(samples, estimates):
+    """Tracking figures of one run (issue targets, counted from sample SKIP and outside GUARD samples
+    after each onset or release): tip_error_pct (% of beta_1), force_error_pct,
+    lateral_error_of_force_pct (% of the RMS force), lateral_error_pct (% of the RMS lateral force), settle_samples per onset, left_after_release_pct per release, status counts and,
+    for methods with error bars, coverage (fraction of samples whose 1-sigma bound holds the truth, x/y/z).
+    """
     n = len(samples)
     onsets, releases = _load_events(samples)
     mask = np.zeros(n, bool)
@@ -73,6 +82,7 @@ def score(samples, estimates):
     out = {
         "tip_error_pct": 100 * float(np.mean(tip_err[mask])),
         "force_error_pct": 100 * float(np.mean(np.linalg.norm(err[mask], axis=1)) / f_ref),
+        "lateral_error_of_force_pct": 100 * float(np.mean(np.linalg.norm(lateral[mask], axis=1)) / f_ref),
         "lateral_error_pct": 100 * float(np.mean(np.linalg.norm(lateral[mask], axis=1)) / lat_ref),
         "settle_samples": [],
         "left_after_release_pct": [],
@@ -123,7 +133,8 @@ SCENARIOS = [
 ORIENTATION_SCENARIO = "tracking_turning_6dof_noisy"
 
 HEADER = [
-    "| scenario | method | tip error (% beta_1) | force error (%) | lateral error (%) | settle (samples) "
+    "| scenario | method | tip error (% beta_1) | force error (%) | lateral error (% of force / of lateral force) "
+    "| settle (samples) "
     "| left after release (%) | 1-sigma coverage x/y/z | us/sample (Python loop) |",
     "|---|---|---|---|---|---|---|---|---|",
 ]
@@ -144,7 +155,7 @@ def _row(name, label, r):
     left = ", ".join(f"{v:.1f}" for v in r["left_after_release_pct"]) or "-"
     return (
         f"| {name} | {label} | {r['tip_error_pct']:.3f} | {r['force_error_pct']:.1f} | "
-        f"{r['lateral_error_pct']:.1f} | {settle} | {left} | {cov} | {r['us_per_sample']:.0f} |"
+        f"{r['lateral_error_of_force_pct']:.1f} / {r['lateral_error_pct']:.1f} | {settle} | {left} | {cov} | {r['us_per_sample']:.0f} |"
     )
 
 

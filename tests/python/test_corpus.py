@@ -2,7 +2,8 @@
 reads and its expected outcome. An error must be a clean failure: a non-zero exit (never a
 signal), one `error: ...` line on stderr containing the expected text, within the time limit.
 A success must exit 0 with every expected output written and free of NaN/inf (and the expected
-warning on stderr, where the case names one)."""
+warning on stderr, where the case names one). scripts/sanitize.sh runs this file against a CLI
+built with ASan + UBSan: any sanitizer report fails the case."""
 
 import os
 import subprocess
@@ -31,6 +32,8 @@ def test_corpus_case(cli, tmp_path, path):
     args = [a.replace("{root}", str(ROOT)) for a in case["args"]]
     p = subprocess.run([cli, *args], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert p.returncode >= 0, f"killed by signal {-p.returncode}: {p.stderr}"
+    # Under scripts/sanitize.sh a sanitizer report exits 86; never a clean error.
+    assert p.returncode != 86 and "Sanitizer" not in p.stderr and "runtime error:" not in p.stderr, p.stderr
     if case["expect"] == "error":
         assert p.returncode != 0, f"exit 0 for bad input: {p.stdout[:200]}"
         lines = p.stderr.strip().splitlines()

@@ -190,3 +190,38 @@ def test_estimate_methods_and_dropouts(cli, table2_path, tip_log, tmp_path):
     p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--method", "ekf")
     assert p.returncode != 0
     assert p.stderr.strip() == "error: --method: 'ekf' is not one of iekf, kpcs"
+
+
+def test_live_mode_stops_when_its_output_is_gone(cli, table2_path, tip_log):
+    # A tracker that keeps streaming; the reader of the estimates goes away after two rows. The
+    # estimator must stop at its next write (SIGPIPE or a write error), not keep consuming.
+    import time
+
+    t, q, tips = tip_log
+    proc = subprocess.Popen(
+        [cli, "estimate", "--robot", table2_path, "--log", "-"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    rows = [",".join(f"{v:.15g}" for v in [t[k], *q[k], *tips[k]]) + ",sim\n" for k in range(len(t))]
+    proc.stdin.write(b"t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3,x_1,y_1,z_1,note\n")
+    for row in rows[:3]:
+        proc.stdin.write(row.encode())
+    proc.stdin.flush()
+    assert proc.stdout.readline().startswith(b"t,fx_1")  # the header, then two estimates, live
+    assert proc.stdout.readline() and proc.stdout.readline()
+    proc.stdout.close()
+    deadline = time.monotonic() + 20
+    sent = 3
+    try:
+        while proc.poll() is None and time.monotonic() < deadline:
+            proc.stdin.write(rows[sent % len(rows)].encode())
+            proc.stdin.flush()
+            sent += 1
+            time.sleep(0.02)
+    except BrokenPipeError:
+        pass  # it is gone: the tracker side sees that too
+    code = proc.wait(timeout=10)
+    assert code != 0, "exit 0 although the estimates were not read"
+    assert sent < 3 + 50, f"kept consuming the tracker stream for {sent - 3} rows after the output closed"

@@ -31,7 +31,7 @@ def test_iekf_follows_a_contact_the_observer_lags():
     assert iekf["settle_samples"][0] <= 10 < kpcs["settle_samples"][0]
     assert iekf["left_after_release_pct"][0] <= 10 < kpcs["left_after_release_pct"][0]
     assert iekf["tip_error_pct"] <= 0.3
-    assert iekf["lateral_error_pct"] <= 10 < kpcs["lateral_error_pct"]
+    assert iekf["lateral_error_of_force_pct"] <= iekf["lateral_error_pct"] <= 10 < kpcs["lateral_error_pct"]
     # Held-out seeds give 74-88 %: a piecewise-constant contact changes more slowly than the
     # omega_F random walk assumes, so the bars run conservative here (55-80 % on the shipped seed).
     assert all(0.55 <= c <= 0.90 for c in iekf["coverage"])

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The wheel a user gets: build it from the source folder (the build tree goes to a temporary
+# folder, not into the checkout), repair it to a manylinux tag, check that the extension and the
+# bundled CLI need nothing outside the wheel but the C/C++ runtime, install it into a fresh venv
+# (no Debian build dependency used) and run `ctrforce demo`, `import ctrforce` and an estimate there.
+# Run by ctest (scripts/test.sh).
+#   bash scripts/wheel_check.sh [work-dir]
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+py="${VENV_PY:-$root/.venv/bin/python}"
+bin="$(dirname "$py")"
+export PATH="$bin:$PATH"  # auditwheel runs patchelf (both from scripts/requirements-dev.txt)
+work="${1:-$(mktemp -d)}"
+rm -rf "$work" && mkdir -p "$work"
+fail() { echo "wheel_check: $*" >&2; exit 1; }
+
+before="$(ls -A "$root")"
+CMAKE_BUILD_PARALLEL_LEVEL="$(nproc)" "$py" -m pip wheel -q --no-deps --no-build-isolation -w "$work/raw" "$root"
+[ "$(ls -A "$root")" = "$before" ] || fail "the build wrote into the source folder: $(comm -13 <(echo "$before") <(ls -A "$root"))"
+
+"$bin/auditwheel" repair -w "$work/dist" "$work"/raw/*.whl >/dev/null
+wheel="$(ls "$work"/dist/*.whl)"
+case "$wheel" in *manylinux*) ;; *) fail "no manylinux tag: $wheel" ;; esac
+"$bin/auditwheel" show "$wheel" | tr '\n' ' ' | grep -q 'consistent with the following platform tag: "manylinux_' ||
+  fail "auditwheel show names no manylinux policy: $("$bin/auditwheel" show "$wheel")"
+
+# Every ELF file in the wheel (_core and the CLI) resolves only the C/C++ runtime.
+"$py" -m zipfile -e "$wheel" "$work/unpacked"
+runtime='^(linux-vdso|ld-linux-x86-64|ld-linux-aarch64|libc|libm|libpthread|libdl|librt|libgcc_s|libstdc\+\+)\.so'
+elves=0
+while IFS= read -r -d '' f; do
+  head -c 4 "$f" | grep -q $'\x7fELF' || continue
+  elves=$((elves + 1))
+  while read -r lib _; do
+    [[ "$lib" =~ $runtime ]] || [[ "$lib" == /* ]] || fail "$(basename "$f") needs $lib: $(ldd "$f")"
+  done < <(ldd "$f" | sed 's/^[[:space:]]*//')
+done < <(find "$work/unpacked" -type f -print0)
+[ "$elves" -ge 2 ] || fail "expected the extension and the CLI in the wheel, found $elves ELF files"
+find "$work/unpacked" -path '*ctrforce/_core/__init__.pyi' | grep -q . || fail "no type stubs in the wheel"
+
+# A fresh environment from the base interpreter, nothing but the wheel and its dependencies.
+base="$("$py" -c 'import sys; print(getattr(sys, "_base_executable", sys.executable))')"
+"$base" -m venv "$work/venv"
+"$work/venv/bin/python" -m pip install -q "$wheel"
+mkdir -p "$work/run" && cd "$work/run"
+env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" ctrforce demo --out-dir "$work/run/demo" >demo.txt
+grep -q . demo.txt || fail "ctrforce demo printed nothing"
+env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" python - <<'PY'
+import pathlib
+
+import numpy as np
+
+import ctrforce
+
+robot = ctrforce.load_robot(str(ctrforce.data_dir() / "robots" / "paper_table2.toml"))
+q = ctrforce.Actuation([0.0, 0.0, 0.0], [0.2, 0.12, 0.06])
+tip = ctrforce.shape(robot, q, ctrforce.Loads.tip([0, 0.02, 0], q)).tip
+est = ctrforce.Estimator(robot, [1.0], [1.0])
+e = est.update(0.0, q, tip[None, :])
+assert np.all(np.isfinite(e.forces)), e
+assert (pathlib.Path(ctrforce.__file__).parent / "py.typed").exists()
+print("wheel_check: import, shape and estimate ok in a fresh venv:", ctrforce.__version__)
+PY
+echo "wheel_check: $(basename "$wheel") installs and runs in a fresh venv"
