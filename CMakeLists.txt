@@ -98,6 +98,11 @@ file(GLOB _cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/main.c
 add_executable(ctrforce_cli ${_cli_sources})
 set_target_properties(ctrforce_cli PROPERTIES OUTPUT_NAME ctrforce)
 target_link_libraries(ctrforce_cli PRIVATE ctrforce_core CLI11::CLI11 ctrforce_warnings)
+# calibrate / sweep run in Python (apps/commands/python.cpp): where a build tree's CLI finds it.
+if(NOT SKBUILD AND Python_EXECUTABLE)
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/apps/commands/python.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+    CTRFORCE_CONFIGURED_PYTHON="${Python_EXECUTABLE}" CTRFORCE_BUILD_PYTHONPATH="${CMAKE_BINARY_DIR}/python")
+endif()
 
 # --- Python extension ----------------------------------------------------------------------
 if(CTRFORCE_BUILD_PYTHON)

@@ -13,7 +13,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);  // none given: our own message below, naming the commands
   app.set_version_flag("--version", std::string(ctrforce::version()));
   std::vector<Command> commands;
-  for (Registrar r : {register_shape, register_estimate, register_simulate, register_demo}) commands.push_back(r(app));
+  for (Registrar r :
+       {register_shape, register_estimate, register_simulate, register_demo, register_calibrate, register_sweep})
+    commands.push_back(r(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -24,14 +26,16 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ExtrasError& e) {
     // `ctrforce shap`, `ctrforce --bogus`: name what was not understood and what would be.
-    std::cerr << "error: " << e.what() << "; commands: shape, estimate, simulate, demo (run with --help)\n";
+    std::cerr << "error: " << e.what()
+              << "; commands: shape, estimate, simulate, demo, calibrate, sweep (run with --help)\n";
     return 2;
   } catch (const CLI::ParseError& e) {
     std::cerr << "error: " << e.what() << " (run with --help)\n";
     return 2;
   }
   if (app.get_subcommands().empty()) {
-    std::cerr << "error: a command is required: shape, estimate, simulate or demo (run with --help)\n";
+    std::cerr
+        << "error: a command is required: shape, estimate, simulate, demo, calibrate or sweep (run with --help)\n";
     return 2;
   }
   try {

@@ -107,8 +107,16 @@ void bind_observer(py::module_& m) {
 
   py::class_<Estimator>(m, "Estimator",
                         "Streaming force and shape estimator (one per thread); the method is options.method.")
-      .def(py::init<Robot, std::vector<double>, std::vector<double>, ObserverOptions, PcsOptions>(), "robot"_a,
-           "force_fractions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{}, "pcs_options"_a = PcsOptions{})
+      .def(py::init([](Robot robot, std::vector<double> forces, std::vector<double> sensors, ObserverOptions o,
+                       PcsOptions p, const std::optional<Array>& offsets) {
+             const long ns = static_cast<long>(sensors.size());
+             Eigen::Matrix3Xd off = offsets ? points_from_rows(*offsets, "sensor_offsets", ns) : Eigen::Matrix3Xd();
+             return Estimator(std::move(robot), std::move(forces), std::move(sensors), o, p, std::move(off));
+           }),
+           "robot"_a, "force_fractions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{},
+           "pcs_options"_a = PcsOptions{}, "sensor_offsets"_a = py::none(),
+           "sensor_offsets: (NS, 3) tracked points off the backbone, innermost tube's material frame, m "
+           "(TrackerFrame.sensor_offsets_m); None: on the backbone.")
       .def(
           "update",
           [](Estimator& e, double t, const Actuation& q, const Array& measured,

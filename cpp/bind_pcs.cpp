@@ -60,8 +60,16 @@ void bind_pcs(py::module_& m) {
 
   // Forces cross the boundary as (NF, 3) arrays; the core uses (3, NF) columns.
   py::class_<PcsModel>(m, "PcsModel", "PCS model with forces and sensors at fractions of beta_1.")
-      .def(py::init<Robot, std::vector<double>, std::vector<double>, PcsOptions>(), "robot"_a, "force_fractions"_a,
-           "sensor_fractions"_a, "options"_a = PcsOptions{})
+      .def(py::init([](Robot robot, std::vector<double> forces, std::vector<double> sensors, PcsOptions o,
+                       const std::optional<Array>& offsets) {
+             const long ns = static_cast<long>(sensors.size());
+             Eigen::Matrix3Xd off = offsets ? points_from_rows(*offsets, "sensor_offsets", ns) : Eigen::Matrix3Xd();
+             return PcsModel(std::move(robot), std::move(forces), std::move(sensors), o, std::move(off));
+           }),
+           "robot"_a, "force_fractions"_a, "sensor_fractions"_a, "options"_a = PcsOptions{},
+           "sensor_offsets"_a = py::none(),
+           "sensor_offsets: (NS, 3) tracked points off the backbone, innermost tube's material frame, m; "
+           "None: on the backbone.")
       .def(
           "evaluate",
           [](const PcsModel& p, const Actuation& q, const Array& F, const Eigen::VectorXd& tau0) {

@@ -2,10 +2,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "bind_arrays.hpp"
 #include "bindings.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/tracker_frame.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -123,6 +125,76 @@ void bind_robot(py::module_& m) {
         return "Loads(point_forces=" + std::to_string(l.point_forces.size()) +
                ", distributed_forces=" + std::to_string(l.distributed_forces.size()) + ")";
       });
+
+  auto rows_of = [](const Eigen::Matrix3Xd& m) { return Eigen::MatrixXd(m.transpose()); };
+  py::class_<TrackerFrame>(m, "TrackerFrame",
+                           "The tracker front end: p_base = metres_per_unit * (rotation @ p_log + translation); "
+                           "sensor offsets (innermost tube's material frame, m); encoder zeros (model = log + "
+                           "offset). The default is the identity (base frame, m).")
+      .def(py::init([](const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const std::string& units,
+                       const std::optional<Array>& offsets, const Eigen::VectorXd& alpha, const Eigen::VectorXd& beta) {
+             TrackerFrame f;
+             f.rotation = R;
+             f.translation = t;
+             f.units = units;
+             f.metres_per_unit = TrackerFrame::metres_per(units, "TrackerFrame");
+             if (offsets) f.sensor_offsets_m = points_from_rows(*offsets, "sensor_offsets_m");
+             f.alpha_offset_rad = alpha;
+             f.beta_offset_m = beta;
+             f.validate("TrackerFrame");
+             return f;
+           }),
+           "rotation"_a = Eigen::Matrix3d::Identity(), "translation"_a = Eigen::Vector3d::Zero(), "units"_a = "m",
+           "sensor_offsets_m"_a = py::none(), "alpha_offset_rad"_a = Eigen::VectorXd(),
+           "beta_offset_m"_a = Eigen::VectorXd(),
+           "rotation (3, 3) base from tracker; translation (3,) in the log's units; units \"m\" or \"mm\"; "
+           "sensor_offsets_m (NS, 3); alpha_offset_rad, beta_offset_m (n,) or empty.")
+      .def_readonly("rotation", &TrackerFrame::rotation, "(3, 3) R, base from tracker")
+      .def_readonly("translation", &TrackerFrame::translation, "(3,) t, in the log's units")
+      .def_readonly("units", &TrackerFrame::units, "unit of the log's positions: \"m\" or \"mm\"")
+      .def_readonly("metres_per_unit", &TrackerFrame::metres_per_unit, "1 for m, 1e-3 for mm")
+      .def_property_readonly(
+          "sensor_offsets_m", [rows_of](const TrackerFrame& f) { return rows_of(f.sensor_offsets_m); },
+          "(NS, 3) tracked point relative to its backbone point, innermost tube's material frame, m (0 rows: none)")
+      .def_readonly("alpha_offset_rad", &TrackerFrame::alpha_offset_rad, "(n,) encoder zeros added to alpha_i, rad")
+      .def_readonly("beta_offset_m", &TrackerFrame::beta_offset_m, "(n,) encoder zeros added to beta_i, m")
+      .def(
+          "positions_to_base",
+          [rows_of](const TrackerFrame& f, const Array& p) {
+            return rows_of(f.positions_to_base(points_from_rows(p, "positions", -1, true)));
+          },
+          "positions"_a, "(K, 3) log positions (log units, tracker frame) -> base frame, m; NaN stays NaN.")
+      .def(
+          "positions_to_log",
+          [rows_of](const TrackerFrame& f, const Array& p) {
+            return rows_of(f.positions_to_log(points_from_rows(p, "positions", -1, true)));
+          },
+          "positions"_a, "(K, 3) base frame, m -> what the tracker writes (log units, tracker frame).")
+      .def(
+          "orientations_to_base",
+          [](const TrackerFrame& f, const Array& q) {
+            const long k = q.ndim() == 2 ? static_cast<long>(q.shape(0)) : -1;
+            return Eigen::MatrixXd(f.orientations_to_base(quaternions_from_rows(q, "orientations", k)).transpose());
+          },
+          "orientations"_a, "(K, 4) quaternions qw, qx, qy, qz sensor-to-tracker -> sensor-to-base.")
+      .def("actuation_to_model", &TrackerFrame::actuation_to_model, "actuation"_a, "Log actuation + encoder zeros.")
+      .def("actuation_to_log", &TrackerFrame::actuation_to_log, "actuation"_a, "Model actuation - encoder zeros.")
+      .def("validate", &TrackerFrame::validate, "where"_a = "TrackerFrame",
+           "Raise InputError unless rotation is a rotation and every entry is finite.")
+      .def("__repr__", [](const TrackerFrame& f) {
+        const Eigen::Quaterniond q(f.rotation);
+        return "TrackerFrame(units=\"" + f.units +
+               "\", quaternion=" + detail::format_vector(Eigen::Vector4d(q.w(), q.x(), q.y(), q.z())) +
+               ", translation=" + detail::format_vector(f.translation) +
+               ", sensors=" + std::to_string(f.sensor_offsets_m.cols()) + ")";
+      });
+  m.def("load_tracker", &load_tracker, "path"_a, "Load and validate a tracker file (README, File formats).");
+  m.def("parse_tracker_toml", &parse_tracker_toml, "text"_a, "source"_a = "<string>",
+        "Parse and validate a tracker file from TOML text; errors name source and the key.");
+  m.def("format_tracker_toml", &format_tracker_toml, "frame"_a, "header"_a = "",
+        "The tracker file for a TrackerFrame (round-trip exact); header lines become comments.");
+  m.def("format_robot_toml", &format_robot_toml, "robot"_a, "header"_a = "",
+        "The robot file for a Robot (round-trip exact); header lines become comments.");
 }
 
 }  // namespace ctrforce::python

@@ -45,6 +45,16 @@ base="$("$py" -c 'import sys; print(getattr(sys, "_base_executable", sys.executa
 mkdir -p "$work/run" && cd "$work/run"
 env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" ctrforce demo --out-dir "$work/run/demo" >demo.txt
 grep -q . demo.txt || fail "ctrforce demo printed nothing"
+# The Python commands run through the venv's interpreter (the one beside the ctrforce executable).
+env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" ctrforce sweep --count 3 --out plan.csv \
+  --robot "$("$work/venv/bin/python" -c 'import ctrforce; print(ctrforce.data_dir())')/robots/paper_table1.toml" ||
+  fail "ctrforce sweep failed in the fresh venv"
+[ "$(wc -l <plan.csv)" -eq 4 ] || fail "ctrforce sweep: expected a header and 3 configurations"
+if "$work/venv/bin/python" -c 'import scipy' 2>/dev/null; then :; else
+  env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" ctrforce calibrate --robot x --log y --out z 2>err.txt &&
+    fail "ctrforce calibrate without SciPy exited 0"
+  grep -q "needs SciPy" err.txt || fail "ctrforce calibrate without SciPy: $(cat err.txt)"
+fi
 env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" python - <<'PY'
 import pathlib
 

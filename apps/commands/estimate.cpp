@@ -13,7 +13,7 @@ namespace ctrforce::cli {
 namespace {
 
 struct EstimateArgs {
-  std::string robot, log, sensors, forces = "tip", config, out, shape_out, method;
+  std::string robot, log, sensors, forces = "tip", config, out, shape_out, method, tracker;
   bool print_config = false;
   PlausibilityOptions plausibility;
 };
@@ -35,7 +35,9 @@ int run(const EstimateArgs& a) {
       a.sensors.empty() ? robot.sensor_fractions : parse_locations(a.sensors, "--sensors");
   if (sensors.empty()) throw InputError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in " + a.robot);
   const std::vector<double> forces = parse_locations(a.forces, "--forces");
-  Estimator estimator(robot, forces, sensors, obs, pcs);
+  const TrackerFrame frame = a.tracker.empty() ? TrackerFrame{} : load_tracker(a.tracker);
+  frame.check_sizes(static_cast<int>(sensors.size()), robot.tube_count(), a.tracker);
+  Estimator estimator(robot, forces, sensors, obs, pcs, frame.sensor_offsets_m);
 
   std::ifstream file;
   const bool live = a.log == "-";
@@ -45,7 +47,8 @@ int run(const EstimateArgs& a) {
     if (!file) throw InputError(a.log + ": cannot open file");
   }
   std::istream& in = live ? std::cin : file;
-  TrackerLogReader reader(in, live ? "<stdin>" : a.log, robot, static_cast<int>(sensors.size()));
+  TrackerLogReader reader(in, live ? "<stdin>" : a.log, robot, static_cast<int>(sensors.size()),
+                          a.tracker.empty() ? nullptr : &frame);
 
   Output out(a.out);
   std::unique_ptr<Output> shapes;
@@ -104,6 +107,9 @@ Command register_estimate(CLI::App& parent) {
   c->add_option("--log", a->log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)");
   c->add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
   c->add_option("--forces", a->forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
+  c->add_option("--tracker", a->tracker,
+                "Tracker file (TOML): registration, units, sensor offsets, encoder zeros (ctrforce calibrate "
+                "--registration-out); default: the log is in the base frame, in m");
   c->add_option("--method", a->method, "Estimation method: iekf (default) | kpcs (overrides --config)");
   c->add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
   c->add_option("--out", a->out, "Estimates CSV (default or -: stdout)");

@@ -13,3 +13,4 @@
 #include "ctrforce/io/simulated_log.hpp"
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/io/tracker_log.hpp"
+#include "ctrforce/io/tracker_toml.hpp"

@@ -33,14 +33,19 @@ from ._core import (  # noqa: F401
     ShapeResult,
     SimulatedSample,
     Switching,
+    TrackerFrame,
     Tube,
     __version__,
     equilibria,
+    format_robot_toml,
+    format_tracker_toml,
     load_robot,
     load_scenario,
+    load_tracker,
     observer_gain,
     parse_robot_toml,
     parse_scenario_toml,
+    parse_tracker_toml,
     pcc_shape,
     pcs_shape,
     shape,
@@ -48,6 +53,7 @@ from ._core import (  # noqa: F401
     solve_lyapunov,
     transition_points,
 )
+from .calibration import CalibrationError, CalibrationResult, calibrate  # noqa: E402, F401
 
 
 def data_dir():
@@ -105,4 +111,12 @@ __all__ = [
     "pcc_shape",
     "pcs_shape",
     "solve_lyapunov",
+    "TrackerFrame",
+    "load_tracker",
+    "parse_tracker_toml",
+    "format_tracker_toml",
+    "format_robot_toml",
+    "calibrate",
+    "CalibrationError",
+    "CalibrationResult",
 ]

@@ -130,19 +130,8 @@ def _percent(stat, a):
 
 def perturbed(robot, factor):
     """A copy of `robot` with every precurvature multiplied by `factor` (model-mismatch truth)."""
-    tubes = [
-        ctrforce.Tube(
-            t.outer_diameter,
-            t.inner_diameter,
-            t.straight_length,
-            t.curved_length,
-            t.youngs_modulus,
-            t.shear_modulus,
-            t.precurvature * factor,
-        )
-        for t in robot.tubes
-    ]
-    return ctrforce.Robot(tubes, list(robot.sensor_fractions), robot.name + f" (precurvature x{factor})")
+    k = [t.precurvature * factor for t in robot.tubes]
+    return ctrforce.calibration.modified_robot(robot, precurvature=k, name=robot.name + f" (precurvature x{factor})")
 
 
 TRACKER_NOISE_ONLY = "iekf, told only the tracker noise"
@@ -470,9 +459,80 @@ def main(argv=None):
         "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)",
         "",
     ]
+    md += calibration_section(table1, truth_robot, exp_rows, data, quick=args.quick)
     (out / "report.md").write_text("\n".join(md) + "\n")
     print(f"report written to {out / 'report.md'}")
     return 0
+
+
+def calibration_section(nominal, truth_robot, exp_rows, data, quick=False):
+    """Issue 12, item 6: calibrate the two-tube robot on a simulated unloaded sweep of the +5 %
+    truth, then run the experiment analogue again with the calibrated robot. Returns the
+    report.md lines."""
+    from ctrforce import sweep
+
+    count = 60 if quick else 200
+    q = sweep.configurations(nominal, count, seed=12)
+    log = sweep.simulate(truth_robot, q, noise=0.5e-3, seed=13)
+    logs = [ctrforce.calibration.SweepLog.from_csv_text(log, "simulated sweep", nominal.tube_count, 1)]
+    fit = ctrforce.calibrate(nominal, logs, fit=["precurvature", "stiffness", "torsion"], holdout=0.25, seed=14)
+    rows = []
+    for p, m, r in exp_rows:
+        sc = ctrforce.load_scenario(str(data / "scenarios" / f"experiment_path{p}_{m}g.toml"))
+        sc.noise_rms, sc.noise_seed = 0.5e-3, 100 * p + m
+        if quick:
+            sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
+        rc = run_experiment(fit.robot, sc, truth_robot)
+        rows.append((p, m, r, rc))
+    md = [
+        "",
+        "## The experiment analogue with a calibrated robot (issue 12)",
+        "",
+        f"`ctrforce.calibrate` fitted the nominal two-tube robot to an unloaded sweep of {count} random "
+        "configurations of the same +5 % truth (Cosserat, 0.5 mm tracker noise, base frame), fitting "
+        "precurvature, relative stiffness and torsion (the experiment's logs are in the base frame, so no "
+        f"registration): {fit.configurations} configurations fitted, {len(q) - fit.configurations} held out, "
+        f"{fit.seconds:.1f} s.",
+        "",
+        "| parameter | truth | nominal | calibrated (+- 1 standard error) |",
+        "|---|---|---|---|",
+    ]
+    for i, t in enumerate(truth_robot.tubes):
+        v, se = fit.parameter(f"precurvature_{i + 1}")
+        md.append(
+            f"| precurvature_{i + 1} (1/m) | {t.precurvature:.4f} | {nominal.tubes[i].precurvature:.4f} "
+            f"| {v:.4f} +- {se:.4f} |"
+        )
+    for name in fit.names:
+        if not name.startswith("precurvature"):
+            v, se = fit.parameter(name)
+            md.append(f"| {name} | 1 | 1 | {v:.4f} +- {se:.4f} |")
+    h = fit.holdout
+    md += [
+        "",
+        f"Hold-out tip error: mean {h['before']['mean_mm']:.2f} mm (nominal) -> {h['after']['mean_mm']:.2f} mm "
+        f"(calibrated), p90 {h['before']['p90_mm']:.2f} -> {h['after']['p90_mm']:.2f} mm; the noise alone gives "
+        f"{0.5 * np.sqrt(8 / np.pi):.2f} mm.",
+        "",
+        "| path | mass | J_e known weight, nominal / calibrated (%) | J_e iekf, nominal / calibrated (%) "
+        "| J_e kpcs, nominal / calibrated (%) |",
+        "|---|---|---|---|---|",
+    ]
+    for p, m, r, rc in rows:
+        cells = [f"{_percent(np.mean, r['je_known']):.2f} / {_percent(np.mean, rc['je_known']):.2f}"]
+        for meth in ("iekf", "kpcs"):
+            cells.append(
+                f"{_percent(np.mean, r['methods'][meth]['je']):.2f} / {_percent(np.mean, rc['methods'][meth]['je']):.2f}"
+            )
+        md.append(f"| {p} | {m} g | " + " | ".join(cells) + " |")
+    md += [
+        "",
+        "J_e = |tip error| / robot length, mean over each path after its first 15 samples, as above. With the "
+        "calibrated robot the model error the estimators had to absorb as force is gone; what is left is the "
+        "tracker noise and the estimators' transients.",
+        "",
+    ]
+    return md
 
 
 if __name__ == "__main__":

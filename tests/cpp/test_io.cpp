@@ -195,6 +195,109 @@ TEST(TrackerLog, OrientationsAreOptionalPerSensorAndAllFourOrNone) {
             "log.csv:2: column 'qy_1': 'abc' is not a number");
 }
 
+namespace {
+std::string tracker_error(const std::string& text) {
+  try {
+    parse_tracker_toml(text, "t.toml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+}  // namespace
+
+TEST(TrackerToml, EmptyIsTheIdentityAndEveryFormRoundTrips) {
+  EXPECT_TRUE(parse_tracker_toml("", "t.toml").is_identity());
+  const TrackerFrame f = parse_tracker_toml(
+      "units = \"mm\"\n[registration]\nquaternion = [0.9659258262890683, 0, 0, 0.25881904510252074]\n"
+      "translation = [20, -5, 1]\n[[sensor]]\noffset_m = [0, 0.001, 0.003]\n"
+      "[actuation]\nalpha_offset_rad = [0.01, -0.02]\nbeta_offset_m = [0.001, 0]\n",
+      "t.toml");
+  EXPECT_EQ(f.units, "mm");
+  EXPECT_DOUBLE_EQ(f.metres_per_unit, 1e-3);
+  EXPECT_TRUE(f.rotation.isApprox(Eigen::AngleAxisd(kPi / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix(), 1e-12));
+  ASSERT_EQ(f.sensor_offsets_m.cols(), 1);
+  EXPECT_DOUBLE_EQ(f.sensor_offsets_m(2, 0), 0.003);
+  const TrackerFrame g = parse_tracker_toml(format_tracker_toml(f, "fitted by a test\nsecond line"), "t2.toml");
+  EXPECT_EQ(g.units, "mm");
+  EXPECT_LT((g.rotation - f.rotation).norm(), 1e-15);
+  EXPECT_EQ(g.translation, f.translation);
+  EXPECT_EQ(g.sensor_offsets_m, f.sensor_offsets_m);
+  EXPECT_EQ(g.alpha_offset_rad, f.alpha_offset_rad);
+  EXPECT_EQ(g.beta_offset_m, f.beta_offset_m);
+  // The 4x4 form (translation in the log's units, as tracker software exports it).
+  const TrackerFrame h = parse_tracker_toml(
+      "[registration]\nmatrix = [[0, -1, 0, 10], [1, 0, 0, 0], [0, 0, 1, -2], [0, 0, 0, 1]]\n", "t.toml");
+  const Eigen::Matrix3Xd p = h.positions_to_base(Eigen::Vector3d(1, 2, 3));
+  EXPECT_TRUE(p.col(0).isApprox(Eigen::Vector3d(8, 1, 1)));
+  EXPECT_TRUE(h.positions_to_log(p).col(0).isApprox(Eigen::Vector3d(1, 2, 3)));
+}
+
+TEST(TrackerToml, ErrorsNameFileSectionAndKey) {
+  EXPECT_EQ(tracker_error("unit = \"mm\"\n"),
+            "t.toml: unknown key 'unit' (expected units, [registration], [[sensor]], [actuation])");
+  EXPECT_EQ(tracker_error("units = \"cm\"\n"), "t.toml: units = 'cm': expected \"m\" or \"mm\"");
+  EXPECT_EQ(tracker_error("[registration]\nquaternion = [1, 0, 0]\n"),
+            "t.toml: [registration]: key 'quaternion' needs 4 values, got 3");
+  EXPECT_EQ(tracker_error("[registration]\nquaternion = [2, 0, 0, 0]\n"),
+            "t.toml: [registration]: key 'quaternion' (qw, qx, qy, qz) has norm 2, expected 1");
+  EXPECT_NE(tracker_error("[registration]\nmatrix = [[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n")
+                .find("t.toml: [registration]: key 'matrix': the upper left 3 x 3 is not a rotation"),
+            std::string::npos);
+  EXPECT_EQ(tracker_error("[registration]\nmatrix = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]\n"),
+            "t.toml: [registration]: key 'matrix': the last row must be 0, 0, 0, 1");
+  EXPECT_EQ(tracker_error("[[sensor]]\noffset = [0, 0, 1]\n"), "t.toml: sensor 1: unknown key 'offset'");
+  EXPECT_EQ(tracker_error("[actuation]\nalpha_offset = [0]\n"),
+            "t.toml: [actuation]: unknown key 'alpha_offset' (expected alpha_offset_rad, beta_offset_m)");
+}
+
+TEST(TrackerLog, AFrontEndTurnsTrackerRowsIntoTheModelsConventions) {
+  const Robot r = two_tubes();
+  TrackerFrame f;
+  f.rotation = Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  f.translation = Eigen::Vector3d(0, 0, 10);
+  f.units = "mm";
+  f.metres_per_unit = 1e-3;
+  f.alpha_offset_rad = Eigen::Vector2d(0.1, 0.0);
+  f.beta_offset_m = Eigen::Vector2d(0.0, 0.002);
+  std::istringstream in(
+      "t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,qw_1,qx_1,qy_1,qz_1\n"
+      "0,0.2,0,0.19,0.1,1,170,3,1,0,0,0\n");
+  TrackerLogReader reader(in, "log.csv", r, 1, &f);
+  TrackerSample s;
+  ASSERT_TRUE(reader.next(s));
+  EXPECT_DOUBLE_EQ(s.q.alpha(0), 0.3);
+  EXPECT_DOUBLE_EQ(s.q.beta(1), 0.102);
+  EXPECT_TRUE(s.positions.col(0).isApprox(Eigen::Vector3d(0.001, -0.003, 0.180), 1e-12));
+  const Eigen::Quaterniond qr(f.rotation);
+  EXPECT_TRUE(s.orientations.col(0).isApprox(Eigen::Vector4d(qr.w(), qr.x(), qr.y(), qr.z()), 1e-12));
+  TrackerFrame two_offsets;
+  two_offsets.sensor_offsets_m.setZero(3, 2);
+  std::istringstream again("t\n");
+  try {
+    TrackerLogReader bad(again, "log.csv", r, 1, &two_offsets);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "log.csv: 2 [[sensor]] offsets for 1 sensor(s)");
+  }
+}
+
+TEST(RobotToml, FormatRoundTripsExactly) {
+  Robot r = two_tubes();
+  r.name = "calibrated \"x\"";
+  r.tubes[0].precurvature = 1.0 / 3.0;
+  r.sensor_fractions = {0.5, 1.0};
+  const Robot back = parse_robot_toml(format_robot_toml(r, "fitted\nby a test"), "r.toml");
+  EXPECT_EQ(back.name, r.name);
+  ASSERT_EQ(back.tube_count(), 2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(back.tubes[i].precurvature, r.tubes[i].precurvature);
+    EXPECT_EQ(back.tubes[i].youngs_modulus, r.tubes[i].youngs_modulus);
+    EXPECT_EQ(back.tubes[i].inner_diameter, r.tubes[i].inner_diameter);
+  }
+  EXPECT_EQ(back.sensor_fractions, r.sensor_fractions);
+}
+
 TEST(ObserverToml, ParsesKnownKeysAndRejectsOthers) {
   ObserverOptions o;
   PcsOptions p;

@@ -17,7 +17,8 @@ struct Case {
   std::string name;
   std::vector<double> forces, sensors;
   bool midpoint;
-  double load;  // N, scale of the forces
+  double load;          // N, scale of the forces
+  double offset = 0.0;  // m, scale of the sensor offsets (tracked points off the backbone)
 };
 
 // Stacked outputs [tau_L; sensors; force points; tip rotation vector against R_ref].
@@ -41,7 +42,10 @@ TEST_P(PcsTangents, MatchCentralDifferencesOfTheFullModel) {
   PcsOptions o;
   o.midpoint = c.midpoint;
   o.fixed_point_tolerance = 1e-12;
-  PcsModel m(ctrforce::test::table2_robot(), c.forces, c.sensors, o);
+  Eigen::Matrix3Xd offsets(3, c.offset != 0.0 ? static_cast<Eigen::Index>(c.sensors.size()) : 0);
+  for (Eigen::Index k = 0; k < offsets.cols(); ++k)
+    offsets.col(k) = c.offset * Eigen::Vector3d(0.4 + 0.3 * k, -0.7, 1.0 - 0.5 * k);
+  PcsModel m(ctrforce::test::table2_robot(), c.forces, c.sensors, o, offsets);
   const int n = 3, nf = m.force_count(), ns = m.sensor_count();
   const Actuation q = make_q({kPi / 4, 0.3, -0.2}, {0.2, 0.12, 0.06});
   Eigen::Matrix3Xd F(3, nf);
@@ -94,5 +98,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"tip_force_paper_scheme", {1.0}, {0.5, 1.0}, false, 0.02},
                       Case{"three_forces_three_sensors", {0.3, 0.7, 1.0}, {0.35, 0.7, 1.0}, true, 0.01},
                       Case{"heavy_two_forces", {0.5, 1.0}, {0.6, 1.0}, true, 0.05},
-                      Case{"no_sensor_at_the_tip", {0.4, 0.9}, {0.25, 0.8}, true, 0.02}),
+                      Case{"no_sensor_at_the_tip", {0.4, 0.9}, {0.25, 0.8}, true, 0.02},
+                      Case{"sensor_offsets", {0.5, 1.0}, {0.6, 1.0}, true, 0.02, 3e-3},
+                      Case{"sensor_offsets_paper_scheme", {1.0}, {0.5, 1.0}, false, 0.02, 5e-3}),
     [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });

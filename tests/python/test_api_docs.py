@@ -74,11 +74,15 @@ def test_module_functions_have_docstrings():
 
 
 def test_python_modules_document_their_functions():
+    import ctrforce.calibration
+    import ctrforce.cli
     import ctrforce.plot
     import ctrforce.report
+    import ctrforce.sweep
     import ctrforce.tracking
 
-    for mod in (ctrforce.report, ctrforce.tracking, ctrforce.plot, ctrforce.testing):
+    mods = (ctrforce.report, ctrforce.tracking, ctrforce.plot, ctrforce.testing, ctrforce.calibration, ctrforce.sweep)
+    for mod in mods + (ctrforce.cli,):
         missing = [
             n
             for n, f in vars(mod).items()

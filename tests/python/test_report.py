@@ -38,6 +38,9 @@ def test_report_at_reduced_size(tmp_path):
         assert 25 < pcc < 35 and tip < 0.5 and force < 5, row
     assert "| tracking_contact_noisy | iekf |" in md and "positions + coil axis" in md
     assert "stopped" not in md  # no run stops on a hard sample
+    # Issue 12: the experiment analogue again with a calibrated robot, known weight and estimates.
+    assert "## The experiment analogue with a calibrated robot" in md
+    assert re.search(r"\| 1 \| 20 g \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \|", md)
     # forces / sensors column: 1 / 1 for the tip force; 3 / 3 and 15 / 15 for the distributed loads
     # (regression: it printed the force count twice).
     for title, pair in [("constant tip force", "1 / 1"), ("distributed force, 15 sensors", "15 / 15")]:

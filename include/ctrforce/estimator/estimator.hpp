@@ -31,10 +31,12 @@ class Estimator {
   static constexpr std::size_t kMaxForceLocations = 64;
   static constexpr std::size_t kMaxSensors = 256;
 
+  /// `sensor_offsets_m` (3, NS) or empty: the tracked points off the backbone (TrackerFrame).
   Estimator(Robot robot, std::vector<double> force_fractions, std::vector<double> sensor_fractions,
-            ObserverOptions observer = {}, PcsOptions pcs = {})
+            ObserverOptions observer = {}, PcsOptions pcs = {}, Eigen::Matrix3Xd sensor_offsets_m = {})
       : tracker_(PcsModel(std::move(robot), limited(std::move(force_fractions), "force locations", kMaxForceLocations),
-                          limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs)),
+                          limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs,
+                          std::move(sensor_offsets_m))),
         opt_(validated(observer)) {
     if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
     if (tracker_.model().sensor_count() < 1) throw InputError("Estimator: need at least one sensor location");

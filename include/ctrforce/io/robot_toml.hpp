@@ -1,7 +1,10 @@
 // ctrforce — the robot file (TOML): tubes innermost first, optional sensors.
 #pragma once
 
+#include <iomanip>
+#include <limits>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "ctrforce/io/toml.hpp"
@@ -65,5 +68,21 @@ inline Robot parse_robot_toml(const std::string& text, const std::string& source
 }
 
 inline Robot load_robot(const std::string& path) { return parse_robot_toml(read_text_file(path), path); }
+
+/// The robot file for `robot`, round-trip exact (17 significant digits); `header` lines become
+/// comments at the top (ctrforce calibrate names its data and fit there).
+inline std::string format_robot_toml(const Robot& robot, const std::string& header = "") {
+  std::ostringstream os = detail::toml_writer(header);
+  os << "name = \"";
+  for (char c : robot.name) os << (c == '"' || c == '\\' ? "\\" : "") << c;
+  os << "\"\n";
+  for (const Tube& t : robot.tubes)
+    os << "\n[[tube]]\nouter_diameter = " << t.outer_diameter << "\ninner_diameter = " << t.inner_diameter
+       << "\nstraight_length = " << t.straight_length << "\ncurved_length = " << t.curved_length
+       << "\nyoungs_modulus = " << t.youngs_modulus << "\nshear_modulus = " << t.shear_modulus
+       << "\nprecurvature = " << t.precurvature << '\n';
+  for (double f : robot.sensor_fractions) os << "\n[[sensor]]\nfraction = " << f << '\n';
+  return os.str();
+}
 
 }  // namespace ctrforce

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -80,6 +82,16 @@ inline std::vector<double> toml_array(const toml::node& node, const std::string&
 inline Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& where, const std::string& key) {
   const auto v = toml_array(node, where, key, 3);
   return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+/// A stream for writing TOML that reads back exactly (17 significant digits), starting with
+/// `header`'s lines as comments.
+inline std::ostringstream toml_writer(const std::string& header) {
+  std::ostringstream os;
+  os << std::setprecision(std::numeric_limits<double>::max_digits10);
+  std::istringstream lines(header);
+  for (std::string line; std::getline(lines, line);) os << "# " << line << '\n';
+  return os;
 }
 
 }  // namespace detail

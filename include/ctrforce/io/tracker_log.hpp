@@ -14,6 +14,7 @@
 #include "ctrforce/errors.hpp"
 #include "ctrforce/io/csv_columns.hpp"
 #include "ctrforce/robot.hpp"
+#include "ctrforce/tracker_frame.hpp"
 
 namespace ctrforce {
 
@@ -29,11 +30,14 @@ struct TrackerSample {
 };
 
 /// Streaming reader of tracker logs: header required, columns by name, extra columns ignored.
-/// Every malformed row is an InputError naming the file and line.
+/// Every malformed row is an InputError naming the file and line. With a `frame` (kept by
+/// reference), rows come out in the model's conventions: base frame, m, encoder zeros added.
 class TrackerLogReader {
  public:
-  TrackerLogReader(std::istream& in, std::string source, const Robot& robot, int sensors)
-      : in_(in), source_(std::move(source)), robot_(robot), sensors_(sensors) {
+  TrackerLogReader(std::istream& in, std::string source, const Robot& robot, int sensors,
+                   const TrackerFrame* frame = nullptr)
+      : in_(in), source_(std::move(source)), robot_(robot), sensors_(sensors), frame_(frame) {
+    if (frame_) frame_->check_sizes(sensors, robot.tube_count(), source_);
     std::string header;
     if (!next_line(header)) throw InputError(source_ + ": empty log (a header row is required)");
     if (header.rfind("\xEF\xBB\xBF", 0) == 0) header.erase(0, 3);  // UTF-8 BOM (spreadsheet exports)
@@ -98,8 +102,10 @@ class TrackerLogReader {
                        Robot::num(previous_t_) + ")");
     out.q = Actuation(Eigen::Map<const Eigen::VectorXd>(v.data() + 1, n),
                       Eigen::Map<const Eigen::VectorXd>(v.data() + 1 + n, n));
+    if (frame_) out.q = frame_->actuation_to_model(out.q);
     out.q.validate(robot_, where());
     out.positions = Eigen::Map<const Eigen::Matrix3Xd>(v.data() + 1 + 2 * n, 3, sensors_);
+    if (frame_) out.positions = frame_->positions_to_base(out.positions);
     if (has_orientations_) {
       out.orientations.setConstant(4, sensors_, std::numeric_limits<double>::quiet_NaN());
       std::size_t j = 0;
@@ -112,6 +118,7 @@ class TrackerLogReader {
           out.orientations(c, k) = field(fields[static_cast<std::size_t>(quaternion_index_[j])],
                                          std::string(1, 'q') + "wxyz"[c] + "_" + std::to_string(k + 1), true);
       }
+      if (frame_) out.orientations = frame_->orientations_to_base(out.orientations);
     } else {
       out.orientations.resize(4, 0);
     }
@@ -168,6 +175,7 @@ class TrackerLogReader {
   bool has_orientations_ = false;
   double previous_t_ = 0.0;
   bool have_previous_ = false;
+  const TrackerFrame* frame_ = nullptr;
 };
 
 }  // namespace ctrforce

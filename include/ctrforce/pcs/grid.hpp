@@ -15,21 +15,34 @@
 namespace ctrforce::pcs {
 
 /// Immutable PCS definition: robot, force and sensor locations (fractions of beta_1, in
-/// (0, 1]), options and per-tube stiffness ratios.
+/// (0, 1]), options and per-tube stiffness ratios. `sensor_offsets` (3, NS) or empty: where
+/// each tracked point sits relative to the backbone point at its fraction, in the innermost
+/// tube's material frame there (TrackerFrame), m.
 struct Definition {
   Robot robot;
   std::vector<double> force_fractions, sensor_fractions;
   PcsOptions options;
   Eigen::VectorXd EI, EI_over_GJ;
+  Eigen::Matrix3Xd sensor_offsets;
 
-  Definition(Robot r, std::vector<double> forces, std::vector<double> sensors, PcsOptions opt)
-      : robot(std::move(r)), force_fractions(std::move(forces)), sensor_fractions(std::move(sensors)), options(opt) {
+  Definition(Robot r, std::vector<double> forces, std::vector<double> sensors, PcsOptions opt,
+             Eigen::Matrix3Xd offsets = {})
+      : robot(std::move(r)),
+        force_fractions(std::move(forces)),
+        sensor_fractions(std::move(sensors)),
+        options(opt),
+        sensor_offsets(std::move(offsets)) {
     robot.validate();
     options.validate();
     for (const auto* list : {&force_fractions, &sensor_fractions})
       for (double f : *list)
         if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
           throw InputError("PcsModel: location fraction " + Robot::num(f) + " must be in (0, 1]");
+    if (sensor_offsets.cols() != 0 && sensor_offsets.cols() != sensor_count())
+      throw InputError("PcsModel: " + std::to_string(sensor_offsets.cols()) + " sensor offsets for " +
+                       std::to_string(sensor_count()) + " sensors");
+    if (!sensor_offsets.allFinite()) throw InputError("PcsModel: non-finite sensor offset");
+    if (sensor_offsets.isZero(0.0)) sensor_offsets.resize(3, 0);  // none: the sweeps skip the term
     const int n = robot.tube_count();
     EI.resize(n);
     EI_over_GJ.resize(n);
@@ -40,7 +53,17 @@ struct Definition {
   }
   int force_count() const { return static_cast<int>(force_fractions.size()); }
   int sensor_count() const { return static_cast<int>(sensor_fractions.size()); }
+  bool has_sensor_offsets() const { return sensor_offsets.cols() != 0; }
 };
+
+/// The innermost tube's material frame at a backbone point: the Bishop frame R turned by the
+/// tube's twist theta_1 about the tangent (the frame a coil fixed in that tube turns with).
+inline Eigen::Matrix3d material_frame(const Eigen::Matrix3d& R_bishop, double theta_1) {
+  const double c = std::cos(theta_1), s = std::sin(theta_1);
+  Eigen::Matrix3d Rz;
+  Rz << c, -s, 0, s, c, 0, 0, 0, 1;
+  return R_bishop * Rz;
+}
 
 struct Piece {
   double s0 = 0, len = 0;

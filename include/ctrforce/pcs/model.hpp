@@ -26,9 +26,12 @@ namespace ctrforce {
 class PcsModel {
  public:
   /// `force_fractions` / `sensor_fractions`: locations as fractions of beta_1, in (0, 1].
+  /// `sensor_offsets_m` (3, NS) or empty: each tracked point relative to its backbone point, in
+  /// the innermost tube's material frame (TrackerFrame::sensor_offsets_m).
   PcsModel(Robot robot, std::vector<double> force_fractions, std::vector<double> sensor_fractions,
-           PcsOptions options = {})
-      : d_(std::move(robot), std::move(force_fractions), std::move(sensor_fractions), options) {}
+           PcsOptions options = {}, Eigen::Matrix3Xd sensor_offsets_m = {})
+      : d_(std::move(robot), std::move(force_fractions), std::move(sensor_fractions), options,
+           std::move(sensor_offsets_m)) {}
 
   const Robot& robot() const { return d_.robot; }
   const PcsOptions& options() const { return d_.options; }
@@ -36,6 +39,8 @@ class PcsModel {
   int sensor_count() const { return d_.sensor_count(); }
   const std::vector<double>& force_fractions() const { return d_.force_fractions; }
   const std::vector<double>& sensor_fractions() const { return d_.sensor_fractions; }
+  /// (3, NS) sensor offsets, m (empty: the tracked points are on the backbone).
+  const Eigen::Matrix3Xd& sensor_offsets() const { return d_.sensor_offsets; }
 
   /// The paper's chi and xi (eq. 9) for given force-point positions P (3, NF): no fixed point.
   PcsState explicit_pass(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,

@@ -120,6 +120,7 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
     points_at(g.force_corner, g.force_order, next_force, corner, [&](int k) { out.force_points.col(k) = p; });
     points_at(g.sensor_corner, g.sensor_order, next_sensor, corner, [&](int k) {
       out.sensor_points.col(k) = p;
+      if (d.has_sensor_offsets()) out.sensor_points.col(k) += material_frame(R, theta(0)) * d.sensor_offsets.col(k);
       out.sensor_frames.middleCols<3>(3 * k) = R;
     });
   };

@@ -116,10 +116,14 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
     for (int i = 0; i < n; ++i)
       if (std::abs(g.pieces[j].s0 + g.pieces[j].len - q.beta(i)) <= tol) tube_end[i] = j + 1;
   std::vector<Block> stored;
+  std::vector<Matrix3d> stored_R;  // primal Bishop frame and innermost twist at the stored corners
+  std::vector<double> stored_theta1;
   auto want = [&](int c) {
     if (c >= 0 && slot[c] < 0) {
       slot[c] = static_cast<int>(stored.size());
       stored.emplace_back();
+      stored_R.emplace_back();
+      stored_theta1.push_back(0.0);
     }
   };
   for (int c : g.force_corner) want(c);
@@ -130,17 +134,21 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
   Block X = Block::Zero(D, C);
   X.leftCols(D).setIdentity();
   std::size_t next_force = 0;
+  Eigen::VectorXd theta(n), tau = tau0, tau_piece(n), theta_mid(n), sn(n), cs(n), snm(n), csm(n);
+  Matrix3d R = Matrix3d::Identity();
   auto record_and_jump = [&](int c) {
-    if (slot[c] >= 0) stored[slot[c]] = X;
+    if (slot[c] >= 0) {
+      stored[slot[c]] = X;
+      stored_R[slot[c]] = R;
+      stored_theta1[slot[c]] = theta(0);
+    }
     if (self_consistent)
       points_at(g.force_corner, g.force_order, next_force, c, [&](int k) {
         X.template middleRows<3>(MU) += skew(F.col(k)).lazyProduct(X.template middleRows<3>(POS));
       });
   };
 
-  Eigen::VectorXd theta(n), tau = tau0, tau_piece(n), theta_mid(n), sn(n), cs(n), snm(n), csm(n);
   for (int i = 0; i < n; ++i) theta(i) = q.alpha(i) + (d.robot.tubes[i].length() - q.beta(i)) * tau(i);
-  Matrix3d R = Matrix3d::Identity();
   Vector3d p = Vector3d::Zero();
   record_and_jump(0);
   const bool midpoint = d.options.midpoint;
@@ -304,9 +312,19 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
   t.force_points.resize(3 * nf, m);
   for (int i = 0; i < n; ++i)
     if (tube_end[i] >= 0) block(tube_end[i], TAU + i, 1, t.tau_L.middleRows(i, 1));
+  Eigen::MatrixXd dtheta1(1, m);
   for (int k = 0; k < ns; ++k) {
-    block(g.sensor_corner[k], POS, 3, t.sensors.middleRows(3 * k, 3));
-    block(g.sensor_corner[k], PHI, 3, t.sensor_rotations.middleRows(3 * k, 3));
+    const int c = g.sensor_corner[k];
+    block(c, POS, 3, t.sensors.middleRows(3 * k, 3));
+    block(c, PHI, 3, t.sensor_rotations.middleRows(3 * k, 3));
+    if (d.has_sensor_offsets()) {
+      // Tracked point p + Rm o, Rm = R Rz(theta_1): d(Rm o) = dphi x (Rm o) + Rm (e3 x o) dtheta_1.
+      block(c, TH, 1, dtheta1);
+      const Matrix3d Rm = material_frame(stored_R[slot[c]], stored_theta1[slot[c]]);
+      const Vector3d o = d.sensor_offsets.col(k);
+      t.sensors.middleRows(3 * k, 3) -= skew(Rm * o) * t.sensor_rotations.middleRows(3 * k, 3);
+      t.sensors.middleRows(3 * k, 3).noalias() += (Rm * Vector3d::UnitZ().cross(o)) * dtheta1;
+    }
   }
   for (int k = 0; k < nf; ++k) block(g.force_corner[k], POS, 3, t.force_points.middleRows(3 * k, 3));
   return t;

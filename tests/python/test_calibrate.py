@@ -1,0 +1,370 @@
+"""Calibration (ctrforce.calibrate, `ctrforce calibrate | sweep`) and the tracker front end:
+a perturbed truth recovered from a simulated sweep, the unobservable case reported, known loads
+making absolute stiffness identifiable, bad inputs, and the CLI from sweep to estimate."""
+
+import csv
+import json
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+import ctrforce
+from ctrforce import sweep
+from ctrforce.calibration import modified_robot
+
+NOISE = 0.3e-3  # m per coordinate
+ROTATION = (5.0, np.array([3.0, -2.0, 1.0]) / math.sqrt(14.0))  # deg, axis
+TRANSLATION_MM = np.array([20.0, -8.0, 12.0])  # mm, |t| = 24.7 mm
+OFFSET_M = np.array([0.0, 1.0e-3, 2.828e-3])  # 3 mm, mostly along the tangent
+
+
+def rotation(deg, axis):
+    h = math.radians(deg) / 2
+    q = np.concatenate([[math.cos(h)], math.sin(h) * axis])
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def perturbed_truth(nominal):
+    """Precurvature +10 / -10 %, tube 2 stiffness +10 %, Poisson ratio +10 %."""
+    t = nominal.tubes
+    E = [t[0].youngs_modulus, 1.10 * t[1].youngs_modulus]
+    nu = [ti.youngs_modulus / (2 * ti.shear_modulus) - 1 for ti in t]
+    G = [E[i] / (2 * (1 + 1.10 * nu[i])) for i in range(2)]
+    k = [1.10 * t[0].precurvature, 0.90 * t[1].precurvature]
+    return modified_robot(nominal, precurvature=k, youngs_modulus=E, shear_modulus=G, name="perturbed truth")
+
+
+def truth_frame():
+    """Base from tracker: rotated 5 deg, shifted 25 mm, positions in mm, the coil 3 mm off the backbone."""
+    return ctrforce.TrackerFrame(rotation(*ROTATION), TRANSLATION_MM, "mm", OFFSET_M[None, :])
+
+
+@pytest.fixture(scope="module")
+def nominal(table1_path):
+    return ctrforce.load_robot(table1_path)
+
+
+@pytest.fixture(scope="module")
+def sweep_log(tmp_path_factory, nominal):
+    q = sweep.configurations(nominal, 200, seed=3)
+    path = tmp_path_factory.mktemp("cal") / "sweep.csv"
+    path.write_text(sweep.simulate(perturbed_truth(nominal), q, tracker=truth_frame(), noise=NOISE, seed=4))
+    return path
+
+
+@pytest.fixture(scope="module")
+def fitted(nominal, sweep_log):
+    return ctrforce.calibrate(nominal, [sweep_log], units="mm", holdout=0.25, seed=1)
+
+
+def test_recovers_every_identifiable_parameter_of_a_perturbed_truth(fitted, nominal):
+    truth = perturbed_truth(nominal)
+    expect = {
+        "precurvature_1": truth.tubes[0].precurvature,
+        "precurvature_2": truth.tubes[1].precurvature,
+        "stiffness_2": 1.10,
+        "torsion": truth.tubes[0].shear_modulus / nominal.tubes[0].shear_modulus,
+    }
+    assert set(expect) <= set(fitted.names)
+    for name, want in expect.items():
+        v, se = fitted.parameter(name)
+        assert abs(v - want) <= 3 * se, (name, v, want, se)
+        assert abs(v - want) <= 0.02 * abs(want), (name, v, want)
+    # Registration: the fitted base-from-tracker rotation against the truth's, within 3 SE and 2 %
+    # of the 5 deg; translation and sensor offset within 0.5 mm (and 3 SE).
+    R_true = np.asarray(truth_frame().rotation)
+    R_fit = np.asarray(fitted.tracker.rotation)
+    angle = math.acos(np.clip((np.trace(R_fit.T @ R_true) - 1) / 2, -1, 1))
+    se_rot = max(fitted.parameter(f"rotation_{a}")[1] for a in "xyz")
+    assert angle <= 3 * math.sqrt(3) * se_rot and math.degrees(angle) <= 0.02 * ROTATION[0], angle
+    t_true = np.asarray(truth_frame().translation)
+    for c, a in enumerate("xyz"):
+        v, se = fitted.parameter(f"translation_{a}")
+        assert abs(v - t_true[c]) <= max(3 * se, 1e-9) and abs(v - t_true[c]) <= 0.5, (a, v, t_true[c], se)
+        o, se_o = fitted.parameter(f"sensor_offset_1_{a}")
+        assert abs(o - OFFSET_M[c]) <= 3 * se_o and abs(o - OFFSET_M[c]) <= 0.5e-3, (a, o, OFFSET_M[c], se_o)
+    # The hold-out tip error is the noise: a 3-D distance of N(0, 0.3 mm) per coordinate has mean
+    # 0.3 mm * sqrt(8 / pi) = 0.48 mm; within 1.5x of that, and far below the start's.
+    noise_mm = 1e3 * NOISE * math.sqrt(8 / math.pi)
+    assert fitted.holdout["after"]["mean_mm"] <= 1.5 * noise_mm
+    assert fitted.holdout["before"]["mean_mm"] > 3 * fitted.holdout["after"]["mean_mm"]
+    assert fitted.holdout["after"]["count"] == 50 and fitted.configurations == 150
+    assert 0.8 * 1e3 * NOISE < fitted.noise_rms_mm < 1.2 * 1e3 * NOISE
+    # The axial sensor offset and the registration's z shift are nearly one combination.
+    assert any({a, b} == {"translation_z", "sensor_offset_1_z"} for a, b, _ in fitted.correlated)
+    cov = fitted.covariance
+    assert cov.shape == (len(fitted.names),) * 2 and np.allclose(cov, cov.T)
+
+
+def test_the_calibrated_robot_and_frame_reproduce_the_truths_shapes(fitted, nominal):
+    truth = perturbed_truth(nominal)
+    q = sweep.configurations(nominal, 20, seed=99)
+    true_log = np.array(list(csv.DictReader(sweep.simulate(truth, q, tracker=truth_frame()).splitlines())))
+    fit_log = list(csv.DictReader(sweep.simulate(fitted.robot, q, tracker=fitted.tracker).splitlines()))
+    d = [
+        math.dist([float(a[f"true_{c}_1"]) for c in "xyz"], [float(b[f"true_{c}_1"]) for c in "xyz"])
+        for a, b in zip(true_log, fit_log)
+    ]
+    assert max(d) < 0.5  # mm, noise-free: the calibrated model is the truth to a fraction of the noise
+
+
+def test_absolute_stiffness_from_unloaded_logs_is_reported_not_fitted(nominal, sweep_log):
+    lines = []
+    r = ctrforce.calibrate(
+        nominal, [sweep_log], units="mm", fit=["stiffness_1", "stiffness_2", "registration"], progress=lines.append
+    )
+    assert "stiffness_1" not in r.names and "stiffness_2" in r.names
+    assert [n for n, _ in r.unobservable] == ["stiffness_1"]
+    assert "unobservable from unloaded logs" in r.unobservable[0][1]
+    assert any(line.startswith("not fitted: stiffness_1") for line in lines)
+    assert r.to_json()["unobservable"][0]["parameter"] == "stiffness_1"
+
+
+def test_a_known_load_makes_absolute_stiffness_identifiable(tmp_path, nominal):
+    truth = perturbed_truth(nominal)
+    E = [1.08 * t.youngs_modulus for t in truth.tubes]
+    G = [1.08 * t.shear_modulus for t in truth.tubes]
+    stiffer = modified_robot(truth, youngs_modulus=E, shear_modulus=G, name="stiffer truth")
+    q = sweep.configurations(nominal, 40, seed=5)
+    free = tmp_path / "free.csv"
+    loaded = tmp_path / "loaded.csv"
+    free.write_text(sweep.simulate(stiffer, q, noise=NOISE, seed=6))
+    loaded.write_text(sweep.simulate(stiffer, q, noise=NOISE, seed=7, tip_force=[0.0, -0.05, 0.0]))
+    r = ctrforce.calibrate(nominal, [free, loaded], fit=["precurvature", "stiffness", "torsion"])
+    assert r.unobservable == []
+    for name, want in (("stiffness_1", 1.08), ("stiffness_2", 1.08 * 1.10)):
+        v, se = r.parameter(name)
+        assert abs(v - want) <= 3 * se and abs(v - want) <= 0.02 * want, (name, v, want, se)
+
+
+def test_bad_inputs_are_clear_errors(tmp_path, nominal, sweep_log):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1\n0,0,0,0.1,0.05,0,0\n")
+    with pytest.raises(ctrforce.CalibrationError, match=r"bad.csv:1: missing column 'z_1'"):
+        ctrforce.calibrate(nominal, [bad])
+    empty = tmp_path / "empty.csv"
+    empty.write_text("t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1\n")
+    with pytest.raises(ctrforce.CalibrationError, match=r"empty.csv: no configurations"):
+        ctrforce.calibrate(nominal, [empty])
+    text = bad.read_text().replace("x_1,y_1", "x_1,y_1,z_1").replace("0,0\n", "0,0,abc\n")
+    bad.write_text(text)
+    with pytest.raises(ctrforce.CalibrationError, match=r"bad.csv:2: column 'z_1': 'abc' is not a number"):
+        ctrforce.calibrate(nominal, [bad])
+    with pytest.raises(ctrforce.CalibrationError, match=r"--bound precurvature_1 = 8.0:9.0 excludes the start 6.46"):
+        ctrforce.calibrate(nominal, [sweep_log], units="mm", bounds={"precurvature_1": (8.0, 9.0)})
+    with pytest.raises(ctrforce.CalibrationError, match=r"unknown key 'curvature'"):
+        ctrforce.calibrate(nominal, [sweep_log], fit=["curvature"])
+    with pytest.raises(ctrforce.CalibrationError, match=r"no logs"):
+        ctrforce.calibrate(nominal, [])
+
+
+def run(cli, *args, **kw):
+    return subprocess.run([cli, *map(str, args)], capture_output=True, text=True, timeout=600, **kw)
+
+
+def test_cli_sweep_calibrate_then_estimate_in_the_trackers_frame(cli, tmp_path, table1_path, nominal):
+    truth = tmp_path / "truth.toml"
+    truth.write_text(ctrforce.format_robot_toml(perturbed_truth(nominal)))
+    frame = tmp_path / "truth_tracker.toml"
+    frame.write_text(ctrforce.format_tracker_toml(truth_frame(), "the true tracker frame"))
+    plan = run(cli, "sweep", "--robot", table1_path, "--count", "5", "--out", tmp_path / "plan.csv")
+    assert plan.returncode == 0, plan.stderr
+    assert (tmp_path / "plan.csv").read_text().startswith("t,alpha_1,alpha_2,beta_1,beta_2\n")
+    sw = run(
+        cli,
+        "sweep",
+        "--robot",
+        table1_path,
+        "--count",
+        "120",
+        "--seed",
+        "11",
+        "--simulate",
+        "--truth-robot",
+        truth,
+        "--tracker",
+        frame,
+        "--noise",
+        NOISE,
+        "--out",
+        tmp_path / "sweep.csv",
+    )
+    assert sw.returncode == 0, sw.stderr
+    cal = run(
+        cli,
+        "calibrate",
+        "--robot",
+        table1_path,
+        "--log",
+        tmp_path / "sweep.csv",
+        "--units",
+        "mm",
+        "--holdout",
+        "0.25",
+        "--out",
+        tmp_path / "cal.toml",
+        "--registration-out",
+        tmp_path / "reg.toml",
+        "--report",
+        tmp_path / "rep.json",
+    )
+    assert cal.returncode == 0, cal.stderr
+    assert "iteration 1:" in cal.stderr and "holdout tip error (mm)" in cal.stderr
+    rep = json.loads((tmp_path / "rep.json").read_text())
+    for part in ("train", "holdout"):
+        for when in ("before", "after"):
+            assert set(rep[part][when]) >= {"mean_mm", "median_mm", "p90_mm", "max_mm"}
+    assert rep["holdout"]["after"]["mean_mm"] < 1.5 * 1e3 * NOISE * math.sqrt(8 / math.pi)
+    calibrated = ctrforce.load_robot(str(tmp_path / "cal.toml"))  # the files load as they are
+    reg = ctrforce.load_tracker(str(tmp_path / "reg.toml"))
+    assert (tmp_path / "cal.toml").read_text().startswith("# calibrated by ctrforce calibrate")
+    assert reg.units == "mm" and calibrated.tube_count == 2
+    # A loaded log in the tracker's frame and units: estimate with the calibrated robot + tracker file.
+    force = np.array([0.0, -0.03, 0.0])
+    q = np.tile([0.4, 1.0, 0.15, 0.05], (40, 1)) + np.linspace(0, 1, 40)[:, None] * [0.3, 0.0, 0.0, 0.0]
+    log = tmp_path / "loaded.csv"
+    log.write_text(sweep.simulate(perturbed_truth(nominal), q, tracker=truth_frame(), noise=0.0, tip_force=force))
+    est = run(
+        cli,
+        "estimate",
+        "--robot",
+        tmp_path / "cal.toml",
+        "--tracker",
+        tmp_path / "reg.toml",
+        "--log",
+        log,
+        "--out",
+        tmp_path / "est.csv",
+    )
+    assert est.returncode == 0, est.stderr
+    rows = list(csv.DictReader((tmp_path / "est.csv").read_text().splitlines()))
+    assert len(rows) == 40
+    f = np.array([[float(r[f"f{c}_1"]) for c in "xyz"] for r in rows[-10:]]).mean(axis=0)
+    assert np.linalg.norm(f - force) < 0.15 * np.linalg.norm(force), f
+    # Nominal robot, no front end: the same log is 25 mm off and the estimate is far from the force.
+    raw = run(cli, "estimate", "--robot", table1_path, "--log", log, "--out", tmp_path / "raw.csv")
+    assert raw.returncode == 0, raw.stderr
+    rows = list(csv.DictReader((tmp_path / "raw.csv").read_text().splitlines()))
+    f_raw = np.array([float(rows[-1][f"f{c}_1"]) for c in "xyz"])
+    assert np.linalg.norm(f_raw - force) > 3 * np.linalg.norm(f - force)
+
+
+def test_estimate_through_a_front_end_equals_estimate_in_the_base_frame(cli, tmp_path, table1_path, nominal):
+    q = np.tile([0.2, 0.9, 0.14, 0.05], (25, 1)) + np.linspace(0, 1, 25)[:, None] * [0.2, -0.1, 0.004, 0.0]
+    frame = ctrforce.TrackerFrame(
+        rotation(30.0, np.array([0.0, 0.6, 0.8])),
+        np.array([5.0, 7.0, -40.0]),
+        "mm",
+        alpha_offset_rad=np.array([0.05, -0.02]),
+        beta_offset_m=np.array([0.001, 0.0]),
+    )
+    (tmp_path / "frame.toml").write_text(ctrforce.format_tracker_toml(frame))
+    base = sweep.simulate(nominal, q, noise=2e-4, seed=2, tip_force=[0.02, 0.0, 0.0])
+    (tmp_path / "base.csv").write_text(base)
+    # The same log as the tracker and the encoders would have written it.
+    rows = list(csv.DictReader(base.splitlines()))
+    fields = list(rows[0].keys())
+    for r in rows:
+        p = np.array([[float(r[f"{c}_1"]) for c in "xyz"]])
+        r.update(zip(("x_1", "y_1", "z_1"), map(repr, np.asarray(frame.positions_to_log(p))[0].tolist())))
+        a = ctrforce.Actuation(
+            np.array([float(r["alpha_1"]), float(r["alpha_2"])]), np.array([float(r["beta_1"]), float(r["beta_2"])])
+        )
+        enc = frame.actuation_to_log(a)
+        for i in range(2):
+            r[f"alpha_{i + 1}"], r[f"beta_{i + 1}"] = repr(float(enc.alpha[i])), repr(float(enc.beta[i]))
+    with open(tmp_path / "tracker.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    a = run(cli, "estimate", "--robot", table1_path, "--log", tmp_path / "base.csv", "--out", tmp_path / "a.csv")
+    b = run(
+        cli,
+        "estimate",
+        "--robot",
+        table1_path,
+        "--log",
+        tmp_path / "tracker.csv",
+        "--tracker",
+        tmp_path / "frame.toml",
+        "--out",
+        tmp_path / "b.csv",
+    )
+    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
+    A = np.genfromtxt(tmp_path / "a.csv", delimiter=",", names=True)
+    B = np.genfromtxt(tmp_path / "b.csv", delimiter=",", names=True)
+    for name in ("fx_1", "fy_1", "fz_1", "tip_x", "tip_y", "tip_z"):
+        assert np.allclose(A[name], B[name], rtol=1e-6, atol=1e-9), name
+
+
+def test_estimate_rejects_a_tracker_file_that_does_not_fit(cli, tmp_path, table1_path, sweep_log):
+    (tmp_path / "two.toml").write_text("[[sensor]]\noffset_m = [0, 0, 0]\n[[sensor]]\noffset_m = [0, 0, 0]\n")
+    r = run(cli, "estimate", "--robot", table1_path, "--log", sweep_log, "--tracker", tmp_path / "two.toml")
+    assert r.returncode == 1 and r.stderr.strip().count("\n") == 0
+    assert "two.toml: 2 [[sensor]] offsets for 1 sensor(s)" in r.stderr
+    (tmp_path / "cm.toml").write_text('units = "cm"\n')
+    r = run(cli, "estimate", "--robot", table1_path, "--log", sweep_log, "--tracker", tmp_path / "cm.toml")
+    assert r.returncode == 1 and 'cm.toml: units = \'cm\': expected "m" or "mm"' in r.stderr
+
+
+def test_cli_calibrate_errors_are_one_line_and_non_zero(cli, tmp_path, table1_path, sweep_log):
+    r = run(
+        cli,
+        "calibrate",
+        "--robot",
+        table1_path,
+        "--log",
+        sweep_log,
+        "--units",
+        "mm",
+        "--out",
+        tmp_path / "x.toml",
+        "--bound",
+        "torsion=2:3",
+    )
+    assert r.returncode == 1 and r.stderr.strip() == "error: --bound torsion = 2.0:3.0 excludes the start 1 x G"
+    assert not (tmp_path / "x.toml").exists()
+    r = run(cli, "calibrate", "--help")
+    assert r.returncode == 0 and "--registration-out" in r.stdout
+    r = run(cli, "calibrate", "--robot", table1_path, "--log", tmp_path / "missing.csv", "--out", tmp_path / "x.toml")
+    assert r.returncode == 1 and "missing.csv: cannot read" in r.stderr
+    r = run(cli, "sweep", "--robot", table1_path, "--count", "0")
+    assert r.returncode == 1 and "--count 0: need at least one configuration" in r.stderr
+
+
+def test_tracker_frame_api(tmp_path):
+    f = truth_frame()
+    text = ctrforce.format_tracker_toml(f, "a header")
+    g = ctrforce.parse_tracker_toml(text, "t.toml")
+    assert np.allclose(g.rotation, f.rotation, atol=1e-15) and np.array_equal(g.sensor_offsets_m, f.sensor_offsets_m)
+    assert g.units == "mm" and g.metres_per_unit == 1e-3
+    with pytest.raises(ctrforce.InputError, match="registration rotation is not a rotation"):
+        ctrforce.TrackerFrame(2 * np.eye(3))
+    with pytest.raises(ctrforce.InputError, match=r"positions: expected an array of shape \(K, 3\)"):
+        f.positions_to_base(np.zeros((2, 4)))
+    assert 'TrackerFrame(units="mm"' in repr(f)
+
+
+def test_pcs_sensor_offsets_turn_with_the_innermost_tube_as_in_cosserat(nominal):
+    """The estimator's model (PCS) puts an offset tracked point where the exact model does:
+    backbone point + the innermost tube's material frame (Cosserat tip_rotation) @ offset."""
+    off = np.array([[1e-3, -2e-3, 3e-3]])
+    opt = ctrforce.PcsOptions()
+    opt.pieces_per_section = 100
+    for alpha in ([0.3, 1.2], [-2.0, 0.4]):
+        q = ctrforce.Actuation(np.array(alpha), np.array([0.15, 0.05]))
+        exact = ctrforce.CosseratSolver(nominal).solve(q)
+        want = np.asarray(exact.tip) + np.asarray(exact.tip_rotation) @ off[0]
+        st, _ = ctrforce.PcsModel(nominal, [1.0], [1.0], opt, off).solve(q, np.zeros((1, 3)), np.zeros(2))
+        plain, _ = ctrforce.PcsModel(nominal, [1.0], [1.0], opt).solve(q, np.zeros((1, 3)), np.zeros(2))
+        assert np.linalg.norm(st.sensor_points[0] - want) < 2e-6
+        assert np.linalg.norm(plain.sensor_points[0] - want) > 3e-3  # the offset is really there
