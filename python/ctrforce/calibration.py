@@ -451,7 +451,7 @@ class CalibrationResult:
         """The report as plain data (what --report writes)."""
         return {
             "parameters": {
-                n: {"value": float(v), "start": float(s), "standard_error": float(e), "unit": u}
+                n: {"value": float(v), "start": float(s), "standard_error": _finite_or_none(e), "unit": u}
                 for n, v, s, e, u in zip(self.names, self.values, self.start, self.standard_errors, self.units)
             },
             "correlated": [{"a": a, "b": b, "correlation": float(c)} for a, b, c in self.correlated],
@@ -467,6 +467,11 @@ class CalibrationResult:
             "logs": self.sources,
             "version": _core.__version__,
         }
+
+
+def _finite_or_none(v):
+    """JSON has no infinity: an undetermined standard error is null."""
+    return float(v) if np.isfinite(v) else None
 
 
 def calibrate(

@@ -368,3 +368,48 @@ def test_pcs_sensor_offsets_turn_with_the_innermost_tube_as_in_cosserat(nominal)
         plain, _ = ctrforce.PcsModel(nominal, [1.0], [1.0], opt).solve(q, np.zeros((1, 3)), np.zeros(2))
         assert np.linalg.norm(st.sensor_points[0] - want) < 2e-6
         assert np.linalg.norm(plain.sensor_points[0] - want) > 3e-3  # the offset is really there
+
+
+def test_interior_sensor_points_and_frames_match_the_pcs_model(nominal):
+    """Calibration reads sensors inside the backbone off the Cosserat samples (Hermite positions,
+    interpolated frames and twist); the PCS model puts its corners there exactly."""
+    from ctrforce.calibration import _points
+
+    off = np.array([[1.5e-3, 0.5e-3, -1e-3], [0.0, 0.0, 2e-3]])
+    opt = ctrforce.PcsOptions()
+    opt.pieces_per_section = 100
+    q = ctrforce.Actuation(np.array([0.7, -1.1]), np.array([0.16, 0.055]))
+    exact = ctrforce.CosseratSolver(nominal).solve(q)
+    fractions = [0.37, 0.81]
+    P, R = _points(exact, q.beta[0], fractions)
+    st, _ = ctrforce.PcsModel(nominal, [1.0], fractions, opt, off).solve(q, np.zeros((1, 3)), np.zeros(2))
+    got = P + np.einsum("kij,kj->ki", R, off)
+    assert np.abs(got - np.asarray(st.sensor_points)).max() < 5e-6
+    for k in range(2):  # as orthonormal as the integration keeps the solver's frames
+        assert np.allclose(R[k].T @ R[k], np.eye(3), atol=1e-6)
+
+
+def test_a_sweep_that_cannot_determine_the_parameters_says_so(cli, tmp_path, table1_path, sweep_log):
+    rows = sweep_log.read_text().splitlines()
+    (tmp_path / "same.csv").write_text("\n".join([rows[0]] + [rows[2]] * 20) + "\n")  # one configuration, 20 times
+    r = run(
+        cli,
+        "calibrate",
+        "--robot",
+        table1_path,
+        "--log",
+        tmp_path / "same.csv",
+        "--units",
+        "mm",
+        "--quiet",
+        "--fit",
+        "registration,sensor_offset",
+        "--out",
+        tmp_path / "x.toml",
+        "--report",
+        tmp_path / "r.json",
+    )
+    assert r.returncode == 0, r.stderr
+    assert "unidentifiable combination" in r.stderr and "warning: these logs do not determine" in r.stderr
+    rep = json.loads((tmp_path / "r.json").read_text())  # strict JSON: an undetermined error is null
+    assert rep["weak_combinations"] and any(p["standard_error"] is None for p in rep["parameters"].values())
