@@ -13,8 +13,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);  // none given: our own message below, naming the commands
   app.set_version_flag("--version", std::string(ctrforce::version()));
   std::vector<Command> commands;
-  for (Registrar r :
-       {register_shape, register_estimate, register_simulate, register_demo, register_calibrate, register_sweep})
+  for (Registrar r : {register_shape, register_estimate, register_simulate, register_demo, register_calibrate,
+                      register_sweep, register_live, register_replay, register_view})
     commands.push_back(r(app));
   try {
     app.parse(argc, argv);
@@ -26,8 +26,9 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ExtrasError& e) {
     // `ctrforce shap`, `ctrforce --bogus`: name what was not understood and what would be.
-    std::cerr << "error: " << e.what()
-              << "; commands: shape, estimate, simulate, demo, calibrate, sweep (run with --help)\n";
+    std::cerr
+        << "error: " << e.what()
+        << "; commands: shape, estimate, simulate, demo, calibrate, sweep, live, replay, view (run with --help)\n";
     return 2;
   } catch (const CLI::ParseError& e) {
     std::cerr << "error: " << e.what() << " (run with --help)\n";
@@ -35,7 +36,8 @@ int main(int argc, char** argv) {
   }
   if (app.get_subcommands().empty()) {
     std::cerr
-        << "error: a command is required: shape, estimate, simulate, demo, calibrate or sweep (run with --help)\n";
+        << "error: a command is required: shape, estimate, simulate, demo, calibrate, sweep, live, replay or view "
+           "(run with --help)\n";
     return 2;
   }
   try {

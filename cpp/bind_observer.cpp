@@ -1,4 +1,6 @@
 #include <optional>
+#include <sstream>
+#include <tuple>
 
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
@@ -8,6 +10,7 @@
 #include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
+#include "ctrforce/io.hpp"
 #include "ctrforce/observer.hpp"
 
 namespace py = pybind11;
@@ -193,6 +196,36 @@ void bind_observer(py::module_& m) {
                ", sensors=" + std::to_string(e.model().sensor_count()) + ", samples=" + std::to_string(e.samples()) +
                ")";
       });
+
+  // The estimates CSV as `ctrforce estimate` writes it, for writers in Python (ctrforce live).
+  m.def(
+      "estimate_csv_header",
+      [](int forces, bool uncertainty) {
+        if (forces < 1) throw InputError("estimate_csv_header: need at least one force");
+        std::ostringstream os;
+        write_estimates_header(os, forces, uncertainty);
+        return os.str();
+      },
+      "force_count"_a, "uncertainty"_a,
+      "The header line (with newline) of the estimates CSV; uncertainty: the sf* and iekf columns.");
+  m.def(
+      "estimate_csv_row",
+      [](const Estimate& e) {
+        std::ostringstream os;
+        write_estimate_row(os, e);
+        return os.str();
+      },
+      "estimate"_a, "One estimates CSV line (with newline), the columns and precision of ctrforce estimate.");
+  m.def(
+      "parse_observer_toml",
+      [](const std::string& text, const std::string& source) {
+        ObserverOptions obs;
+        PcsOptions pcs;
+        parse_observer_toml(text, source, obs, pcs);
+        return std::make_tuple(obs, pcs);
+      },
+      "text"_a, "source"_a = "<string>",
+      "(ObserverOptions, PcsOptions) from an estimator TOML (ctrforce estimate --config); errors name source and key.");
 }
 
 }  // namespace ctrforce::python

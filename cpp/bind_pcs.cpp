@@ -38,6 +38,7 @@ void bind_pcs(py::module_& m) {
       .def_property_readonly(
           "positions", [](const PcsState& s) { return Eigen::MatrixXd(s.position.transpose()); },
           "(N, 3) backbone samples (when recorded)")
+      .def_readonly("rotations", &PcsState::rotation, "list of N (3, 3) Bishop frames R_base_bishop (when recorded)")
       .def("__repr__", [](const PcsState& s) {
         return "PcsState(tip=" + detail::format_vector(s.tip) + ", tau_L=" + detail::format_vector(s.tau_L) +
                ", converged=" + (s.converged ? "True" : "False") + ")";

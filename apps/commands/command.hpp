@@ -29,6 +29,9 @@ Command register_simulate(CLI::App& parent);
 Command register_demo(CLI::App& parent);
 Command register_calibrate(CLI::App& parent);
 Command register_sweep(CLI::App& parent);
+Command register_live(CLI::App& parent);
+Command register_replay(CLI::App& parent);
+Command register_view(CLI::App& parent);
 
 /// SIGINT / SIGTERM while a command runs: a flag the command's sample loop checks, so it stops
 /// between samples, flushes what it wrote and exits 128 + signal (instead of dying with rows

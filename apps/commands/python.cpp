@@ -1,6 +1,6 @@
-// ctrforce calibrate | sweep: commands that live in the Python package (SciPy's bounded least
-// squares, numpy I/O). The CLI hands the whole command line to `python -m ctrforce`, replacing
-// this process, so the exit code, stdout and stderr are Python's.
+// ctrforce calibrate | sweep | live | replay | view: commands that live in the Python package
+// (SciPy's bounded least squares, OpenIGTLink through pyigtl, the Rerun viewer). The CLI hands the whole command line
+// to `python -m ctrforce`, replacing this process, so the exit code, stdout and stderr are Python's.
 #include <unistd.h>
 
 #include <cerrno>
@@ -71,6 +71,18 @@ Command register_python(CLI::App& parent, const std::string& name, const std::st
 Command register_calibrate(CLI::App& parent) {
   return register_python(parent, "calibrate",
                          "Fit tube parameters, tracker registration and sensor offset to tracker logs");
+}
+
+Command register_live(CLI::App& parent) {
+  return register_python(parent, "live", "Estimate live from an OpenIGTLink tracker (PLUS) and serve the estimates");
+}
+
+Command register_replay(CLI::App& parent) {
+  return register_python(parent, "replay", "Serve a tracker log as a PLUS-like OpenIGTLink server");
+}
+
+Command register_view(CLI::App& parent) {
+  return register_python(parent, "view", "3-D view of shape, sensors and forces with time plots (Rerun)");
 }
 
 Command register_sweep(CLI::App& parent) {

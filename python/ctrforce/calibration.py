@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from . import _core
+from ._csv import read_rows
 
 KINDS = ("precurvature", "stiffness", "torsion", "alpha_offset", "beta_offset", "registration", "sensor_offset")
 DEFAULT_FIT = ("precurvature", "stiffness", "torsion", "registration", "sensor_offset")
@@ -70,12 +71,7 @@ def read_log(path, tubes, sensors):
     """A tracker log (the columns of ``ctrforce estimate``'s logs; ``load_fx, load_fy, load_fz``
     mark known tip loads). Rows with a missing position (a dropout) are left out and counted."""
     path = str(path)
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise CalibrationError(f"{path}: cannot read ({e.strerror})") from None
-    return _parse_rows(rows, path, tubes, sensors)
+    return _parse_rows(read_rows(path, CalibrationError), path, tubes, sensors)
 
 
 def _parse_rows(rows, path, tubes, sensors):

@@ -77,6 +77,11 @@ def _report_lines(r):
         lines.append(f"  correlated: {a} and {b} ({c:+.3f}): only their combination is well determined")
     for d, s in r.weak:
         lines.append(f"  unidentifiable combination (relative singular value {s:.1e}): {d}")
+    if r.weak:
+        lines.append(
+            f"warning: these logs do not determine {len(r.weak)} combination(s) of the fitted parameters (standard "
+            "error inf): drive a more varied sweep, or fit fewer parameters (--fit)"
+        )
     for n, why in r.unobservable:
         lines.append(f"  not fitted: {n}: {why}")
     for part, stats in (("train", r.train), ("holdout", r.holdout)):
@@ -238,7 +243,90 @@ def parser():
     s.add_argument("--noise", type=float, default=0.0, help="tracker noise, m RMS per coordinate (default 0)")
     s.add_argument("--tip-force", help="known tip load fx,fy,fz N (base frame), written as load_f* columns")
     s.set_defaults(run=cmd_sweep)
+
+    lv = sub.add_parser(
+        "live",
+        help="estimate live from an OpenIGTLink tracker (PLUS), serve the estimates to OpenIGTLink clients (Slicer)",
+        description="Connect to a tracker server (one TRANSFORM or POSITION per sensor and frame), pair each frame "
+        "with the latest actuation (a STRING message, or CSV lines t,alpha..,beta.. on stdin), apply the tracker "
+        "front end, estimate, write the estimates CSV (flushed per sample) and serve CtrTip, CtrForce<k>, "
+        "CtrBackbone and CtrBaseToTracker (mm, base frame). Reconnects when a server goes away; Ctrl-C stops.",
+    )
+    lv.add_argument("--robot", required=True, help="robot TOML (calibrated)")
+    lv.add_argument("--igtl", required=True, help="tracker server host:port (PLUS: 18944)")
+    lv.add_argument("--tracker", help="tracker file (registration, units, sensor offsets, encoder zeros)")
+    lv.add_argument("--sensors", help="sensor fractions f1,f2,.. (default: the robot file's)")
+    lv.add_argument("--sensor-names", help="message names per sensor (default Sensor1ToTracker,Sensor2ToTracker,..)")
+    lv.add_argument("--forces", default="tip", help="force locations: tip | N | f1,f2,.. (default tip)")
+    lv.add_argument("--method", choices=("iekf", "kpcs"), help="estimator (default iekf; overrides --config)")
+    lv.add_argument("--config", help="estimator TOML (keys: ctrforce estimate --print-config)")
+    lv.add_argument(
+        "--actuation-name", default="Actuation", help="STRING message with the actuation (default Actuation)"
+    )
+    lv.add_argument("--actuation-igtl", help="host:port of a separate actuation server (default: the tracker's)")
+    lv.add_argument("--actuation-stdin", action="store_true", help="read the actuation from stdin: t,alpha..,beta..")
+    lv.add_argument("--stale", type=float, default=0.5, help="largest actuation age used, s (default 0.5)")
+    lv.add_argument("--orientations", action="store_true", help="use the sensors' rotations (5/6-DOF coils)")
+    lv.add_argument("--serve-port", type=int, help="serve the estimates on this port (0: any free port)")
+    lv.add_argument("--serve-host", default="127.0.0.1", help="interface to serve on (default 127.0.0.1)")
+    lv.add_argument("--out", help="estimates CSV (default stdout)")
+    lv.add_argument("--latency-every", type=float, default=5.0, help="print the latency every S seconds (default 5)")
+    lv.set_defaults(run=lambda a: _live().main(a))
+
+    rp = sub.add_parser(
+        "replay",
+        help="serve a tracker log as a PLUS-like OpenIGTLink server (try live without hardware)",
+        description="Per log row, at the log's time stamp: the actuation STRING, then one TRANSFORM per sensor "
+        "(positions as written in the log; rotation from qw_k..qz_k or identity; a missing position is sent "
+        "as TransformStatus = INVALID).",
+    )
+    rp.add_argument("--log", required=True, help="tracker log CSV")
+    rp.add_argument("--igtl-port", type=int, required=True, help="port to serve on (PLUS uses 18944)")
+    rp.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
+    rp.add_argument("--rate", type=float, default=40.0, help="samples per second (default 40; 0: no pause)")
+    rp.add_argument("--sensor-names", help="message names per sensor (default Sensor1ToTracker,..)")
+    rp.add_argument("--actuation-name", default="Actuation", help="STRING message name (default Actuation)")
+    rp.add_argument("--no-actuation", action="store_true", help="send no actuation messages")
+    rp.add_argument("--no-wait", action="store_true", help="start at once instead of at the first client")
+    rp.add_argument("--loop", action="store_true", help="start over at the end (time keeps increasing)")
+    rp.set_defaults(run=lambda a: _replay().main(a))
+
+    vw = sub.add_parser(
+        "view",
+        help="3-D view of the estimated backbone, sensor points and force arrows, with force and tip-error plots",
+        description="Rerun viewer: from a finished run (--log, --estimates, optionally --shapes) or live from "
+        "ctrforce live (--igtl host:port of its --serve-port). --save writes a recording (.rrd, open it with "
+        "'rerun FILE') instead of opening the viewer.",
+    )
+    vw.add_argument("--log", help="tracker log CSV of the run")
+    vw.add_argument("--estimates", help="estimates CSV of the run (ctrforce estimate --out)")
+    vw.add_argument("--shapes", help="estimated backbones (ctrforce estimate --shape-out)")
+    vw.add_argument("--tracker", help="tracker file the log was estimated with")
+    vw.add_argument("--forces", help="force locations f1,f2,.. (fractions of beta_1; default the tip)")
+    vw.add_argument("--igtl", help="host:port of ctrforce live --serve-port: follow it live")
+    vw.add_argument("--samples", type=int, help="live: stop after this many samples")
+    vw.add_argument("--save", help="write a Rerun recording (.rrd) instead of opening the viewer")
+    vw.add_argument("--force-scale", type=float, default=0.5, help="arrow length per force, m/N (default 0.5)")
+    vw.set_defaults(run=lambda a: _view().main(a))
     return ap
+
+
+def _view():
+    from . import view
+
+    return view
+
+
+def _live():
+    from . import live
+
+    return live
+
+
+def _replay():
+    from . import replay
+
+    return replay
 
 
 def main(argv=None):
@@ -246,8 +334,12 @@ def main(argv=None):
     args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (CalibrationError, _core.InputError, _core.ConvergenceError) as e:
+    except (CalibrationError, _core.InputError, _core.ConvergenceError, ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 1
+    except ImportError as e:  # an optional dependency of this command is not installed
+        extra = {"calibrate": "calibrate", "live": "live", "replay": "live", "view": "view"}.get(args.command, "live")
+        print(f"error: ctrforce {args.command} needs {e.name or e}: pip install 'ctrforce[{extra}]'", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"ctrforce {args.command}: interrupted", file=sys.stderr)

@@ -76,12 +76,17 @@ def test_module_functions_have_docstrings():
 def test_python_modules_document_their_functions():
     import ctrforce.calibration
     import ctrforce.cli
+    import ctrforce.igtl
+    import ctrforce.live
     import ctrforce.plot
+    import ctrforce.replay
     import ctrforce.report
     import ctrforce.sweep
     import ctrforce.tracking
+    import ctrforce.view
 
     mods = (ctrforce.report, ctrforce.tracking, ctrforce.plot, ctrforce.testing, ctrforce.calibration, ctrforce.sweep)
+    mods += (ctrforce.igtl, ctrforce.live, ctrforce.replay, ctrforce.view)
     for mod in mods + (ctrforce.cli,):
         missing = [
             n

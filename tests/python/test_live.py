@@ -1,0 +1,320 @@
+"""ctrforce replay | live | view over real sockets on localhost: every tracker sample gets one
+estimate, equal to `ctrforce estimate` on the same log; a restarted tracker server is
+reconnected; a malformed message is skipped; the view writes a recording that opens."""
+
+import collections
+import csv
+import os
+import select
+import signal
+import socket
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyigtl")
+
+from ctrforce import igtl  # noqa: E402
+
+SCENARIO = """name = "live test: a tip force on a moving robot"
+samples = 60
+dt = 0.025
+sensors = [1.0]
+noise_rms = 0.0005
+[path]
+waypoints = [[0.785, 0, 0, 0.2, 0.12, 0.06], [1.047, 0.628, -1.047, 0.21, 0.14, 0.07]]
+[[load]]
+type = "tip"
+force = [0.0, 0.03, 0.0]
+"""
+
+
+def start(cli, *args, **kw):
+    return subprocess.Popen(
+        [cli, *map(str, args)],
+        stdout=kw.pop("stdout", subprocess.DEVNULL),
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        **kw,
+    )
+
+
+def first_line_with(proc, text, timeout=30.0):
+    """The first stderr line of proc containing text (the lines before it are returned too)."""
+    seen = []
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        r, _, _ = select.select([proc.stderr], [], [], 0.2)
+        if r:
+            line = proc.stderr.readline()
+            if not line:
+                break
+            seen.append(line)
+            if text in line:
+                return line, seen
+    proc.kill()
+    raise AssertionError(f"no '{text}' from {proc.args[1]} within {timeout} s: {''.join(seen)}")
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def wait_rows(path, n, timeout=60.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if os.path.exists(path) and len(rows(path)) >= n:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"{path}: {len(rows(path)) if os.path.exists(path) else 0} rows of {n}")
+
+
+def stop(proc, timeout=30):
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=timeout)
+    return proc.returncode, err
+
+
+class Collector(threading.Thread):
+    """A plain OpenIGTLink client of `ctrforce live --serve-port` that keeps every message."""
+
+    def __init__(self, port):
+        super().__init__(daemon=True)
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+        self.sock.settimeout(0.2)
+        self.messages = []
+        self.done = False
+        self.start()
+
+    def run(self):
+        while not self.done:
+            try:
+                m = igtl.read_message(self.sock)
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            if m is None:
+                return
+            self.messages.append(m)
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory, cli, table2_path):
+    d = tmp_path_factory.mktemp("live")
+    (d / "scenario.toml").write_text(SCENARIO)
+    subprocess.run(
+        [cli, "simulate", "--robot", table2_path, "--scenario", d / "scenario.toml", "--out", d / "log.csv"],
+        check=True,
+        capture_output=True,
+    )
+    lines = (d / "log.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    drop = lines[30].split(",")  # sample 30: the sensor out of the field
+    for c in ("x_1", "y_1", "z_1"):
+        drop[head.index(c)] = ""
+    lines[30] = ",".join(drop)
+    (d / "log.csv").write_text("\n".join(lines) + "\n")
+    (d / "a.csv").write_text("\n".join(lines[:31]) + "\n")
+    (d / "b.csv").write_text("\n".join([lines[0]] + lines[31:]) + "\n")
+    subprocess.run(
+        [cli, "estimate", "--robot", table2_path, "--log", d / "log.csv", "--out", d / "ref.csv"],
+        check=True,
+        capture_output=True,
+    )
+    return d
+
+
+def same_estimates(live_csv, ref_csv):
+    a, b = rows(live_csv), rows(ref_csv)
+    assert len(a) == len(b) == 60
+    assert list(a[0]) == list(b[0])  # the columns of ctrforce estimate
+    for ra, rb in zip(a, b):
+        assert ra["status"] == rb["status"]
+        assert abs(float(ra["t"]) - float(rb["t"])) < 1e-8
+        for c in ("fx_1", "fy_1", "fz_1"):  # positions travel as float32: 1e-8 m
+            assert abs(float(ra[c]) - float(rb[c])) < 1e-6, (c, ra["t"])
+        for c in ("tip_x", "tip_y", "tip_z"):
+            assert abs(float(ra[c]) - float(rb[c])) < 1e-7, (c, ra["t"])
+    assert [r["status"] for r in a].count("predicted") == 1  # the dropout row, predicted through
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_replay_live_and_view_serve_one_estimate_per_sample(cli, logs, table2_path, tmp_path):
+    port = free_port()  # the tracker's: live starts first and retries until replay listens there
+    live = start(
+        cli,
+        "live",
+        "--robot",
+        table2_path,
+        "--igtl",
+        f"127.0.0.1:{port}",
+        "--serve-port",
+        0,
+        "--out",
+        tmp_path / "live.csv",
+        "--latency-every",
+        0.5,
+    )
+    line, _ = first_line_with(live, "serving estimates on")
+    serve = int(line.split(" on ")[1].split()[0].split(":")[1])
+    collector = Collector(serve)
+    view = start(cli, "view", "--igtl", f"127.0.0.1:{serve}", "--samples", 60, "--save", tmp_path / "live.rrd")
+    first_line_with(view, "following")
+    replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100)
+    first_line_with(replay, "serving")
+    # replay waits for its first client (live), which already serves the collector and the view
+    assert replay.wait(timeout=60) == 0, replay.stderr.read()
+    wait_rows(tmp_path / "live.csv", 60)
+    time.sleep(0.3)
+    rc, err = stop(live)
+    assert rc == 130, err
+    assert "60 tracker frames, 60 estimates, 0 not estimated" in err
+    assert "latency median" in err
+    same_estimates(tmp_path / "live.csv", logs / "ref.csv")
+    collector.done = True
+    names = collections.Counter(m.device_name for m in collector.messages)
+    assert names["CtrTip"] == 60 and names["CtrForce1"] == 60 and names["CtrBackbone"] == 60, names
+    ref = rows(logs / "ref.csv")
+    forces = [m for m in collector.messages if m.device_name == "CtrForce1"]
+    for m, r in zip(forces, ref):
+        f = [float(v) for v in m.metadata["ForceN"].split()]
+        assert np.allclose(f, [float(r[c]) for c in ("fx_1", "fy_1", "fz_1")], rtol=1e-4, atol=1e-7)
+    tips = [m for m in collector.messages if m.device_name == "CtrTip"]
+    assert np.allclose(
+        np.asarray(tips[-1].matrix)[:3, 3], 1e3 * np.array([float(ref[-1][f"tip_{c}"]) for c in "xyz"]), atol=1e-3
+    )  # mm
+    backbone = [m for m in collector.messages if m.device_name == "CtrBackbone"][-1]
+    assert np.linalg.norm(np.asarray(backbone.points)[-1] - np.asarray(tips[-1].matrix)[:3, 3]) < 1e-2
+    _, verr = view.communicate(timeout=30)
+    assert view.returncode == 0, verr
+    recorded = recording_rows(tmp_path / "live.rrd")
+    assert recorded["/plots/force_1/fy"] == 60 and recorded["/scene/backbone"] == 60, recorded
+
+
+def recording_rows(path):
+    import rerun as rr
+
+    counts = collections.Counter()
+    for chunk in rr.chunk.RrdReader(str(path)).stream():
+        counts[chunk.entity_path] += chunk.num_rows
+    return counts
+
+
+def test_live_reconnects_to_a_restarted_tracker_server(cli, logs, table2_path, tmp_path):
+    replay = start(cli, "replay", "--log", logs / "a.csv", "--igtl-port", 0, "--rate", 100)
+    line, _ = first_line_with(replay, "serving")
+    port = int(line.split(" on ")[1].split(":")[1])
+    live = start(cli, "live", "--robot", table2_path, "--igtl", f"127.0.0.1:{port}", "--out", tmp_path / "live.csv")
+    wait_rows(tmp_path / "live.csv", 30)
+    replay.kill()  # the tracker server dies (SIGKILL: no goodbye)
+    replay.wait()
+    first_line_with(live, "reconnecting")
+    replay = start(cli, "replay", "--log", logs / "b.csv", "--igtl-port", port, "--rate", 100)
+    first_line_with(replay, "serving")
+    assert replay.wait(timeout=60) == 0
+    wait_rows(tmp_path / "live.csv", 60)
+    rc, err = stop(live)
+    assert rc == 130 and "60 estimates" in err, err
+    same_estimates(tmp_path / "live.csv", logs / "ref.csv")
+
+
+def test_live_skips_a_malformed_message_and_stops_cleanly(cli, table2_path, tmp_path):
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    live = start(cli, "live", "--robot", table2_path, "--igtl", f"127.0.0.1:{port}", "--out", tmp_path / "live.csv")
+    server.settimeout(30)
+    conn, _ = server.accept()
+    q = [0.785, 0.0, 0.0, 0.2, 0.12, 0.06]
+    tip = [0.0595, 0.0140, 0.1832]
+
+    def sample(t):
+        return (
+            igtl.actuation_message(q, "Actuation", t).pack() + igtl.transform(tip, None, "Sensor1ToTracker", t).pack()
+        )
+
+    bad_crc = bytearray(igtl.transform(tip, None, "Sensor1ToTracker", 0.02).pack())
+    bad_crc[-5] ^= 0xFF  # a flipped body byte: CRC mismatch
+    short = bytearray(igtl.transform(tip, None, "Sensor1ToTracker", 0.02).pack())
+    body = bytes(short[58:70])  # a TRANSFORM body cut to 12 bytes, with a CRC that matches it
+    header = bytearray(short[:58])
+    header[42:50] = len(body).to_bytes(8, "big")
+    header[50:58] = igtl.CRC64(body).to_bytes(8, "big")
+    conn.sendall(sample(0.0) + bytes(bad_crc) + bytes(header) + body + sample(0.025))
+    wait_rows(tmp_path / "live.csv", 2)
+    time.sleep(0.3)
+    conn.close()
+    server.close()
+    rc, err = stop(live)
+    assert rc == 130, err
+    assert err.count("malformed message skipped") == 2, err
+    assert "CRC mismatch" in err
+    assert len(rows(tmp_path / "live.csv")) == 2
+
+
+def test_view_records_a_finished_run(cli, logs, table2_path, tmp_path):
+    subprocess.run(
+        [
+            cli,
+            "estimate",
+            "--robot",
+            table2_path,
+            "--log",
+            logs / "log.csv",
+            "--out",
+            tmp_path / "e.csv",
+            "--shape-out",
+            tmp_path / "s.csv",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    r = subprocess.run(
+        [
+            cli,
+            "view",
+            "--log",
+            logs / "log.csv",
+            "--estimates",
+            tmp_path / "e.csv",
+            "--shapes",
+            tmp_path / "s.csv",
+            "--save",
+            tmp_path / "run.rrd",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    counts = recording_rows(tmp_path / "run.rrd")
+    for entity in (
+        "/scene/backbone",
+        "/scene/forces",
+        "/plots/force_1/fx",
+        "/plots/force_1/fx_plus_sigma",
+        "/plots/tip_error_mm",
+    ):
+        assert counts[entity] == 60, (entity, counts)
+    assert counts["/scene/measured"] == 60
+
+
+def test_live_and_replay_errors_are_one_line(cli, table2_path, tmp_path):
+    r = subprocess.run(
+        [cli, "live", "--robot", table2_path, "--igtl", "localhost:99999"], capture_output=True, text=True, timeout=30
+    )
+    assert r.returncode == 1 and r.stderr.strip() == "error: --igtl 'localhost:99999': port must be in 1..65535"
+    (tmp_path / "bad.csv").write_text("t,x_1\n0,1\n")
+    r = subprocess.run(
+        [cli, "replay", "--log", tmp_path / "bad.csv", "--igtl-port", "0"], capture_output=True, text=True, timeout=30
+    )
+    assert r.returncode == 1 and "bad.csv:1: need t, alpha_k, beta_k and x_k,y_k,z_k columns" in r.stderr
