@@ -318,3 +318,109 @@ def test_live_and_replay_errors_are_one_line(cli, table2_path, tmp_path):
         [cli, "replay", "--log", tmp_path / "bad.csv", "--igtl-port", "0"], capture_output=True, text=True, timeout=30
     )
     assert r.returncode == 1 and "bad.csv:1: need t, alpha_k, beta_k and x_k,y_k,z_k columns" in r.stderr
+
+
+def actuation_lines(log):
+    """t,alpha..,beta.. of every row of a log (what a robot controller would stream)."""
+    out = []
+    for r in rows(log):
+        keys = ["t"] + [k for k in r if k.startswith("alpha_")] + [k for k in r if k.startswith("beta_")]
+        out.append(",".join(r[k] for k in keys))
+    return out
+
+
+def test_live_takes_the_actuation_from_stdin_or_a_second_server(cli, logs, table2_path, tmp_path):
+    # stdin: the controller's CSV lines, then the tracker (without actuation messages)
+    port = free_port()
+    live = subprocess.Popen(
+        [
+            cli,
+            "live",
+            "--robot",
+            table2_path,
+            "--igtl",
+            f"127.0.0.1:{port}",
+            "--actuation-stdin",
+            "--out",
+            tmp_path / "stdin.csv",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    live.stdin.write("t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3\n" + "\n".join(actuation_lines(logs / "log.csv")))
+    live.stdin.write("\n")
+    live.stdin.flush()
+    time.sleep(0.5)  # the lines are read before the first frame arrives
+    replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
+    assert replay.wait(timeout=60) == 0
+    wait_rows(tmp_path / "stdin.csv", 60)
+    rc, err = stop(live)
+    assert rc == 130 and "60 estimates, 0 not estimated" in err, err
+    same_estimates(tmp_path / "stdin.csv", logs / "ref.csv")
+
+    # a second OpenIGTLink server (the robot controller) with the actuation STRINGs
+    controller = socket.create_server(("127.0.0.1", 0))
+    controller.settimeout(30)
+    port, cport = free_port(), controller.getsockname()[1]
+    live = start(
+        cli,
+        "live",
+        "--robot",
+        table2_path,
+        "--igtl",
+        f"127.0.0.1:{port}",
+        "--actuation-igtl",
+        f"127.0.0.1:{cport}",
+        "--out",
+        tmp_path / "second.csv",
+    )
+    conn, _ = controller.accept()
+    for line in actuation_lines(logs / "log.csv"):
+        v = [float(x) for x in line.split(",")]
+        conn.sendall(igtl.actuation_message(v[1:], "Actuation", v[0]).pack())
+    first_line_with(live, "connected to the actuation server")
+    time.sleep(0.5)
+    replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
+    assert replay.wait(timeout=60) == 0
+    wait_rows(tmp_path / "second.csv", 60)
+    rc, err = stop(live)
+    conn.close()
+    controller.close()
+    assert rc == 130 and "60 estimates, 0 not estimated" in err, err
+    same_estimates(tmp_path / "second.csv", logs / "ref.csv")
+
+
+def test_live_does_not_use_a_stale_actuation(cli, logs, table2_path, tmp_path):
+    port = free_port()
+    live = subprocess.Popen(
+        [
+            cli,
+            "live",
+            "--robot",
+            table2_path,
+            "--igtl",
+            f"127.0.0.1:{port}",
+            "--actuation-stdin",
+            "--stale",
+            "0.1",
+            "--out",
+            tmp_path / "stale.csv",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    first = actuation_lines(logs / "log.csv")[0]
+    live.stdin.write(first + "\n")  # one actuation at t = 0, then nothing: stale after 0.1 s
+    live.stdin.flush()
+    time.sleep(0.5)
+    replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
+    assert replay.wait(timeout=60) == 0
+    time.sleep(0.5)
+    rc, err = stop(live)
+    assert rc == 130, err
+    assert "60 tracker frames, 5 estimates, 55 not estimated" in err, err  # t = 0, .., 0.1 s at dt = 0.025
+    assert "(--stale 0.1): not estimated" in err
