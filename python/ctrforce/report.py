@@ -515,24 +515,51 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False):
         f"{0.5 * np.sqrt(8 / np.pi):.2f} mm.",
         "",
         "| path | mass | J_e known weight, nominal / calibrated (%) | J_e iekf, nominal / calibrated (%) "
-        "| J_e kpcs, nominal / calibrated (%) |",
-        "|---|---|---|---|---|",
+        "| J_e kpcs, nominal / calibrated (%) | iekf force error, nominal / calibrated (% of the weight) |",
+        "|---|---|---|---|---|---|",
     ]
+    summary = {"known": [], "iekf": [], "force": []}
     for p, m, r, rc in rows:
         cells = [f"{_percent(np.mean, r['je_known']):.2f} / {_percent(np.mean, rc['je_known']):.2f}"]
         for meth in ("iekf", "kpcs"):
             cells.append(
                 f"{_percent(np.mean, r['methods'][meth]['je']):.2f} / {_percent(np.mean, rc['methods'][meth]['je']):.2f}"
             )
+        fe = [force_error(x, "iekf") for x in (r, rc)]
+        cells.append(f"{fe[0]:.1f} / {fe[1]:.1f}")
         md.append(f"| {p} | {m} g | " + " | ".join(cells) + " |")
+        summary["known"].append((_percent(np.mean, r["je_known"]), _percent(np.mean, rc["je_known"])))
+        summary["iekf"].append(
+            (_percent(np.mean, r["methods"]["iekf"]["je"]), _percent(np.mean, rc["methods"]["iekf"]["je"]))
+        )
+        summary["force"].append(fe)
+    mean = {k: np.nanmean(np.array(v), axis=0) for k, v in summary.items()}
+    light = [summary["known"][i] for i, (_, m, _, _) in enumerate(rows) if m == min(m for _, m, _, _ in rows)]
+    light_mean = np.nanmean(np.array(light), axis=0)
+    light_mass = min(m for _, m, _, _ in rows)
     md += [
         "",
-        "J_e = |tip error| / robot length, mean over each path after its first 15 samples, as above. With the "
-        "calibrated robot the model error the estimators had to absorb as force is gone; what is left is the "
-        "tracker noise and the estimators' transients.",
+        "J_e = |tip error| / robot length, mean over each path after its first 15 samples, as above; the force error "
+        "is the mean of |estimated - true force| / |true force| over the same samples. Over these "
+        f"{len(rows)} runs the iekf's J_e goes from {mean['iekf'][0]:.2f} % to {mean['iekf'][1]:.2f} % and its force "
+        f"error from {mean['force'][0]:.1f} % to {mean['force'][1]:.1f} % of the weight; the known-weight model's "
+        f"J_e at {light_mass} g goes from {light_mean[0]:.2f} % to {light_mean[1]:.2f} %. Calibration cuts the "
+        "unloaded model's hold-out error to the noise and helps the known-weight model where the curvature error "
+        "dominates (light loads). The estimators change little: they absorb the 5 % model error into the force, and "
+        "their force error on these paths comes mostly from the start-up transient (they start force-free) and "
+        "from the force directions the tip barely sees (paper sec. 5.5), not from the model error. At 40 g the "
+        "known-weight model is often on another equilibrium branch than the truth, calibrated or not.",
         "",
     ]
     return md
+
+
+def force_error(run, method, skip=15):
+    """Mean |estimated - true force| / |true force| in % over a run's samples after `skip`."""
+    f = np.asarray(run["methods"][method]["force"])
+    t = np.asarray(run["true_force"])[: len(f)]
+    d = np.linalg.norm(f - t, axis=1)[skip:] / np.maximum(np.linalg.norm(t, axis=1)[skip:], 1e-12)
+    return 100 * float(np.mean(d)) if len(d) else np.nan
 
 
 if __name__ == "__main__":

@@ -40,7 +40,9 @@ def test_report_at_reduced_size(tmp_path):
     assert "stopped" not in md  # no run stops on a hard sample
     # Issue 12: the experiment analogue again with a calibrated robot, known weight and estimates.
     assert "## The experiment analogue with a calibrated robot" in md
-    assert re.search(r"\| 1 \| 20 g \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \|", md)
+    assert re.search(
+        r"\| 1 \| 20 g \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \| [0-9.]+ / [0-9.]+ \|", md
+    )
     # forces / sensors column: 1 / 1 for the tip force; 3 / 3 and 15 / 15 for the distributed loads
     # (regression: it printed the force count twice).
     for title, pair in [("constant tip force", "1 / 1"), ("distributed force, 15 sensors", "15 / 15")]:
