@@ -535,7 +535,7 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False):
         summary["force"].append(fe)
     mean = {k: np.nanmean(np.array(v), axis=0) for k, v in summary.items()}
     light = [summary["known"][i] for i, (_, m, _, _) in enumerate(rows) if m == min(m for _, m, _, _ in rows)]
-    light_mean = np.nanmean(np.array(light), axis=0)
+    light_median = np.nanmedian(np.array(light), axis=0)  # one path on another branch would dominate a mean
     light_mass = min(m for _, m, _, _ in rows)
     md += [
         "",
@@ -543,7 +543,8 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False):
         "is the mean of |estimated - true force| / |true force| over the same samples. Over these "
         f"{len(rows)} runs the iekf's J_e goes from {mean['iekf'][0]:.2f} % to {mean['iekf'][1]:.2f} % and its force "
         f"error from {mean['force'][0]:.1f} % to {mean['force'][1]:.1f} % of the weight; the known-weight model's "
-        f"J_e at {light_mass} g goes from {light_mean[0]:.2f} % to {light_mean[1]:.2f} %. Calibration cuts the "
+        f"J_e at {light_mass} g, median over the paths, goes from {light_median[0]:.2f} % to {light_median[1]:.2f} %. "
+        "Calibration cuts the "
         "unloaded model's hold-out error to the noise and helps the known-weight model where the curvature error "
         "dominates (light loads). The estimators change little: they absorb the 5 % model error into the force, and "
         "their force error on these paths comes mostly from the start-up transient (they start force-free) and "
