@@ -291,10 +291,14 @@ class Live:
 
     def _emit(self, e):
         if self.out is not None:
-            if self.estimates == 0:
-                self.out.write(_core.estimate_csv_header(len(self.forces), self.uncertainty))
-            self.out.write(_core.estimate_csv_row(e))
-            self.out.flush()
+            try:
+                if self.estimates == 0:
+                    self.out.write(_core.estimate_csv_header(len(self.forces), self.uncertainty))
+                self.out.write(_core.estimate_csv_row(e))
+                self.out.flush()
+            except OSError as err:  # a full disk, a closed pipe: the run stops, it is not a tracker problem
+                name = getattr(self.out, "name", "the estimates output")
+                raise LiveError(f"{name}: write failed ({err.strerror or err})") from None
         if self.server is None:
             return
         shape = self.estimator.shape()

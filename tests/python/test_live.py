@@ -37,7 +37,7 @@ def start(cli, *args, **kw):
         [cli, *map(str, args)],
         stdout=kw.pop("stdout", subprocess.DEVNULL),
         stderr=subprocess.PIPE,
-        stdin=subprocess.DEVNULL,
+        stdin=kw.pop("stdin", subprocess.DEVNULL),
         text=True,
         **kw,
     )
@@ -332,22 +332,17 @@ def actuation_lines(log):
 def test_live_takes_the_actuation_from_stdin_or_a_second_server(cli, logs, table2_path, tmp_path):
     # stdin: the controller's CSV lines, then the tracker (without actuation messages)
     port = free_port()
-    live = subprocess.Popen(
-        [
-            cli,
-            "live",
-            "--robot",
-            table2_path,
-            "--igtl",
-            f"127.0.0.1:{port}",
-            "--actuation-stdin",
-            "--out",
-            tmp_path / "stdin.csv",
-        ],
+    live = start(
+        cli,
+        "live",
+        "--robot",
+        table2_path,
+        "--igtl",
+        f"127.0.0.1:{port}",
+        "--actuation-stdin",
+        "--out",
+        tmp_path / "stdin.csv",
         stdin=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
     )
     live.stdin.write("t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3\n" + "\n".join(actuation_lines(logs / "log.csv")))
     live.stdin.write("\n")
@@ -394,24 +389,19 @@ def test_live_takes_the_actuation_from_stdin_or_a_second_server(cli, logs, table
 
 def test_live_does_not_use_a_stale_actuation(cli, logs, table2_path, tmp_path):
     port = free_port()
-    live = subprocess.Popen(
-        [
-            cli,
-            "live",
-            "--robot",
-            table2_path,
-            "--igtl",
-            f"127.0.0.1:{port}",
-            "--actuation-stdin",
-            "--stale",
-            "0.1",
-            "--out",
-            tmp_path / "stale.csv",
-        ],
+    live = start(
+        cli,
+        "live",
+        "--robot",
+        table2_path,
+        "--igtl",
+        f"127.0.0.1:{port}",
+        "--actuation-stdin",
+        "--stale",
+        "0.1",
+        "--out",
+        tmp_path / "stale.csv",
         stdin=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
     )
     first = actuation_lines(logs / "log.csv")[0]
     live.stdin.write(first + "\n")  # one actuation at t = 0, then nothing: stale after 0.1 s
@@ -424,3 +414,13 @@ def test_live_does_not_use_a_stale_actuation(cli, logs, table2_path, tmp_path):
     assert rc == 130, err
     assert "60 tracker frames, 5 estimates, 55 not estimated" in err, err  # t = 0, .., 0.1 s at dt = 0.025
     assert "(--stale 0.1): not estimated" in err
+
+
+def test_live_stops_with_an_error_when_its_output_cannot_be_written(cli, logs, table2_path):
+    port = free_port()
+    live = start(cli, "live", "--robot", table2_path, "--igtl", f"127.0.0.1:{port}", "--out", "/dev/full")
+    replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100)
+    _, err = live.communicate(timeout=60)  # it ends by itself: a failed write is the end of the run
+    replay.kill()
+    assert live.returncode == 1, err
+    assert "error: /dev/full: write failed" in err
