@@ -120,6 +120,7 @@ if(CTRFORCE_BUILD_PYTHON)
     COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/python/ctrforce ${_stage}
     COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/robots ${_stage}/data/robots
     COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/scenarios ${_stage}/data/scenarios
+    COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/studies ${_stage}/data/studies
     COMMENT "Staging the ctrforce Python package")
   add_dependencies(_core ctrforce_python_stage)
   # Type stubs of the extension (pybind11-stubgen, when installed: scripts/requirements-dev.txt
@@ -147,8 +148,8 @@ if(CTRFORCE_BUILD_PYTHON)
     if(CTRFORCE_STUBS)
       install(DIRECTORY ${CMAKE_BINARY_DIR}/stubs/ctrforce/ DESTINATION ctrforce)
     endif()
-    # Shipped robots and scenarios, for the report and notebooks (ctrforce.data_dir()).
-    install(DIRECTORY robots scenarios DESTINATION ctrforce/data)
+    # Shipped robots, scenarios and study specs, for the report and notebooks (ctrforce.data_dir()).
+    install(DIRECTORY robots scenarios studies DESTINATION ctrforce/data)
   endif()
 endif()
 

@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(ctrforce::version()));
   std::vector<Command> commands;
   for (Registrar r : {register_shape, register_estimate, register_simulate, register_demo, register_calibrate,
-                      register_sweep, register_live, register_replay, register_view})
+                      register_sweep, register_live, register_replay, register_view, register_study})
     commands.push_back(r(app));
   try {
     app.parse(argc, argv);
@@ -26,9 +26,9 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ExtrasError& e) {
     // `ctrforce shap`, `ctrforce --bogus`: name what was not understood and what would be.
-    std::cerr
-        << "error: " << e.what()
-        << "; commands: shape, estimate, simulate, demo, calibrate, sweep, live, replay, view (run with --help)\n";
+    std::cerr << "error: " << e.what()
+              << "; commands: shape, estimate, simulate, demo, calibrate, sweep, live, replay, view, study (run with "
+                 "--help)\n";
     return 2;
   } catch (const CLI::ParseError& e) {
     std::cerr << "error: " << e.what() << " (run with --help)\n";

@@ -55,6 +55,14 @@ if "$work/venv/bin/python" -c 'import scipy' 2>/dev/null; then :; else
     fail "ctrforce calibrate without SciPy exited 0"
   grep -q "needs SciPy" err.txt || fail "ctrforce calibrate without SciPy: $(cat err.txt)"
 fi
+# The study specs are shipped; without the study extra the command says what to install.
+spec="$("$work/venv/bin/python" -c 'import ctrforce; print(ctrforce.data_dir())')/studies/accuracy_table2.toml"
+[ -f "$spec" ] || fail "the wheel ships no studies/accuracy_table2.toml"
+if "$work/venv/bin/python" -c 'import pyarrow' 2>/dev/null; then :; else
+  env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" ctrforce study --spec "$spec" --out st 2>err.txt &&
+    fail "ctrforce study without pyarrow exited 0"
+  grep -q "pip install 'ctrforce\[study\]'" err.txt || fail "ctrforce study without its extra: $(cat err.txt)"
+fi
 env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" python - <<'PY'
 import pathlib
 

@@ -32,6 +32,7 @@ Command register_sweep(CLI::App& parent);
 Command register_live(CLI::App& parent);
 Command register_replay(CLI::App& parent);
 Command register_view(CLI::App& parent);
+Command register_study(CLI::App& parent);
 
 /// SIGINT / SIGTERM while a command runs: a flag the command's sample loop checks, so it stops
 /// between samples, flushes what it wrote and exits 128 + signal (instead of dying with rows

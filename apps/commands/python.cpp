@@ -1,4 +1,4 @@
-// ctrforce calibrate | sweep | live | replay | view: commands that live in the Python package
+// ctrforce calibrate | sweep | live | replay | view | study: commands that live in the Python package
 // (SciPy's bounded least squares, OpenIGTLink through pyigtl, the Rerun viewer). The CLI hands the whole command line
 // to `python -m ctrforce`, replacing this process, so the exit code, stdout and stderr are Python's.
 #include <unistd.h>
@@ -89,6 +89,11 @@ Command register_sweep(CLI::App& parent) {
   return register_python(parent, "sweep",
                          "Write an unloaded workspace sweep (the data collection plan, or its "
                          "simulated measurement)");
+}
+
+Command register_study(CLI::App& parent) {
+  return register_python(parent, "study",
+                         "Monte Carlo accuracy and sensor-placement studies (simulate, estimate, score) on Dask");
 }
 
 }  // namespace ctrforce::cli

@@ -1,6 +1,9 @@
-"""Reading CSV files with errors that name the file (shared by calibrate, replay and view)."""
+"""Reading CSV files and writing text files, with errors that name the file (shared by
+calibrate, sweep, replay, view and study)."""
 
 import csv
+import os
+import sys
 
 
 def read_rows(path, error=ValueError):
@@ -24,3 +27,20 @@ def read_dicts(path, error=ValueError):
     if not out:
         raise error(f"{path}: no rows")
     return out
+
+
+def write_text(path, text, error=ValueError):
+    """Write text to the file at path, or to stdout for None, "" or "-", flushed and synced;
+    `error` is raised naming the file when any part of the write fails."""
+    try:
+        if path in (None, "", "-"):
+            sys.stdout.write(text)
+            sys.stdout.flush()
+        else:
+            with open(path, "w") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+    except OSError as e:
+        raise error(f"{path or 'stdout'}: write failed ({e.strerror})") from None
+    return path

@@ -1,32 +1,22 @@
-"""The Python commands of ``ctrforce``: ``calibrate`` and ``sweep`` (the C++ CLI hands them here;
+"""The Python commands of ``ctrforce``: ``calibrate``, ``sweep``, ``live``, ``replay``, ``view`` and ``study`` (the C++ CLI hands them here;
 ``python -m ctrforce calibrate ...`` is the same)."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 import numpy as np
 
 from . import _core
+from ._csv import write_text
 from .calibration import KINDS, CalibrationError, calibrate
 
 
 def _write(path, text):
     """Write text to a file or stdout ("-"), checked: an error names the file."""
-    try:
-        if path in (None, "", "-"):
-            sys.stdout.write(text)
-            sys.stdout.flush()
-        else:
-            with open(path, "w") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-    except OSError as e:
-        raise CalibrationError(f"{path or 'stdout'}: write failed ({e.strerror})") from None
+    write_text(path, text, CalibrationError)
 
 
 def _fractions(text, what):
@@ -291,6 +281,27 @@ def parser():
     rp.add_argument("--loop", action="store_true", help="start over at the end (time keeps increasing)")
     rp.set_defaults(run=lambda a: _replay().main(a))
 
+    st = sub.add_parser(
+        "study",
+        help="Monte Carlo accuracy and sensor-placement studies: simulate with Cosserat, estimate, score, on Dask",
+        description="Run every combination of a study spec's configurations, load draws, sensor layouts, noise "
+        "levels and seeds (Cosserat truth, then every estimator method on the same log) on a local Dask cluster or "
+        "an existing scheduler. Writes runs.parquet, samples.parquet, summary.md, plots and, for a placement "
+        "study, best_sensors.toml. Failed runs are rows with their error.",
+    )
+    st.add_argument("--spec", required=True, help="study spec TOML")
+    st.add_argument("--out", required=True, help="output folder")
+    st.add_argument(
+        "--scheduler", help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)"
+    )
+    st.add_argument(
+        "--workers",
+        type=int,
+        help="local cluster size, one single-threaded process each (default: one per CPU; 0: serial)",
+    )
+    st.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    st.set_defaults(run=lambda a: _study().main(a))
+
     vw = sub.add_parser(
         "view",
         help="3-D view of the estimated backbone, sensor points and force arrows, with force and tip-error plots",
@@ -309,6 +320,12 @@ def parser():
     vw.add_argument("--force-scale", type=float, default=0.5, help="arrow length per force, m/N (default 0.5)")
     vw.set_defaults(run=lambda a: _view().main(a))
     return ap
+
+
+def _study():
+    from . import study
+
+    return study
 
 
 def _view():
@@ -334,12 +351,15 @@ def main(argv=None):
     args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (CalibrationError, _core.InputError, _core.ConvergenceError, ValueError, OSError) as e:
+    except (CalibrationError, _core.InputError, _core.ConvergenceError, ValueError, OSError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except ImportError as e:  # an optional dependency of this command is not installed
-        extra = {"calibrate": "calibrate", "live": "live", "replay": "live", "view": "view"}.get(args.command, "live")
-        print(f"error: ctrforce {args.command} needs {e.name or e}: pip install 'ctrforce[{extra}]'", file=sys.stderr)
+        extra = {"calibrate": "calibrate", "live": "live", "replay": "live", "view": "view", "study": "study"}.get(
+            args.command, "live"
+        )
+        package = (e.name or str(e)).split(".")[0]
+        print(f"error: ctrforce {args.command} needs {package}: pip install 'ctrforce[{extra}]'", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"ctrforce {args.command}: interrupted", file=sys.stderr)

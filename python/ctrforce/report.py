@@ -1,7 +1,12 @@
 """Reproduce the paper's sec. 5 figures and tables with this project's models.
 
-    python -m ctrforce.report --out report/          # full size (a few minutes)
+    python -m ctrforce.report --out report/          # full size (about a minute)
     python -m ctrforce.report --out report/ --quick  # reduced experiment analogue (CI)
+    python -m ctrforce.report --out report/ --workers 2   # scenario runs on a local Dask cluster
+
+The experiment-analogue runs (with the nominal and the calibrated robot) and the tracking
+benchmark's scenarios are engine tasks (ctrforce.engine): serial by default, on a local Dask
+cluster with --workers N, on an existing one with --scheduler; the results are the same.
 
 Writes PNG figures (counterparts of the paper's Figs. 4-9, 11, 12, 14, 15) and report.md:
 tables of this project's numbers next to the paper's, for both estimation methods (the paper's
@@ -18,19 +23,13 @@ import time
 import numpy as np
 
 import ctrforce
-from ctrforce import plot, tracking
+from ctrforce import engine, plot, tracking
 
 GRID = np.linspace(0.0, 1.0, 41)  # arc length / robot length
 
 
-def _at(s, positions, x):
-    """Positions (len(x), 3) on a sampled backbone at arc lengths x (linear interpolation)."""
-    return np.stack([np.interp(x, s, positions[:, c]) for c in range(3)], axis=1)
-
-
 def _errors_along(shape_s, shape_p, truth):
-    beta1 = truth.s[-1]
-    return np.linalg.norm(_at(shape_s, shape_p, GRID * beta1) - _at(truth.s, truth.positions, GRID * beta1), axis=1)
+    return tracking.errors_along(shape_s, shape_p, truth, GRID)
 
 
 SIMULATIONS = [
@@ -186,12 +185,64 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
     return out
 
 
+def experiment_scenario(data, path, mass, quick):
+    """Table 3 path `path` with `mass` g, 0.5 mm tracker noise (seed 100 path + mass); quick: the
+    first 120 samples."""
+    sc = ctrforce.load_scenario(str(pathlib.Path(data) / "scenarios" / f"experiment_path{path}_{mass}g.toml"))
+    sc.noise_rms, sc.noise_seed = 0.5e-3, 100 * path + mass
+    if quick:
+        sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
+    return sc
+
+
+def experiment_task(item):
+    """One experiment-analogue run as an engine task (plain data in and out: robots as TOML)."""
+    robot = ctrforce.parse_robot_toml(item["robot"], "report: estimator robot")
+    truth = ctrforce.parse_robot_toml(item["truth"], "report: truth robot")
+    return run_experiment(robot, experiment_scenario(item["data"], item["path"], item["mass"], item["quick"]), truth)
+
+
+def run_experiments(eng, robot, truth_robot, runs, data, quick):
+    """run_experiment for each (path, mass) of `runs` on the engine, in order. A run that fails
+    stops the report with its error (the report needs every run)."""
+    items = [
+        {
+            "robot": ctrforce.format_robot_toml(robot),
+            "truth": ctrforce.format_robot_toml(truth_robot),
+            "data": str(data),
+            "path": p,
+            "mass": m,
+            "quick": quick,
+        }
+        for p, m in runs
+    ]
+    out = []
+    for (p, m), o in zip(runs, eng.map(experiment_task, items)):
+        if not o.ok:
+            raise RuntimeError(f"report: experiment analogue, path {p}, {m} g: {o.error}")
+        out.append(o.value)
+    return out
+
+
 def main(argv=None):
-    """``python -m ctrforce.report [--out DIR] [--quick]``: write report.md and the figures."""
+    """``python -m ctrforce.report [--out DIR] [--quick] [--workers N | --scheduler ADDR]``: write
+    report.md and the figures."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="report", help="output folder (default: report/)")
     ap.add_argument("--quick", action="store_true", help="reduced experiment analogue: path 1, 20 g, 120 samples")
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=0,
+        help="run the scenario tasks on a local Dask cluster of N processes (default 0: serial)",
+    )
+    ap.add_argument("--scheduler", help="run the scenario tasks on this Dask scheduler (tcp://host:8786)")
     args = ap.parse_args(argv)
+    with engine.Engine(workers=args.workers, scheduler=args.scheduler, label="report") as eng:
+        return _main(args, eng)
+
+
+def _main(args, eng):
 
     import matplotlib
 
@@ -332,7 +383,7 @@ def main(argv=None):
         "(`python -m ctrforce.tracking`; the definitions are in its docstring)"
         + (", reduced to one scenario with `--quick`." if args.quick else "."),
         "",
-        tracking.table(data, scenarios=quick_tracking),
+        tracking.table(data, scenarios=quick_tracking, engine=eng),
         "",
         "What a 6-DOF tip coil's axis adds (0.5 mm / 0.5 deg noise):",
         "",
@@ -345,19 +396,14 @@ def main(argv=None):
     paths = [1] if args.quick else [1, 2, 3, 4]
     masses = [20] if args.quick else [10, 20, 40]
     groups, exp_rows, first = {}, [], None
-    for p in paths:
-        for m in masses:
-            sc = ctrforce.load_scenario(str(data / "scenarios" / f"experiment_path{p}_{m}g.toml"))
-            sc.noise_rms, sc.noise_seed = 0.5e-3, 100 * p + m
-            if args.quick:  # the first 120 samples of the path
-                sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
-            r = run_experiment(table1, sc, truth_robot)
-            groups[f"path {p}, {m} g"] = {"known weight": r["je_known"]} | {
-                f"estimated ({meth})": r["methods"][meth]["je"] for meth in METHODS
-            }
-            exp_rows.append((p, m, r))
-            if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
-                first = (p, m, r)
+    runs = [(p, m) for p in paths for m in masses]
+    for (p, m), r in zip(runs, run_experiments(eng, table1, truth_robot, runs, data, args.quick)):
+        groups[f"path {p}, {m} g"] = {"known weight": r["je_known"]} | {
+            f"estimated ({meth})": r["methods"][meth]["je"] for meth in METHODS
+        }
+        exp_rows.append((p, m, r))
+        if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
+            first = (p, m, r)
     fig = plot.je_boxes(groups, title="Fig. 15: J_e with the known weight vs with the estimated force")
     fig.savefig(out / "fig15_je.png", dpi=110)
     plt.close(fig)
@@ -459,13 +505,13 @@ def main(argv=None):
         "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)",
         "",
     ]
-    md += calibration_section(table1, truth_robot, exp_rows, data, quick=args.quick)
+    md += calibration_section(table1, truth_robot, exp_rows, data, quick=args.quick, eng=eng)
     (out / "report.md").write_text("\n".join(md) + "\n")
     print(f"report written to {out / 'report.md'}")
     return 0
 
 
-def calibration_section(nominal, truth_robot, exp_rows, data, quick=False):
+def calibration_section(nominal, truth_robot, exp_rows, data, quick=False, eng=None):
     """Issue 12, item 6: calibrate the two-tube robot on a simulated unloaded sweep of the +5 %
     truth, then run the experiment analogue again with the calibrated robot. Returns the
     report.md lines."""
@@ -476,14 +522,10 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False):
     log = sweep.simulate(truth_robot, q, noise=0.5e-3, seed=13)
     logs = [ctrforce.calibration.SweepLog.from_csv_text(log, "simulated sweep", nominal.tube_count, 1)]
     fit = ctrforce.calibrate(nominal, logs, fit=["precurvature", "stiffness", "torsion"], holdout=0.25, seed=14)
-    rows = []
-    for p, m, r in exp_rows:
-        sc = ctrforce.load_scenario(str(data / "scenarios" / f"experiment_path{p}_{m}g.toml"))
-        sc.noise_rms, sc.noise_seed = 0.5e-3, 100 * p + m
-        if quick:
-            sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
-        rc = run_experiment(fit.robot, sc, truth_robot)
-        rows.append((p, m, r, rc))
+    again = run_experiments(
+        eng or engine.Engine(workers=0), fit.robot, truth_robot, [(p, m) for p, m, _ in exp_rows], data, quick
+    )
+    rows = [(p, m, r, rc) for (p, m, r), rc in zip(exp_rows, again)]
     md = [
         "",
         "## The experiment analogue with a calibrated robot (issue 12)",

@@ -57,7 +57,7 @@ def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=
     return out, time.perf_counter() - t0
 
 
-def score(samples, estimates):
+def score(samples, estimates, skip=SKIP):
     """Tracking figures of one run (issue targets, counted from sample SKIP and outside GUARD samples
     after each onset or release): tip_error_pct (% of beta_1), force_error_pct,
     lateral_error_of_force_pct (% of the RMS force), lateral_error_pct (% of the RMS lateral force), settle_samples per onset, left_after_release_pct per release, status counts and,
@@ -66,7 +66,7 @@ def score(samples, estimates):
     n = len(samples)
     onsets, releases = _load_events(samples)
     mask = np.zeros(n, bool)
-    mask[SKIP:] = True
+    mask[skip:] = True
     for k in onsets + releases:
         mask[k : k + GUARD] = False
     beta1 = np.array([s.q.beta[0] for s in samples])
@@ -104,6 +104,18 @@ def score(samples, estimates):
         held = np.abs(err) <= sd
         out["coverage"] = [float(np.mean(held[mask, c])) for c in range(3)]
     return out
+
+
+def errors_along(shape_s, shape_p, truth, grid):
+    """|estimated - true| backbone position (m) at arc lengths grid * beta_1 (grid: fractions)."""
+    x = np.asarray(grid) * truth.s[-1]
+    return np.linalg.norm(_at(shape_s, shape_p, x) - _at(truth.s, truth.positions, x), axis=1)
+
+
+def _at(s, positions, x):
+    """Positions (len(x), 3) on a sampled backbone at arc lengths x (linear interpolation)."""
+    positions = np.asarray(positions)
+    return np.stack([np.interp(x, s, positions[:, c]) for c in range(3)], axis=1)
 
 
 def _statuses():
@@ -159,24 +171,41 @@ def _row(name, label, r):
     )
 
 
-def table(root, methods=("kpcs", "iekf"), scenarios=None, samples=None):
+def table(root, methods=("kpcs", "iekf"), scenarios=None, samples=None, engine=None):
     """Markdown table of both methods on the shipped tracking scenarios (``scenarios``: a subset
     of SCENARIOS, ``samples``: shortened runs). The iekf runs with the log's noise (iekf_noise);
-    kpcs with its defaults (its position_noise is a weight, tuned at 1e-3)."""
+    kpcs with its defaults (its position_noise is a weight, tuned at 1e-3). One task per scenario
+    on ``engine`` (an ``engine.Engine``; default serial)."""
+    from . import engine as engines
+
+    items = [
+        {"root": str(root), "name": name, "count": count, "methods": list(methods), "samples": samples}
+        for name, count in scenarios or SCENARIOS
+    ]
+    rows = list(HEADER)
+    for item, o in zip(items, (engine or engines.Engine(workers=0)).map(table_task, items)):
+        if not o.ok:
+            raise RuntimeError(f"tracking: {item['name']}: {o.error}")
+        rows += o.value
+    return "\n".join(rows)
+
+
+def table_task(item):
+    """The table rows of one scenario (an engine task)."""
     from pathlib import Path
 
-    robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
-    rows = list(HEADER)
-    for name, count in scenarios or SCENARIOS:
-        scenario = ctrforce.load_scenario(str(Path(root) / "scenarios" / f"{name}.toml"))
-        if samples:
-            scenario.samples = samples
-        sim = ctrforce.simulate(robot, scenario)
-        forces = [k / count for k in range(1, count + 1)] if count else None
-        for method in methods:
-            extra = iekf_noise(scenario) if method == "iekf" else {}
-            rows.append(_row(name, method, run(robot, scenario, method, forces, samples=sim, **extra)))
-    return "\n".join(rows)
+    robot = ctrforce.load_robot(str(Path(item["root"]) / "robots" / "paper_table2.toml"))
+    name, count = item["name"], item["count"]
+    scenario = ctrforce.load_scenario(str(Path(item["root"]) / "scenarios" / f"{name}.toml"))
+    if item["samples"]:
+        scenario.samples = item["samples"]
+    sim = ctrforce.simulate(robot, scenario)
+    forces = [k / count for k in range(1, count + 1)] if count else None
+    rows = []
+    for method in item["methods"]:
+        extra = iekf_noise(scenario) if method == "iekf" else {}
+        rows.append(_row(name, method, run(robot, scenario, method, forces, samples=sim, **extra)))
+    return rows
 
 
 def orientation_table(root, samples=None):

@@ -76,17 +76,24 @@ def test_module_functions_have_docstrings():
 def test_python_modules_document_their_functions():
     import ctrforce.calibration
     import ctrforce.cli
+    import ctrforce.engine
     import ctrforce.igtl
     import ctrforce.live
     import ctrforce.plot
     import ctrforce.replay
     import ctrforce.report
+    import ctrforce.study
+    import ctrforce.study.plots
+    import ctrforce.study.results
+    import ctrforce.study.spec
+    import ctrforce.study.tasks
     import ctrforce.sweep
     import ctrforce.tracking
     import ctrforce.view
 
     mods = (ctrforce.report, ctrforce.tracking, ctrforce.plot, ctrforce.testing, ctrforce.calibration, ctrforce.sweep)
-    mods += (ctrforce.igtl, ctrforce.live, ctrforce.replay, ctrforce.view)
+    mods += (ctrforce.igtl, ctrforce.live, ctrforce.replay, ctrforce.view, ctrforce.engine)
+    mods += (ctrforce.study.spec, ctrforce.study.tasks, ctrforce.study.results, ctrforce.study.plots)
     for mod in mods + (ctrforce.cli,):
         missing = [
             n

@@ -48,3 +48,34 @@ def test_report_at_reduced_size(tmp_path):
     for title, pair in [("constant tip force", "1 / 1"), ("distributed force, 15 sensors", "15 / 15")]:
         line = next(x for x in md.splitlines() if x.startswith(f"| {title} |"))
         assert f"| {pair} |" in line, line
+
+
+def test_report_runs_are_the_same_on_a_local_cluster():
+    """The report's experiment-analogue runs as engine tasks: 2 Dask workers give what the serial
+    run gives, array for array."""
+    import numpy as np
+
+    import ctrforce
+    from ctrforce import engine
+
+    data = ctrforce.data_dir()
+    table1 = ctrforce.load_robot(str(data / "robots" / "paper_table1.toml"))
+    truth = report.perturbed(table1, 1.05)
+    runs = [(1, 10), (2, 20)]
+    serial = report.run_experiments(engine.Engine(workers=0), table1, truth, runs, data, quick=True)
+    with engine.Engine(workers=2) as eng:
+        parallel = report.run_experiments(eng, table1, truth, runs, data, quick=True)
+
+    def same(a, b):
+        if isinstance(a, dict):
+            assert a.keys() == b.keys()
+            for k in a:
+                same(a[k], b[k])
+        elif isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+        else:
+            assert a == b
+
+    for a, b in zip(serial, parallel):
+        same(a, b)
+    assert len(serial[0]["je_known"]) > 50

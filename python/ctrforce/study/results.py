@@ -1,0 +1,322 @@
+"""Running a study on an engine, its results as tables, the summary, and the files it writes."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import time
+
+import numpy as np
+
+import ctrforce
+
+from .. import engine
+from .._csv import write_text
+from .plots import plots
+from .spec import RANK_BY, Spec, StudyError, load_spec
+from .tasks import SCORES, SHAPE_SAMPLES, _base_row, _failed, median_finite, run_task, tasks
+
+
+@dataclasses.dataclass
+class StudyResult:
+    """A finished study: ``runs`` (a dict per run, by run id), ``samples`` (a dict per run and
+    sample), where it ran and how long it took."""
+
+    spec: Spec
+    runs: list
+    samples: list
+    seconds: float
+    where: str
+
+    @property
+    def failed(self):
+        return [r for r in self.runs if r["status"] != "ok"]
+
+    def ranking(self):
+        """Layouts ranked by the spec's rank_by figure (median over the first method's successful
+        runs; identifiability from the iekf runs): a list of dicts, best first."""
+        first = self.spec.methods[0][0]
+        iekf = [label for label, m, _ in self.spec.methods if m == "iekf"]
+        out = []
+        for layout in self.spec.layouts:
+            key = ",".join(f"{f:g}" for f in layout)
+            mine = [r for r in self.runs if r["layout"] == key]
+            ok = [r for r in mine if r["status"] == "ok" and r["method"] == first]
+            ident = [r["identifiability"] for r in mine if r["status"] == "ok" and r["method"] in iekf[:1]]
+            out.append(
+                {
+                    "layout": layout,
+                    "runs": len(ok),
+                    "failed": sum(r["status"] != "ok" for r in mine),
+                    "force_error_pct": median_finite([r["force_error_pct"] for r in ok]),
+                    "shape_error_pct": median_finite([r["shape_error_pct"] for r in ok]),
+                    "identifiability": median_finite(ident),
+                }
+            )
+        col, _, sign = RANK_BY[self.spec.rank_by]
+        out.sort(key=lambda r: (math.isnan(r[col]), sign * r[col] if not math.isnan(r[col]) else 0.0))
+        for k, r in enumerate(out, start=1):
+            r["rank"] = k
+        return out
+
+    def winner_toml(self):
+        """The best layout as a robot-file [[sensor]] block, with a comment saying why."""
+        best = self.ranking()[0]
+        _, what, _ = RANK_BY[self.spec.rank_by]
+        lines = [
+            f'# ctrforce study "{self.spec.name}": best of {len(self.spec.layouts)} sensor layouts by {what}',
+            f"# (method {self.spec.methods[0][0]}, {best['runs']} runs): force error {best['force_error_pct']:.2f} %, "
+            f"shape error {best['shape_error_pct']:.3f} %, identifiability {best['identifiability']:.3g} 1/N.",
+            "# Paste into the robot file in place of its [[sensor]] entries.",
+        ]
+        for f in best["layout"]:
+            lines += ["[[sensor]]", f"fraction = {f!r}"]
+        return "\n".join(lines) + "\n"
+
+
+def run(spec, client=None, workers=None, scheduler=None, progress=False):
+    """Run a study (a Spec or a spec path). ``client``: a ``distributed.Client`` to use;
+    otherwise ``scheduler`` (an address) or a local cluster of ``workers`` processes (None: one
+    per CPU; 0: serially in this process). Returns a StudyResult; failed runs are rows in it."""
+    if not isinstance(spec, Spec):
+        spec = load_spec(spec)
+    items = tasks(spec)
+    t0 = time.perf_counter()
+    with engine.Engine(workers=workers, scheduler=scheduler, client=client, progress=progress, label="study") as eng:
+        where = eng.describe()
+        outcomes = eng.map(run_task, items)
+    runs, samples = [], []
+    for task, o in zip(items, outcomes):
+        if o.ok:
+            runs += o.value["runs"]
+            samples += o.value["samples"]
+        else:  # the task itself broke (or its worker died): every run of it is recorded as failed
+            base = _base_row(task)
+            runs += [_failed(task, base, k, label, o.error) for k, (label, _, _) in enumerate(task["methods"])]
+    runs.sort(key=lambda r: r["run"])
+    return StudyResult(spec=spec, runs=runs, samples=samples, seconds=time.perf_counter() - t0, where=where)
+
+
+RUN_COLUMNS = [
+    "run",
+    "task",
+    "method",
+    "status",
+    "error",
+    "configuration",
+    "draw",
+    "layout",
+    "sensors",
+    "noise_m",
+    "noise_seed",
+    "q",
+    "load_type",
+    "load_x",
+    "load_y",
+    "load_z",
+    "load_magnitude",
+    "true_tip_x",
+    "true_tip_y",
+    "true_tip_z",
+    "snaps",
+    *SCORES,
+]
+SAMPLE_COLUMNS = [
+    "run",
+    "sample",
+    "t",
+    "status",
+    "fx",
+    "fy",
+    "fz",
+    "std_fx",
+    "std_fy",
+    "std_fz",
+    "true_fx",
+    "true_fy",
+    "true_fz",
+    "tip_error_m",
+    "identifiability",
+]
+
+
+def tables(result):
+    """(runs, samples) as pyarrow Tables with the spec and the package version in the metadata."""
+    import pyarrow as pa
+
+    meta = {
+        b"ctrforce.version": ctrforce.__version__.encode(),
+        b"ctrforce.spec": result.spec.text.encode(),
+        b"ctrforce.spec_source": result.spec.source.encode(),
+        b"ctrforce.robot": result.spec.robot_toml.encode(),
+    }
+    out = []
+    for rows, cols in ((result.runs, RUN_COLUMNS), (result.samples, SAMPLE_COLUMNS)):
+        t = pa.table({c: [r[c] for r in rows] for c in cols})
+        out.append(t.replace_schema_metadata(meta))
+    return tuple(out)
+
+
+def write(result, out):
+    """Write runs.parquet, samples.parquet, summary.md, the plots and (placement) best_sensors.toml
+    into folder ``out``. Returns the paths written. Every write is checked."""
+    import pyarrow.parquet as pq
+
+    out = pathlib.Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise StudyError(f"{out}: cannot create the output folder ({e.strerror})") from None
+    written = []
+    runs, samples = tables(result)
+    for name, t in (("runs.parquet", runs), ("samples.parquet", samples)):
+        path = out / name
+        try:
+            pq.write_table(t, path)
+        except OSError as e:
+            raise StudyError(f"{path}: write failed ({e})") from None
+        written.append(path)
+    written_plots = plots(result, out)
+    written += written_plots
+    text = summary(result, [p.name for p in written_plots])
+    if result.spec.kind == "placement":
+        written.append(_write_text(out / "best_sensors.toml", result.winner_toml()))
+    written.append(_write_text(out / "summary.md", text))
+    return written
+
+
+def _write_text(path, text):
+    return write_text(path, text, StudyError)
+
+
+def _fmt(v, spec=".2f"):
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+
+def summary(result, plots=()):
+    """The study's Markdown summary: what ran, failures, accuracy per method/layout/noise, and the
+    layout ranking (placement studies, or accuracy studies with several layouts)."""
+    s = result.spec
+    ok = [r for r in result.runs if r["status"] == "ok"]
+    md = [
+        f"# Study: {s.name} ({s.kind})",
+        "",
+        f"ctrforce {ctrforce.__version__}; spec `{s.source}`; robot `{s.robot_path}`.",
+        f"{s.task_count} tasks, {s.run_count} runs: {len(s.configurations)} configurations x {s.draws} load draw(s) x "
+        f"{len(s.layouts)} layout(s) x {len(s.noise_levels)} noise level(s) x {s.noise_seeds} seed(s) x "
+        f"{len(s.methods)} method(s). Each run holds its configuration for {s.samples} samples "
+        f"(dt {s.dt:g} s) under a {s.load_type} load, scored from sample {s.skip}.",
+        f"Ran on {result.where} in {result.seconds:.1f} s. {len(ok)} runs ok, {len(result.failed)} failed.",
+        "",
+        "Figures per run: force error = mean |F - F_true| of the resultant over the RMS true force (%); lateral = "
+        "its part perpendicular to the true tip tangent (%); tip error in % of beta_1; shape error = mean backbone "
+        f"error over the last {SHAPE_SAMPLES} samples in % of beta_1; identifiability = median smallest singular "
+        "value of the iekf's whitened force Jacobian (1/N: its inverse is the force standard deviation one sample "
+        "gives along the least observable direction); coverage = fraction of samples whose 1-sigma bound holds the "
+        "true force (x/y/z). Tables: medians over runs, 90th percentile in brackets.",
+        "",
+    ]
+    if result.failed:
+        md += [
+            "## Failed runs",
+            "",
+            "| run | configuration | layout | noise (mm) | method | error |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in result.failed[:20]:
+            md.append(
+                f"| {r['run']} | {r['configuration']} | {r['layout']} | {1e3 * r['noise_m']:g} | {r['method']} | {r['error']} |"
+            )
+        if len(result.failed) > 20:
+            md.append(f"| ... | {len(result.failed) - 20} more in runs.parquet (status = failed) | | | | |")
+        md.append("")
+    md += [
+        "## Accuracy",
+        "",
+        "| method | layout | noise (mm) | runs ok / all | force error (%) | lateral (%) | tip error (%) "
+        "| shape error (%) | identifiability (1/N) | coverage x/y/z |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, _, _ in s.methods:
+        for layout in s.layouts:
+            key = ",".join(f"{f:g}" for f in layout)
+            for noise in s.noise_levels:
+                group = [
+                    r for r in result.runs if r["method"] == label and r["layout"] == key and r["noise_m"] == noise
+                ]
+                g = [r for r in group if r["status"] == "ok"]
+
+                def mp(col, fmt=".2f", g=g):
+                    v = np.array([r[col] for r in g], float)
+                    v = v[np.isfinite(v)]
+                    if not len(v):
+                        return "-"
+                    return f"{format(np.median(v), fmt)} ({format(np.percentile(v, 90), fmt)})"
+
+                cov = "/".join(_fmt(100 * median_finite([r[f"coverage_{c}"] for r in g]), ".0f") for c in "xyz")
+                md.append(
+                    f"| {label} | {key} | {1e3 * noise:g} | {len(g)} / {len(group)} | {mp('force_error_pct', '.1f')} "
+                    f"| {mp('lateral_error_pct', '.1f')} | {mp('tip_error_pct', '.3f')} | {mp('shape_error_pct', '.3f')} "
+                    f"| {mp('identifiability', '.3g')} | {cov} |"
+                )
+    md.append("")
+    if len(s.layouts) > 1:
+        _, what, _ = RANK_BY[s.rank_by]
+        md += [
+            f"## Sensor layouts ranked by {what}",
+            "",
+            f"Method {s.methods[0][0]}, pooled over configurations, loads, noise levels and seeds.",
+            "",
+            "| rank | layout (fractions of beta_1) | sensors | runs ok | failed | force error (%) | shape error (%) "
+            "| identifiability (1/N) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in result.ranking():
+            md.append(
+                f"| {r['rank']} | {', '.join(f'{f:g}' for f in r['layout'])} | {len(r['layout'])} | {r['runs']} "
+                f"| {r['failed']} | {_fmt(r['force_error_pct'])} | {_fmt(r['shape_error_pct'], '.3f')} "
+                f"| {_fmt(r['identifiability'], '.3g')} |"
+            )
+        md.append("")
+        if s.kind == "placement":
+            md += [
+                "Best layout, as a robot-file block (best_sensors.toml):",
+                "",
+                "```toml",
+                result.winner_toml().rstrip(),
+                "```",
+                "",
+            ]
+    md += [f"![{p}]({p})" for p in plots]
+    return "\n".join(md) + "\n"
+
+
+def main(args):
+    """``ctrforce study``: run the spec, write the results, print where they are."""
+    import sys
+
+    import matplotlib  # noqa: F401 -- the extras, checked before any work: ctrforce[study]
+    import pyarrow.parquet  # noqa: F401
+
+    if args.workers != 0:
+        import distributed  # noqa: F401
+
+    spec = load_spec(args.spec)
+    print(
+        f"ctrforce study: {spec.name}: {spec.task_count} tasks, {spec.run_count} runs ({spec.kind})",
+        file=sys.stderr,
+    )
+    result = run(spec, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+    written = write(result, args.out)
+    failed = result.failed
+    print(
+        f"ctrforce study: {len(result.runs) - len(failed)} runs ok, {len(failed)} failed, {result.seconds:.1f} s on "
+        f"{result.where}; wrote {', '.join(p.name for p in written)} to {args.out}",
+        file=sys.stderr,
+    )
+    if failed:
+        print(f"ctrforce study: first failure: run {failed[0]['run']}: {failed[0]['error']}", file=sys.stderr)
+    if result.runs and len(failed) == len(result.runs):
+        raise StudyError(f"{spec.source}: every run failed (first: {failed[0]['error']})")
+    return 0

@@ -1,0 +1,254 @@
+"""One study task: simulate a configuration's log with Cosserat, estimate it with every method,
+score the runs. Plain data in and out (picklable), so tasks run anywhere."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import ctrforce
+
+from .. import tracking
+
+SHAPE_SAMPLES = 10  # shape error: mean backbone error over the last 10 samples of a run
+BACKBONE = np.linspace(0.0, 1.0, 21)
+
+
+def tasks(spec):
+    """The study's tasks as plain data (picklable), in a fixed order."""
+    out = []
+    for c, q in enumerate(spec.configurations):
+        for d in range(spec.draws):
+            force = _draw_load(spec, c, d)
+            for li, layout in enumerate(spec.layouts):
+                for ni, noise in enumerate(spec.noise_levels):
+                    for si in range(spec.noise_seeds):
+                        task = len(out)
+                        noise_seed = int(np.random.SeedSequence([spec.seed, c, d, ni, si]).generate_state(1)[0])
+                        out.append(
+                            {
+                                "task": task,
+                                "first_run": task * len(spec.methods),
+                                "configuration": c,
+                                "draw": d,
+                                "layout_index": li,
+                                "noise_index": ni,
+                                "seed_index": si,
+                                "q": [float(x) for x in q],
+                                "layout": layout,
+                                "noise_m": noise,
+                                "noise_seed": noise_seed,
+                                "load_type": spec.load_type,
+                                "load": force.tolist(),
+                                "s_range": list(spec.s_range),
+                                "robot_toml": spec.robot_toml,
+                                "samples": spec.samples,
+                                "dt": spec.dt,
+                                "skip": spec.skip,
+                                "methods": spec.methods,
+                            }
+                        )
+    return out
+
+
+def _draw_load(spec, c, d):
+    """The load vector of (configuration c, draw d): the same for every layout, noise and seed."""
+    rng = np.random.default_rng([spec.seed, 1, c, d])
+    m = spec.magnitude
+    if m["distribution"] == "uniform":
+        mag = rng.uniform(m["low"], m["high"])
+    elif m["distribution"] == "choice":
+        mag = m["values"][rng.integers(len(m["values"]))]
+    else:  # normal, redrawn until positive
+        mag = -1.0
+        while mag <= 0:
+            mag = rng.normal(m["mean"], m["std"])
+    if isinstance(spec.direction, str):
+        v = rng.normal(size=3)
+        if spec.direction == "lateral":
+            v[2] = 0.0
+        u = v / np.linalg.norm(v)
+    else:
+        u = spec.direction
+    return mag * u
+
+
+def scenario_toml(task):
+    """The scenario of one task: hold q for `samples` samples under the task's load."""
+    q = task["q"]
+    lines = [
+        f'name = "study task {task["task"]}"',
+        f"samples = {task['samples']}",
+        f"dt = {task['dt']!r}",
+        f"sensors = {task['layout']!r}",
+        f"noise_rms = {task['noise_m']!r}",
+        f"noise_seed = {task['noise_seed']}",
+        "[path]",
+        f"waypoints = [{q!r}, {q!r}]",
+        "[[load]]",
+        f'type = "{task["load_type"]}"',
+    ]
+    if task["load_type"] == "tip":
+        lines.append(f"force = {task['load']!r}")
+    else:
+        lines += [
+            f"per_length = {task['load']!r}",
+            f"s_begin = {task['s_range'][0]!r}",
+            f"s_end = {task['s_range'][1]!r}",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+_ROBOTS = {}
+
+
+def _robot(text):
+    """Parsed robots, cached per worker process (a study sends one robot many times)."""
+    if text not in _ROBOTS:
+        _ROBOTS[text] = ctrforce.parse_robot_toml(text, "study robot")
+    return _ROBOTS[text]
+
+
+def run_task(task):
+    """Simulate one task's log with Cosserat and estimate it with every method. Returns
+    {"runs": [row per method], "samples": [rows]}; a simulation that fails gives failed rows."""
+    robot = _robot(task["robot_toml"])
+    scenario = ctrforce.parse_scenario_toml(scenario_toml(task), f"study task {task['task']}")
+    base = _base_row(task)
+    try:
+        sim = ctrforce.simulate(robot, scenario)
+    except Exception as e:  # noqa: BLE001 -- no stable equilibrium etc.: a failed run, recorded
+        err = f"{type(e).__name__}: {' '.join(str(e).split())}"
+        return {
+            "runs": [_failed(task, base, k, label, err) for k, (label, _, _) in enumerate(task["methods"])],
+            "samples": [],
+        }
+    tip = sim[-1].true_tip
+    base |= {
+        "true_tip_x": float(tip[0]),
+        "true_tip_y": float(tip[1]),
+        "true_tip_z": float(tip[2]),
+        "snaps": int(sum(s.snapped for s in sim)),
+    }
+    runs, rows = [], []
+    for k, (label, method, opts) in enumerate(task["methods"]):
+        try:
+            r, srows = _estimate_run(robot, scenario, sim, task, method, opts)
+        except Exception as e:  # noqa: BLE001 -- an estimator that cannot start: recorded
+            runs.append(_failed(task, base, k, label, f"{type(e).__name__}: {' '.join(str(e).split())}"))
+            continue
+        run_id = task["first_run"] + k
+        runs.append(base | {"run": run_id, "method": label, "status": "ok", "error": ""} | r)
+        rows += [{"run": run_id} | s for s in srows]
+    return {"runs": runs, "samples": rows}
+
+
+SCORES = (
+    "tip_error_pct",
+    "force_error_pct",
+    "lateral_error_pct",
+    "shape_error_pct",
+    "identifiability",
+    "coverage_x",
+    "coverage_y",
+    "coverage_z",
+    "no_equilibrium",
+)
+
+
+def _base_row(task):
+    return {
+        "task": task["task"],
+        "configuration": task["configuration"],
+        "draw": task["draw"],
+        "layout": ",".join(f"{f:g}" for f in task["layout"]),
+        "sensors": len(task["layout"]),
+        "noise_m": task["noise_m"],
+        "noise_seed": task["noise_seed"],
+        "q": task["q"],
+        "load_type": task["load_type"],
+        "load_x": task["load"][0],
+        "load_y": task["load"][1],
+        "load_z": task["load"][2],
+        "load_magnitude": float(np.linalg.norm(task["load"])),
+        "true_tip_x": math.nan,
+        "true_tip_y": math.nan,
+        "true_tip_z": math.nan,
+        "snaps": 0,
+    }
+
+
+def _failed(task, base, k, label, error):
+    row = base | {"run": task["first_run"] + k, "method": label, "status": "failed", "error": error}
+    return row | {s: (0 if s == "no_equilibrium" else math.nan) for s in SCORES}
+
+
+def _estimate_run(robot, scenario, sim, task, method, opts):
+    options = dict(opts)
+    if method == "iekf" and "position_noise" not in options:  # told the log's noise, as in tracking
+        options |= tracking.iekf_noise(scenario)
+    opt = ctrforce.ObserverOptions()
+    opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
+    for key, v in options.items():
+        setattr(opt, key, v)
+    forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
+    est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt)
+    estimates, shape_err, rows = [], [], []
+    n = len(sim)
+    for j, s in enumerate(sim):
+        e = est.update(s.t, s.q, s.measured)
+        estimates.append(e)
+        if j >= n - SHAPE_SAMPLES:
+            sh = est.shape()
+            shape_err.append(np.mean(tracking.errors_along(sh.s, sh.positions, s.truth, BACKBONE)) / s.q.beta[0])
+    score = tracking.score(sim, estimates, skip=task["skip"])
+    ident = [e.weakest_singular_value for e in estimates[task["skip"] :] if e.weakest_singular_value > 0]
+    cov = score.get("coverage", [math.nan] * 3)
+    out = {
+        "tip_error_pct": score["tip_error_pct"],
+        "force_error_pct": score["force_error_pct"],
+        "lateral_error_pct": score["lateral_error_of_force_pct"],
+        "shape_error_pct": 100 * float(np.mean(shape_err)),
+        "identifiability": float(np.median(ident)) if ident else math.nan,
+        "coverage_x": cov[0],
+        "coverage_y": cov[1],
+        "coverage_z": cov[2],
+        "no_equilibrium": int(score["status"].get(str(ctrforce.SampleStatus.NoEquilibrium), 0)),
+    }
+    for j, (s, e) in enumerate(zip(sim, estimates)):
+        F = e.forces.sum(axis=0)
+        sd = _resultant_std(e)
+        rows.append(
+            {
+                "sample": j,
+                "t": float(s.t),
+                "status": str(e.status).split(".")[-1],
+                "fx": float(F[0]),
+                "fy": float(F[1]),
+                "fz": float(F[2]),
+                "std_fx": sd[0],
+                "std_fy": sd[1],
+                "std_fz": sd[2],
+                "true_fx": float(s.true_force[0]),
+                "true_fy": float(s.true_force[1]),
+                "true_fz": float(s.true_force[2]),
+                "tip_error_m": float(np.linalg.norm(e.tip - s.true_tip)),
+                "identifiability": float(e.weakest_singular_value) if e.weakest_singular_value > 0 else math.nan,
+            }
+        )
+    return out, rows
+
+
+def _resultant_std(e):
+    if not e.force_covariance.size:
+        return [math.nan] * 3
+    nf = e.forces.shape[0]
+    S = e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2))
+    return [float(v) for v in np.sqrt(np.maximum(np.diag(S), 0.0))]
+
+
+def median_finite(v):
+    """Median of the finite values of v (NaN when there are none)."""
+    v = [x for x in v if x is not None and not math.isnan(x)]
+    return float(np.median(v)) if v else math.nan

@@ -1,0 +1,292 @@
+"""ctrforce study: the spec, the engine (serial, a real local Dask cluster, a scheduler), failures
+recorded, Parquet results, the placement winner, the CLI."""
+
+import math
+import subprocess
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import ctrforce
+from ctrforce import engine, study
+
+
+def spec_text(robot, **over):
+    """A small study on `robot` (a path); `over` replaces top-level lines or whole tables."""
+    parts = {
+        "head": f'name = "small"\nrobot = "{robot}"\nseed = 7\nsamples = 30\nskip = 10\n',
+        "configurations": '[configurations]\nsource = "random"\ncount = 3\n',
+        "load": '[load]\ntype = "tip"\nmagnitude = { distribution = "uniform", low = 0.01, high = 0.03 }\n'
+        'direction = "lateral"\n',
+        "sensors": "[sensors]\nlayouts = [[1.0], [0.5, 1.0]]\n",
+        "noise": "[noise]\nlevels = [0.0, 0.5e-3]\nseeds = 1\n",
+        "method": '[[method]]\nname = "iekf"\n[[method]]\nname = "kpcs"\n',
+    }
+    parts.update(over)
+    return "\n".join(v for v in parts.values() if v)
+
+
+def rows_equal(a, b):
+    """Row-for-row equality of two lists of dicts, NaN equal to NaN."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.keys() == y.keys()
+        for k in x:
+            u, v = x[k], y[k]
+            if isinstance(u, float) and math.isnan(u):
+                assert isinstance(v, float) and math.isnan(v), k
+            else:
+                assert u == v, (k, u, v)
+
+
+@pytest.fixture(scope="module")
+def small(table2_path):
+    return study.parse_spec(spec_text(table2_path), "small.toml")
+
+
+@pytest.fixture(scope="module")
+def serial(small):
+    return study.run(small, workers=0)
+
+
+def test_spec_expands_every_combination(small, serial):
+    assert small.task_count == 3 * 1 * 2 * 2 * 1
+    assert small.run_count == 2 * small.task_count
+    assert [r["run"] for r in serial.runs] == list(range(small.run_count))
+    assert all(r["status"] == "ok" for r in serial.runs)
+    # the load of a configuration is the same for every layout and noise level (a controlled comparison)
+    by_cfg = {}
+    for r in serial.runs:
+        by_cfg.setdefault(r["configuration"], set()).add((r["load_x"], r["load_y"], r["load_z"]))
+    assert all(len(v) == 1 for v in by_cfg.values())
+    assert len({next(iter(v)) for v in by_cfg.values()}) == 3
+    # lateral loads: perpendicular to the base z axis, magnitudes within the distribution
+    for r in serial.runs:
+        assert r["load_z"] == 0.0 and 0.01 <= r["load_magnitude"] <= 0.03
+    # every run has its samples, scored figures are finite
+    runs_with_samples = {s["run"] for s in serial.samples}
+    assert runs_with_samples == set(range(small.run_count))
+    assert len(serial.samples) == small.run_count * 30
+    assert all(np.isfinite(r["force_error_pct"]) and np.isfinite(r["shape_error_pct"]) for r in serial.runs)
+    # identifiability exists for the iekf only
+    assert all(np.isfinite(r["identifiability"]) == (r["method"] == "iekf") for r in serial.runs)
+
+
+def test_noise_free_round_trip_is_accurate(serial):
+    """The study's figures against the truth it simulated: noise-free, the iekf with two sensors
+    recovers the tip force to a few percent and the shape to a fraction of a percent of beta_1."""
+    ok = [r for r in serial.runs if r["method"] == "iekf" and r["layout"] == "0.5,1" and r["noise_m"] == 0]
+    assert len(ok) == 3
+    assert np.median([r["force_error_pct"] for r in ok]) < 5.0
+    assert max(r["shape_error_pct"] for r in ok) < 0.5
+
+
+def test_local_cluster_equals_serial_row_for_row(small, serial):
+    dask_result = study.run(small, workers=2)
+    assert "2 worker" in dask_result.where
+    rows_equal(dask_result.runs, serial.runs)
+    rows_equal(dask_result.samples, serial.samples)
+
+
+def test_existing_scheduler_equals_serial(small, serial, cli, tmp_path):
+    """The CLI pointed at a running scheduler (a real local cluster started here)."""
+    from distributed import LocalCluster
+
+    spec = tmp_path / "small.toml"
+    spec.write_text(small.text)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        out = tmp_path / "res"
+        p = subprocess.run(
+            [cli, "study", "--spec", str(spec), "--out", str(out), "--scheduler", cluster.scheduler_address],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+    assert p.returncode == 0, p.stderr
+    assert "Dask scheduler tcp://" in p.stderr
+    runs = pq.read_table(out / "runs.parquet")
+    rows_equal(runs.to_pylist(), study.tables(serial)[0].to_pylist())
+    meta = runs.schema.metadata
+    assert meta[b"ctrforce.version"].decode() == ctrforce.__version__
+    assert meta[b"ctrforce.spec"].decode() == small.text
+    assert len(pq.read_table(out / "samples.parquet")) == len(serial.samples)
+    for name in ("summary.md", "error_vs_noise.png", "workspace.png", "observability.png", "layouts.png"):
+        assert (out / name).stat().st_size > 0, name
+
+
+def test_seed_decides_the_draws(table2_path, small, serial):
+    again = study.run(small, workers=0)
+    rows_equal(again.runs, serial.runs)
+    other = study.run(study.parse_spec(spec_text(table2_path).replace("seed = 7", "seed = 8"), "s8"), workers=0)
+    assert [r["load_x"] for r in other.runs] != [r["load_x"] for r in serial.runs]
+
+
+def test_failed_task_is_recorded_not_lost(table2_path):
+    """A 1 N tip load has no stable equilibrium the simulator finds: those runs are failed rows with
+    the error; the others run; the study goes on; a broken task (the engine's guard) too."""
+    text = spec_text(
+        table2_path,
+        configurations='[configurations]\nsource = "random"\ncount = 2\n',
+        load='[load]\ntype = "tip"\nmagnitude = { distribution = "choice", values = [0.02, 1.0] }\ndraws = 2\n',
+        sensors="[sensors]\nlayouts = [[1.0]]\n",
+        noise="[noise]\nlevels = [0.0]\n",
+        method='[[method]]\nname = "iekf"\n',
+    )
+    spec = study.parse_spec(text, "fail.toml")
+    items = study.tasks(spec)
+    heavy = [t["task"] for t in items if np.linalg.norm(t["load"]) > 0.5]
+    assert heavy and len(heavy) < len(items), "the seed must draw both magnitudes"
+    items[0] = {k: v for k, v in items[0].items() if k != "q"}  # a broken task
+    with engine.Engine(workers=2) as eng:
+        out = eng.map(study.run_task, items)
+    assert not out[0].ok and "KeyError" in out[0].error
+    for t, o in zip(items[1:], out[1:]):
+        assert o.ok
+        (row,) = o.value["runs"]
+        if t["task"] in heavy:
+            if row["status"] == "failed":  # 1 N: the simulator finds no stable equilibrium at most configurations
+                assert "equilibri" in row["error"] and math.isnan(row["force_error_pct"]) and o.value["samples"] == []
+        else:
+            assert row["status"] == "ok" and row["error"] == ""
+    failed_here = {t["task"] for t, o in zip(items[1:], out[1:]) if o.value["runs"][0]["status"] == "failed"}
+    assert failed_here and len(failed_here) < len(items) - 1
+    result = study.run(spec, workers=0)
+    assert len(result.runs) == spec.run_count
+    assert failed_here <= {r["task"] for r in result.failed} <= set(heavy)
+    text = study.summary(result)
+    assert "## Failed runs" in text and "equilibri" in text
+
+
+def test_placement_ranks_layouts_and_writes_the_winner(table2_path, tmp_path):
+    text = (
+        spec_text(
+            table2_path,
+            head=f'kind = "placement"\nname = "place"\nrobot = "{table2_path}"\nseed = 3\nsamples = 30\nskip = 10\n',
+            sensors="",
+            noise="[noise]\nlevels = [0.5e-3]\n",
+            method='[[method]]\nname = "iekf"\n',
+        )
+        + "[placement]\ncandidates = [0.3, 0.6, 1.0]\nsizes = [1, 2]\n"
+    )
+    spec = study.parse_spec(text, "place.toml")
+    assert spec.layouts == [[0.3], [0.6], [1.0], [0.3, 0.6], [0.3, 1.0], [0.6, 1.0]]
+    result = study.run(spec, workers=0)
+    rank = result.ranking()
+    errs = [r["force_error_pct"] for r in rank]
+    assert errs == sorted(errs) and [r["rank"] for r in rank] == list(range(1, 7))
+    written = study.write(result, tmp_path)
+    assert tmp_path / "best_sensors.toml" in written
+    block = (tmp_path / "best_sensors.toml").read_text()
+    base = pathlib_text(table2_path).split("[[sensor]]")[0]
+    robot = ctrforce.parse_robot_toml(base + block, "robot + best_sensors.toml")
+    assert list(robot.sensor_fractions) == rank[0]["layout"]
+    assert "ranked by median resultant force error" in (tmp_path / "summary.md").read_text()
+    by_ident = study.parse_spec(text.replace("sizes = [1, 2]", 'sizes = [1, 2]\nrank_by = "identifiability"'), "p2")
+    r2 = study.StudyResult(by_ident, result.runs, result.samples, 0.0, "reused").ranking()
+    idents = [r["identifiability"] for r in r2]
+    assert idents == sorted(idents, reverse=True)
+
+
+def pathlib_text(path):
+    import pathlib
+
+    return pathlib.Path(path).read_text()
+
+
+@pytest.mark.parametrize(
+    "over, message",
+    [
+        ({"head": 'robot = "{robot}"\ncolour = "red"\n'}, "unknown key 'colour' in the top level"),
+        ({"noise": "[noise]\nlevels = [0.0]\nseed = 3\n"}, "unknown key 'seed' in [noise]"),
+        (
+            {"load": '[load]\nmagnitude = { distribution = "gamma", shape = 2 }\n'},
+            "load.magnitude.distribution = 'gamma'",
+        ),
+        (
+            {"load": '[load]\nmagnitude = { distribution = "uniform", low = 0.05, high = 0.01 }\n'},
+            "need 0 < low <= high",
+        ),
+        (
+            {"load": '[load]\nmagnitude = { distribution = "normal", mean = 0.02 }\n'},
+            "distribution 'normal' takes mean, std",
+        ),
+        ({"load": "[load]\nmagnitude = 0.02\ndirection = [0, 0, 0]\n"}, "load.direction = [0, 0, 0]"),
+        ({"load": '[load]\ntype = "tip"\n'}, "missing key 'load.magnitude'"),
+        (
+            {
+                "configurations": '[configurations]\nsource = "grid"\ncount = 4\nbeta_limits = [[0.05, 0.06], [0.08, 0.1], [0.11, 0.13]]\n'
+            },
+            "the grid has no ordered configuration",
+        ),
+        ({"configurations": '[configurations]\nsource = "random"\ncount = 0\n'}, "configurations.count = 0"),
+        ({"configurations": '[configurations]\nsource = "sobol"\ncount = 4\n'}, "configurations.source = 'sobol'"),
+        ({"sensors": "[sensors]\nlayouts = [[0.5, 1.5]]\n"}, "sensors.layouts[0] = [0.5, 1.5]"),
+        ({"sensors": "[sensors]\nlayouts = []\n"}, "sensors.layouts = []"),
+        ({"noise": "[noise]\nlevels = []\n"}, "noise.levels = []"),
+        ({"method": '[[method]]\nname = "ukf"\n'}, "method[0]: name = 'ukf'"),
+        ({"method": '[[method]]\nname = "iekf"\nposition_nose = 1e-3\n'}, "position_nose"),
+        (
+            {"head": 'robot = "{robot}"\nkind = "placement"\n', "sensors": "[sensors]\nlayouts = [[1.0]]\n"},
+            "a placement study needs at least two layouts",
+        ),
+        ({"head": 'robot = "{robot}"\nsamples = 10\nskip = 20\n'}, "need 0 <= skip < samples"),
+        ({"head": 'robot = "/nonexistent/robot.toml"\n'}, "robot:"),
+    ],
+)
+def test_spec_errors_name_the_key(table2_path, over, message):
+    over = {k: v.replace("{robot}", table2_path) for k, v in over.items()}
+    with pytest.raises(study.StudyError) as e:
+        study.parse_spec(spec_text(table2_path, **over), "bad.toml")
+    assert str(e.value).startswith("bad.toml") or "robot" in message
+    assert message in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_configuration_file_errors_name_the_line(table2_path, tmp_path):
+    f = tmp_path / "q.csv"
+    f.write_text("alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3\n0,0,0,0.2,0.12,0.06\n0,0,0,0.1,0.12,0.06\n")
+    over = {"configurations": f'[configurations]\nsource = "file"\nfile = "{f}"\n'}
+    with pytest.raises(study.StudyError, match=r"q.csv: line 3"):
+        study.parse_spec(spec_text(table2_path, **over), "bad.toml")
+    f.write_text("alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3\n")
+    with pytest.raises(study.StudyError, match="an empty configuration set"):
+        study.parse_spec(spec_text(table2_path, **over), "bad.toml")
+    f.write_text("alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3\n0.1,0,0,0.2,0.12,0.06\n-0.1,0.2,0,0.19,0.13,0.06\n")
+    spec = study.parse_spec(spec_text(table2_path, **over), "ok.toml")
+    assert spec.configurations.shape == (2, 6)
+
+
+def test_cli_errors_are_one_line(cli, tmp_path, table2_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(spec_text(table2_path, noise="[noise]\nlevels = [0.0]\nseed = 3\n"))
+    p = subprocess.run([cli, "study", "--spec", str(bad), "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert p.returncode == 1 and p.stderr.count("\n") == 1 and "unknown key 'seed' in [noise]" in p.stderr
+    good = tmp_path / "good.toml"
+    good.write_text(spec_text(table2_path, configurations='[configurations]\nsource = "random"\ncount = 1\n'))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    p = subprocess.run(
+        [cli, "study", "--spec", str(good), "--out", str(blocker / "sub"), "--workers", "0", "--no-progress"],
+        capture_output=True,
+        text=True,
+    )
+    assert p.returncode == 1 and "cannot create the output folder" in p.stderr
+
+
+def test_shipped_specs_parse(root):
+    for name in ("accuracy_table2.toml", "placement_table2.toml"):
+        spec = study.load_spec(root / "studies" / name)
+        assert spec.run_count > 0
+
+
+def test_without_the_extra_the_command_says_what_to_install(root):
+    import sys
+
+    code = (
+        "import sys; sys.modules['pyarrow'] = None; from ctrforce.cli import main; "
+        f"sys.exit(main(['study', '--spec', {str(root / 'studies' / 'accuracy_table2.toml')!r}, '--out', 'x']))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1
+    assert "ctrforce study needs pyarrow: pip install 'ctrforce[study]'" in p.stderr
