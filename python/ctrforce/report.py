@@ -437,13 +437,12 @@ def _main(args, eng):
         "",
         "The truth is Cosserat on the two-tube robot with precurvatures +5 % and 0.5 mm tracker "
         "noise. Both estimators and the known-weight model use the nominal robot, both at their "
-        "defaults. For the iekf that means position_noise = 1 mm: with a model 5 % off, the residual "
-        "is mostly model error, and the noise level must cover it. Told only the tracker's 0.29 mm, "
-        "the iekf trusts the model too much and fits the model error with forces, on some paths on "
-        "another equilibrium branch: mean J_e "
+        "defaults. For the iekf that means position_noise = 1 mm, which covers the residual of a model "
+        "5 % off. Told only the tracker's 0.29 mm, it weighs the data more and fits part of the model "
+        "error with forces: mean J_e "
         + f"{np.mean([_percent(np.mean, r['methods'][TRACKER_NOISE_ONLY]['je']) for _, _, r in exp_rows]):.2f} % "
-        + f"over these {len(exp_rows)} runs instead of "
-        + f"{np.mean([_percent(np.mean, r['methods']['iekf']['je']) for _, _, r in exp_rows]):.2f} %. "
+        + f"over these {len(exp_rows)} runs, against "
+        + f"{np.mean([_percent(np.mean, r['methods']['iekf']['je']) for _, _, r in exp_rows]):.2f} % at the default. "
         "The first 15 samples of each path are skipped, as in the paper. J_e = |tip error| / robot length.",
         "",
         "| path | mass | J_e known weight, mean (%) | J_e kpcs, mean (%) | J_e iekf, mean (%) "

@@ -95,3 +95,29 @@ def test_run_takes_orientations_like_update():
         assert "orientations (N, 4*NS)" in str(err)
     else:
         raise AssertionError("accepted orientations of the wrong width")
+
+
+# Configurations of the Table 2 robot (q = [alpha; beta]) and lateral tip loads at which the
+# iekf, started force-free on a log already in contact, locked onto a large axial force on
+# another equilibrium branch (tip errors of 5-50 mm for the rest of the log) before its start-up
+# continuation: found by studies/accuracy_table2.toml (ctrforce study).
+IN_CONTACT_FROM_THE_START = [
+    ([0.1009619, -2.4135875, 0.775909, 0.1776683, 0.0806502, 0.0479324], [-0.03152, 0.01342, 0.0]),
+    ([0.5839656, -1.5073522, 2.1355386, 0.1509496, 0.0755444, 0.0438258], [-0.03802, -0.00538, 0.0]),
+    ([-2.2121711, 2.0082739, 1.1516256, 0.1787097, 0.0595808, 0.0450591], [0.03632, 0.01109, 0.0]),
+]
+
+
+def test_iekf_starting_in_contact_finds_the_force():
+    robot = ctrforce.load_robot(str(ROOT / "robots" / "paper_table2.toml"))
+    for q, force in IN_CONTACT_FROM_THE_START:
+        scenario = ctrforce.parse_scenario_toml(
+            f'name = "hold"\nsamples = 40\ndt = 0.01\nsensors = [1.0]\nnoise_rms = 0.0\n'
+            f'[path]\nwaypoints = [{q}, {q}]\n[[load]]\ntype = "tip"\nforce = {force}\n',
+            "hold in contact",
+        )
+        samples = ctrforce.simulate(robot, scenario)
+        tip0 = ctrforce.shape(robot, samples[0].q).tip
+        assert np.linalg.norm(samples[0].true_tip - tip0) > 0.02  # the log starts > 20 mm from force-free
+        r = tracking.run(robot, scenario, "iekf", samples=samples, position_noise=1e-5)
+        assert r["force_error_pct"] < 5 and r["tip_error_pct"] < 0.1, (q, r)

@@ -45,6 +45,10 @@ class IteratedKalman final : public EstimationMethod {
   /// Fixed-point sweeps a trial step may take: one without a quick equilibrium is shortened
   /// (the start of a log takes wild first steps under the wide initial prior).
   static constexpr int kTrialSweeps = 40;
+  /// Start-up continuation (start_up): the largest move of the targets per step (m) and the
+  /// most steps.
+  static constexpr double kStartUpStride = 0.005;
+  static constexpr int kMaxStartUpSteps = 16;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
       : opt_(options), nf_(forces), n_(tubes), ns_(sensors), rates_(options.force_rate_noise > 0.0) {}
@@ -63,6 +67,7 @@ class IteratedKalman final : public EstimationMethod {
     u_.weakest_direction = Eigen::VectorXd::Unit(3 * nf_, 0);
     last_ = Linear{};
     points_.clear();
+    started_ = false;
   }
 
   PcsState predict(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q) override {
@@ -75,6 +80,112 @@ class IteratedKalman final : public EstimationMethod {
 
   PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
                   const SensorReadings& measured) override {
+    if (!started_) {
+      started_ = true;
+      return start_up(tracker, where, dt, q, measured);
+    }
+    return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  }
+
+ private:
+  /// The first update: the log can start far from the force-free model (the robot already
+  /// in contact: tens of mm). One Gauss-Newton solve from F = 0 then follows the linearisation
+  /// wherever it points, often to a large axial force on another equilibrium branch that
+  /// explains a lateral deflection of a single tip point, and stays there. Continuation on the
+  /// data instead: the MAP problem is solved for targets moving from the force-free sensor
+  /// positions to the measured ones in steps of at most kStartUpStride, each from the last
+  /// one's solution, so the estimate stays on the branch connected to the unloaded robot, as
+  /// the loads were applied. Only the final solve, on the real measurement, updates the
+  /// covariance: the intermediate targets carry no information. The direct solve from F = 0
+  /// runs too, and the lower MAP cost wins (with model error the connected branch need not
+  /// be the one the data favour).
+  PcsState start_up(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
+                    const SensorReadings& measured) {
+    Eigen::Matrix3Xd h0;
+    try {
+      h0 = evaluate(tracker, where, q, x_, tau0_).sensor_points;
+    } catch (const ConvergenceError&) {
+      return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+    }
+    const Eigen::Matrix3Xd gap = measured.positions - h0;
+    const int steps = gap.allFinite() && gap.cols() == h0.cols()
+                          ? static_cast<int>(std::ceil(gap.colwise().norm().maxCoeff() / kStartUpStride))
+                          : 1;
+    if (steps <= 1) return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+    const int k_max = std::min(steps, kMaxStartUpSteps);
+    const Eigen::VectorXd x0 = x_, tau_0 = tau0_;
+    const Eigen::MatrixXd P0 = P_;
+    // Each candidate starts from the state start() left, the tracker's warm starts included.
+    auto from_the_start = [&] {
+      x_ = x0;
+      P_ = P0;
+      tau0_ = tau_0;
+      points_.clear();
+      last_ = Linear{};
+      try {
+        evaluate(tracker, where, q, x0, tau_0);
+      } catch (const ConvergenceError&) {  // it converged for h0 above
+      }
+    };
+    struct Outcome {
+      PcsState st;
+      Eigen::VectorXd x, tau;
+      Eigen::MatrixXd P;
+      Linear lin;
+      ForceUncertainty u;
+      std::vector<Eigen::Matrix3Xd> points;
+      double cost = std::numeric_limits<double>::infinity();
+    };
+    auto keep = [&](const PcsState& st) { return Outcome{st, x_, tau0_, P_, last_, u_, points_, last_cost_}; };
+    Outcome continued, direct;
+    Eigen::VectorXd xs = x0, ts = tau_0;
+    for (int k = 1; k < k_max; ++k) {
+      SensorReadings target;  // positions only: a coil axis enters with the real measurement
+      target.positions = h0 + (static_cast<double>(k) / k_max) * gap;
+      try {
+        update_from(tracker, where, dt, q, target, &xs, &ts);
+        xs = x_;
+        ts = tau0_;
+      } catch (const ConvergenceError&) {
+        break;  // continue from the last target reached
+      }
+      x_ = x0;
+      P_ = P0;
+      tau0_ = tau_0;
+    }
+    x_ = x0;
+    P_ = P0;
+    tau0_ = tau_0;
+    points_.clear();
+    try {
+      continued = keep(update_from(tracker, where, dt, q, measured, &xs, &ts));
+    } catch (const ConvergenceError&) {
+    }
+    from_the_start();
+    try {
+      direct = keep(update_from(tracker, where, dt, q, measured, nullptr, nullptr));
+    } catch (const ConvergenceError&) {
+      if (!std::isfinite(continued.cost)) throw;
+    }
+    if (!(continued.cost <= direct.cost)) return direct.st;  // the tracker is at it
+    x_ = continued.x;
+    tau0_ = continued.tau;
+    P_ = continued.P;
+    last_ = continued.lin;
+    u_ = continued.u;
+    points_ = continued.points;
+    try {  // the tracker's warm starts back at the chosen point
+      evaluate(tracker, where, q, x_, tau0_);
+    } catch (const ConvergenceError&) {
+    }
+    return continued.st;
+  }
+
+  /// One update: the MAP cost at this sample from the prior, iterated from (x_start, tau_start)
+  /// (default: the prior mean and the last torsions).
+  PcsState update_from(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
+                       const SensorReadings& measured, const Eigen::VectorXd* x_start,
+                       const Eigen::VectorXd* tau_start) {
     const Eigen::VectorXd x_before = x_;
     const Eigen::MatrixXd P_before = P_;
     propagate(dt);
@@ -82,7 +193,7 @@ class IteratedKalman final : public EstimationMethod {
     bool converged = false;
     const WhitenedResidual residual(measured, opt_.position_noise, opt_.orientation_noise);
 
-    Eigen::VectorXd x = x_prior, tau = tau0_;
+    Eigen::VectorXd x = x_start ? *x_start : x_prior, tau = tau_start ? *tau_start : tau0_;
     PcsState st;
     // Warm start for the new actuation: the force points continue their last motion (the
     // tangents have no derivative in beta; a smooth path makes this second order).
@@ -199,10 +310,10 @@ class IteratedKalman final : public EstimationMethod {
     lin.identify(u_.weakest_direction);
     u_.weakest_singular_value = lin.weakest_singular_value;
     u_.weakest_direction = lin.weakest_direction;
+    last_cost_ = J;
     return st;
   }
 
- private:
   using Linear = ReducedLinearisation;
 
   /// A fresh fixed-point chord when the last evaluation needed many iterations.
@@ -291,6 +402,8 @@ class IteratedKalman final : public EstimationMethod {
   ForceUncertainty u_;
   Linear last_;                           // tangents of the last linearisation, reused while they predict well
   std::vector<Eigen::Matrix3Xd> points_;  // converged force points of the last two samples
+  bool started_ = false;                  // the first update (start_up) is done
+  double last_cost_ = 0.0;                // MAP cost at the last update's final iterate
 };
 
 }  // namespace ctrforce
