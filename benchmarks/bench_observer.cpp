@@ -2,7 +2,9 @@
 // (1 tip, 1 tip), (3, 3), (15, 15), (30, 30), (50, 50) at k/N of the robot length, for each
 // method (second argument: 0 = kpcs, 1 = iekf, default options). Truth: Cosserat, tip force
 // [0, 0.03, 0] N for (1, 1); a uniform distributed force [0, 0.1, 0] N/m over the exterior for
-// the others. The truth is made once; the timed loop is Estimator::update only.
+// the others. The truth is made once; the timed loop is Estimator::update only, from the second
+// sample of a pass on (the steady state); BM_EstimatorStartUp times a pass's first sample (the
+// iekf solves it twice, directly and by continuation on the data: estimator/iekf.hpp).
 //   build/test/bench_observer --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <map>
 
@@ -41,23 +43,29 @@ std::vector<Sample> truth(int points, int samples) {
   return out;
 }
 
+/// The paper's path, 400 samples, made once per point count.
+const std::vector<Sample>& path_truth(int points) {
+  static std::map<int, std::vector<Sample>> cache;
+  if (!cache.count(points)) cache[points] = truth(points, 400);
+  return cache[points];
+}
+
 void BM_EstimatorUpdate(benchmark::State& state) {
   const int points = static_cast<int>(state.range(0));
   ObserverOptions options;
   options.method = state.range(1) ? EstimatorMethod::Iekf : EstimatorMethod::Kpcs;
-  const int samples = 400;
-  static std::map<int, std::vector<Sample>> cache;
-  if (!cache.count(points)) cache[points] = truth(points, samples);
-  const auto& data = cache[points];
+  const auto& data = path_truth(points);
+  const int samples = static_cast<int>(data.size());
   Estimator est(bench::table2_robot(), fractions(points), fractions(points), options);
   int k = 0;
   double t = 0.0, linearisations = 0, evaluations = 0;
   for (auto _ : state) {
-    if (k == samples) {  // run the path again from a force-free start
+    if (k == samples || k == 0) {  // (again) from a force-free start; its first sample untimed
       state.PauseTiming();
       est.reset();
-      k = 0;
-      t = 0.0;
+      est.update(0.0, data[0].q, data[0].measured);
+      k = 1;
+      t = 0.01;
       state.ResumeTiming();
     }
     const Estimate e = est.update(t, data[k].q, data[k].measured);
@@ -72,8 +80,26 @@ void BM_EstimatorUpdate(benchmark::State& state) {
   state.counters["evals"] = evaluations / static_cast<double>(state.iterations());
 }
 
+void BM_EstimatorStartUp(benchmark::State& state) {
+  const int points = static_cast<int>(state.range(0));
+  ObserverOptions options;
+  options.method = state.range(1) ? EstimatorMethod::Iekf : EstimatorMethod::Kpcs;
+  const Sample& first = path_truth(points)[0];
+  Estimator est(bench::table2_robot(), fractions(points), fractions(points), options);
+  for (auto _ : state) {
+    est.reset();
+    const Estimate e = est.update(0.0, first.q, first.measured);
+    benchmark::DoNotOptimize(e.tip.data());
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_EstimatorStartUp)
+    ->ArgNames({"points", "iekf"})
+    ->ArgsProduct({{1, 3, 15}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(20);
 BENCHMARK(BM_EstimatorUpdate)
     ->ArgNames({"points", "iekf"})
     ->ArgsProduct({{1, 3, 15}, {0, 1}})
