@@ -79,7 +79,7 @@ class Spec:
     layouts: list  # [[fraction, ...], ...]
     noise_levels: list  # m, 3-D RMS per sensor
     noise_seeds: int
-    methods: list  # [(label, method, {option: value})]
+    methods: list  # [(label, method, observer TOML text: method and the spec's options)]
     rank_by: str
 
     @property
@@ -364,7 +364,7 @@ def _methods(ms, source):
             ctrforce._core.parse_observer_toml(toml, f"{source}: method[{k}]")
         except ctrforce.InputError as e:
             raise StudyError(str(e)) from None
-        out.append((label, m["name"], opts))
+        out.append((label, m["name"], toml))
     return out
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import tomllib
 
 import ctrforce
 
@@ -132,9 +133,9 @@ def run_task(task):
         "snaps": int(sum(s.snapped for s in sim)),
     }
     runs, rows = [], []
-    for k, (label, method, opts) in enumerate(task["methods"]):
+    for k, (label, method, toml) in enumerate(task["methods"]):
         try:
-            r, srows = _estimate_run(robot, scenario, sim, task, method, opts)
+            r, srows = _estimate_run(robot, scenario, sim, task, method, toml)
         except Exception as e:  # noqa: BLE001 -- an estimator that cannot start: recorded
             runs.append(_failed(task, base, k, label, f"{type(e).__name__}: {' '.join(str(e).split())}"))
             continue
@@ -184,16 +185,15 @@ def _failed(task, base, k, label, error):
     return row | {s: (0 if s == "no_equilibrium" else math.nan) for s in SCORES}
 
 
-def _estimate_run(robot, scenario, sim, task, method, opts):
-    options = dict(opts)
-    if method == "iekf" and "position_noise" not in options:  # told the log's noise, as in tracking
-        options |= tracking.iekf_noise(scenario)
-    opt = ctrforce.ObserverOptions()
-    opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
-    for key, v in options.items():
-        setattr(opt, key, v)
+def _estimate_run(robot, scenario, sim, task, method, toml):
+    # The observer file's parser turns the spec's options into ObserverOptions / PcsOptions
+    # (choices such as switching = "dwell" included), as `ctrforce estimate --config` does.
+    opt, pcs = ctrforce._core.parse_observer_toml(toml, f"study method {method}")
+    if method == "iekf" and "position_noise" not in tomllib.loads(toml):  # the log's noise, as in tracking
+        for key, v in tracking.iekf_noise(scenario).items():
+            setattr(opt, key, v)
     forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
-    est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt)
+    est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt, pcs)
     estimates, shape_err, rows = [], [], []
     n = len(sim)
     for j, s in enumerate(sim):
