@@ -312,3 +312,17 @@ def test_method_options_reach_the_estimator(table2_path):
         m: np.median([s["std_fx"] for s in result.samples if s["run"] == by[m]["run"]]) for m in ("iekf", "iekf, 5 mm")
     }
     assert std["iekf, 5 mm"] > 1.3 * std["iekf"]
+
+
+def test_unreachable_scheduler_is_a_one_line_error(cli, root, tmp_path):
+    p = subprocess.run(
+        [cli, "study", "--spec", str(root / "studies" / "accuracy_table2.toml"), "--out", str(tmp_path / "o")]
+        + ["--scheduler", "tcp://127.0.0.1:9", "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 1
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: cannot start Dask on tcp://127.0.0.1:9"), p.stderr
+    assert not (tmp_path / "o").exists()  # nothing written
