@@ -56,13 +56,7 @@ def options_for(method, scenario=None):
     return opt
 
 
-def resultant_std(e):
-    """1-sigma of the resultant force (3,) from an estimate's covariance (zeros without one)."""
-    nf = e.forces.shape[0]
-    if not e.force_covariance.size:
-        return np.zeros(3)
-    S = e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2))
-    return np.sqrt(np.maximum(np.diag(S), 0.0))
+resultant_std = tracking.resultant_std
 
 
 def run_simulation(robot, scenario, forces, method="kpcs", samples=None):

@@ -98,12 +98,19 @@ def score(samples, estimates, skip=SKIP):
         window = F[min(k + 20, n - 1) : min(k + 30, n)]
         out["left_after_release_pct"].append(100 * float(np.mean(np.linalg.norm(window, axis=1)) / contact))
     if estimates and estimates[0].force_covariance.size:
-        nf = estimates[0].forces.shape[0]
-        S = np.array([e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2)) for e in estimates])
-        sd = np.sqrt(np.maximum(np.diagonal(S, axis1=1, axis2=2), 0.0))
+        sd = np.array([resultant_std(e) for e in estimates])
         held = np.abs(err) <= sd
         out["coverage"] = [float(np.mean(held[mask, c])) for c in range(3)]
     return out
+
+
+def resultant_std(e):
+    """1-sigma of the resultant force (3,) from an estimate's covariance (zeros without one)."""
+    nf = e.forces.shape[0]
+    if not e.force_covariance.size:
+        return np.zeros(3)
+    S = e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2))
+    return np.sqrt(np.maximum(np.diag(S), 0.0))
 
 
 def errors_along(shape_s, shape_p, truth, grid):

@@ -218,7 +218,7 @@ def _estimate_run(robot, scenario, sim, task, method, toml):
     }
     for j, (s, e) in enumerate(zip(sim, estimates)):
         F = e.forces.sum(axis=0)
-        sd = _resultant_std(e)
+        sd = [float(v) for v in tracking.resultant_std(e)] if e.force_covariance.size else [math.nan] * 3
         rows.append(
             {
                 "sample": j,
@@ -238,14 +238,6 @@ def _estimate_run(robot, scenario, sim, task, method, toml):
             }
         )
     return out, rows
-
-
-def _resultant_std(e):
-    if not e.force_covariance.size:
-        return [math.nan] * 3
-    nf = e.forces.shape[0]
-    S = e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2))
-    return [float(v) for v in np.sqrt(np.maximum(np.diag(S), 0.0))]
 
 
 def median_finite(v):
