@@ -70,6 +70,28 @@ else()
   set(_toml tomlplusplus::tomlplusplus)
 endif()
 
+# The Kalman estimator's large Cholesky factorisations and inverses (solver/spd_factor.hpp) go
+# to LAPACK from OpenBLAS, which chooses its kernels at run time for the CPU: binaries built for
+# the x86-64 baseline then run AVX2 / AVX-512 code where the CPU has it (2x at 150 states). The
+# serial flavour, linked statically with its symbols hidden: it starts no threads (the
+# estimator is a per-sample loop; threads only slow 150 x 150 matrices down), shares nothing
+# with another BLAS in the process (numpy's), and a wheel needs nothing more at run time.
+option(CTRFORCE_LAPACK "Use OpenBLAS's LAPACK for large SPD factorisations (Debian: libopenblas-serial-dev)" ON)
+if(CTRFORCE_LAPACK)
+  find_library(CTRFORCE_OPENBLAS_ARCHIVE NAMES libopenblas.a
+    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-serial /usr/lib/openblas-serial NO_DEFAULT_PATH)
+  if(NOT CTRFORCE_OPENBLAS_ARCHIVE)
+    message(FATAL_ERROR "CTRFORCE_LAPACK: the serial OpenBLAS archive (libopenblas.a of Debian's "
+      "libopenblas-serial-dev) was not found: install it (scripts/deps.sh does) or configure with "
+      "-DCTRFORCE_LAPACK=OFF (Eigen only: the same results, slower with many points)")
+  endif()
+  get_filename_component(_openblas_name "${CTRFORCE_OPENBLAS_ARCHIVE}" NAME)
+  add_library(ctrforce_lapack INTERFACE)
+  target_compile_definitions(ctrforce_lapack INTERFACE CTRFORCE_HAVE_LAPACK=1)
+  target_link_libraries(ctrforce_lapack INTERFACE "${CTRFORCE_OPENBLAS_ARCHIVE}" m "-Wl,--exclude-libs,${_openblas_name}")
+  message(STATUS "ctrforce: LAPACK from ${CTRFORCE_OPENBLAS_ARCHIVE}")
+endif()
+
 # --- header-based core library -------------------------------------------------------------
 add_library(ctrforce_core INTERFACE)
 add_library(ctrforce::core ALIAS ctrforce_core)
@@ -78,6 +100,11 @@ target_include_directories(ctrforce_core INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_compile_features(ctrforce_core INTERFACE cxx_std_17)
 target_link_libraries(ctrforce_core INTERFACE Eigen3::Eigen ${_sundials} ${_toml})
+if(CTRFORCE_LAPACK)
+  # In-tree targets only: the installed header package stays Eigen-only (a consumer may define
+  # CTRFORCE_HAVE_LAPACK and link any LAPACK).
+  target_link_libraries(ctrforce_core INTERFACE $<BUILD_INTERFACE:ctrforce_lapack>)
+endif()
 target_compile_definitions(ctrforce_core INTERFACE CTRFORCE_VERSION="${PROJECT_VERSION}")
 
 add_library(ctrforce_warnings INTERFACE)

@@ -4,7 +4,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
-debs=(libeigen3-dev libsundials-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev
+debs=(libeigen3-dev libsundials-dev libopenblas-serial-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev
       clang-format g++ make pkg-config python3-dev python3-venv)
 missing=()
 for p in "${debs[@]}"; do

@@ -1,12 +1,13 @@
 // The solver kit: Newton (with and without Broyden), continuation, finite differences.
 #include <cmath>
+#include <utility>
 
 #include <gtest/gtest.h>
 
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
 #include "ctrforce/solver/num_diff.hpp"
-#include "ctrforce/solver/spd_inverse.hpp"
+#include "ctrforce/solver/spd_factor.hpp"
 
 using namespace ctrforce;
 using namespace ctrforce::solver;
@@ -147,23 +148,59 @@ TEST(NumDiff, CentralIsSecondOrderAndForwardFirst) {
 
 }  // namespace
 
-TEST(SpdInverse, MatchesTheDenseSolveAndIsExactlySymmetric) {
-  // Sizes around the column block (32) and the estimator's 150 states; spread-out spectra as
-  // the Kalman information matrix has (well and barely observed force directions).
+TEST(SpdFactor, InverseAndSolveMatchTheDenseSolveAndTheInverseIsExactlySymmetric) {
+  // Sizes around the column block (32), the LAPACK threshold (24), its recursion's leaves (16) and the estimator's 150
+  // states; spread-out spectra as the Kalman information matrix has (well and barely observed
+  // force directions). One factor object is reused across sizes, as the estimator reuses its.
   std::srand(7);
-  for (const Eigen::Index n : {1, 2, 5, 31, 32, 33, 64, 100, 150}) {
+  ctrforce::solver::SpdFactor factor;
+  Eigen::MatrixXd inv;
+  for (const Eigen::Index n : {1, 2, 5, 16, 17, 23, 24, 25, 31, 32, 33, 64, 100, 150, 100}) {
     const Eigen::MatrixXd Q = Eigen::MatrixXd::Random(n, n).householderQr().householderQ();
     Eigen::VectorXd spectrum(n);
     for (Eigen::Index i = 0; i < n; ++i)
       spectrum(i) = std::pow(10.0, 6.0 * static_cast<double>(i) / std::max<Eigen::Index>(1, n - 1) - 2.0);
-    const Eigen::MatrixXd A = Q * spectrum.asDiagonal() * Q.transpose();
+    Eigen::MatrixXd A = Q * spectrum.asDiagonal() * Q.transpose();
+    A.triangularView<Eigen::StrictlyUpper>().setConstant(1e300);  // only the lower triangle is read
+    ASSERT_TRUE(factor.compute(A)) << n;
+    A.triangularView<Eigen::StrictlyUpper>() = A.transpose();
     const Eigen::LLT<Eigen::MatrixXd> llt(A);
-    ASSERT_EQ(llt.info(), Eigen::Success);
-    const Eigen::MatrixXd inv = ctrforce::solver::spd_inverse(llt);
     const Eigen::MatrixXd reference = llt.solve(Eigen::MatrixXd::Identity(n, n));
+    factor.inverse(inv);
     EXPECT_EQ((inv - inv.transpose()).norm(), 0.0) << n;
     // Both are backward stable: they agree to the condition number (1e6) times the rounding.
     EXPECT_LT((inv - reference).norm(), 1e-9 * reference.norm()) << n;
     EXPECT_LT((A * inv - Eigen::MatrixXd::Identity(n, n)).norm(), 1e-8) << n;
+    const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+    EXPECT_LT((factor.solve(b) - llt.solve(b)).norm(), 1e-9 * llt.solve(b).norm()) << n;
+    // Eigen's path, which builds without LAPACK take at every size, agrees too.
+    ctrforce::solver::SpdFactor eigen_only(A, ctrforce::solver::SpdFactor::Backend::eigen);
+    ASSERT_TRUE(eigen_only.ok()) << n;
+    const Eigen::MatrixXd inv_eigen = eigen_only.inverse();
+    EXPECT_EQ((inv_eigen - inv_eigen.transpose()).norm(), 0.0) << n;
+    EXPECT_LT((inv_eigen - reference).norm(), 1e-9 * reference.norm()) << n;
+    EXPECT_LT((eigen_only.solve(b) - llt.solve(b)).norm(), 1e-9 * llt.solve(b).norm()) << n;
+    // The storage-taking pair gives the same bits.
+    Eigen::MatrixXd storage = A, taken;
+    ctrforce::solver::SpdFactor consumed;
+    ASSERT_TRUE(consumed.compute_in_place(storage)) << n;
+    consumed.take_inverse(taken);
+    EXPECT_EQ((taken - inv).norm(), 0.0) << n;
+    EXPECT_FALSE(consumed.ok()) << n;
+  }
+}
+
+TEST(SpdFactor, SaysWhenTheMatrixIsNotPositiveDefinite) {
+  using Backend = ctrforce::solver::SpdFactor::Backend;
+  for (const auto& [n, backend] : {std::pair{3, Backend::automatic}, std::pair{150, Backend::automatic},
+                                   std::pair{150, Backend::eigen}}) {  // (in LAPACK builds) both paths
+    Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n);
+    A(n - 1, n - 1) = -1e-3;
+    ctrforce::solver::SpdFactor factor(backend);
+    EXPECT_FALSE(factor.compute(A)) << n;
+    EXPECT_FALSE(factor.ok()) << n;
+    A(n - 1, n - 1) = 2.0;
+    EXPECT_TRUE(factor.compute(A)) << n;
+    EXPECT_NEAR(factor.inverse()(n - 1, n - 1), 0.5, 1e-15) << n;
   }
 }

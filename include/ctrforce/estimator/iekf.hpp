@@ -22,7 +22,7 @@
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
-#include "ctrforce/solver/spd_inverse.hpp"
+#include "ctrforce/solver/spd_factor.hpp"
 
 namespace ctrforce {
 
@@ -187,7 +187,7 @@ class IteratedKalman final : public EstimationMethod {
                        const SensorReadings& measured, const Eigen::VectorXd* x_start,
                        const Eigen::VectorXd* tau_start) {
     const Eigen::VectorXd x_before = x_;
-    const Eigen::MatrixXd P_before = P_;
+    P_before_ = P_;  // storage kept between samples (150 x 150 with many points)
     propagate(dt);
     const Eigen::VectorXd x_prior = x_;
     bool converged = false;
@@ -202,7 +202,7 @@ class IteratedKalman final : public EstimationMethod {
       st = evaluate(tracker, where, q, x, tau);
     } catch (const ConvergenceError&) {  // no equilibrium at the prior: hold the last estimate
       x_ = x_before;
-      P_ = P_before;
+      P_ = P_before_;
       throw;
     }
     u_.linearisations = 0;
@@ -218,21 +218,20 @@ class IteratedKalman final : public EstimationMethod {
       last_.refresh(st, residual);
     }
     Linear& lin = last_;  // kept for the next sample
-    const Eigen::LLT<Eigen::MatrixXd> prior(P_);
-    if (prior.info() != Eigen::Success)
-      throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
-    Eigen::MatrixXd P_inv = solver::spd_inverse(prior);
+    if (!prior_.compute(P_)) throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
+    Eigen::MatrixXd& P_inv = P_inv_;
+    prior_.take_inverse(P_inv);
     const int f = 3 * nf_;
     // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
     // linearisation and prior.
     const double ridge = opt_.force_prior_std > 0 ? 1.0 / (opt_.force_prior_std * opt_.force_prior_std) : 0.0;
-    Eigen::LLT<Eigen::MatrixXd> info;
+    solver::SpdFactor& info = info_;
     auto information = [&]() {
-      Eigen::MatrixXd A = P_inv;
+      Eigen::MatrixXd& A = A_;
+      A = P_inv;
       A.topLeftCorner(f, f) += lin.HtH;
       A.topLeftCorner(f, f).diagonal().array() += ridge;
-      info.compute(A);
-      if (info.info() != Eigen::Success)
+      if (!info.compute_in_place(A))
         throw ConvergenceError(where.describe() + ": information matrix lost definiteness", 0, 0);
     };
     information();
@@ -303,7 +302,7 @@ class IteratedKalman final : public EstimationMethod {
     points_.push_back(st.force_points);
     // Posterior at the final linearisation.
     if (!info_current) information();
-    P_ = solver::spd_inverse(info);  // exactly symmetric
+    info.take_inverse(P_);  // exactly symmetric
     x_ = x;
     tau0_ = tau;
     u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
@@ -372,15 +371,13 @@ class IteratedKalman final : public EstimationMethod {
   /// onset or release): returns the factor on the prior covariance that makes the innovation
   /// plausible (NIS = 1; else 1), so the update follows the jump at once instead of a Kalman lag.
   double innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv, double ridge,
-                               const Eigen::LLT<Eigen::MatrixXd>& info) {
+                               const solver::SpdFactor& info) {
     const int f = 3 * nf_;
     const Eigen::VectorXd& nu = lin.r;
     Eigen::VectorXd b = Eigen::VectorXd::Zero(P_inv.rows());
     b.head(f).noalias() = lin.H.transpose() * nu;
     const double m = static_cast<double>(nu.size()), nn = nu.squaredNorm();
-    auto nis_from = [&](const Eigen::LLT<Eigen::MatrixXd>& factor) {
-      return std::max(0.0, nn - b.dot(factor.solve(b))) / m;
-    };
+    auto nis_from = [&](const solver::SpdFactor& factor) { return std::max(0.0, nn - b.dot(factor.solve(b))) / m; };
     u_.normalized_innovation = nis_from(info);
     if (!(opt_.innovation_gate > 0.0) || !(u_.normalized_innovation > opt_.innovation_gate)) return 1.0;
     double scale = 1.0, value = u_.normalized_innovation;
@@ -389,7 +386,9 @@ class IteratedKalman final : public EstimationMethod {
       Eigen::MatrixXd A = P_inv / scale;
       A.topLeftCorner(f, f) += lin.HtH;
       A.topLeftCorner(f, f).diagonal().array() += ridge;
-      value = nis_from(Eigen::LLT<Eigen::MatrixXd>(A));
+      const solver::SpdFactor factor(A);
+      if (!factor.ok()) break;  // the scale reached so far
+      value = nis_from(factor);
     }
     return scale;
   }
@@ -399,6 +398,9 @@ class IteratedKalman final : public EstimationMethod {
   bool rates_ = false;
   Eigen::VectorXd x_, tau0_;  // x = [F (3 NF); dF/dt (3 NF, with rates)]
   Eigen::MatrixXd P_;
+  // Workspaces of update_from, kept so that their storage is reused from sample to sample.
+  Eigen::MatrixXd P_before_, P_inv_, A_;
+  solver::SpdFactor prior_, info_;
   ForceUncertainty u_;
   Linear last_;                           // tangents of the last linearisation, reused while they predict well
   std::vector<Eigen::Matrix3Xd> points_;  // converged force points of the last two samples

@@ -13,6 +13,7 @@
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/pcs/types.hpp"
+#include "ctrforce/solver/spd_factor.hpp"
 
 namespace ctrforce {
 
@@ -70,9 +71,9 @@ struct ReducedLinearisation {
       const double shift = 1e-12 * std::max(1e-300, M.diagonal().maxCoeff());
       Eigen::MatrixXd Ms = M;
       Ms.diagonal().array() += shift;
-      const Eigen::LLT<Eigen::MatrixXd> llt(Ms);
+      const solver::SpdFactor llt(Ms);
       Eigen::VectorXd v = warm.size() == M.rows() ? warm : Eigen::VectorXd(Eigen::VectorXd::Ones(M.rows()));
-      for (int k = 0; k < 4; ++k) v = llt.solve(v).normalized();
+      for (int k = 0; k < 4 && llt.ok(); ++k) v = llt.solve(v).normalized();
       weakest_singular_value = std::sqrt(std::max(0.0, v.dot(M * v)));
       weakest_direction = v;
     }
