@@ -97,7 +97,7 @@ void BM_EstimatorStartUp(benchmark::State& state) {
 
 BENCHMARK(BM_EstimatorStartUp)
     ->ArgNames({"points", "iekf"})
-    ->ArgsProduct({{1, 3, 15}, {0, 1}})
+    ->ArgsProduct({{1, 3, 15, 30, 50}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(20);
 BENCHMARK(BM_EstimatorUpdate)
