@@ -59,11 +59,16 @@ if(CTRFORCE_PORTABLE)
     message(FATAL_ERROR "CTRFORCE_PORTABLE is for wheels (pip wheel .); the CMake package links the shared libraries")
   endif()
   set(_sundials SUNDIALS::arkode_static SUNDIALS::cvode_static SUNDIALS::nvecserial_static)
-  add_library(ctrforce_toml_header_only INTERFACE)
+  # toml++ compiled into the core (cpp/toml/implementation.cpp) with the shared library's own
+  # compile options, so every other object is the same as in a plain build (ccache shares them).
+  add_library(ctrforce_toml_static INTERFACE)
   get_target_property(_toml_include tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
-  target_include_directories(ctrforce_toml_header_only SYSTEM INTERFACE ${_toml_include})
-  target_compile_definitions(ctrforce_toml_header_only INTERFACE TOML_HEADER_ONLY=1)
-  set(_toml ctrforce_toml_header_only)
+  get_target_property(_toml_options tomlplusplus::tomlplusplus INTERFACE_COMPILE_OPTIONS)
+  target_include_directories(ctrforce_toml_static SYSTEM INTERFACE ${_toml_include})
+  if(_toml_options)
+    target_compile_options(ctrforce_toml_static INTERFACE ${_toml_options})
+  endif()
+  set(_toml ctrforce_toml_static)
   add_link_options(-static-libstdc++ -static-libgcc)
 else()
   set(_sundials SUNDIALS::arkode SUNDIALS::cvode SUNDIALS::nvecserial)
@@ -119,12 +124,36 @@ if(CTRFORCE_SANITIZE)
   add_link_options(${_sanitizers})
 endif()
 
+# --- the compiled core (the project's own targets) --------------------------------------------
+# The headers are the library (ctrforce::core above, installed as is). The CLI, the Python
+# module, the tests and the benchmarks link the core compiled once instead (cpp/core/*.cpp,
+# include/ctrforce/config.hpp): every translation unit that includes a header then compiles
+# declarations only, not the whole solver stack again.
+file(GLOB _compiled_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/core/*.cpp)
+if(CTRFORCE_PORTABLE)
+  list(APPEND _compiled_sources ${CMAKE_CURRENT_SOURCE_DIR}/cpp/toml/implementation.cpp)
+endif()
+add_library(ctrforce_compiled STATIC ${_compiled_sources})
+target_link_libraries(ctrforce_compiled PUBLIC ctrforce_core PRIVATE $<BUILD_INTERFACE:ctrforce_warnings>)
+target_compile_definitions(ctrforce_compiled PUBLIC CTRFORCE_COMPILED=1)
+set_target_properties(ctrforce_compiled PROPERTIES EXPORT_NAME ctrforce OUTPUT_NAME ctrforce)
+if(CTRFORCE_LAPACK)
+  # Installed (ctrforce::ctrforce): its objects call LAPACK, so its users link the same archive.
+  target_link_libraries(ctrforce_compiled PUBLIC
+    "$<INSTALL_INTERFACE:${CTRFORCE_OPENBLAS_ARCHIVE};m;-Wl,--exclude-libs,${_openblas_name}>")
+  target_compile_definitions(ctrforce_compiled PUBLIC $<INSTALL_INTERFACE:CTRFORCE_HAVE_LAPACK=1>)
+endif()
+# PIC for the Python module; hidden and not interposable, so calls inside a source still inline.
+set_target_properties(ctrforce_compiled PROPERTIES POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(ctrforce_compiled PRIVATE -fno-semantic-interposition)
+
 # --- command-line tool ---------------------------------------------------------------------
 file(GLOB _cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/main.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/apps/commands/*.cpp)
 add_executable(ctrforce_cli ${_cli_sources})
 set_target_properties(ctrforce_cli PROPERTIES OUTPUT_NAME ctrforce)
-target_link_libraries(ctrforce_cli PRIVATE ctrforce_core CLI11::CLI11 ctrforce_warnings)
+target_link_libraries(ctrforce_cli PRIVATE ctrforce_compiled CLI11::CLI11 ctrforce_warnings)
 # calibrate / sweep run in Python (apps/commands/python.cpp): where a build tree's CLI finds it.
 if(NOT SKBUILD AND Python_EXECUTABLE)
   set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/apps/commands/python.cpp APPEND PROPERTY COMPILE_DEFINITIONS
@@ -137,7 +166,7 @@ if(CTRFORCE_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   file(GLOB _bind_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cpp)
   pybind11_add_module(_core ${_bind_sources})
-  target_link_libraries(_core PRIVATE ctrforce_core)
+  target_link_libraries(_core PRIVATE ctrforce_compiled)
   target_link_libraries(_core PRIVATE ctrforce_warnings)  # same strictness as the CLI and tests
   # Stage an importable package in the build tree (pure-Python files + the extension) so
   # ctest can run pytest without installing.
@@ -184,12 +213,13 @@ if(DEFINED SKBUILD)
   # `pip install .` puts the CLI into the environment's bin/.
   install(TARGETS ctrforce_cli RUNTIME DESTINATION ${SKBUILD_SCRIPTS_DIR})
 else()
-  # C++ users: find_package(ctrforce) gives ctrforce::core (header-based) and the CLI.
+  # C++ users: find_package(ctrforce) gives ctrforce::ctrforce (the compiled core: fast builds),
+  # ctrforce::core (header-only: every definition inline) and the CLI.
   include(GNUInstallDirs)
   include(CMakePackageConfigHelpers)
   install(TARGETS ctrforce_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/ctrforce DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(TARGETS ctrforce_core EXPORT ctrforceTargets)
+  install(TARGETS ctrforce_core ctrforce_compiled EXPORT ctrforceTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   set(_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/ctrforce)
   install(EXPORT ctrforceTargets NAMESPACE ctrforce:: DESTINATION ${_cmake_dir})
   configure_package_config_file(cmake/ctrforceConfig.cmake.in ${CMAKE_BINARY_DIR}/ctrforceConfig.cmake
@@ -202,44 +232,34 @@ endif()
 # --- tests ---------------------------------------------------------------------------------
 if(CTRFORCE_BUILD_TESTS)
   enable_testing()
-  # The wheel as a user installs it (scripts/wheel_check.sh) and the sanitizer job
-  # (scripts/sanitize.sh) each build in a tree of their own, so both are opt-in (scripts/test.sh
-  # turns them on). With the sanitizer job on, the C++ tests run there, under ASan + UBSan,
-  # instead of in this tree: compiling them twice would double the test command's time.
-  option(CTRFORCE_TEST_WHEEL "Register the wheel build-install-run check with ctest" OFF)
-  option(CTRFORCE_TEST_SANITIZERS "Run the C++ tests and the CLI corpus under ASan + UBSan (own build tree)" OFF)
+  # The sanitizer job and the wheel check have build trees of their own: scripts/test.sh --full
+  # runs them (scripts/sanitize.sh, scripts/wheel_check.sh).
   find_package(GTest REQUIRED)
   file(GLOB _test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*.cpp)
   add_executable(ctrforce_tests ${_test_sources})
-  target_link_libraries(ctrforce_tests PRIVATE ctrforce_core GTest::gtest_main ctrforce_warnings)
+  target_link_libraries(ctrforce_tests PRIVATE ctrforce_compiled GTest::gtest_main ctrforce_warnings)
   target_compile_definitions(ctrforce_tests PRIVATE
     CTRFORCE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" CTRFORCE_CLI="$<TARGET_FILE:ctrforce_cli>")
-  if(CTRFORCE_TEST_SANITIZERS AND NOT DEFINED SKBUILD)
-    set_target_properties(ctrforce_tests PROPERTIES EXCLUDE_FROM_ALL ON)  # built by the job's tree
-    add_test(NAME sanitizers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/sanitize.sh)  # tree: build/sanitize
-    # COST: ctest starts the longest jobs first.
-    set_tests_properties(sanitizers PROPERTIES TIMEOUT 4200 COST 1000 ENVIRONMENT "VENV_PY=${Python_EXECUTABLE}")
-  else()
-    include(GoogleTest)
-    gtest_discover_tests(ctrforce_tests DISCOVERY_TIMEOUT 60)
-  endif()
+  include(GoogleTest)
+  gtest_discover_tests(ctrforce_tests DISCOVERY_TIMEOUT 60)
   # The exported CMake package, used as a C++ user would: install into the build tree, then
   # configure, build and run a small consumer with find_package(ctrforce).
   if(NOT DEFINED SKBUILD)
-    add_test(NAME cmake_package_consumer
-      COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUILD_DIR=${CMAKE_BINARY_DIR}
-        -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/cmake/run_consumer.cmake)
-    set_tests_properties(cmake_package_consumer PROPERTIES TIMEOUT 600)
-  endif()
-  if(CTRFORCE_TEST_WHEEL AND CTRFORCE_BUILD_PYTHON AND NOT DEFINED SKBUILD)
-    add_test(NAME wheel_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/wheel_check.sh
-      ${CMAKE_BINARY_DIR}/wheel_check)
-    set_tests_properties(wheel_install PROPERTIES TIMEOUT 3000 COST 500 ENVIRONMENT "VENV_PY=${Python_EXECUTABLE}")
+    # ctrforce::ctrforce in every tier; ctrforce::core (header-only: one translation unit holds the
+    # whole solver stack, 4 min and 3 GB to compile) labelled `full`: scripts/test.sh --full runs it.
+    foreach(_target ctrforce core)
+      add_test(NAME cmake_package_consumer_${_target}
+        COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+          -DTARGET=${_target} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/cmake/run_consumer.cmake)
+      set_tests_properties(cmake_package_consumer_${_target} PROPERTIES TIMEOUT 900 COST 500)
+    endforeach()
+    set_tests_properties(cmake_package_consumer_core PROPERTIES LABELS full COST 2000)
   endif()
   if(CTRFORCE_BUILD_PYTHON)
     add_test(NAME pytest
       COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
-    set_tests_properties(pytest PROPERTIES ENVIRONMENT
+    # COST: ctest starts the longest tests first.
+    set_tests_properties(pytest PROPERTIES COST 1000 ENVIRONMENT
       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;CTRFORCE_CLI=$<TARGET_FILE:ctrforce_cli>;CTRFORCE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR};MPLBACKEND=Agg")
   endif()
 endif()
@@ -250,7 +270,7 @@ if(CTRFORCE_BUILD_BENCHMARKS)
   foreach(_src ${_bench_sources})
     get_filename_component(_name ${_src} NAME_WE)
     add_executable(${_name} ${_src})
-    target_link_libraries(${_name} PRIVATE ctrforce_core benchmark::benchmark ctrforce_warnings)
+    target_link_libraries(${_name} PRIVATE ctrforce_compiled benchmark::benchmark ctrforce_warnings)
     target_compile_definitions(${_name} PRIVATE CTRFORCE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   endforeach()
 endif()

@@ -7,6 +7,7 @@ void bind_robot(pybind11::module_& m);
 void bind_cosserat(pybind11::module_& m);
 void bind_pcs(pybind11::module_& m);
 void bind_observer(pybind11::module_& m);
+void bind_estimator(pybind11::module_& m);  // after bind_observer: uses its types
 void bind_simulate(pybind11::module_& m);
 void bind_shape(pybind11::module_& m);
 void bind_testing(pybind11::module_& m);

@@ -18,6 +18,7 @@ PYBIND11_MODULE(_core, m) {
   ctrforce::python::bind_cosserat(m);
   ctrforce::python::bind_pcs(m);
   ctrforce::python::bind_observer(m);
+  ctrforce::python::bind_estimator(m);
   ctrforce::python::bind_simulate(m);
   ctrforce::python::bind_shape(m);
   ctrforce::python::bind_testing(m);

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <vector>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/cosserat.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
@@ -59,93 +60,22 @@ class BranchFollower {
   /// The first sample: a cold solve; an unstable one is replaced by the stable equilibrium of
   /// lowest energy (ConvergenceError when none is found). Mirror images tie in energy; the
   /// path's next actuation `next` breaks the tie (the one of lower energy there).
-  CosseratResult start(const Actuation& q, const Loads& loads, const Actuation* next) {
-    CosseratResult r = solver_->try_solve(q, loads);
-    if (r.converged() && (!checked() || r.stability.stable)) return r;
-    const std::vector<CosseratResult> all = stable_equilibria(q, loads, r.converged() ? &r : nullptr);
-    const CosseratResult* best = &all.front();  // lowest energy first
-    if (next) {
-      double best_next = std::numeric_limits<double>::infinity();
-      for (const auto& e : all) {
-        if (e.energy > all.front().energy + 1e-9 * std::abs(all.front().energy) + 1e-12) break;
-        const CosseratResult there = solver_->try_solve(*next, loads, e.unknowns);
-        if (there.converged() && there.stability.stable && there.energy < best_next) {
-          best_next = there.energy;
-          best = &e;
-        }
-      }
-    }
-    return *best;
-  }
+  CosseratResult start(const Actuation& q, const Loads& loads, const Actuation* next);
 
   /// Warm step. A step whose tip moves over 1 mm and 10 times the reference step (the previous
   /// sample's; NaN: not known yet) is redone in `kSubsteps` substeps, recursively, so that Newton
   /// cannot hop between branches unnoticed; a hop that survives the deepest level is a fold.
   Step follow(const Actuation& q0, const Loads& l0, const CosseratResult& from, const Actuation& q1, const Loads& l1,
-              double reference_jump_m, int depth = 0) {
-    Step st;
-    st.last = from;
-    st.result = solver_->try_solve(q1, l1, from.unknowns);
-    const bool ok = st.result.converged() && (!checked() || st.result.stability.stable);
-    const double jump = ok ? (st.result.tip_position() - from.tip_position()).norm() : 0.0;
-    const bool suspicious = ok && jump > 1e-3 && (std::isnan(reference_jump_m) || jump > 10.0 * reference_jump_m);
-    if (ok && !suspicious) return st;
-    if (depth == kMaxDepth) {
-      st.ended = true;  // a fold passed inside the substep: Newton landed on another branch
-      return st;
-    }
-    CosseratResult at = from;
-    double ref = std::isnan(reference_jump_m) ? std::numeric_limits<double>::quiet_NaN() : reference_jump_m / kSubsteps;
-    for (int j = 1; j <= kSubsteps; ++j) {
-      const double t = double(j) / kSubsteps, t0 = double(j - 1) / kSubsteps;
-      Actuation qa = q0, qb = q0;
-      qa.alpha = q0.alpha + t0 * (q1.alpha - q0.alpha);
-      qa.beta = q0.beta + t0 * (q1.beta - q0.beta);
-      qb.alpha = q0.alpha + t * (q1.alpha - q0.alpha);
-      qb.beta = q0.beta + t * (q1.beta - q0.beta);
-      Step sub = follow(qa, blend(l0, l1, t0), at, qb, blend(l0, l1, t), ref, depth + 1);
-      if (sub.ended) {
-        // The branch ended inside this substep: report the follower's state at (q1, l1) if it
-        // still exists there (an unstable continuation), else what the substep found.
-        if (j < kSubsteps) sub.result = solver_->try_solve(q1, l1, sub.last.unknowns);
-        sub.ended = true;
-        return sub;
-      }
-      ref = (sub.result.tip_position() - at.tip_position()).norm();
-      at = sub.result;
-    }
-    st.result = at;
-    return st;
-  }
+              double reference_jump_m, int depth = 0);
 
   /// The stable equilibrium the robot snaps to at (q, loads): the one nearest (tip) to `near`,
   /// searched around `seed`.
   CosseratResult landing(const Actuation& q, const Loads& loads, const CosseratResult* seed,
-                         const CosseratResult& near) {
-    const std::vector<CosseratResult> all = stable_equilibria(q, loads, seed);
-    const CosseratResult* best = &all.front();
-    for (const auto& r : all)
-      if ((r.tip_position() - near.tip_position()).norm() < (best->tip_position() - near.tip_position()).norm())
-        best = &r;
-    return *best;
-  }
+                         const CosseratResult& near);
 
   /// The stable equilibria the search finds at (q, loads), lowest energy first; throws when
   /// there are none.
-  std::vector<CosseratResult> stable_equilibria(const Actuation& q, const Loads& loads, const CosseratResult* seed) {
-    std::vector<CosseratResult> all = solver_->equilibria(q, loads, seed && seed->converged() ? seed : nullptr);
-    const std::size_t found = all.size();
-    if (checked())
-      all.erase(std::remove_if(all.begin(), all.end(), [](const CosseratResult& r) { return !r.stability.stable; }),
-                all.end());
-    if (all.empty()) {
-      std::ostringstream os;
-      os << "only unstable equilibria found (" << found << " distinct); alpha = " << format_vector(q.alpha)
-         << ", beta = " << format_vector(q.beta) << ", " << describe(loads);
-      throw ConvergenceError(os.str(), std::numeric_limits<double>::quiet_NaN(), 0);
-    }
-    return all;
-  }
+  std::vector<CosseratResult> stable_equilibria(const Actuation& q, const Loads& loads, const CosseratResult* seed);
 
   bool checked() const { return options_.stability_check; }
 
@@ -155,6 +85,91 @@ class BranchFollower {
   CosseratOptions options_;
   std::unique_ptr<CosseratSolver> solver_;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_BRANCH)
+CTRFORCE_INLINE CosseratResult BranchFollower::start(const Actuation& q, const Loads& loads, const Actuation* next) {
+  CosseratResult r = solver_->try_solve(q, loads);
+  if (r.converged() && (!checked() || r.stability.stable)) return r;
+  const std::vector<CosseratResult> all = stable_equilibria(q, loads, r.converged() ? &r : nullptr);
+  const CosseratResult* best = &all.front();  // lowest energy first
+  if (next) {
+    double best_next = std::numeric_limits<double>::infinity();
+    for (const auto& e : all) {
+      if (e.energy > all.front().energy + 1e-9 * std::abs(all.front().energy) + 1e-12) break;
+      const CosseratResult there = solver_->try_solve(*next, loads, e.unknowns);
+      if (there.converged() && there.stability.stable && there.energy < best_next) {
+        best_next = there.energy;
+        best = &e;
+      }
+    }
+  }
+  return *best;
+}
+
+CTRFORCE_INLINE auto BranchFollower::follow(const Actuation& q0, const Loads& l0, const CosseratResult& from,
+                                            const Actuation& q1, const Loads& l1, double reference_jump_m, int depth)
+    -> Step {
+  Step st;
+  st.last = from;
+  st.result = solver_->try_solve(q1, l1, from.unknowns);
+  const bool ok = st.result.converged() && (!checked() || st.result.stability.stable);
+  const double jump = ok ? (st.result.tip_position() - from.tip_position()).norm() : 0.0;
+  const bool suspicious = ok && jump > 1e-3 && (std::isnan(reference_jump_m) || jump > 10.0 * reference_jump_m);
+  if (ok && !suspicious) return st;
+  if (depth == kMaxDepth) {
+    st.ended = true;  // a fold passed inside the substep: Newton landed on another branch
+    return st;
+  }
+  CosseratResult at = from;
+  double ref = std::isnan(reference_jump_m) ? std::numeric_limits<double>::quiet_NaN() : reference_jump_m / kSubsteps;
+  for (int j = 1; j <= kSubsteps; ++j) {
+    const double t = double(j) / kSubsteps, t0 = double(j - 1) / kSubsteps;
+    Actuation qa = q0, qb = q0;
+    qa.alpha = q0.alpha + t0 * (q1.alpha - q0.alpha);
+    qa.beta = q0.beta + t0 * (q1.beta - q0.beta);
+    qb.alpha = q0.alpha + t * (q1.alpha - q0.alpha);
+    qb.beta = q0.beta + t * (q1.beta - q0.beta);
+    Step sub = follow(qa, blend(l0, l1, t0), at, qb, blend(l0, l1, t), ref, depth + 1);
+    if (sub.ended) {
+      // The branch ended inside this substep: report the follower's state at (q1, l1) if it
+      // still exists there (an unstable continuation), else what the substep found.
+      if (j < kSubsteps) sub.result = solver_->try_solve(q1, l1, sub.last.unknowns);
+      sub.ended = true;
+      return sub;
+    }
+    ref = (sub.result.tip_position() - at.tip_position()).norm();
+    at = sub.result;
+  }
+  st.result = at;
+  return st;
+}
+
+CTRFORCE_INLINE CosseratResult BranchFollower::landing(const Actuation& q, const Loads& loads,
+                                                       const CosseratResult* seed, const CosseratResult& near) {
+  const std::vector<CosseratResult> all = stable_equilibria(q, loads, seed);
+  const CosseratResult* best = &all.front();
+  for (const auto& r : all)
+    if ((r.tip_position() - near.tip_position()).norm() < (best->tip_position() - near.tip_position()).norm())
+      best = &r;
+  return *best;
+}
+
+CTRFORCE_INLINE std::vector<CosseratResult> BranchFollower::stable_equilibria(const Actuation& q, const Loads& loads,
+                                                                              const CosseratResult* seed) {
+  std::vector<CosseratResult> all = solver_->equilibria(q, loads, seed && seed->converged() ? seed : nullptr);
+  const std::size_t found = all.size();
+  if (checked())
+    all.erase(std::remove_if(all.begin(), all.end(), [](const CosseratResult& r) { return !r.stability.stable; }),
+              all.end());
+  if (all.empty()) {
+    std::ostringstream os;
+    os << "only unstable equilibria found (" << found << " distinct); alpha = " << format_vector(q.alpha)
+       << ", beta = " << format_vector(q.beta) << ", " << describe(loads);
+    throw ConvergenceError(os.str(), std::numeric_limits<double>::quiet_NaN(), 0);
+  }
+  return all;
+}
+#endif  // CTRFORCE_DEFINE_BRANCH
 
 }  // namespace detail
 

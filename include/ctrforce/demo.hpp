@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
@@ -17,7 +18,9 @@
 namespace ctrforce {
 
 /// The paper's Table 2 robot (same as robots/paper_table2.toml; a test keeps them equal).
-inline const char* builtin_table2_robot_toml() {
+CTRFORCE_INLINE const char* builtin_table2_robot_toml();
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_DEMO)
+CTRFORCE_INLINE const char* builtin_table2_robot_toml() {
   return R"toml(name = "three-tube simulation robot (paper, Table 2)"
 [[tube]]
 outer_diameter = 0.515e-3
@@ -47,10 +50,13 @@ precurvature = 5.0
 fraction = 1.0
 )toml";
 }
+#endif
 
 /// The paper's constant-tip-force simulation (sec. 5.2): its actuator path, a tip force that
 /// gives the unloaded model a 25-35 % tip error, a tip sensor, no noise.
-inline const char* builtin_constant_tip_scenario_toml() {
+CTRFORCE_INLINE const char* builtin_constant_tip_scenario_toml();
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_DEMO)
+CTRFORCE_INLINE const char* builtin_constant_tip_scenario_toml() {
   return R"toml(name = "paper sec. 5.2: constant tip force"
 samples = 400
 dt = 0.01
@@ -63,6 +69,7 @@ type = "tip"
 force = [0.0, 0.03, 0.0]
 )toml";
 }
+#endif
 
 struct DemoSummary {
   std::string log_path, estimates_path;
@@ -76,7 +83,9 @@ struct DemoSummary {
 };
 
 /// Run the demo, writing log.csv and estimates.csv into `out_dir` (which must exist).
-inline DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, long)>& progress = {}) {
+CTRFORCE_INLINE DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, long)>& progress = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_DEMO)
+CTRFORCE_INLINE DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, long)>& progress) {
   const Robot robot = parse_robot_toml(builtin_table2_robot_toml(), "<built-in robot>");
   const Scenario sc = parse_scenario_toml(builtin_constant_tip_scenario_toml(), "<built-in scenario>");
   DemoSummary d;
@@ -118,5 +127,6 @@ inline DemoSummary run_demo(const std::string& out_dir, const std::function<void
   if (!log || !est_out) throw InputError(out_dir + ": write failed");
   return d;
 }
+#endif
 
 }  // namespace ctrforce

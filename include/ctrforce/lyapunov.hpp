@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 
 namespace ctrforce {
@@ -19,7 +20,9 @@ struct LyapunovResult {
 
 /// Solve A^T X + X A = Q. Unique iff no two eigenvalues of A sum to zero; throws InputError
 /// (with the offending eigenvalue pair's block) otherwise. Q symmetric gives X symmetric.
-inline LyapunovResult solve_lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
+CTRFORCE_INLINE LyapunovResult solve_lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_LYAPUNOV)
+CTRFORCE_INLINE LyapunovResult solve_lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
   const Eigen::Index n = A.rows();
   if (A.cols() != n || Q.rows() != n || Q.cols() != n)
     throw InputError("solve_lyapunov: A and Q must be square and of the same size");
@@ -70,6 +73,7 @@ inline LyapunovResult solve_lyapunov(const Eigen::MatrixXd& A, const Eigen::Matr
   out.residual = (A.transpose() * out.X + out.X * A - Q).norm() / std::max(1.0, Q.norm());
   return out;
 }
+#endif
 
 /// Observer gain with decay rate theta (docs/design.md §3, dual of Bass's method): W solves
 /// (A + theta I)^T W + W (A + theta I) = 2 C^T C and L = W^{-1} C^T, which puts every
@@ -82,7 +86,9 @@ struct ObserverGain {
   double lyapunov_residual = 0.0;
 };
 
-inline ObserverGain observer_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C, double theta) {
+CTRFORCE_INLINE ObserverGain observer_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C, double theta);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_LYAPUNOV)
+CTRFORCE_INLINE ObserverGain observer_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C, double theta) {
   const Eigen::Index n = A.rows();
   const Eigen::MatrixXd At = A + theta * Eigen::MatrixXd::Identity(n, n);
   // Ã = -(A + theta I) is Hurwitz: Ã^T W + W Ã = -2 C^T C has W = int e^{Ã^T t} 2C^T C e^{Ã t} dt >= 0.
@@ -103,5 +109,6 @@ inline ObserverGain observer_gain(const Eigen::MatrixXd& A, const Eigen::MatrixX
   g.lyapunov_residual = ly.residual;
   return g;
 }
+#endif
 
 }  // namespace ctrforce

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/cosserat/types.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/pcs/types.hpp"
@@ -11,7 +12,9 @@
 
 namespace ctrforce {
 
-inline std::string options_reference_markdown() {
+CTRFORCE_INLINE std::string options_reference_markdown();
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_OPTIONS_REFERENCE)
+CTRFORCE_INLINE std::string options_reference_markdown() {
   std::string md =
       "# Options reference\n\n"
       "Generated from the option tables in the code (`ObserverOptions::fields()`, `PcsOptions::fields()`,\n"
@@ -27,5 +30,6 @@ inline std::string options_reference_markdown() {
         schema::markdown_table(CosseratOptions::fields());
   return md;
 }
+#endif
 
 }  // namespace ctrforce

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 
 namespace ctrforce {
@@ -49,71 +50,75 @@ struct Robot {
   int tube_count() const { return static_cast<int>(tubes.size()); }
 
   /// Throws InputError naming `source` (a file name or "robot"), the tube and the key.
-  void validate(const std::string& source = "robot") const {
-    auto fail = [&](int tube, const std::string& key, const std::string& why) {
-      std::ostringstream os;
-      os << source << ": tube " << tube << ": " << key << ' ' << why;
-      throw InputError(os.str());
-    };
-    if (tubes.empty()) throw InputError(source + ": no [[tube]] entries (need at least one tube)");
-    for (int i = 0; i < tube_count(); ++i) {
-      const Tube& t = tubes[i];
-      const int k = i + 1;
-      const std::pair<const char*, double> fields[] = {
-          {"outer_diameter", t.outer_diameter},   {"inner_diameter", t.inner_diameter},
-          {"straight_length", t.straight_length}, {"curved_length", t.curved_length},
-          {"youngs_modulus", t.youngs_modulus},   {"shear_modulus", t.shear_modulus},
-          {"precurvature", t.precurvature}};
-      for (const auto& [key, value] : fields)
-        if (!std::isfinite(value)) fail(k, key, "is not finite");
-      auto positive = [&](const char* key, double v) {
-        if (!(v > 0.0)) fail(k, key, "= " + num(v) + " must be > 0");
-      };
-      positive("outer_diameter", t.outer_diameter);
-      positive("youngs_modulus", t.youngs_modulus);
-      positive("shear_modulus", t.shear_modulus);
-      if (t.inner_diameter < 0.0) fail(k, "inner_diameter", "= " + num(t.inner_diameter) + " must be >= 0");
-      if (t.inner_diameter >= t.outer_diameter)
-        fail(k, "inner_diameter",
-             "= " + num(t.inner_diameter) + " must be < outer_diameter = " + num(t.outer_diameter));
-      if (t.straight_length < 0.0) fail(k, "straight_length", "= " + num(t.straight_length) + " must be >= 0");
-      if (t.curved_length < 0.0) fail(k, "curved_length", "= " + num(t.curved_length) + " must be >= 0");
-      if (!(t.length() > 0.0)) fail(k, "straight_length", "+ curved_length must be > 0 (zero total length)");
-      if (i > 0 && t.inner_diameter < tubes[i - 1].outer_diameter)
-        fail(k, "inner_diameter",
-             "= " + num(t.inner_diameter) + " is smaller than the outer_diameter = " +
-                 num(tubes[i - 1].outer_diameter) + " of tube " + std::to_string(i) + " inside it (tubes cannot nest)");
-      // Plausibility: far outside these a value is a typo (wrong unit, missing exponent), and
-      // it would fail later as a solver that does not converge, naming no key.
-      auto within = [&](const char* key, double v, double lo, double hi, const char* unit) {
-        if (v < lo || v > hi)
-          fail(k, key, "= " + num(v) + " is implausible: expected " + num(lo) + " to " + num(hi) + " " + unit);
-      };
-      within("outer_diameter", t.outer_diameter, 1e-5, 0.05, "m");
-      within("straight_length", t.straight_length, 0.0, 5.0, "m");
-      within("curved_length", t.curved_length, 0.0, 5.0, "m");
-      within("youngs_modulus", t.youngs_modulus, 1e5, 1e13, "Pa");
-      within("shear_modulus", t.shear_modulus, 1e4, 1e20, "Pa");  // huge: a torsionally rigid tube
-      if (std::abs(t.precurvature) * t.outer_diameter / 2 > 0.5)
-        fail(k, "precurvature",
-             "= " + num(t.precurvature) + " is implausible: the bending strain |precurvature| * outer_diameter / 2 = " +
-                 num(std::abs(t.precurvature) * t.outer_diameter / 2) + " exceeds 0.5");
-    }
-    for (std::size_t j = 0; j < sensor_fractions.size(); ++j) {
-      const double f = sensor_fractions[j];
-      if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
-        throw InputError(source + ": sensor " + std::to_string(j + 1) + ": fraction = " + num(f) +
-                         " must be in (0, 1]");
-    }
-  }
+  void validate(const std::string& source = "robot") const;
 
-  static std::string num(double v) {
-    std::ostringstream os;
-    os.precision(10);
-    os << v;
-    return os.str();
-  }
+  static std::string num(double v);
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
+CTRFORCE_INLINE void Robot::validate(const std::string& source) const {
+  auto fail = [&](int tube, const std::string& key, const std::string& why) {
+    std::ostringstream os;
+    os << source << ": tube " << tube << ": " << key << ' ' << why;
+    throw InputError(os.str());
+  };
+  if (tubes.empty()) throw InputError(source + ": no [[tube]] entries (need at least one tube)");
+  for (int i = 0; i < tube_count(); ++i) {
+    const Tube& t = tubes[i];
+    const int k = i + 1;
+    const std::pair<const char*, double> fields[] = {
+        {"outer_diameter", t.outer_diameter},   {"inner_diameter", t.inner_diameter},
+        {"straight_length", t.straight_length}, {"curved_length", t.curved_length},
+        {"youngs_modulus", t.youngs_modulus},   {"shear_modulus", t.shear_modulus},
+        {"precurvature", t.precurvature}};
+    for (const auto& [key, value] : fields)
+      if (!std::isfinite(value)) fail(k, key, "is not finite");
+    auto positive = [&](const char* key, double v) {
+      if (!(v > 0.0)) fail(k, key, "= " + num(v) + " must be > 0");
+    };
+    positive("outer_diameter", t.outer_diameter);
+    positive("youngs_modulus", t.youngs_modulus);
+    positive("shear_modulus", t.shear_modulus);
+    if (t.inner_diameter < 0.0) fail(k, "inner_diameter", "= " + num(t.inner_diameter) + " must be >= 0");
+    if (t.inner_diameter >= t.outer_diameter)
+      fail(k, "inner_diameter", "= " + num(t.inner_diameter) + " must be < outer_diameter = " + num(t.outer_diameter));
+    if (t.straight_length < 0.0) fail(k, "straight_length", "= " + num(t.straight_length) + " must be >= 0");
+    if (t.curved_length < 0.0) fail(k, "curved_length", "= " + num(t.curved_length) + " must be >= 0");
+    if (!(t.length() > 0.0)) fail(k, "straight_length", "+ curved_length must be > 0 (zero total length)");
+    if (i > 0 && t.inner_diameter < tubes[i - 1].outer_diameter)
+      fail(k, "inner_diameter",
+           "= " + num(t.inner_diameter) + " is smaller than the outer_diameter = " + num(tubes[i - 1].outer_diameter) +
+               " of tube " + std::to_string(i) + " inside it (tubes cannot nest)");
+    // Plausibility: far outside these a value is a typo (wrong unit, missing exponent), and
+    // it would fail later as a solver that does not converge, naming no key.
+    auto within = [&](const char* key, double v, double lo, double hi, const char* unit) {
+      if (v < lo || v > hi)
+        fail(k, key, "= " + num(v) + " is implausible: expected " + num(lo) + " to " + num(hi) + " " + unit);
+    };
+    within("outer_diameter", t.outer_diameter, 1e-5, 0.05, "m");
+    within("straight_length", t.straight_length, 0.0, 5.0, "m");
+    within("curved_length", t.curved_length, 0.0, 5.0, "m");
+    within("youngs_modulus", t.youngs_modulus, 1e5, 1e13, "Pa");
+    within("shear_modulus", t.shear_modulus, 1e4, 1e20, "Pa");  // huge: a torsionally rigid tube
+    if (std::abs(t.precurvature) * t.outer_diameter / 2 > 0.5)
+      fail(k, "precurvature",
+           "= " + num(t.precurvature) + " is implausible: the bending strain |precurvature| * outer_diameter / 2 = " +
+               num(std::abs(t.precurvature) * t.outer_diameter / 2) + " exceeds 0.5");
+  }
+  for (std::size_t j = 0; j < sensor_fractions.size(); ++j) {
+    const double f = sensor_fractions[j];
+    if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
+      throw InputError(source + ": sensor " + std::to_string(j + 1) + ": fraction = " + num(f) + " must be in (0, 1]");
+  }
+}
+
+CTRFORCE_INLINE std::string Robot::num(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+#endif  // CTRFORCE_DEFINE_ROBOT
 
 /// Actuation q = [alpha_1..alpha_n, beta_1..beta_n] (docs/design.md §1): alpha_i (rad) rotates tube i's
 /// proximal end about z; beta_i (m) is its EXTERIOR length, its tip is at s = beta_i.
@@ -125,50 +130,60 @@ struct Actuation {
   Actuation(Eigen::VectorXd alpha_rad, Eigen::VectorXd beta_m) : alpha(std::move(alpha_rad)), beta(std::move(beta_m)) {}
 
   /// Stacked q = [alpha; beta], size 2n.
-  Eigen::VectorXd q() const {
-    Eigen::VectorXd out(alpha.size() + beta.size());
-    out << alpha, beta;
-    return out;
-  }
+  Eigen::VectorXd q() const;
   /// Split a stacked q = [alpha; beta]. Throws InputError for an odd length, or for a length
   /// other than 2 `tube_count` when that is given (>= 0).
-  static Actuation from_q(const Eigen::VectorXd& q, int tube_count = -1) {
-    if (q.size() % 2 != 0 || (tube_count >= 0 && q.size() != 2 * tube_count))
-      throw InputError("actuation q: expected " +
-                       (tube_count >= 0 ? std::to_string(2 * tube_count) : std::string("an even number of")) +
-                       " values [alpha_1..alpha_n, beta_1..beta_n], got " + std::to_string(q.size()));
-    const Eigen::Index n = q.size() / 2;
-    return Actuation(q.head(n), q.tail(n));
-  }
+  static Actuation from_q(const Eigen::VectorXd& q, int tube_count = -1);
   double robot_length() const { return beta(0); }
 
   /// Throws InputError: wrong count, non-finite value, ordering or length violated.
-  void validate(const Robot& robot, const std::string& source = "actuation") const {
-    const int n = robot.tube_count();
-    if (alpha.size() != n)
-      throw InputError(source + ": expected " + std::to_string(n) + " alpha values, got " +
-                       std::to_string(alpha.size()));
-    if (beta.size() != n)
-      throw InputError(source + ": expected " + std::to_string(n) + " beta values, got " + std::to_string(beta.size()));
-    for (int i = 0; i < n; ++i) {
-      if (!std::isfinite(alpha(i))) throw InputError(source + ": alpha_" + std::to_string(i + 1) + " is not finite");
-      if (!std::isfinite(beta(i))) throw InputError(source + ": beta_" + std::to_string(i + 1) + " is not finite");
-    }
-    for (int i = 0; i < n; ++i) {
-      const std::string b = "beta_" + std::to_string(i + 1);
-      if (!(beta(i) > 0.0)) throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " must be > 0");
-      if (beta(i) > robot.tubes[i].length() * (1.0 + 1e-12))
-        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds the length of tube " +
-                         std::to_string(i + 1) + " (" + Robot::num(robot.tubes[i].length()) + " m)");
-      if (i > 0 && beta(i) > beta(i - 1))
-        throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds beta_" + std::to_string(i) +
-                         " = " + Robot::num(beta(i - 1)) + " (need beta_1 >= beta_2 >= ... > 0)");
-    }
-  }
+  void validate(const Robot& robot, const std::string& source = "actuation") const;
 };
 
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
+CTRFORCE_INLINE Eigen::VectorXd Actuation::q() const {
+  Eigen::VectorXd out(alpha.size() + beta.size());
+  out << alpha, beta;
+  return out;
+}
+
+CTRFORCE_INLINE Actuation Actuation::from_q(const Eigen::VectorXd& q, int tube_count) {
+  if (q.size() % 2 != 0 || (tube_count >= 0 && q.size() != 2 * tube_count))
+    throw InputError("actuation q: expected " +
+                     (tube_count >= 0 ? std::to_string(2 * tube_count) : std::string("an even number of")) +
+                     " values [alpha_1..alpha_n, beta_1..beta_n], got " + std::to_string(q.size()));
+  const Eigen::Index n = q.size() / 2;
+  return Actuation(q.head(n), q.tail(n));
+}
+
+CTRFORCE_INLINE void Actuation::validate(const Robot& robot, const std::string& source) const {
+  const int n = robot.tube_count();
+  if (alpha.size() != n)
+    throw InputError(source + ": expected " + std::to_string(n) + " alpha values, got " + std::to_string(alpha.size()));
+  if (beta.size() != n)
+    throw InputError(source + ": expected " + std::to_string(n) + " beta values, got " + std::to_string(beta.size()));
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(alpha(i))) throw InputError(source + ": alpha_" + std::to_string(i + 1) + " is not finite");
+    if (!std::isfinite(beta(i))) throw InputError(source + ": beta_" + std::to_string(i + 1) + " is not finite");
+  }
+  for (int i = 0; i < n; ++i) {
+    const std::string b = "beta_" + std::to_string(i + 1);
+    if (!(beta(i) > 0.0)) throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " must be > 0");
+    if (beta(i) > robot.tubes[i].length() * (1.0 + 1e-12))
+      throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds the length of tube " +
+                       std::to_string(i + 1) + " (" + Robot::num(robot.tubes[i].length()) + " m)");
+    if (i > 0 && beta(i) > beta(i - 1))
+      throw InputError(source + ": " + b + " = " + Robot::num(beta(i)) + " exceeds beta_" + std::to_string(i) + " = " +
+                       Robot::num(beta(i - 1)) + " (need beta_1 >= beta_2 >= ... > 0)");
+  }
+}
+#endif  // CTRFORCE_DEFINE_ROBOT
+
 /// Arc length (m) where tube i's curved part starts, clipped to the base: max(0, beta_i - c_i).
-inline double curved_start(const Tube& tube, double beta) { return std::max(0.0, beta - tube.curved_length); }
+CTRFORCE_INLINE double curved_start(const Tube& tube, double beta);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
+CTRFORCE_INLINE double curved_start(const Tube& tube, double beta) { return std::max(0.0, beta - tube.curved_length); }
+#endif
 
 /// An interval [s_begin, s_end] of the exterior backbone on which tubes 0..tube_count-1 are
 /// present and each has a constant precurvature (1/m, 0 on its straight part).
@@ -182,7 +197,9 @@ struct Section {
 
 /// Sorted unique transition points in [0, beta_1]: 0, every tube tip and every
 /// straight-to-curved boundary that lies in front of the base.
-inline std::vector<double> transition_points(const Robot& robot, const Actuation& q) {
+CTRFORCE_INLINE std::vector<double> transition_points(const Robot& robot, const Actuation& q);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
+CTRFORCE_INLINE std::vector<double> transition_points(const Robot& robot, const Actuation& q) {
   std::vector<double> s{0.0};
   for (int i = 0; i < robot.tube_count(); ++i) {
     s.push_back(q.beta(i));
@@ -195,11 +212,15 @@ inline std::vector<double> transition_points(const Robot& robot, const Actuation
     if (out.empty() || v - out.back() > merge) out.push_back(v);
   return out;
 }
+#endif
 
 /// Split [0, beta_1] at the transition points (plus any `extra_breaks`, e.g. point-force
 /// locations) into sections with a constant tube set and constant precurvatures.
-inline std::vector<Section> segment(const Robot& robot, const Actuation& q,
-                                    const std::vector<double>& extra_breaks = {}) {
+CTRFORCE_INLINE std::vector<Section> segment(const Robot& robot, const Actuation& q,
+                                             const std::vector<double>& extra_breaks = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
+CTRFORCE_INLINE std::vector<Section> segment(const Robot& robot, const Actuation& q,
+                                             const std::vector<double>& extra_breaks) {
   std::vector<double> s = transition_points(robot, q);
   const double merge = 1e-12 * std::max(1.0, q.beta(0));
   for (double b : extra_breaks)
@@ -223,5 +244,6 @@ inline std::vector<Section> segment(const Robot& robot, const Actuation& q,
   }
   return sections;
 }
+#endif
 
 }  // namespace ctrforce

@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/robot.hpp"
@@ -100,12 +101,16 @@ struct WienerLoad {
   void validate(const std::string& where) const {
     if (!(sigma >= 0)) throw InputError(where + ": sigma must be >= 0");
   }
-  Eigen::Vector3d tip_force(const LoadSample& s, LoadState& st) const {
-    if (s.index > 0)
-      for (int c = 0; c < 3; ++c) st.walk(c) += sigma * std::sqrt(s.dt) * st.gauss(st.rng);
-    return force + st.walk;
-  }
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState& st) const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE Eigen::Vector3d WienerLoad::tip_force(const LoadSample& s, LoadState& st) const {
+  if (s.index > 0)
+    for (int c = 0; c < 3; ++c) st.walk(c) += sigma * std::sqrt(s.dt) * st.gauss(st.rng);
+  return force + st.walk;
+}
+#endif  // CTRFORCE_DEFINE_SCENARIO_LOADS
 
 /// A hung mass at the tip: its weight mass * gravity (kg, m/s^2; paper: weight along -x).
 struct MassLoad {
@@ -145,17 +150,23 @@ struct TurningLoad {
     return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("axis", Eigen::Vector3d::UnitZ()), k.number("rate", 0.0),
             k.number("ramp_amplitude", 0.0), k.number("ramp_period", 1.0)};
   }
-  void validate(const std::string& where) const {
-    if (!(axis.norm() > 0)) throw InputError(where + ": axis must be non-zero");
-    if (!(ramp_period > 0)) throw InputError(where + ": ramp_period must be > 0");
-    if (!(std::abs(ramp_amplitude) < 1)) throw InputError(where + ": need |ramp_amplitude| < 1");
-  }
-  Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const {
-    const double phase = s.t / ramp_period - std::floor(s.t / ramp_period);  // triangle wave in [-1, 1]
-    const double tri = phase < 0.5 ? 4 * phase - 1 : 3 - 4 * phase;
-    return (1 + ramp_amplitude * tri) * (Eigen::AngleAxisd(rate * s.t, axis.normalized()) * force);
-  }
+  void validate(const std::string& where) const;
+  Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE void TurningLoad::validate(const std::string& where) const {
+  if (!(axis.norm() > 0)) throw InputError(where + ": axis must be non-zero");
+  if (!(ramp_period > 0)) throw InputError(where + ": ramp_period must be > 0");
+  if (!(std::abs(ramp_amplitude) < 1)) throw InputError(where + ": need |ramp_amplitude| < 1");
+}
+
+CTRFORCE_INLINE Eigen::Vector3d TurningLoad::tip_force(const LoadSample& s, LoadState&) const {
+  const double phase = s.t / ramp_period - std::floor(s.t / ramp_period);  // triangle wave in [-1, 1]
+  const double tri = phase < 0.5 ? 4 * phase - 1 : 3 - 4 * phase;
+  return (1 + ramp_amplitude * tri) * (Eigen::AngleAxisd(rate * s.t, axis.normalized()) * force);
+}
+#endif  // CTRFORCE_DEFINE_SCENARIO_LOADS
 
 /// A uniform force per length (N/m) on [s_begin, s_end] given as fractions of beta_1.
 struct DistributedLoad {
@@ -185,18 +196,24 @@ struct MovingDistributedLoad {
     return {k.vec3("per_length", Eigen::Vector3d::Zero()), k.number("width", 0.2), k.number("from", 0.2),
             k.number("to", 0.9)};
   }
-  void validate(const std::string& where) const {
-    if (!(width > 0 && width <= 1)) throw InputError(where + ": need 0 < width <= 1 (fraction of beta_1)");
-    if (!(0 <= from && from <= 1 && 0 <= to && to <= 1))
-      throw InputError(where + ": need from and to in [0, 1] (fractions of beta_1)");
-  }
-  DistributedForce distributed(const LoadSample& s) const {
-    const double u = s.count > 1 ? static_cast<double>(s.index) / static_cast<double>(s.count - 1) : 0.0;
-    const double c = from + u * (to - from);
-    const double a = std::clamp(c - width / 2, 0.0, 1.0), b = std::clamp(c + width / 2, 0.0, 1.0);
-    return {a * s.robot_length, b * s.robot_length, per_length};
-  }
+  void validate(const std::string& where) const;
+  DistributedForce distributed(const LoadSample& s) const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE void MovingDistributedLoad::validate(const std::string& where) const {
+  if (!(width > 0 && width <= 1)) throw InputError(where + ": need 0 < width <= 1 (fraction of beta_1)");
+  if (!(0 <= from && from <= 1 && 0 <= to && to <= 1))
+    throw InputError(where + ": need from and to in [0, 1] (fractions of beta_1)");
+}
+
+CTRFORCE_INLINE DistributedForce MovingDistributedLoad::distributed(const LoadSample& s) const {
+  const double u = s.count > 1 ? static_cast<double>(s.index) / static_cast<double>(s.count - 1) : 0.0;
+  const double c = from + u * (to - from);
+  const double a = std::clamp(c - width / 2, 0.0, 1.0), b = std::clamp(c + width / 2, 0.0, 1.0);
+  return {a * s.robot_length, b * s.robot_length, per_length};
+}
+#endif  // CTRFORCE_DEFINE_SCENARIO_LOADS
 
 /// Every load kind, once: the registration list.
 using LoadKinds = std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, ContactLoad, TurningLoad, DistributedLoad,
@@ -214,15 +231,20 @@ struct VariantOf<std::tuple<Kinds...>> {
 using LoadSpec = detail::VariantOf<LoadKinds>::type;
 
 /// The names of all load kinds, for messages ("tip, wiener, ...").
-inline std::string load_kind_names() {
+CTRFORCE_INLINE std::string load_kind_names();
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE std::string load_kind_names() {
   std::string out;
   auto add = [&](const char* n) { out += (out.empty() ? "" : ", ") + std::string(n); };
   std::apply([&](auto... kinds) { (add(decltype(kinds)::name), ...); }, LoadKinds{});
   return out;
 }
+#endif
 
 /// Read a load of the kind called `kind`; InputError if there is none.
-inline LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::string& where) {
+CTRFORCE_INLINE LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::string& where);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::string& where) {
   std::optional<LoadSpec> out;
   auto try_kind = [&](auto tag) {
     using K = decltype(tag);
@@ -233,9 +255,12 @@ inline LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::st
   std::visit([&](const auto& l) { l.validate(where); }, *out);
   return *out;
 }
+#endif
 
 /// Add this load at one sample to `loads`; returns its resultant (N).
-inline Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSample& s, LoadState& state, Loads& loads) {
+CTRFORCE_INLINE Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSample& s, LoadState& state, Loads& loads);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSample& s, LoadState& state, Loads& loads) {
   return std::visit(
       [&](const auto& l) -> Eigen::Vector3d {
         using K = std::decay_t<decltype(l)>;
@@ -251,11 +276,15 @@ inline Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSample& s, Loa
       },
       spec);
 }
+#endif
 
 /// The seed of a load's random stream (only Wiener loads draw from it).
-inline unsigned load_seed(const LoadSpec& spec) {
+CTRFORCE_INLINE unsigned load_seed(const LoadSpec& spec);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
+CTRFORCE_INLINE unsigned load_seed(const LoadSpec& spec) {
   if (const auto* w = std::get_if<WienerLoad>(&spec)) return w->seed;
   return 1;
 }
+#endif
 
 }  // namespace ctrforce

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/cosserat/solver.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
@@ -24,7 +25,9 @@ enum class ShapeModelKind {
   Pcc,       ///< unloaded, torsionally rigid piecewise-constant curvature: no loads
 };
 
-inline const char* to_string(ShapeModelKind k) {
+CTRFORCE_INLINE const char* to_string(ShapeModelKind k);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE const char* to_string(ShapeModelKind k) {
   switch (k) {
     case ShapeModelKind::Cosserat: return "cosserat";
     case ShapeModelKind::Pcs: return "pcs";
@@ -32,12 +35,16 @@ inline const char* to_string(ShapeModelKind k) {
   }
   return "?";
 }
+#endif
 
-inline ShapeModelKind parse_shape_model(const std::string& name) {
+CTRFORCE_INLINE ShapeModelKind parse_shape_model(const std::string& name);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE ShapeModelKind parse_shape_model(const std::string& name) {
   for (ShapeModelKind k : {ShapeModelKind::Cosserat, ShapeModelKind::Pcs, ShapeModelKind::Pcc})
     if (name == to_string(k)) return k;
   throw InputError("unknown shape model '" + name + "' (cosserat, pcs, pcc)");
 }
+#endif
 
 /// A backbone from any model. Columns are samples along s (transition points included, at most
 /// the model's output_spacing apart).
@@ -80,32 +87,40 @@ class CosseratShape final : public ShapeModel {
   ShapeResult solve(const Actuation& q, const Loads& loads) override { return from_cosserat(solver_.solve(q, loads)); }
 
   /// Every equilibrium the branch search finds, lowest energy first.
-  std::vector<ShapeResult> equilibria(const Actuation& q, const Loads& loads) {
-    std::vector<ShapeResult> out;
-    for (const auto& r : solver_.equilibria(q, loads)) out.push_back(from_cosserat(r));
-    return out;
-  }
+  std::vector<ShapeResult> equilibria(const Actuation& q, const Loads& loads);
 
-  static ShapeResult from_cosserat(const CosseratResult& r) {
-    ShapeResult out;
-    out.model = ShapeModelKind::Cosserat;
-    out.s = r.s;
-    out.positions = r.position;
-    out.rotations = r.rotation;
-    out.tip = r.tip_position();
-    out.converged = r.converged();
-    out.residual = r.residual;
-    out.message = r.message;
-    out.stability = r.stability;
-    out.energy = r.energy;
-    return out;
-  }
+  static ShapeResult from_cosserat(const CosseratResult& r);
 
  private:
   CosseratSolver solver_;
 };
 
-inline ShapeResult from_pcs(ShapeModelKind kind, const PcsState& st) {
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE std::vector<ShapeResult> CosseratShape::equilibria(const Actuation& q, const Loads& loads) {
+  std::vector<ShapeResult> out;
+  for (const auto& r : solver_.equilibria(q, loads)) out.push_back(from_cosserat(r));
+  return out;
+}
+
+CTRFORCE_INLINE ShapeResult CosseratShape::from_cosserat(const CosseratResult& r) {
+  ShapeResult out;
+  out.model = ShapeModelKind::Cosserat;
+  out.s = r.s;
+  out.positions = r.position;
+  out.rotations = r.rotation;
+  out.tip = r.tip_position();
+  out.converged = r.converged();
+  out.residual = r.residual;
+  out.message = r.message;
+  out.stability = r.stability;
+  out.energy = r.energy;
+  return out;
+}
+#endif  // CTRFORCE_DEFINE_SHAPE
+
+CTRFORCE_INLINE ShapeResult from_pcs(ShapeModelKind kind, const PcsState& st);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE ShapeResult from_pcs(ShapeModelKind kind, const PcsState& st) {
   ShapeResult out;
   out.model = kind;
   out.s = st.s;
@@ -117,6 +132,7 @@ inline ShapeResult from_pcs(ShapeModelKind kind, const PcsState& st) {
   out.message = st.converged ? "converged" : "not converged";
   return out;
 }
+#endif
 
 class PcsShape final : public ShapeModel {
  public:
@@ -135,21 +151,27 @@ class PccShape final : public ShapeModel {
  public:
   PccShape(Robot robot, const PcsOptions& o) : model_(std::move(robot), {}, {}, o) {}
   ShapeModelKind kind() const override { return ShapeModelKind::Pcc; }
-  ShapeResult solve(const Actuation& q, const Loads& loads) override {
-    if (!loads.empty())
-      throw InputError(
-          "model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
-    return from_pcs(kind(), model_.pcc(q));
-  }
+  ShapeResult solve(const Actuation& q, const Loads& loads) override;
 
  private:
   PcsModel model_;
 };
 
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE ShapeResult PccShape::solve(const Actuation& q, const Loads& loads) {
+  if (!loads.empty())
+    throw InputError("model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
+  return from_pcs(kind(), model_.pcc(q));
+}
+#endif  // CTRFORCE_DEFINE_SHAPE
+
 }  // namespace detail
 
-inline std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot robot,
-                                                    const ShapeOptions& options = {}) {
+CTRFORCE_INLINE std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot robot,
+                                                             const ShapeOptions& options = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot robot,
+                                                             const ShapeOptions& options) {
   switch (kind) {
     case ShapeModelKind::Pcs: return std::make_unique<detail::PcsShape>(std::move(robot), options.pcs);
     case ShapeModelKind::Pcc: return std::make_unique<detail::PccShape>(std::move(robot), options.pcs);
@@ -157,18 +179,28 @@ inline std::unique_ptr<ShapeModel> make_shape_model(ShapeModelKind kind, Robot r
   }
   return std::make_unique<detail::CosseratShape>(std::move(robot), options.cosserat);
 }
+#endif
 
 /// Every equilibrium of the exact model at (q, loads) that the branch search finds, with its
 /// stability and energy, lowest energy first (CosseratSolver::equilibria).
-inline std::vector<ShapeResult> cosserat_equilibria(const Robot& robot, const Actuation& q, const Loads& loads = {},
-                                                    const CosseratOptions& options = {}) {
+CTRFORCE_INLINE std::vector<ShapeResult> cosserat_equilibria(const Robot& robot, const Actuation& q,
+                                                             const Loads& loads = {},
+                                                             const CosseratOptions& options = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE std::vector<ShapeResult> cosserat_equilibria(const Robot& robot, const Actuation& q, const Loads& loads,
+                                                             const CosseratOptions& options) {
   return detail::CosseratShape(robot, options).equilibria(q, loads);
 }
+#endif
 
 /// One shape with a fresh model.
-inline ShapeResult compute_shape(ShapeModelKind kind, const Robot& robot, const Actuation& q, const Loads& loads = {},
-                                 const ShapeOptions& options = {}) {
+CTRFORCE_INLINE ShapeResult compute_shape(ShapeModelKind kind, const Robot& robot, const Actuation& q,
+                                          const Loads& loads = {}, const ShapeOptions& options = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE ShapeResult compute_shape(ShapeModelKind kind, const Robot& robot, const Actuation& q,
+                                          const Loads& loads, const ShapeOptions& options) {
   return make_shape_model(kind, robot, options)->solve(q, loads);
 }
+#endif
 
 }  // namespace ctrforce

@@ -11,6 +11,7 @@
 
 #include "ctrforce/backbone.hpp"
 #include "ctrforce/branch.hpp"
+#include "ctrforce/config.hpp"
 #include "ctrforce/cosserat.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
@@ -24,8 +25,12 @@ namespace ctrforce {
 /// sample says so (`snapped`, the tip jump, the energy released). `truth_robot` gives the physics (e.g. a perturbed
 /// copy for model mismatch). `on_sample` sees every sample as soon as it exists; a failed solve throws ConvergenceError
 /// naming the sample after everything before it was delivered.
-inline void simulate(const Robot& truth_robot, const Scenario& sc,
-                     const std::function<void(const SimulatedSample&)>& on_sample, CosseratOptions options = {}) {
+CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
+                              const std::function<void(const SimulatedSample&)>& on_sample,
+                              CosseratOptions options = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SIMULATE)
+CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
+                              const std::function<void(const SimulatedSample&)>& on_sample, CosseratOptions options) {
   sc.validate(truth_robot);
   StableBranchFollower follower(truth_robot, options);
   const std::vector<Actuation> path = sc.path();
@@ -77,5 +82,6 @@ inline void simulate(const Robot& truth_robot, const Scenario& sc,
     on_sample(s);
   }
 }
+#endif
 
 }  // namespace ctrforce

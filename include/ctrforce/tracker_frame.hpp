@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/robot.hpp"
 
@@ -34,11 +35,7 @@ struct TrackerFrame {
   /// (n) encoder zeros added to the log's alpha_i (rad) and beta_i (m); empty: none.
   Eigen::VectorXd alpha_offset_rad, beta_offset_m;
 
-  static double metres_per(const std::string& units, const std::string& where) {
-    if (units == "m") return 1.0;
-    if (units == "mm") return 1e-3;
-    throw InputError(where + ": units = '" + units + "': expected \"m\" or \"mm\"");
-  }
+  static double metres_per(const std::string& units, const std::string& where);
 
   bool is_identity() const {
     return rotation == Eigen::Matrix3d::Identity() && translation.isZero(0.0) && metres_per_unit == 1.0 &&
@@ -46,27 +43,10 @@ struct TrackerFrame {
   }
 
   /// Throws InputError naming `where` if R is not a rotation or an entry is not finite.
-  void validate(const std::string& where) const {
-    if (!rotation.allFinite() || !translation.allFinite() || !sensor_offsets_m.allFinite() ||
-        !alpha_offset_rad.allFinite() || !beta_offset_m.allFinite())
-      throw InputError(where + ": non-finite registration, offset or actuator zero");
-    const double orth = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm();
-    if (orth > 1e-6 || rotation.determinant() < 0.0)
-      throw InputError(where + ": registration rotation is not a rotation (|R^T R - I| = " + Robot::num(orth) +
-                       ", det = " + Robot::num(rotation.determinant()) + ")");
-    metres_per(units, where);
-  }
+  void validate(const std::string& where) const;
 
   /// Throws InputError unless the offsets fit NS sensors and the actuator zeros n tubes.
-  void check_sizes(int sensors, int tubes, const std::string& where) const {
-    if (sensor_offsets_m.cols() != 0 && sensor_offsets_m.cols() != sensors)
-      throw InputError(where + ": " + std::to_string(sensor_offsets_m.cols()) + " [[sensor]] offsets for " +
-                       std::to_string(sensors) + " sensor(s)");
-    for (const Eigen::VectorXd* v : {&alpha_offset_rad, &beta_offset_m})
-      if (v->size() != 0 && v->size() != tubes)
-        throw InputError(where + ": [actuation] offsets have " + std::to_string(v->size()) + " entries for " +
-                         std::to_string(tubes) + " tube(s)");
-  }
+  void check_sizes(int sensors, int tubes, const std::string& where) const;
 
   /// Log positions (3, NS), log units, tracker frame -> base frame, m (NaN stays NaN).
   Eigen::Matrix3Xd positions_to_base(const Eigen::Matrix3Xd& log) const {
@@ -77,30 +57,65 @@ struct TrackerFrame {
     return rotation.transpose() * ((base_m / metres_per_unit).colwise() - translation);
   }
   /// Quaternions (4, NS) qw, qx, qy, qz sensor-to-tracker -> sensor-to-base (NaN stays NaN).
-  Eigen::Matrix4Xd orientations_to_base(const Eigen::Matrix4Xd& log) const {
-    const Eigen::Quaterniond qr(rotation);
-    Eigen::Matrix4Xd out(4, log.cols());
-    for (Eigen::Index k = 0; k < log.cols(); ++k) {
-      const Eigen::Quaterniond qs(log(0, k), log(1, k), log(2, k), log(3, k));
-      const Eigen::Quaterniond qb = qr * qs;
-      out.col(k) << qb.w(), qb.x(), qb.y(), qb.z();
-    }
-    return out;
-  }
+  Eigen::Matrix4Xd orientations_to_base(const Eigen::Matrix4Xd& log) const;
   /// Log actuation -> model actuation (encoder zeros added).
-  Actuation actuation_to_model(const Actuation& log) const {
-    Actuation q = log;
-    if (alpha_offset_rad.size() == q.alpha.size()) q.alpha += alpha_offset_rad;
-    if (beta_offset_m.size() == q.beta.size()) q.beta += beta_offset_m;
-    return q;
-  }
+  Actuation actuation_to_model(const Actuation& log) const;
   /// Model actuation -> what the encoders would read.
-  Actuation actuation_to_log(const Actuation& model) const {
-    Actuation q = model;
-    if (alpha_offset_rad.size() == q.alpha.size()) q.alpha -= alpha_offset_rad;
-    if (beta_offset_m.size() == q.beta.size()) q.beta -= beta_offset_m;
-    return q;
-  }
+  Actuation actuation_to_log(const Actuation& model) const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_TRACKER_FRAME)
+CTRFORCE_INLINE double TrackerFrame::metres_per(const std::string& units, const std::string& where) {
+  if (units == "m") return 1.0;
+  if (units == "mm") return 1e-3;
+  throw InputError(where + ": units = '" + units + "': expected \"m\" or \"mm\"");
+}
+
+CTRFORCE_INLINE void TrackerFrame::validate(const std::string& where) const {
+  if (!rotation.allFinite() || !translation.allFinite() || !sensor_offsets_m.allFinite() ||
+      !alpha_offset_rad.allFinite() || !beta_offset_m.allFinite())
+    throw InputError(where + ": non-finite registration, offset or actuator zero");
+  const double orth = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm();
+  if (orth > 1e-6 || rotation.determinant() < 0.0)
+    throw InputError(where + ": registration rotation is not a rotation (|R^T R - I| = " + Robot::num(orth) +
+                     ", det = " + Robot::num(rotation.determinant()) + ")");
+  metres_per(units, where);
+}
+
+CTRFORCE_INLINE void TrackerFrame::check_sizes(int sensors, int tubes, const std::string& where) const {
+  if (sensor_offsets_m.cols() != 0 && sensor_offsets_m.cols() != sensors)
+    throw InputError(where + ": " + std::to_string(sensor_offsets_m.cols()) + " [[sensor]] offsets for " +
+                     std::to_string(sensors) + " sensor(s)");
+  for (const Eigen::VectorXd* v : {&alpha_offset_rad, &beta_offset_m})
+    if (v->size() != 0 && v->size() != tubes)
+      throw InputError(where + ": [actuation] offsets have " + std::to_string(v->size()) + " entries for " +
+                       std::to_string(tubes) + " tube(s)");
+}
+
+CTRFORCE_INLINE Eigen::Matrix4Xd TrackerFrame::orientations_to_base(const Eigen::Matrix4Xd& log) const {
+  const Eigen::Quaterniond qr(rotation);
+  Eigen::Matrix4Xd out(4, log.cols());
+  for (Eigen::Index k = 0; k < log.cols(); ++k) {
+    const Eigen::Quaterniond qs(log(0, k), log(1, k), log(2, k), log(3, k));
+    const Eigen::Quaterniond qb = qr * qs;
+    out.col(k) << qb.w(), qb.x(), qb.y(), qb.z();
+  }
+  return out;
+}
+
+CTRFORCE_INLINE Actuation TrackerFrame::actuation_to_model(const Actuation& log) const {
+  Actuation q = log;
+  if (alpha_offset_rad.size() == q.alpha.size()) q.alpha += alpha_offset_rad;
+  if (beta_offset_m.size() == q.beta.size()) q.beta += beta_offset_m;
+  return q;
+}
+
+CTRFORCE_INLINE Actuation TrackerFrame::actuation_to_log(const Actuation& model) const {
+  Actuation q = model;
+  if (alpha_offset_rad.size() == q.alpha.size()) q.alpha -= alpha_offset_rad;
+  if (beta_offset_m.size() == q.beta.size()) q.beta -= beta_offset_m;
+  return q;
+}
+#endif  // CTRFORCE_DEFINE_TRACKER_FRAME
 
 }  // namespace ctrforce

@@ -1,22 +1,23 @@
-# ctest driver: install ctrforce into BUILD_DIR/package-test/prefix, then build and run the
-# consumer project against it with find_package(ctrforce).
-set(prefix ${BUILD_DIR}/package-test/prefix)
-set(consumer ${BUILD_DIR}/package-test/consumer)
-file(REMOVE_RECURSE ${BUILD_DIR}/package-test)
+# ctest driver: install ctrforce into BUILD_DIR/package-test-TARGET/prefix, then build and run the
+# consumer project against it with find_package(ctrforce), linking ctrforce::TARGET.
+set(root ${BUILD_DIR}/package-test-${TARGET})
+set(prefix ${root}/prefix)
+set(consumer ${root}/consumer)
+file(REMOVE_RECURSE ${root})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix} RESULT_VARIABLE rc OUTPUT_QUIET)
 if(rc)
   message(FATAL_ERROR "cmake --install failed (${rc})")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/cmake/consumer -B ${consumer} -DCMAKE_PREFIX_PATH=${prefix}
-  -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
+  -DCMAKE_BUILD_TYPE=Release -DCTRFORCE_TARGET=${TARGET} RESULT_VARIABLE rc)
 if(rc)
   message(FATAL_ERROR "configuring the consumer with find_package(ctrforce) failed (${rc})")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} --build ${consumer} RESULT_VARIABLE rc)
 if(rc)
-  message(FATAL_ERROR "building the consumer failed (${rc})")
+  message(FATAL_ERROR "building the consumer of ctrforce::${TARGET} failed (${rc})")
 endif()
 execute_process(COMMAND ${consumer}/consumer RESULT_VARIABLE rc)
 if(rc)
-  message(FATAL_ERROR "the consumer failed (${rc})")
+  message(FATAL_ERROR "the consumer of ctrforce::${TARGET} failed (${rc})")
 endif()

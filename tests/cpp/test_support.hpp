@@ -54,9 +54,21 @@ inline CosseratOptions tight_options(CosseratIntegrator integrator = CosseratInt
 #include <functional>
 #include <random>
 
+#include "ctrforce/estimator/types.hpp"
 #include "ctrforce/loads.hpp"
 
 namespace ctrforce::test {
+
+/// The paper's constant tip force (PCC tip error 25-35 % of beta_1 on its path) and its load.
+inline const Eigen::Vector3d kTipForce(0, 0.03, 0);
+inline Loads tip_load(const Actuation& q, double) { return Loads::tip(kTipForce, q.robot_length()); }
+
+/// The paper's switched observer (test_observer*.cpp test it; the default method is the IEKF).
+inline ObserverOptions kpcs() {
+  ObserverOptions o;
+  o.method = EstimatorMethod::Kpcs;
+  return o;
+}
 
 using testing::at_arc_length;
 using testing::mean_shape_error;

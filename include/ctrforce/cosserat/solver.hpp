@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/cosserat/shooting.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/solver/continuation.hpp"
@@ -17,7 +18,9 @@ namespace ctrforce {
 
 namespace detail {
 
-inline std::string describe(const Loads& loads) {
+CTRFORCE_INLINE std::string describe(const Loads& loads);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE std::string describe(const Loads& loads) {
   std::ostringstream os;
   os.precision(6);
   os << loads.point_forces.size() << " point force(s)";
@@ -25,17 +28,13 @@ inline std::string describe(const Loads& loads) {
   os << ", " << loads.distributed_forces.size() << " distributed force(s)";
   return os.str();
 }
+#endif
 
 /// Marks a workspace busy for one solve; a second concurrent user gets an InputError instead
 /// of corrupting the SUNDIALS state.
 class WorkspaceLock {
  public:
-  explicit WorkspaceLock(CosseratWorkspace& ws) : ws_(ws) {
-    if (ws_.in_use.exchange(true))
-      throw InputError(
-          "CosseratSolver: used from two threads at once; give each thread its own solver "
-          "(or its own CosseratWorkspace)");
-  }
+  explicit WorkspaceLock(CosseratWorkspace& ws);
   ~WorkspaceLock() { ws_.in_use = false; }
   WorkspaceLock(const WorkspaceLock&) = delete;
   WorkspaceLock& operator=(const WorkspaceLock&) = delete;
@@ -43,6 +42,15 @@ class WorkspaceLock {
  private:
   CosseratWorkspace& ws_;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE WorkspaceLock::WorkspaceLock(CosseratWorkspace& ws) : ws_(ws) {
+  if (ws_.in_use.exchange(true))
+    throw InputError(
+        "CosseratSolver: used from two threads at once; give each thread its own solver "
+        "(or its own CosseratWorkspace)");
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_SOLVER
 
 }  // namespace detail
 
@@ -52,84 +60,18 @@ namespace detail {
 /// counters; the solver kit's pieces wired to the shooting residual.
 class ShootingSolve {
  public:
-  ShootingSolve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q)
-      : model_(model), ws_(ws), shoot_(model, ws) {
-    const CosseratOptions& opt = model.options();
-    newton_.residual_tolerance = opt.residual_tolerance;
-    newton_.max_iterations = opt.max_iterations;
-    newton_.broyden = true;
-    // Trust radius: the scaled unknowns are curvatures (1/m). A step beyond one full turn over
-    // the robot's length (or the current size) gives coiled trial shapes whose integration alone
-    // costs more than the whole solve.
-    newton_.max_step = 2.0 * kPi / q.robot_length();
-    newton_.max_step_relative = 1.0;
-  }
+  ShootingSolve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q);
 
   Shooting& shooting() { return shoot_; }
 
   /// Newton on the prepared problem from x (in: guess; out: last point).
-  bool newton(Eigen::VectorXd& x, bool reuse) {
-    auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) { return shoot_.integrate(xx, r, nullptr); };
-    auto jacobian = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
-      return shoot_.integrate(xx, r, &J);
-    };
-    const solver::NewtonSummary s = solver::newton_solve(residual, jacobian, x, newton_, &ws_.jacobian, reuse);
-    iterations += s.iterations;
-    jacobians += s.jacobian_evaluations;
-    if (!s.converged()) failure = s.message;
-    return s.converged();
-  }
+  bool newton(Eigen::VectorXd& x, bool reuse);
 
   /// Newton at (q, loads) from x; on failure, load continuation from the unloaded solution.
-  bool solve(const Actuation& q, const Loads& loads, Eigen::VectorXd& x, bool reuse) {
-    shoot_.prepare(q, loads, 1.0);
-    if (newton(x, reuse)) return true;
-    if (!model_.options().continuation || loads.empty()) return false;
-    Eigen::VectorXd xc = Eigen::VectorXd::Zero(model_.unknown_count());
-    shoot_.prepare(q, loads, 0.0);
-    if (!newton(xc, false)) return false;
-    solver::ContinuationOptions co;
-    co.max_steps = model_.options().max_continuation_steps;
-    const solver::ContinuationSummary cs = solver::continuation(
-        [&](double lambda, Eigen::VectorXd& xl) {
-          shoot_.prepare(q, loads, lambda);
-          return newton(xl, false);
-        },
-        xc, co);
-    continuation_steps += cs.steps;
-    if (!cs.converged) {
-      failure = cs.message + "; last Newton: " + failure;
-      return false;
-    }
-    x = xc;
-    return true;
-  }
+  bool solve(const Actuation& q, const Loads& loads, Eigen::VectorXd& x, bool reuse);
 
   /// The result at converged unknowns x (samples, energy, stability).
-  CosseratResult result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x, bool ok) {
-    CosseratResult result;
-    // The last integration usually was at the final unknowns and full load: reuse its samples.
-    // (Callers leave (q, loads) at scale 1 prepared last.)
-    if (!(ws_.capture_valid_ && ws_.prepared_scale_ == 1.0 && ws_.last_x_.size() == x.size() && ws_.last_x_ == x)) {
-      shoot_.prepare(q, loads, 1.0);
-      Eigen::VectorXd r(model_.unknown_count());
-      ws_.last_residual_ = shoot_.integrate(x, r, nullptr) ? solver::norm_of(r, solver::Norm::Infinity)
-                                                           : std::numeric_limits<double>::infinity();
-    }
-    result.residual = ws_.last_residual_;
-    if (ws_.capture_valid_) shoot_.fill_result(result);
-    result.iterations = iterations;
-    result.jacobian_evaluations = jacobians;
-    result.continuation_steps = continuation_steps;
-    result.unknowns = model_.from_scaled(x);
-    result.converged_ = ok && ws_.capture_valid_ && result.residual <= 10.0 * model_.options().residual_tolerance;
-    if (result.converged_) {
-      result.message = "converged";
-      result.energy = shoot_.energy(loads);
-      if (model_.options().stability_check) result.stability = shoot_.stability();
-    }
-    return result;
-  }
+  CosseratResult result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x, bool ok);
 
   int iterations = 0, jacobians = 0, continuation_steps = 0;
   std::string failure = "no failure";
@@ -141,8 +83,88 @@ class ShootingSolve {
   solver::NewtonOptions newton_;
 };
 
-inline std::string failure_message(const CosseratResult& r, const ShootingSolve& solve, const Actuation& q,
-                                   const Loads& loads) {
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE ShootingSolve::ShootingSolve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q)
+    : model_(model), ws_(ws), shoot_(model, ws) {
+  const CosseratOptions& opt = model.options();
+  newton_.residual_tolerance = opt.residual_tolerance;
+  newton_.max_iterations = opt.max_iterations;
+  newton_.broyden = true;
+  // Trust radius: the scaled unknowns are curvatures (1/m). A step beyond one full turn over
+  // the robot's length (or the current size) gives coiled trial shapes whose integration alone
+  // costs more than the whole solve.
+  newton_.max_step = 2.0 * kPi / q.robot_length();
+  newton_.max_step_relative = 1.0;
+}
+
+CTRFORCE_INLINE bool ShootingSolve::newton(Eigen::VectorXd& x, bool reuse) {
+  auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) { return shoot_.integrate(xx, r, nullptr); };
+  auto jacobian = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+    return shoot_.integrate(xx, r, &J);
+  };
+  const solver::NewtonSummary s = solver::newton_solve(residual, jacobian, x, newton_, &ws_.jacobian, reuse);
+  iterations += s.iterations;
+  jacobians += s.jacobian_evaluations;
+  if (!s.converged()) failure = s.message;
+  return s.converged();
+}
+
+CTRFORCE_INLINE bool ShootingSolve::solve(const Actuation& q, const Loads& loads, Eigen::VectorXd& x, bool reuse) {
+  shoot_.prepare(q, loads, 1.0);
+  if (newton(x, reuse)) return true;
+  if (!model_.options().continuation || loads.empty()) return false;
+  Eigen::VectorXd xc = Eigen::VectorXd::Zero(model_.unknown_count());
+  shoot_.prepare(q, loads, 0.0);
+  if (!newton(xc, false)) return false;
+  solver::ContinuationOptions co;
+  co.max_steps = model_.options().max_continuation_steps;
+  const solver::ContinuationSummary cs = solver::continuation(
+      [&](double lambda, Eigen::VectorXd& xl) {
+        shoot_.prepare(q, loads, lambda);
+        return newton(xl, false);
+      },
+      xc, co);
+  continuation_steps += cs.steps;
+  if (!cs.converged) {
+    failure = cs.message + "; last Newton: " + failure;
+    return false;
+  }
+  x = xc;
+  return true;
+}
+
+CTRFORCE_INLINE CosseratResult ShootingSolve::result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x,
+                                                     bool ok) {
+  CosseratResult result;
+  // The last integration usually was at the final unknowns and full load: reuse its samples.
+  // (Callers leave (q, loads) at scale 1 prepared last.)
+  if (!(ws_.capture_valid_ && ws_.prepared_scale_ == 1.0 && ws_.last_x_.size() == x.size() && ws_.last_x_ == x)) {
+    shoot_.prepare(q, loads, 1.0);
+    Eigen::VectorXd r(model_.unknown_count());
+    ws_.last_residual_ = shoot_.integrate(x, r, nullptr) ? solver::norm_of(r, solver::Norm::Infinity)
+                                                         : std::numeric_limits<double>::infinity();
+  }
+  result.residual = ws_.last_residual_;
+  if (ws_.capture_valid_) shoot_.fill_result(result);
+  result.iterations = iterations;
+  result.jacobian_evaluations = jacobians;
+  result.continuation_steps = continuation_steps;
+  result.unknowns = model_.from_scaled(x);
+  result.converged_ = ok && ws_.capture_valid_ && result.residual <= 10.0 * model_.options().residual_tolerance;
+  if (result.converged_) {
+    result.message = "converged";
+    result.energy = shoot_.energy(loads);
+    if (model_.options().stability_check) result.stability = shoot_.stability();
+  }
+  return result;
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_SOLVER
+
+CTRFORCE_INLINE std::string failure_message(const CosseratResult& r, const ShootingSolve& solve, const Actuation& q,
+                                            const Loads& loads);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE std::string failure_message(const CosseratResult& r, const ShootingSolve& solve, const Actuation& q,
+                                            const Loads& loads) {
   std::ostringstream os;
   os.precision(3);
   os << "Cosserat shooting did not converge: residual " << r.residual << " 1/m after " << solve.iterations
@@ -150,12 +172,16 @@ inline std::string failure_message(const CosseratResult& r, const ShootingSolve&
      << "); alpha = " << format_vector(q.alpha) << ", beta = " << format_vector(q.beta) << ", " << describe(loads);
   return os.str();
 }
+#endif
 
 /// Whether two equilibria are the same (tip within 1e-6 m and unknowns within 1e-4 relative).
-inline bool same_equilibrium(const CosseratResult& a, const CosseratResult& b) {
+CTRFORCE_INLINE bool same_equilibrium(const CosseratResult& a, const CosseratResult& b);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE bool same_equilibrium(const CosseratResult& a, const CosseratResult& b) {
   return (a.tip_position() - b.tip_position()).norm() < 1e-6 &&
          (a.unknowns - b.unknowns).norm() <= 1e-4 * std::max(1.0, a.unknowns.norm());
 }
+#endif
 
 }  // namespace detail
 
@@ -164,9 +190,13 @@ inline bool same_equilibrium(const CosseratResult& a, const CosseratResult& b) {
 /// cold guess, load continuation from the unloaded state, the unknowns of `seed` (if given)
 /// perturbed along each unknown, and symmetry-breaking homotopies (a lateral force, a rotated
 /// inner tube) continued back to the given problem.
-inline std::vector<CosseratResult> find_equilibria(const CosseratModel& model, CosseratWorkspace& ws,
-                                                   const Actuation& q, const Loads& loads,
-                                                   const CosseratResult* seed = nullptr) {
+CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel& model, CosseratWorkspace& ws,
+                                                            const Actuation& q, const Loads& loads,
+                                                            const CosseratResult* seed = nullptr);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel& model, CosseratWorkspace& ws,
+                                                            const Actuation& q, const Loads& loads,
+                                                            const CosseratResult* seed) {
   q.validate(model.robot());
   loads.validate(q.robot_length());
   detail::WorkspaceLock lock(ws);
@@ -257,6 +287,7 @@ inline std::vector<CosseratResult> find_equilibria(const CosseratModel& model, C
             [](const CosseratResult& a, const CosseratResult& b) { return a.energy < b.energy; });
   return found;
 }
+#endif
 
 /// Solve with an explicit workspace (one per thread). `initial_unknowns` null: cold start (the
 /// loads' base moment on the unloaded backbone); else a warm start from those unknowns (zero
@@ -265,8 +296,11 @@ inline std::vector<CosseratResult> find_equilibria(const CosseratModel& model, C
 /// With stability_check and stable_branch, an unstable first solution starts the search of
 /// find_equilibria: the stable equilibrium of lowest energy is returned, or a failure saying
 /// that only unstable equilibria were found.
-inline CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q,
-                                const Loads& loads, const Eigen::VectorXd* initial_unknowns) {
+CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q,
+                                         const Loads& loads, const Eigen::VectorXd* initial_unknowns);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q,
+                                         const Loads& loads, const Eigen::VectorXd* initial_unknowns) {
   q.validate(model.robot());
   loads.validate(q.robot_length());
   const int nu = model.unknown_count();
@@ -313,6 +347,7 @@ inline CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& w
   result.message = os.str();
   return result;
 }
+#endif
 
 /// Exact loaded-CTR solver for one robot: an immutable CosseratModel and one workspace. Use one
 /// instance per thread (a concurrent second caller gets an InputError).
@@ -351,20 +386,7 @@ class CosseratSolver {
 
   /// Scaled shooting residual (1/m) at physical unknowns: [(R^T m)_xy(beta_1) / E_1 I_1,
   /// G_i J_i u_iz(beta_i) / E_1 I_1].
-  Eigen::VectorXd shooting_residual(const Actuation& q, const Loads& loads, const Eigen::VectorXd& unknowns) {
-    q.validate(model_->robot());
-    loads.validate(q.robot_length());
-    if (unknowns.size() != unknown_count())
-      throw InputError("shooting_residual: expected " + std::to_string(unknown_count()) + " unknowns, got " +
-                       std::to_string(unknowns.size()));
-    detail::WorkspaceLock lock(*ws_);
-    detail::Shooting shoot(*model_, *ws_);
-    shoot.prepare(q, loads, 1.0);
-    Eigen::VectorXd r(unknown_count());
-    if (!shoot.integrate(model_->to_scaled(unknowns), r, nullptr))
-      r.setConstant(std::numeric_limits<double>::quiet_NaN());
-    return r;
-  }
+  Eigen::VectorXd shooting_residual(const Actuation& q, const Loads& loads, const Eigen::VectorXd& unknowns);
 
  private:
   static CosseratResult checked(CosseratResult r) {
@@ -375,5 +397,23 @@ class CosseratSolver {
   std::shared_ptr<const CosseratModel> model_;
   std::unique_ptr<CosseratWorkspace> ws_;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
+CTRFORCE_INLINE Eigen::VectorXd CosseratSolver::shooting_residual(const Actuation& q, const Loads& loads,
+                                                                  const Eigen::VectorXd& unknowns) {
+  q.validate(model_->robot());
+  loads.validate(q.robot_length());
+  if (unknowns.size() != unknown_count())
+    throw InputError("shooting_residual: expected " + std::to_string(unknown_count()) + " unknowns, got " +
+                     std::to_string(unknowns.size()));
+  detail::WorkspaceLock lock(*ws_);
+  detail::Shooting shoot(*model_, *ws_);
+  shoot.prepare(q, loads, 1.0);
+  Eigen::VectorXd r(unknown_count());
+  if (!shoot.integrate(model_->to_scaled(unknowns), r, nullptr))
+    r.setConstant(std::numeric_limits<double>::quiet_NaN());
+  return r;
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_SOLVER
 
 }  // namespace ctrforce

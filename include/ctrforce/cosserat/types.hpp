@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/schema/options.hpp"
 
@@ -117,15 +118,20 @@ struct CosseratResult {
   bool converged() const { return converged_; }
   Eigen::Vector3d tip_position() const { return position.col(position.cols() - 1); }
   /// R_base_tip: material frame of the innermost tube at the tip.
-  Eigen::Matrix3d tip_rotation() const {
-    const double th = twist(0, twist.cols() - 1);
-    Eigen::Matrix3d Rz;
-    Rz << std::cos(th), -std::sin(th), 0, std::sin(th), std::cos(th), 0, 0, 0, 1;
-    return rotation.back() * Rz;
-  }
+  Eigen::Matrix3d tip_rotation() const;
 };
 
-inline const std::vector<schema::Field<CosseratOptions>>& CosseratOptions::fields() {
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_TYPES)
+CTRFORCE_INLINE Eigen::Matrix3d CosseratResult::tip_rotation() const {
+  const double th = twist(0, twist.cols() - 1);
+  Eigen::Matrix3d Rz;
+  Rz << std::cos(th), -std::sin(th), 0, std::sin(th), std::cos(th), 0, 0, 0, 1;
+  return rotation.back() * Rz;
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_TYPES
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_TYPES)
+CTRFORCE_INLINE const std::vector<schema::Field<CosseratOptions>>& CosseratOptions::fields() {
   using O = CosseratOptions;
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
@@ -165,5 +171,6 @@ inline const std::vector<schema::Field<CosseratOptions>>& CosseratOptions::field
   };
   return table;
 }
+#endif
 
 }  // namespace ctrforce

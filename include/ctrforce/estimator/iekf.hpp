@@ -17,6 +17,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
@@ -58,34 +59,12 @@ class IteratedKalman final : public EstimationMethod {
   double force_diffusion(const PcsState&) const override { return opt_.omega_F; }
   const ForceUncertainty* uncertainty() const override { return &u_; }
 
-  void start(PcsTracker& tracker, const Actuation& q, long) override {
-    const int m = state_size();
-    x_ = Eigen::VectorXd::Zero(m);
-    tau0_ = Eigen::VectorXd::Zero(n_);
-    tracker.model().solve(q, Eigen::Matrix3Xd::Zero(3, nf_), tau0_, false);
-    P_ = Eigen::MatrixXd::Identity(m, m) * (opt_.initial_force_std * opt_.initial_force_std);
-    u_.weakest_direction = Eigen::VectorXd::Unit(3 * nf_, 0);
-    last_ = Linear{};
-    points_.clear();
-    started_ = false;
-  }
+  void start(PcsTracker& tracker, const Actuation& q, long) override;
 
-  PcsState predict(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q) override {
-    propagate(dt);
-    u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
-    u_.linearisations = 0;
-    u_.evaluations = 1;
-    return evaluate(tracker, where, q, x_, tau0_);
-  }
+  PcsState predict(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q) override;
 
   PcsState update(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
-                  const SensorReadings& measured) override {
-    if (!started_) {
-      started_ = true;
-      return start_up(tracker, where, dt, q, measured);
-    }
-    return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
-  }
+                  const SensorReadings& measured) override;
 
  private:
   /// The first update: the log can start far from the force-free model (the robot already
@@ -100,268 +79,29 @@ class IteratedKalman final : public EstimationMethod {
   /// runs too, and the lower MAP cost wins (with model error the connected branch need not
   /// be the one the data favour).
   PcsState start_up(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
-                    const SensorReadings& measured) {
-    Eigen::Matrix3Xd h0;
-    try {
-      h0 = evaluate(tracker, where, q, x_, tau0_).sensor_points;
-    } catch (const ConvergenceError&) {
-      return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
-    }
-    const Eigen::Matrix3Xd gap = measured.positions - h0;
-    const int steps = gap.allFinite() && gap.cols() == h0.cols()
-                          ? static_cast<int>(std::ceil(gap.colwise().norm().maxCoeff() / kStartUpStride))
-                          : 1;
-    if (steps <= 1) return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
-    const int k_max = std::min(steps, kMaxStartUpSteps);
-    const Eigen::VectorXd x0 = x_, tau_0 = tau0_;
-    const Eigen::MatrixXd P0 = P_;
-    // Each candidate starts from the state start() left, the tracker's warm starts included.
-    auto from_the_start = [&] {
-      x_ = x0;
-      P_ = P0;
-      tau0_ = tau_0;
-      points_.clear();
-      last_ = Linear{};
-      try {
-        evaluate(tracker, where, q, x0, tau_0);
-      } catch (const ConvergenceError&) {  // it converged for h0 above
-      }
-    };
-    struct Outcome {
-      PcsState st;
-      Eigen::VectorXd x, tau;
-      Eigen::MatrixXd P;
-      Linear lin;
-      ForceUncertainty u;
-      std::vector<Eigen::Matrix3Xd> points;
-      double cost = std::numeric_limits<double>::infinity();
-    };
-    auto keep = [&](const PcsState& st) { return Outcome{st, x_, tau0_, P_, last_, u_, points_, last_cost_}; };
-    Outcome continued, direct;
-    Eigen::VectorXd xs = x0, ts = tau_0;
-    for (int k = 1; k < k_max; ++k) {
-      SensorReadings target;  // positions only: a coil axis enters with the real measurement
-      target.positions = h0 + (static_cast<double>(k) / k_max) * gap;
-      try {
-        update_from(tracker, where, dt, q, target, &xs, &ts);
-        xs = x_;
-        ts = tau0_;
-      } catch (const ConvergenceError&) {
-        break;  // continue from the last target reached
-      }
-      x_ = x0;
-      P_ = P0;
-      tau0_ = tau_0;
-    }
-    x_ = x0;
-    P_ = P0;
-    tau0_ = tau_0;
-    points_.clear();
-    try {
-      continued = keep(update_from(tracker, where, dt, q, measured, &xs, &ts));
-    } catch (const ConvergenceError&) {
-    }
-    from_the_start();
-    try {
-      direct = keep(update_from(tracker, where, dt, q, measured, nullptr, nullptr));
-    } catch (const ConvergenceError&) {
-      if (!std::isfinite(continued.cost)) throw;
-    }
-    if (!(continued.cost <= direct.cost)) return direct.st;  // the tracker is at it
-    x_ = continued.x;
-    tau0_ = continued.tau;
-    P_ = continued.P;
-    last_ = continued.lin;
-    u_ = continued.u;
-    points_ = continued.points;
-    try {  // the tracker's warm starts back at the chosen point
-      evaluate(tracker, where, q, x_, tau0_);
-    } catch (const ConvergenceError&) {
-    }
-    return continued.st;
-  }
+                    const SensorReadings& measured);
 
   /// One update: the MAP cost at this sample from the prior, iterated from (x_start, tau_start)
   /// (default: the prior mean and the last torsions).
   PcsState update_from(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
                        const SensorReadings& measured, const Eigen::VectorXd* x_start,
-                       const Eigen::VectorXd* tau_start) {
-    const Eigen::VectorXd x_before = x_;
-    P_before_ = P_;  // storage kept between samples (150 x 150 with many points)
-    propagate(dt);
-    const Eigen::VectorXd x_prior = x_;
-    bool converged = false;
-    const WhitenedResidual residual(measured, opt_.position_noise, opt_.orientation_noise);
-
-    Eigen::VectorXd x = x_start ? *x_start : x_prior, tau = tau_start ? *tau_start : tau0_;
-    PcsState st;
-    // Warm start for the new actuation: the force points continue their last motion (the
-    // tangents have no derivative in beta; a smooth path makes this second order).
-    if (points_.size() == 2 && points_[1].cols() == nf_) tracker.set_force_point_guess(2 * points_[1] - points_[0]);
-    try {
-      st = evaluate(tracker, where, q, x, tau);
-    } catch (const ConvergenceError&) {  // no equilibrium at the prior: hold the last estimate
-      x_ = x_before;
-      P_ = P_before_;
-      throw;
-    }
-    u_.linearisations = 0;
-    u_.evaluations = 1;
-    refresh_chord(tracker, q, x, tau, st);
-    // The forces and q move little per sample: the last sample's tangents predict this one's
-    // step, and the step's check below re-linearises when they no longer do.
-    if (last_.sample < 0 || where.sample - last_.sample >= kMaxTangentAge ||
-        last_.axis_sensors != residual.axis_sensors()) {
-      last_ = linearise(tracker, q, x, tau, st, residual);
-      last_.sample = where.sample;
-    } else {
-      last_.refresh(st, residual);
-    }
-    Linear& lin = last_;  // kept for the next sample
-    if (!prior_.compute(P_)) throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
-    Eigen::MatrixXd& P_inv = P_inv_;
-    prior_.take_inverse(P_inv);
-    const int f = 3 * nf_;
-    // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
-    // linearisation and prior.
-    const double ridge = opt_.force_prior_std > 0 ? 1.0 / (opt_.force_prior_std * opt_.force_prior_std) : 0.0;
-    solver::SpdFactor& info = info_;
-    auto information = [&]() {
-      Eigen::MatrixXd& A = A_;
-      A = P_inv;
-      A.topLeftCorner(f, f) += lin.HtH;
-      A.topLeftCorner(f, f).diagonal().array() += ridge;
-      if (!info.compute_in_place(A))
-        throw ConvergenceError(where.describe() + ": information matrix lost definiteness", 0, 0);
-    };
-    information();
-    if (const double scale = innovation_statistics(lin, P_inv, ridge, info); scale != 1.0) {
-      P_ *= scale;
-      P_inv /= scale;
-      information();
-    }
-    bool info_current = true;  // info belongs to lin
-    auto cost = [&](const Eigen::VectorXd& xs, const Eigen::VectorXd& r, const PcsState& s) {
-      const Eigen::VectorXd d = xs - x_prior;
-      const double torsion = s.tau_L.squaredNorm() / (opt_.torsion_scale * opt_.torsion_scale);
-      return d.dot(P_inv * d) + r.squaredNorm() + torsion + ridge * xs.head(3 * nf_).squaredNorm();
-    };
-    double J = cost(x, residual.at(st), st);
-    for (int it = 0; it < opt_.iterations; ++it) {
-      // IEKF step (information form): the minimum of the cost linearised at x,
-      //   x+ = x_prior + A^-1 (H^T (r~ - H (x_prior - x)) - ridge F_prior).
-      if (!info_current) information();
-      info_current = true;
-      Eigen::VectorXd b = Eigen::VectorXd::Zero(x.size());
-      b.head(f).noalias() = lin.H.transpose() * (lin.r - lin.H * (x_prior - x).head(f));
-      b.head(f) -= ridge * x_prior.head(f);
-      Eigen::VectorXd dx = info.solve(b) + (x_prior - x);
-      // Trust region: far from the data (the first samples, model error) the linearisation can
-      // point at forces on another equilibrium branch; walk there in bounded steps instead.
-      const double biggest = dx.head(f).lpNorm<Eigen::Infinity>();
-      const bool clipped = opt_.iteration_force_step > 0 && biggest > opt_.iteration_force_step;
-      if (clipped) dx *= opt_.iteration_force_step / biggest;
-      bool accepted = false;
-      double lambda = 4.0;
-      for (int shorten = 0; shorten <= kMaxShortenings && !accepted; ++shorten) {
-        lambda *= 0.25;
-        const Eigen::VectorXd xt = x + lambda * dx;
-        const Eigen::VectorXd taut = tau - lambda * (lin.torsion_offset + lin.torsion_gain * dx.head(f));
-        PcsState trial;
-        const Eigen::Matrix3Xd guess = tracker.force_point_guess();
-        ++u_.evaluations;
-        try {
-          tracker.predict({}, (xt - x).head(f), taut - tau);
-          trial = evaluate(tracker, where, q, xt, taut, kTrialSweeps);
-        } catch (const ConvergenceError&) {
-          tracker.set_force_point_guess(guess);
-          continue;
-        }
-        refresh_chord(tracker, q, xt, taut, trial);
-        const Eigen::VectorXd rt = residual.at(trial);
-        const double Jt = cost(xt, rt, trial);
-        if (!(Jt <= J + kCostSlack)) continue;
-        accepted = true;
-        // How well the linear model predicted the new point: when it did, a further
-        // Gauss-Newton step would be negligible (converged without another linearisation).
-        const Eigen::VectorXd predicted = lin.r - lin.H * (xt - x).head(f);
-        const double mismatch = std::max((rt - predicted).lpNorm<Eigen::Infinity>(),
-                                         trial.tau_L.lpNorm<Eigen::Infinity>() / opt_.torsion_scale);
-        x = xt;
-        tau = taut;
-        st = trial;
-        J = Jt;
-        converged = !clipped && lambda == 1.0 && mismatch < opt_.iteration_tolerance;
-      }
-      if (!accepted || converged) break;
-      lin = linearise(tracker, q, x, tau, st, residual);
-      lin.sample = where.sample;
-      info_current = false;
-    }
-    if (points_.size() == 2) points_.erase(points_.begin());
-    points_.push_back(st.force_points);
-    // Posterior at the final linearisation.
-    if (!info_current) information();
-    info.take_inverse(P_);  // exactly symmetric
-    x_ = x;
-    tau0_ = tau;
-    u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
-    lin.identify(u_.weakest_direction);
-    u_.weakest_singular_value = lin.weakest_singular_value;
-    u_.weakest_direction = lin.weakest_direction;
-    last_cost_ = J;
-    return st;
-  }
+                       const Eigen::VectorXd* tau_start);
 
   using Linear = ReducedLinearisation;
 
   /// A fresh fixed-point chord when the last evaluation needed many iterations.
   static void refresh_chord(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,
-                            const Eigen::VectorXd& tau, const PcsState& st) {
-    if (tracker.has_chord() && tracker.last_iterations() <= kChordIterations) return;
-    const int nf = static_cast<int>(st.force_points.cols());
-    const Eigen::MatrixXd chord =
-        tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf), tau, st.force_points);
-    if (chord.size() && chord.allFinite()) tracker.set_chord(chord);
-  }
+                            const Eigen::VectorXd& tau, const PcsState& st);
 
   int state_size() const { return (rates_ ? 6 : 3) * nf_; }
 
-  void propagate(double dt) {
-    const int f = 3 * nf_;
-    const double q = opt_.omega_F * opt_.omega_F * dt;
-    if (!rates_) {
-      P_.diagonal().array() += q;
-      return;
-    }
-    x_.head(f) += dt * x_.tail(f);
-    Eigen::MatrixXd Phi = Eigen::MatrixXd::Identity(2 * f, 2 * f);
-    Phi.topRightCorner(f, f).diagonal().setConstant(dt);
-    P_ = (Phi * P_ * Phi.transpose()).eval();
-    const double r = opt_.force_rate_noise * opt_.force_rate_noise;
-    P_.topLeftCorner(f, f).diagonal().array() += q + r * dt * dt * dt / 3;
-    P_.topRightCorner(f, f).diagonal().array() += r * dt * dt / 2;
-    P_.bottomLeftCorner(f, f).diagonal().array() += r * dt * dt / 2;
-    P_.bottomRightCorner(f, f).diagonal().array() += r * dt;
-  }
+  void propagate(double dt);
 
   PcsState evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q, const Eigen::VectorXd& x,
-                    const Eigen::VectorXd& tau, int max_sweeps = -1) const {
-    // The fixed point far below the tracker noise, not at machine precision: sweeps are the cost.
-    const double tol =
-        std::max(tracker.model().options().fixed_point_tolerance, kFixedPointFraction * opt_.position_noise);
-    return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where, tol, max_sweeps);
-  }
+                    const Eigen::VectorXd& tau, int max_sweeps = -1) const;
 
   Linear linearise(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x, const Eigen::VectorXd& tau,
-                   const PcsState& st, const WhitenedResidual& residual) {
-    ++u_.linearisations;
-    const pcs::Tangents t =
-        tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
-    const int f = 3 * nf_;
-    tracker.set_prediction(t.force_points.leftCols(f), t.force_points.middleCols(f, n_));
-    return Linear::from(t, st, residual, nf_);
-  }
+                   const PcsState& st, const WhitenedResidual& residual);
 
   /// Normalised innovation squared per measurement at the prior, nu^T S^-1 nu / m with
   /// S = H P H^T + I (whitened), by Woodbury from the information matrix `info` (the forces'
@@ -371,27 +111,7 @@ class IteratedKalman final : public EstimationMethod {
   /// onset or release): returns the factor on the prior covariance that makes the innovation
   /// plausible (NIS = 1; else 1), so the update follows the jump at once instead of a Kalman lag.
   double innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv, double ridge,
-                               const solver::SpdFactor& info) {
-    const int f = 3 * nf_;
-    const Eigen::VectorXd& nu = lin.r;
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(P_inv.rows());
-    b.head(f).noalias() = lin.H.transpose() * nu;
-    const double m = static_cast<double>(nu.size()), nn = nu.squaredNorm();
-    auto nis_from = [&](const solver::SpdFactor& factor) { return std::max(0.0, nn - b.dot(factor.solve(b))) / m; };
-    u_.normalized_innovation = nis_from(info);
-    if (!(opt_.innovation_gate > 0.0) || !(u_.normalized_innovation > opt_.innovation_gate)) return 1.0;
-    double scale = 1.0, value = u_.normalized_innovation;
-    for (int k = 0; k < 4 && value > 1.0 && scale < kMaxPriorScale; ++k) {
-      scale = std::min(scale * value, kMaxPriorScale);
-      Eigen::MatrixXd A = P_inv / scale;
-      A.topLeftCorner(f, f) += lin.HtH;
-      A.topLeftCorner(f, f).diagonal().array() += ridge;
-      const solver::SpdFactor factor(A);
-      if (!factor.ok()) break;  // the scale reached so far
-      value = nis_from(factor);
-    }
-    return scale;
-  }
+                               const solver::SpdFactor& info);
 
   ObserverOptions opt_;
   int nf_ = 0, n_ = 0, ns_ = 0;
@@ -407,5 +127,319 @@ class IteratedKalman final : public EstimationMethod {
   bool started_ = false;                  // the first update (start_up) is done
   double last_cost_ = 0.0;                // MAP cost at the last update's final iterate
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_IEKF)
+CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation& q, long) {
+  const int m = state_size();
+  x_ = Eigen::VectorXd::Zero(m);
+  tau0_ = Eigen::VectorXd::Zero(n_);
+  tracker.model().solve(q, Eigen::Matrix3Xd::Zero(3, nf_), tau0_, false);
+  P_ = Eigen::MatrixXd::Identity(m, m) * (opt_.initial_force_std * opt_.initial_force_std);
+  u_.weakest_direction = Eigen::VectorXd::Unit(3 * nf_, 0);
+  last_ = Linear{};
+  points_.clear();
+  started_ = false;
+}
+
+CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const SampleId& where, double dt,
+                                                 const Actuation& q) {
+  propagate(dt);
+  u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
+  u_.linearisations = 0;
+  u_.evaluations = 1;
+  return evaluate(tracker, where, q, x_, tau0_);
+}
+
+CTRFORCE_INLINE PcsState IteratedKalman::update(PcsTracker& tracker, const SampleId& where, double dt,
+                                                const Actuation& q, const SensorReadings& measured) {
+  if (!started_) {
+    started_ = true;
+    return start_up(tracker, where, dt, q, measured);
+  }
+  return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+}
+
+CTRFORCE_INLINE PcsState IteratedKalman::start_up(PcsTracker& tracker, const SampleId& where, double dt,
+                                                  const Actuation& q, const SensorReadings& measured) {
+  Eigen::Matrix3Xd h0;
+  try {
+    h0 = evaluate(tracker, where, q, x_, tau0_).sensor_points;
+  } catch (const ConvergenceError&) {
+    return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  }
+  const Eigen::Matrix3Xd gap = measured.positions - h0;
+  const int steps = gap.allFinite() && gap.cols() == h0.cols()
+                        ? static_cast<int>(std::ceil(gap.colwise().norm().maxCoeff() / kStartUpStride))
+                        : 1;
+  if (steps <= 1) return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  const int k_max = std::min(steps, kMaxStartUpSteps);
+  const Eigen::VectorXd x0 = x_, tau_0 = tau0_;
+  const Eigen::MatrixXd P0 = P_;
+  // Each candidate starts from the state start() left, the tracker's warm starts included.
+  auto from_the_start = [&] {
+    x_ = x0;
+    P_ = P0;
+    tau0_ = tau_0;
+    points_.clear();
+    last_ = Linear{};
+    try {
+      evaluate(tracker, where, q, x0, tau_0);
+    } catch (const ConvergenceError&) {  // it converged for h0 above
+    }
+  };
+  struct Outcome {
+    PcsState st;
+    Eigen::VectorXd x, tau;
+    Eigen::MatrixXd P;
+    Linear lin;
+    ForceUncertainty u;
+    std::vector<Eigen::Matrix3Xd> points;
+    double cost = std::numeric_limits<double>::infinity();
+  };
+  auto keep = [&](const PcsState& st) { return Outcome{st, x_, tau0_, P_, last_, u_, points_, last_cost_}; };
+  Outcome continued, direct;
+  Eigen::VectorXd xs = x0, ts = tau_0;
+  for (int k = 1; k < k_max; ++k) {
+    SensorReadings target;  // positions only: a coil axis enters with the real measurement
+    target.positions = h0 + (static_cast<double>(k) / k_max) * gap;
+    try {
+      update_from(tracker, where, dt, q, target, &xs, &ts);
+      xs = x_;
+      ts = tau0_;
+    } catch (const ConvergenceError&) {
+      break;  // continue from the last target reached
+    }
+    x_ = x0;
+    P_ = P0;
+    tau0_ = tau_0;
+  }
+  x_ = x0;
+  P_ = P0;
+  tau0_ = tau_0;
+  points_.clear();
+  try {
+    continued = keep(update_from(tracker, where, dt, q, measured, &xs, &ts));
+  } catch (const ConvergenceError&) {
+  }
+  from_the_start();
+  try {
+    direct = keep(update_from(tracker, where, dt, q, measured, nullptr, nullptr));
+  } catch (const ConvergenceError&) {
+    if (!std::isfinite(continued.cost)) throw;
+  }
+  if (!(continued.cost <= direct.cost)) return direct.st;  // the tracker is at it
+  x_ = continued.x;
+  tau0_ = continued.tau;
+  P_ = continued.P;
+  last_ = continued.lin;
+  u_ = continued.u;
+  points_ = continued.points;
+  try {  // the tracker's warm starts back at the chosen point
+    evaluate(tracker, where, q, x_, tau0_);
+  } catch (const ConvergenceError&) {
+  }
+  return continued.st;
+}
+
+CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const SampleId& where, double dt,
+                                                     const Actuation& q, const SensorReadings& measured,
+                                                     const Eigen::VectorXd* x_start, const Eigen::VectorXd* tau_start) {
+  const Eigen::VectorXd x_before = x_;
+  P_before_ = P_;  // storage kept between samples (150 x 150 with many points)
+  propagate(dt);
+  const Eigen::VectorXd x_prior = x_;
+  bool converged = false;
+  const WhitenedResidual residual(measured, opt_.position_noise, opt_.orientation_noise);
+
+  Eigen::VectorXd x = x_start ? *x_start : x_prior, tau = tau_start ? *tau_start : tau0_;
+  PcsState st;
+  // Warm start for the new actuation: the force points continue their last motion (the
+  // tangents have no derivative in beta; a smooth path makes this second order).
+  if (points_.size() == 2 && points_[1].cols() == nf_) tracker.set_force_point_guess(2 * points_[1] - points_[0]);
+  try {
+    st = evaluate(tracker, where, q, x, tau);
+  } catch (const ConvergenceError&) {  // no equilibrium at the prior: hold the last estimate
+    x_ = x_before;
+    P_ = P_before_;
+    throw;
+  }
+  u_.linearisations = 0;
+  u_.evaluations = 1;
+  refresh_chord(tracker, q, x, tau, st);
+  // The forces and q move little per sample: the last sample's tangents predict this one's
+  // step, and the step's check below re-linearises when they no longer do.
+  if (last_.sample < 0 || where.sample - last_.sample >= kMaxTangentAge ||
+      last_.axis_sensors != residual.axis_sensors()) {
+    last_ = linearise(tracker, q, x, tau, st, residual);
+    last_.sample = where.sample;
+  } else {
+    last_.refresh(st, residual);
+  }
+  Linear& lin = last_;  // kept for the next sample
+  if (!prior_.compute(P_)) throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
+  Eigen::MatrixXd& P_inv = P_inv_;
+  prior_.take_inverse(P_inv);
+  const int f = 3 * nf_;
+  // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
+  // linearisation and prior.
+  const double ridge = opt_.force_prior_std > 0 ? 1.0 / (opt_.force_prior_std * opt_.force_prior_std) : 0.0;
+  solver::SpdFactor& info = info_;
+  auto information = [&]() {
+    Eigen::MatrixXd& A = A_;
+    A = P_inv;
+    A.topLeftCorner(f, f) += lin.HtH;
+    A.topLeftCorner(f, f).diagonal().array() += ridge;
+    if (!info.compute_in_place(A))
+      throw ConvergenceError(where.describe() + ": information matrix lost definiteness", 0, 0);
+  };
+  information();
+  if (const double scale = innovation_statistics(lin, P_inv, ridge, info); scale != 1.0) {
+    P_ *= scale;
+    P_inv /= scale;
+    information();
+  }
+  bool info_current = true;  // info belongs to lin
+  auto cost = [&](const Eigen::VectorXd& xs, const Eigen::VectorXd& r, const PcsState& s) {
+    const Eigen::VectorXd d = xs - x_prior;
+    const double torsion = s.tau_L.squaredNorm() / (opt_.torsion_scale * opt_.torsion_scale);
+    return d.dot(P_inv * d) + r.squaredNorm() + torsion + ridge * xs.head(3 * nf_).squaredNorm();
+  };
+  double J = cost(x, residual.at(st), st);
+  for (int it = 0; it < opt_.iterations; ++it) {
+    // IEKF step (information form): the minimum of the cost linearised at x,
+    //   x+ = x_prior + A^-1 (H^T (r~ - H (x_prior - x)) - ridge F_prior).
+    if (!info_current) information();
+    info_current = true;
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(x.size());
+    b.head(f).noalias() = lin.H.transpose() * (lin.r - lin.H * (x_prior - x).head(f));
+    b.head(f) -= ridge * x_prior.head(f);
+    Eigen::VectorXd dx = info.solve(b) + (x_prior - x);
+    // Trust region: far from the data (the first samples, model error) the linearisation can
+    // point at forces on another equilibrium branch; walk there in bounded steps instead.
+    const double biggest = dx.head(f).lpNorm<Eigen::Infinity>();
+    const bool clipped = opt_.iteration_force_step > 0 && biggest > opt_.iteration_force_step;
+    if (clipped) dx *= opt_.iteration_force_step / biggest;
+    bool accepted = false;
+    double lambda = 4.0;
+    for (int shorten = 0; shorten <= kMaxShortenings && !accepted; ++shorten) {
+      lambda *= 0.25;
+      const Eigen::VectorXd xt = x + lambda * dx;
+      const Eigen::VectorXd taut = tau - lambda * (lin.torsion_offset + lin.torsion_gain * dx.head(f));
+      PcsState trial;
+      const Eigen::Matrix3Xd guess = tracker.force_point_guess();
+      ++u_.evaluations;
+      try {
+        tracker.predict({}, (xt - x).head(f), taut - tau);
+        trial = evaluate(tracker, where, q, xt, taut, kTrialSweeps);
+      } catch (const ConvergenceError&) {
+        tracker.set_force_point_guess(guess);
+        continue;
+      }
+      refresh_chord(tracker, q, xt, taut, trial);
+      const Eigen::VectorXd rt = residual.at(trial);
+      const double Jt = cost(xt, rt, trial);
+      if (!(Jt <= J + kCostSlack)) continue;
+      accepted = true;
+      // How well the linear model predicted the new point: when it did, a further
+      // Gauss-Newton step would be negligible (converged without another linearisation).
+      const Eigen::VectorXd predicted = lin.r - lin.H * (xt - x).head(f);
+      const double mismatch = std::max((rt - predicted).lpNorm<Eigen::Infinity>(),
+                                       trial.tau_L.lpNorm<Eigen::Infinity>() / opt_.torsion_scale);
+      x = xt;
+      tau = taut;
+      st = trial;
+      J = Jt;
+      converged = !clipped && lambda == 1.0 && mismatch < opt_.iteration_tolerance;
+    }
+    if (!accepted || converged) break;
+    lin = linearise(tracker, q, x, tau, st, residual);
+    lin.sample = where.sample;
+    info_current = false;
+  }
+  if (points_.size() == 2) points_.erase(points_.begin());
+  points_.push_back(st.force_points);
+  // Posterior at the final linearisation.
+  if (!info_current) information();
+  info.take_inverse(P_);  // exactly symmetric
+  x_ = x;
+  tau0_ = tau;
+  u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
+  lin.identify(u_.weakest_direction);
+  u_.weakest_singular_value = lin.weakest_singular_value;
+  u_.weakest_direction = lin.weakest_direction;
+  last_cost_ = J;
+  return st;
+}
+
+CTRFORCE_INLINE void IteratedKalman::refresh_chord(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,
+                                                   const Eigen::VectorXd& tau, const PcsState& st) {
+  if (tracker.has_chord() && tracker.last_iterations() <= kChordIterations) return;
+  const int nf = static_cast<int>(st.force_points.cols());
+  const Eigen::MatrixXd chord =
+      tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf), tau, st.force_points);
+  if (chord.size() && chord.allFinite()) tracker.set_chord(chord);
+}
+
+CTRFORCE_INLINE void IteratedKalman::propagate(double dt) {
+  const int f = 3 * nf_;
+  const double q = opt_.omega_F * opt_.omega_F * dt;
+  if (!rates_) {
+    P_.diagonal().array() += q;
+    return;
+  }
+  x_.head(f) += dt * x_.tail(f);
+  Eigen::MatrixXd Phi = Eigen::MatrixXd::Identity(2 * f, 2 * f);
+  Phi.topRightCorner(f, f).diagonal().setConstant(dt);
+  P_ = (Phi * P_ * Phi.transpose()).eval();
+  const double r = opt_.force_rate_noise * opt_.force_rate_noise;
+  P_.topLeftCorner(f, f).diagonal().array() += q + r * dt * dt * dt / 3;
+  P_.topRightCorner(f, f).diagonal().array() += r * dt * dt / 2;
+  P_.bottomLeftCorner(f, f).diagonal().array() += r * dt * dt / 2;
+  P_.bottomRightCorner(f, f).diagonal().array() += r * dt;
+}
+
+CTRFORCE_INLINE PcsState IteratedKalman::evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q,
+                                                  const Eigen::VectorXd& x, const Eigen::VectorXd& tau,
+                                                  int max_sweeps) const {
+  // The fixed point far below the tracker noise, not at machine precision: sweeps are the cost.
+  const double tol =
+      std::max(tracker.model().options().fixed_point_tolerance, kFixedPointFraction * opt_.position_noise);
+  return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where, tol, max_sweeps);
+}
+
+CTRFORCE_INLINE auto IteratedKalman::linearise(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,
+                                               const Eigen::VectorXd& tau, const PcsState& st,
+                                               const WhitenedResidual& residual) -> Linear {
+  ++u_.linearisations;
+  const pcs::Tangents t =
+      tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
+  const int f = 3 * nf_;
+  tracker.set_prediction(t.force_points.leftCols(f), t.force_points.middleCols(f, n_));
+  return Linear::from(t, st, residual, nf_);
+}
+
+CTRFORCE_INLINE double IteratedKalman::innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv,
+                                                             double ridge, const solver::SpdFactor& info) {
+  const int f = 3 * nf_;
+  const Eigen::VectorXd& nu = lin.r;
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(P_inv.rows());
+  b.head(f).noalias() = lin.H.transpose() * nu;
+  const double m = static_cast<double>(nu.size()), nn = nu.squaredNorm();
+  auto nis_from = [&](const solver::SpdFactor& factor) { return std::max(0.0, nn - b.dot(factor.solve(b))) / m; };
+  u_.normalized_innovation = nis_from(info);
+  if (!(opt_.innovation_gate > 0.0) || !(u_.normalized_innovation > opt_.innovation_gate)) return 1.0;
+  double scale = 1.0, value = u_.normalized_innovation;
+  for (int k = 0; k < 4 && value > 1.0 && scale < kMaxPriorScale; ++k) {
+    scale = std::min(scale * value, kMaxPriorScale);
+    Eigen::MatrixXd A = P_inv / scale;
+    A.topLeftCorner(f, f) += lin.HtH;
+    A.topLeftCorner(f, f).diagonal().array() += ridge;
+    const solver::SpdFactor factor(A);
+    if (!factor.ok()) break;  // the scale reached so far
+    value = nis_from(factor);
+  }
+  return scale;
+}
+#endif  // CTRFORCE_DEFINE_ESTIMATOR_IEKF
 
 }  // namespace ctrforce

@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/lyapunov.hpp"
 #include "ctrforce/pcs/types.hpp"
@@ -13,17 +14,25 @@
 namespace ctrforce {
 
 /// Rows of m.C that are measurements or the force prior (the damping rows come last).
-inline Eigen::Index kpcs_real_rows(const ObserverMode& m, const ObserverOptions& opt, int nf) {
+CTRFORCE_INLINE Eigen::Index kpcs_real_rows(const ObserverMode& m, const ObserverOptions& opt, int nf);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_KPCS_MODE)
+CTRFORCE_INLINE Eigen::Index kpcs_real_rows(const ObserverMode& m, const ObserverOptions& opt, int nf) {
   return opt.force_damping > 0 ? m.C.rows() - 3 * nf : m.C.rows();
 }
+#endif
 
 /// The mode linearised at the scaled state z = [F / force_scale; tau0] and actuation q:
 ///   A = [0, 0; Q J_tauF, Q J_tautau], Q = -gamma J_tautau^T Pi,   C = [J_tauF J_tautau; J_PF J_Ptau]
 /// scaled by x = Sx z, y = Sy ys, with the force prior and the scheduled damping rows appended;
 /// gain L = W^-1 C^T from (A + theta I)^T W + W (A + theta I) = 2 C^T C. `innovation_scale`:
 /// the last sample's |innovation|_inf in position_noise units (schedules the damping).
-inline ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobians& J, const Eigen::VectorXd& z,
-                                     const Eigen::VectorXd& q, long first_sample, int index, double innovation_scale) {
+CTRFORCE_INLINE ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobians& J,
+                                              const Eigen::VectorXd& z, const Eigen::VectorXd& q, long first_sample,
+                                              int index, double innovation_scale);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_KPCS_MODE)
+CTRFORCE_INLINE ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobians& J,
+                                              const Eigen::VectorXd& z, const Eigen::VectorXd& q, long first_sample,
+                                              int index, double innovation_scale) {
   const int n = static_cast<int>(J.J_tautau.rows()), nf = static_cast<int>(J.J_tauF.cols()) / 3;
   const int ns = static_cast<int>(J.J_PF.rows()) / 3;
   const int nx = 3 * nf + n, ny = n + 3 * ns;
@@ -62,6 +71,7 @@ inline ObserverMode design_kpcs_mode(const ObserverOptions& opt, const PcsJacobi
   m.max_real_eig_closed_loop = (m.A - m.L.leftCols(rows_real) * m.C.topRows(rows_real)).eigenvalues().real().maxCoeff();
   return m;
 }
+#endif
 
 /// Theorem 3's figures for a mode: W solves the Theorem's own Lyapunov equation
 /// (A0 + theta I)^T W + W (A0 + theta I) = -2 I, A0 = A - L C; k = ||L^T W|| / lambda_max(W) and
@@ -77,7 +87,9 @@ struct Theorem3 {
   bool holds(double a11, double a21) const { return a11 + k * a21 < rhs; }
 };
 
-inline Theorem3 theorem3(const ObserverMode& m) {
+CTRFORCE_INLINE Theorem3 theorem3(const ObserverMode& m);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_KPCS_MODE)
+CTRFORCE_INLINE Theorem3 theorem3(const ObserverMode& m) {
   Theorem3 t;
   const Eigen::Index nz = m.A.rows();
   t.theta = std::min(m.theta, -m.max_real_eig_design) * (1.0 - 1e-6);
@@ -90,5 +102,6 @@ inline Theorem3 theorem3(const ObserverMode& m) {
   t.rhs = 0.5 + t.theta * lmin / lmax;
   return t;
 }
+#endif
 
 }  // namespace ctrforce

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/pcs/types.hpp"
@@ -32,7 +33,9 @@ constexpr double kQuaternionNormTolerance = 0.05;
 /// qw, qx, qy, qz (sensor-to-base rotation). A column with a non-finite entry, or all zero (what
 /// trackers send for a sensor out of the field), has no axis (NaN); a norm far from 1 is an
 /// InputError naming `where` and the sensor.
-inline Eigen::Matrix3Xd axes_from_quaternions(const Eigen::Matrix4Xd& q, const std::string& where) {
+CTRFORCE_INLINE Eigen::Matrix3Xd axes_from_quaternions(const Eigen::Matrix4Xd& q, const std::string& where);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_MEASUREMENT)
+CTRFORCE_INLINE Eigen::Matrix3Xd axes_from_quaternions(const Eigen::Matrix4Xd& q, const std::string& where) {
   Eigen::Matrix3Xd axes(3, q.cols());
   for (Eigen::Index k = 0; k < q.cols(); ++k) {
     const Eigen::Vector4d c = q.col(k);
@@ -49,61 +52,72 @@ inline Eigen::Matrix3Xd axes_from_quaternions(const Eigen::Matrix4Xd& q, const s
   }
   return axes;
 }
+#endif
 
 /// The whitened residual r = (y - h(x)) / sigma of one sample: 3 rows per sensor position, then
 /// 2 per measured axis a: its tilt in the model's frame at the sensor, (R e1 . a, R e2 . a),
 /// zero when the model's tangent R e3 is a. `orientation_noise` = 0 ignores the axes.
 class WhitenedResidual {
  public:
-  WhitenedResidual(const SensorReadings& y, double position_noise, double orientation_noise)
-      : y_(y), sp_(position_noise), so_(orientation_noise) {
-    if (so_ > 0.0 && y_.axes.cols() == y_.positions.cols())
-      for (Eigen::Index k = 0; k < y_.axes.cols(); ++k)
-        if (y_.axes.col(k).allFinite()) axis_sensors_.push_back(static_cast<int>(k));
-  }
+  WhitenedResidual(const SensorReadings& y, double position_noise, double orientation_noise);
 
   int position_rows() const { return static_cast<int>(3 * y_.positions.cols()); }
   int size() const { return position_rows() + 2 * static_cast<int>(axis_sensors_.size()); }
   /// The sensors whose axis enters (in row order).
   const std::vector<int>& axis_sensors() const { return axis_sensors_; }
 
-  Eigen::VectorXd at(const PcsState& st) const {
-    Eigen::VectorXd r(size());
-    const int np = position_rows();
-    r.head(np) = (Eigen::Map<const Eigen::VectorXd>(y_.positions.data(), np) -
-                  Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), np)) /
-                 sp_;
-    for (std::size_t j = 0; j < axis_sensors_.size(); ++j) {
-      const int k = axis_sensors_[j];
-      const auto R = st.sensor_frames.middleCols<3>(3 * k);
-      const Eigen::Vector3d a = y_.axes.col(k);
-      r(np + 2 * static_cast<int>(j)) = R.col(0).dot(a) / so_;
-      r(np + 2 * static_cast<int>(j) + 1) = R.col(1).dot(a) / so_;
-    }
-    return r;
-  }
+  Eigen::VectorXd at(const PcsState& st) const;
 
   /// dh/dv, whitened (= -dr/dv), for the columns of the tangents at the state `st`: the sensor
   /// rows of Tangents::sensors, and for an axis d(R e_i . a) = (R e_i x a) . dphi.
-  Eigen::MatrixXd prediction_jacobian(const pcs::Tangents& t, const PcsState& st) const {
-    const int np = position_rows();
-    Eigen::MatrixXd H(size(), t.sensors.cols());
-    H.topRows(np) = t.sensors / sp_;
-    for (std::size_t j = 0; j < axis_sensors_.size(); ++j) {
-      const int k = axis_sensors_[j];
-      const auto R = st.sensor_frames.middleCols<3>(3 * k);
-      const Eigen::Vector3d a = y_.axes.col(k);
-      const auto rot = t.sensor_rotations.middleRows(3 * k, 3);
-      H.row(np + 2 * static_cast<int>(j)).noalias() = -(R.col(0).cross(a)).transpose() * rot / so_;
-      H.row(np + 2 * static_cast<int>(j) + 1).noalias() = -(R.col(1).cross(a)).transpose() * rot / so_;
-    }
-    return H;
-  }
+  Eigen::MatrixXd prediction_jacobian(const pcs::Tangents& t, const PcsState& st) const;
 
  private:
   const SensorReadings& y_;
   double sp_, so_;
   std::vector<int> axis_sensors_;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_MEASUREMENT)
+CTRFORCE_INLINE WhitenedResidual::WhitenedResidual(const SensorReadings& y, double position_noise,
+                                                   double orientation_noise)
+    : y_(y), sp_(position_noise), so_(orientation_noise) {
+  if (so_ > 0.0 && y_.axes.cols() == y_.positions.cols())
+    for (Eigen::Index k = 0; k < y_.axes.cols(); ++k)
+      if (y_.axes.col(k).allFinite()) axis_sensors_.push_back(static_cast<int>(k));
+}
+
+CTRFORCE_INLINE Eigen::VectorXd WhitenedResidual::at(const PcsState& st) const {
+  Eigen::VectorXd r(size());
+  const int np = position_rows();
+  r.head(np) = (Eigen::Map<const Eigen::VectorXd>(y_.positions.data(), np) -
+                Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), np)) /
+               sp_;
+  for (std::size_t j = 0; j < axis_sensors_.size(); ++j) {
+    const int k = axis_sensors_[j];
+    const auto R = st.sensor_frames.middleCols<3>(3 * k);
+    const Eigen::Vector3d a = y_.axes.col(k);
+    r(np + 2 * static_cast<int>(j)) = R.col(0).dot(a) / so_;
+    r(np + 2 * static_cast<int>(j) + 1) = R.col(1).dot(a) / so_;
+  }
+  return r;
+}
+
+CTRFORCE_INLINE Eigen::MatrixXd WhitenedResidual::prediction_jacobian(const pcs::Tangents& t,
+                                                                      const PcsState& st) const {
+  const int np = position_rows();
+  Eigen::MatrixXd H(size(), t.sensors.cols());
+  H.topRows(np) = t.sensors / sp_;
+  for (std::size_t j = 0; j < axis_sensors_.size(); ++j) {
+    const int k = axis_sensors_[j];
+    const auto R = st.sensor_frames.middleCols<3>(3 * k);
+    const Eigen::Vector3d a = y_.axes.col(k);
+    const auto rot = t.sensor_rotations.middleRows(3 * k, 3);
+    H.row(np + 2 * static_cast<int>(j)).noalias() = -(R.col(0).cross(a)).transpose() * rot / so_;
+    H.row(np + 2 * static_cast<int>(j) + 1).noalias() = -(R.col(1).cross(a)).transpose() * rot / so_;
+  }
+  return H;
+}
+#endif  // CTRFORCE_DEFINE_ESTIMATOR_MEASUREMENT
 
 }  // namespace ctrforce

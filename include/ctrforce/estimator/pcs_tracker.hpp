@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/pcs/model.hpp"
 #include "ctrforce/solver/continuation.hpp"
@@ -19,13 +20,17 @@ namespace ctrforce {
 struct SampleId {
   long sample = 0;
   double t = 0.0;
-  std::string describe() const {
-    std::ostringstream os;
-    os.precision(3);
-    os << "sample " << sample << " (t = " << t << ")";
-    return os.str();
-  }
+  std::string describe() const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_PCS_TRACKER)
+CTRFORCE_INLINE std::string SampleId::describe() const {
+  std::ostringstream os;
+  os.precision(3);
+  os << "sample " << sample << " (t = " << t << ")";
+  return os.str();
+}
+#endif  // CTRFORCE_DEFINE_ESTIMATOR_PCS_TRACKER
 
 class PcsTracker {
  public:
@@ -33,22 +38,10 @@ class PcsTracker {
 
   const PcsModel& model() const { return model_; }
 
-  void reset() {
-    P_.resize(3, 0);
-    anchor_P_.resize(3, 0);
-    chord_.resize(0, 0);
-    J_F_.resize(0, 0);
-    J_tau_.resize(0, 0);
-    J_q_.resize(0, 0);
-  }
+  void reset();
 
   /// Keep the linearisation's chord and force-point Jacobians for warm starts.
-  void set_linearisation(const PcsJacobians& J) {
-    chord_ = J.fixed_point_inverse;
-    J_F_ = J.J_forcepoints_F;
-    J_tau_ = J.J_forcepoints_tau;
-    J_q_ = J.J_forcepoints_q;
-  }
+  void set_linearisation(const PcsJacobians& J);
 
   /// Force-point derivatives w.r.t. the forces (stacked) and proximal torsions for predict()
   /// (methods with analytic tangents; no chord).
@@ -64,14 +57,7 @@ class PcsTracker {
 
   /// First-order prediction of the force points (a guess for the fixed point only) for a
   /// change of the actuation, the forces (N, stacked) and the proximal torsions.
-  void predict(const Eigen::VectorXd& dq, const Eigen::VectorXd& dF, const Eigen::VectorXd& dtau) {
-    if (!P_.cols()) return;
-    Eigen::VectorXd dP = Eigen::VectorXd::Zero(P_.size());
-    if (dq.size() && J_q_.cols() == dq.size()) dP += J_q_ * dq;
-    if (dF.size() && J_F_.cols() == dF.size()) dP += J_F_ * dF;
-    if (dtau.size() && J_tau_.cols() == dtau.size()) dP += J_tau_ * dtau;
-    if (dP.allFinite()) P_ += Eigen::Map<const Eigen::Matrix3Xd>(dP.data(), 3, P_.cols());
-  }
+  void predict(const Eigen::VectorXd& dq, const Eigen::VectorXd& dF, const Eigen::VectorXd& dtau);
 
   /// Guess state, saved and restored around trial evaluations.
   const Eigen::Matrix3Xd& force_point_guess() const { return P_; }
@@ -82,26 +68,7 @@ class PcsTracker {
   /// `tolerance` > 0: the fixed point's (m) instead of the model's option. `max_sweeps` > 0:
   /// a trial point the caller can do without (bounded effort, no continuation).
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const SampleId& where,
-                    double tolerance = -1.0, int max_sweeps = -1) {
-    PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_, tolerance, max_sweeps);
-    if (!ok(st) && max_sweeps <= 0 && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0)
-      st = homotopy(q, F, tau0);
-    if (!ok(st)) {
-      std::ostringstream os;
-      os.precision(3);
-      os << where.describe() << ": PCS fixed point did not converge (change " << st.fixed_point_change << " m after "
-         << st.fixed_point_iterations << " iterations); estimated forces "
-         << detail::format_vector(Eigen::Map<const Eigen::VectorXd>(F.data(), F.size()));
-      throw ConvergenceError(os.str(), st.fixed_point_change, st.fixed_point_iterations);
-    }
-    P_ = st.force_points;
-    last_iterations_ = st.fixed_point_iterations;
-    anchor_q_ = q;
-    anchor_F_ = F;
-    anchor_tau_ = tau0;
-    anchor_P_ = P_;
-    return st;
-  }
+                    double tolerance = -1.0, int max_sweeps = -1);
 
   /// Dense backbone at (q, F, tau0) from the current guess.
   PcsState shape(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const {
@@ -114,28 +81,7 @@ class PcsTracker {
   /// Large loads: the fixed point at (q, F, tau0) can fail from any single start although the
   /// model has an equilibrium there and on the way. Continue the force points from the last
   /// converged evaluation along the straight line in (q, F, tau0).
-  PcsState homotopy(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const {
-    const Eigen::VectorXd q0 = anchor_q_.q(), dq = q.q() - q0;
-    const int n = model_.robot().tube_count();
-    PcsState last;
-    auto at = [&](double l, Eigen::VectorXd& x) {
-      const Eigen::Matrix3Xd P = Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, x.size() / 3);
-      last = model_.evaluate(Actuation::from_q(q0 + l * dq, n), anchor_F_ + l * (F - anchor_F_),
-                             anchor_tau_ + l * (tau0 - anchor_tau_), &P, false, nullptr);
-      if (!ok(last)) return false;
-      x = Eigen::Map<const Eigen::VectorXd>(last.force_points.data(), last.force_points.size());
-      return true;
-    };
-    solver::ContinuationOptions co;
-    co.growth = 1.0;   // equal steps, ...
-    co.shrink = 0.25;  // ... 4 of them, then 16
-    co.min_step = 1.0 / 16 - 1e-12;
-    co.max_steps = 24;
-    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(anchor_P_.data(), anchor_P_.size());
-    const solver::ContinuationSummary s = solver::continuation(at, x, co);
-    if (!s.converged) last.converged = false;
-    return last;
-  }
+  PcsState homotopy(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const;
 
   PcsModel model_;
   Eigen::Matrix3Xd P_;  // force-point guess for the next evaluation
@@ -145,5 +91,80 @@ class PcsTracker {
   Eigen::VectorXd anchor_tau_;
   int last_iterations_ = 0;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_PCS_TRACKER)
+CTRFORCE_INLINE void PcsTracker::reset() {
+  P_.resize(3, 0);
+  anchor_P_.resize(3, 0);
+  chord_.resize(0, 0);
+  J_F_.resize(0, 0);
+  J_tau_.resize(0, 0);
+  J_q_.resize(0, 0);
+}
+
+CTRFORCE_INLINE void PcsTracker::set_linearisation(const PcsJacobians& J) {
+  chord_ = J.fixed_point_inverse;
+  J_F_ = J.J_forcepoints_F;
+  J_tau_ = J.J_forcepoints_tau;
+  J_q_ = J.J_forcepoints_q;
+}
+
+CTRFORCE_INLINE void PcsTracker::predict(const Eigen::VectorXd& dq, const Eigen::VectorXd& dF,
+                                         const Eigen::VectorXd& dtau) {
+  if (!P_.cols()) return;
+  Eigen::VectorXd dP = Eigen::VectorXd::Zero(P_.size());
+  if (dq.size() && J_q_.cols() == dq.size()) dP += J_q_ * dq;
+  if (dF.size() && J_F_.cols() == dF.size()) dP += J_F_ * dF;
+  if (dtau.size() && J_tau_.cols() == dtau.size()) dP += J_tau_ * dtau;
+  if (dP.allFinite()) P_ += Eigen::Map<const Eigen::Matrix3Xd>(dP.data(), 3, P_.cols());
+}
+
+CTRFORCE_INLINE PcsState PcsTracker::evaluate(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                              const Eigen::VectorXd& tau0, const SampleId& where, double tolerance,
+                                              int max_sweeps) {
+  PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_, tolerance, max_sweeps);
+  if (!ok(st) && max_sweeps <= 0 && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0)
+    st = homotopy(q, F, tau0);
+  if (!ok(st)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << where.describe() << ": PCS fixed point did not converge (change " << st.fixed_point_change << " m after "
+       << st.fixed_point_iterations << " iterations); estimated forces "
+       << detail::format_vector(Eigen::Map<const Eigen::VectorXd>(F.data(), F.size()));
+    throw ConvergenceError(os.str(), st.fixed_point_change, st.fixed_point_iterations);
+  }
+  P_ = st.force_points;
+  last_iterations_ = st.fixed_point_iterations;
+  anchor_q_ = q;
+  anchor_F_ = F;
+  anchor_tau_ = tau0;
+  anchor_P_ = P_;
+  return st;
+}
+
+CTRFORCE_INLINE PcsState PcsTracker::homotopy(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                              const Eigen::VectorXd& tau0) const {
+  const Eigen::VectorXd q0 = anchor_q_.q(), dq = q.q() - q0;
+  const int n = model_.robot().tube_count();
+  PcsState last;
+  auto at = [&](double l, Eigen::VectorXd& x) {
+    const Eigen::Matrix3Xd P = Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, x.size() / 3);
+    last = model_.evaluate(Actuation::from_q(q0 + l * dq, n), anchor_F_ + l * (F - anchor_F_),
+                           anchor_tau_ + l * (tau0 - anchor_tau_), &P, false, nullptr);
+    if (!ok(last)) return false;
+    x = Eigen::Map<const Eigen::VectorXd>(last.force_points.data(), last.force_points.size());
+    return true;
+  };
+  solver::ContinuationOptions co;
+  co.growth = 1.0;   // equal steps, ...
+  co.shrink = 0.25;  // ... 4 of them, then 16
+  co.min_step = 1.0 / 16 - 1e-12;
+  co.max_steps = 24;
+  Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(anchor_P_.data(), anchor_P_.size());
+  const solver::ContinuationSummary s = solver::continuation(at, x, co);
+  if (!s.converged) last.converged = false;
+  return last;
+}
+#endif  // CTRFORCE_DEFINE_ESTIMATOR_PCS_TRACKER
 
 }  // namespace ctrforce

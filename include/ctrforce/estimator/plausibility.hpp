@@ -11,6 +11,8 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
+
 namespace ctrforce {
 
 struct PlausibilityOptions {
@@ -25,34 +27,40 @@ class PlausibilityCheck {
   /// What is implausible at one sample (empty: nothing), one message per sensor and kind.
   /// measured / estimated: (3, NS) m; non-finite measured columns (dropouts) are skipped.
   std::vector<std::string> check(const Eigen::Matrix3Xd& measured, const Eigen::Matrix3Xd& estimated,
-                                 double robot_length) {
-    std::vector<std::string> out;
-    auto say = [&](Eigen::Index k, const char* verb, double d, const char* where, double bound) {
-      std::ostringstream os;
-      os.precision(3);
-      os << "sensor " << k + 1 << " " << verb << " " << d << " m " << where << " (more than " << bound
-         << " robot lengths): check the tracker's frame, units and sensor order";
-      out.push_back(os.str());
-    };
-    for (Eigen::Index k = 0; k < measured.cols(); ++k) {
-      if (!measured.col(k).allFinite()) continue;
-      const double d = (measured.col(k) - estimated.col(k)).norm();
-      if (o_.max_distance > 0 && d > o_.max_distance * robot_length)
-        say(k, "is", d, "from the estimated robot", o_.max_distance);
-      if (o_.max_jump > 0 && last_.cols() == measured.cols() && last_.col(k).allFinite()) {
-        const double jump = (measured.col(k) - last_.col(k)).norm();
-        if (jump > o_.max_jump * robot_length) say(k, "moved", jump, "since the previous sample", o_.max_jump);
-      }
-    }
-    if (last_.cols() != measured.cols()) last_ = measured;
-    for (Eigen::Index k = 0; k < measured.cols(); ++k)
-      if (measured.col(k).allFinite()) last_.col(k) = measured.col(k);
-    return out;
-  }
+                                 double robot_length);
 
  private:
   PlausibilityOptions o_;
   Eigen::Matrix3Xd last_;  // the last finite measurement of each sensor
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_PLAUSIBILITY)
+CTRFORCE_INLINE std::vector<std::string> PlausibilityCheck::check(const Eigen::Matrix3Xd& measured,
+                                                                  const Eigen::Matrix3Xd& estimated,
+                                                                  double robot_length) {
+  std::vector<std::string> out;
+  auto say = [&](Eigen::Index k, const char* verb, double d, const char* where, double bound) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "sensor " << k + 1 << " " << verb << " " << d << " m " << where << " (more than " << bound
+       << " robot lengths): check the tracker's frame, units and sensor order";
+    out.push_back(os.str());
+  };
+  for (Eigen::Index k = 0; k < measured.cols(); ++k) {
+    if (!measured.col(k).allFinite()) continue;
+    const double d = (measured.col(k) - estimated.col(k)).norm();
+    if (o_.max_distance > 0 && d > o_.max_distance * robot_length)
+      say(k, "is", d, "from the estimated robot", o_.max_distance);
+    if (o_.max_jump > 0 && last_.cols() == measured.cols() && last_.col(k).allFinite()) {
+      const double jump = (measured.col(k) - last_.col(k)).norm();
+      if (jump > o_.max_jump * robot_length) say(k, "moved", jump, "since the previous sample", o_.max_jump);
+    }
+  }
+  if (last_.cols() != measured.cols()) last_ = measured;
+  for (Eigen::Index k = 0; k < measured.cols(); ++k)
+    if (measured.col(k).allFinite()) last_.col(k) = measured.col(k);
+  return out;
+}
+#endif  // CTRFORCE_DEFINE_ESTIMATOR_PLAUSIBILITY
 
 }  // namespace ctrforce

@@ -10,6 +10,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/pcs/types.hpp"
@@ -36,21 +37,7 @@ struct ReducedLinearisation {
 
   /// From the tangents `t` at the evaluation `st`, for `forces` force locations.
   static ReducedLinearisation from(const pcs::Tangents& t, const PcsState& st, const WhitenedResidual& residual,
-                                   int forces) {
-    const int f = 3 * forces, n = static_cast<int>(t.tau_L.rows());
-    const Eigen::MatrixXd Hv = residual.prediction_jacobian(t, st);  // (m, 3 NF + 2 n)
-    ReducedLinearisation lin;
-    lin.axis_sensors = residual.axis_sensors();
-    lin.Jtt.compute(t.tau_L.middleCols(f, n));
-    lin.JYt = Hv.middleCols(f, n);
-    lin.torsion_gain = lin.Jtt.solve(t.tau_L.leftCols(f));
-    lin.H = Hv.leftCols(f) - lin.JYt * lin.torsion_gain;
-    lin.HtH.setZero(f, f);
-    lin.HtH.selfadjointView<Eigen::Lower>().rankUpdate(lin.H.transpose());
-    lin.HtH.triangularView<Eigen::StrictlyUpper>() = lin.HtH.transpose();
-    lin.refresh(st, residual);
-    return lin;
-  }
+                                   int forces);
 
   /// The same tangents at a new evaluation: only r~ and the torsion offset change.
   void refresh(const PcsState& st, const WhitenedResidual& residual) {
@@ -60,25 +47,46 @@ struct ReducedLinearisation {
 
   /// Smallest singular value of H and its right singular vector, once per linearisation
   /// (above six states by inverse iteration on H^T H, warm-started from `warm`).
-  void identify(const Eigen::VectorXd& warm) {
-    if (identified) return;
-    const Eigen::MatrixXd& M = HtH;
-    if (M.rows() <= 6) {
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
-      weakest_singular_value = std::sqrt(std::max(0.0, es.eigenvalues()(0)));
-      weakest_direction = es.eigenvectors().col(0);
-    } else {
-      const double shift = 1e-12 * std::max(1e-300, M.diagonal().maxCoeff());
-      Eigen::MatrixXd Ms = M;
-      Ms.diagonal().array() += shift;
-      const solver::SpdFactor llt(Ms);
-      Eigen::VectorXd v = warm.size() == M.rows() ? warm : Eigen::VectorXd(Eigen::VectorXd::Ones(M.rows()));
-      for (int k = 0; k < 4 && llt.ok(); ++k) v = llt.solve(v).normalized();
-      weakest_singular_value = std::sqrt(std::max(0.0, v.dot(M * v)));
-      weakest_direction = v;
-    }
-    identified = true;
-  }
+  void identify(const Eigen::VectorXd& warm);
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_REDUCED_LINEARISATION)
+CTRFORCE_INLINE ReducedLinearisation ReducedLinearisation::from(const pcs::Tangents& t, const PcsState& st,
+                                                                const WhitenedResidual& residual, int forces) {
+  const int f = 3 * forces, n = static_cast<int>(t.tau_L.rows());
+  const Eigen::MatrixXd Hv = residual.prediction_jacobian(t, st);  // (m, 3 NF + 2 n)
+  ReducedLinearisation lin;
+  lin.axis_sensors = residual.axis_sensors();
+  lin.Jtt.compute(t.tau_L.middleCols(f, n));
+  lin.JYt = Hv.middleCols(f, n);
+  lin.torsion_gain = lin.Jtt.solve(t.tau_L.leftCols(f));
+  lin.H = Hv.leftCols(f) - lin.JYt * lin.torsion_gain;
+  lin.HtH.setZero(f, f);
+  lin.HtH.selfadjointView<Eigen::Lower>().rankUpdate(lin.H.transpose());
+  lin.HtH.triangularView<Eigen::StrictlyUpper>() = lin.HtH.transpose();
+  lin.refresh(st, residual);
+  return lin;
+}
+
+CTRFORCE_INLINE void ReducedLinearisation::identify(const Eigen::VectorXd& warm) {
+  if (identified) return;
+  const Eigen::MatrixXd& M = HtH;
+  if (M.rows() <= 6) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
+    weakest_singular_value = std::sqrt(std::max(0.0, es.eigenvalues()(0)));
+    weakest_direction = es.eigenvectors().col(0);
+  } else {
+    const double shift = 1e-12 * std::max(1e-300, M.diagonal().maxCoeff());
+    Eigen::MatrixXd Ms = M;
+    Ms.diagonal().array() += shift;
+    const solver::SpdFactor llt(Ms);
+    Eigen::VectorXd v = warm.size() == M.rows() ? warm : Eigen::VectorXd(Eigen::VectorXd::Ones(M.rows()));
+    for (int k = 0; k < 4 && llt.ok(); ++k) v = llt.solve(v).normalized();
+    weakest_singular_value = std::sqrt(std::max(0.0, v.dot(M * v)));
+    weakest_direction = v;
+  }
+  identified = true;
+}
+#endif  // CTRFORCE_DEFINE_ESTIMATOR_REDUCED_LINEARISATION
 
 }  // namespace ctrforce

@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/robot.hpp"
 #include "ctrforce/schema/options.hpp"
@@ -28,7 +29,9 @@ enum class SampleStatus {
   NoEquilibrium,  ///< no step reached a PCS equilibrium: the previous estimate is held
 };
 
-inline const char* status_name(SampleStatus s) {
+CTRFORCE_INLINE const char* status_name(SampleStatus s);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_TYPES)
+CTRFORCE_INLINE const char* status_name(SampleStatus s) {
   switch (s) {
     case SampleStatus::Ok: return "ok";
     case SampleStatus::Predicted: return "predicted";
@@ -36,6 +39,7 @@ inline const char* status_name(SampleStatus s) {
   }
   return "ok";
 }
+#endif
 
 struct ObserverOptions {
   /// Estimation method: "iekf" (iterated extended Kalman, default) or "kpcs" (the paper's
@@ -174,7 +178,8 @@ struct Estimate {
   int evaluations = 0;     ///< PCS evaluations this sample (iekf)
 };
 
-inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::fields() {
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_TYPES)
+CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::fields() {
   using O = ObserverOptions;
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
@@ -244,9 +249,12 @@ inline const std::vector<schema::Field<ObserverOptions>>& ObserverOptions::field
   };
   return table;
 }
+#endif
 
-inline void ObserverOptions::validate(const std::string& source) const {
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_TYPES)
+CTRFORCE_INLINE void ObserverOptions::validate(const std::string& source) const {
   schema::validate_fields(*this, fields(), source);
 }
+#endif
 
 }  // namespace ctrforce

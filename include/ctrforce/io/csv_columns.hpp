@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "ctrforce/config.hpp"
+
 namespace ctrforce {
 
 template <typename Row>
@@ -62,7 +64,9 @@ class CsvColumns {
 };
 
 /// The input columns of a tracker log (README, File formats: t, alpha_i, beta_i, x_k, y_k, z_k).
-inline std::vector<std::string> tracker_log_columns(int tubes, int sensors) {
+CTRFORCE_INLINE std::vector<std::string> tracker_log_columns(int tubes, int sensors);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_CSV_COLUMNS)
+CTRFORCE_INLINE std::vector<std::string> tracker_log_columns(int tubes, int sensors) {
   std::vector<std::string> want{"t"};
   for (int i = 1; i <= tubes; ++i) want.push_back("alpha_" + std::to_string(i));
   for (int i = 1; i <= tubes; ++i) want.push_back("beta_" + std::to_string(i));
@@ -70,5 +74,6 @@ inline std::vector<std::string> tracker_log_columns(int tubes, int sensors) {
     for (const char* c : {"x_", "y_", "z_"}) want.push_back(c + std::to_string(k));
   return want;
 }
+#endif
 
 }  // namespace ctrforce

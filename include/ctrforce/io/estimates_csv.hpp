@@ -6,6 +6,7 @@
 #include <cmath>
 #include <ostream>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/io/csv_columns.hpp"
 
@@ -13,7 +14,9 @@ namespace ctrforce {
 
 namespace detail {
 /// The force location (0-based) carrying the largest share of a direction in force space.
-inline int dominant_force(const Eigen::VectorXd& v) {
+CTRFORCE_INLINE int dominant_force(const Eigen::VectorXd& v);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
+CTRFORCE_INLINE int dominant_force(const Eigen::VectorXd& v) {
   int best = 0;
   double share = -1.0;
   for (Eigen::Index k = 0; k + 2 < v.size(); k += 3)
@@ -23,9 +26,12 @@ inline int dominant_force(const Eigen::VectorXd& v) {
     }
   return best;
 }
+#endif
 }  // namespace detail
 
-inline CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false) {
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty) {
   CsvColumns<Estimate> c;
   c.add("t", [](const Estimate& e) { return e.t; });
   for (int k = 0; k < forces; ++k)
@@ -52,14 +58,21 @@ inline CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = fals
   }
   return c;
 }
+#endif
 
-inline void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false) {
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty) {
   estimate_columns(forces, uncertainty).write_header(os);
 }
+#endif
 
 /// One row; builds the schema each call: in a loop, build estimate_columns() once.
-inline void write_estimate_row(std::ostream& os, const Estimate& e) {
+CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
+CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e) {
   estimate_columns(static_cast<int>(e.forces.cols()), e.force_covariance.size() > 0).write_row(os, e, 12);
 }
+#endif
 
 }  // namespace ctrforce

@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/robot.hpp"
 
@@ -15,7 +16,10 @@ namespace ctrforce {
 
 /// Parse a comma-separated list of finite numbers ("0.1,0.2"). `what` names the option or
 /// field in the error; `expected` >= 0 enforces the count.
-inline std::vector<double> parse_number_list(const std::string& text, const std::string& what, int expected = -1) {
+CTRFORCE_INLINE std::vector<double> parse_number_list(const std::string& text, const std::string& what,
+                                                      int expected = -1);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_LISTS)
+CTRFORCE_INLINE std::vector<double> parse_number_list(const std::string& text, const std::string& what, int expected) {
   std::vector<double> out;
   std::size_t start = 0;
   while (true) {
@@ -38,14 +42,20 @@ inline std::vector<double> parse_number_list(const std::string& text, const std:
                      " (in '" + text + "')");
   return out;
 }
+#endif
 
-inline Eigen::VectorXd to_vector(const std::vector<double>& v) {
+CTRFORCE_INLINE Eigen::VectorXd to_vector(const std::vector<double>& v);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_LISTS)
+CTRFORCE_INLINE Eigen::VectorXd to_vector(const std::vector<double>& v) {
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
+#endif
 
 /// Force or sensor locations as fractions of beta_1: "tip" -> {1}; an integer N -> k/N,
 /// k = 1..N (N equally spaced points ending at the tip); else a list "f1,f2,..".
-inline std::vector<double> parse_locations(const std::string& spec, const std::string& what) {
+CTRFORCE_INLINE std::vector<double> parse_locations(const std::string& spec, const std::string& what);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_LISTS)
+CTRFORCE_INLINE std::vector<double> parse_locations(const std::string& spec, const std::string& what) {
   if (spec == "tip") return {1.0};
   const bool integer = !spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos;
   if (integer) {
@@ -60,5 +70,6 @@ inline std::vector<double> parse_locations(const std::string& spec, const std::s
     if (!(v > 0.0 && v <= 1.0)) throw InputError(what + ": fraction " + Robot::num(v) + " must be in (0, 1]");
   return f;
 }
+#endif
 
 }  // namespace ctrforce

@@ -9,6 +9,7 @@
 #include <variant>
 #include <vector>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/pcs/types.hpp"
@@ -60,8 +61,11 @@ bool apply_toml_option(const std::vector<schema::Field<Options>>& fields, const 
 
 /// Observer and PCS parameters from a TOML file: every key of ObserverOptions::fields() and
 /// PcsOptions::fields() is optional; unknown keys are errors naming the file and line.
-inline void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs,
-                                PcsOptions& pcs) {
+CTRFORCE_INLINE void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs,
+                                         PcsOptions& pcs);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_OPTIONS_TOML)
+CTRFORCE_INLINE void parse_observer_toml(const std::string& text, const std::string& source, ObserverOptions& obs,
+                                         PcsOptions& pcs) {
   const toml::table root = detail::parse_toml(text, source);
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
@@ -73,11 +77,15 @@ inline void parse_observer_toml(const std::string& text, const std::string& sour
   obs.validate(source);
   pcs.validate(source);
 }
+#endif
 
 /// The default estimator configuration as commented TOML (`ctrforce estimate --print-config`).
-inline std::string default_observer_toml(const ObserverOptions& obs = {}, const PcsOptions& pcs = {}) {
+CTRFORCE_INLINE std::string default_observer_toml(const ObserverOptions& obs = {}, const PcsOptions& pcs = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_OPTIONS_TOML)
+CTRFORCE_INLINE std::string default_observer_toml(const ObserverOptions& obs, const PcsOptions& pcs) {
   return "# observer (paper eq. 11-18)\n" + schema::toml_listing(ObserverOptions::fields(), obs) +
          "\n# PCS model (paper sec. 3)\n" + schema::toml_listing(PcsOptions::fields(), pcs);
 }
+#endif
 
 }  // namespace ctrforce

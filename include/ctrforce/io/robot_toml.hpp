@@ -7,13 +7,16 @@
 #include <sstream>
 #include <string>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/robot.hpp"
 
 namespace ctrforce {
 
 /// Parse a robot description (README, File formats). `source` names the file in error messages.
-inline Robot parse_robot_toml(const std::string& text, const std::string& source) {
+CTRFORCE_INLINE Robot parse_robot_toml(const std::string& text, const std::string& source);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ROBOT_TOML)
+CTRFORCE_INLINE Robot parse_robot_toml(const std::string& text, const std::string& source) {
   const toml::table root = detail::parse_toml(text, source);
   Robot robot;
   for (const auto& [key, node] : root) {
@@ -66,12 +69,18 @@ inline Robot parse_robot_toml(const std::string& text, const std::string& source
   robot.validate(source);
   return robot;
 }
+#endif
 
-inline Robot load_robot(const std::string& path) { return parse_robot_toml(read_text_file(path), path); }
+CTRFORCE_INLINE Robot load_robot(const std::string& path);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ROBOT_TOML)
+CTRFORCE_INLINE Robot load_robot(const std::string& path) { return parse_robot_toml(read_text_file(path), path); }
+#endif
 
 /// The robot file for `robot`, round-trip exact (17 significant digits); `header` lines become
 /// comments at the top (ctrforce calibrate names its data and fit there).
-inline std::string format_robot_toml(const Robot& robot, const std::string& header = "") {
+CTRFORCE_INLINE std::string format_robot_toml(const Robot& robot, const std::string& header = "");
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ROBOT_TOML)
+CTRFORCE_INLINE std::string format_robot_toml(const Robot& robot, const std::string& header) {
   std::ostringstream os = detail::toml_writer(header);
   os << "name = \"";
   for (char c : robot.name) os << (c == '"' || c == '\\' ? "\\" : "") << c;
@@ -84,5 +93,6 @@ inline std::string format_robot_toml(const Robot& robot, const std::string& head
   for (double f : robot.sensor_fractions) os << "\n[[sensor]]\nfraction = " << f << '\n';
   return os.str();
 }
+#endif
 
 }  // namespace ctrforce

@@ -5,6 +5,7 @@
 #include <set>
 #include <string>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/io/lists.hpp"
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/scenario.hpp"
@@ -17,29 +18,13 @@ namespace detail {
 class TomlLoadKeys final : public LoadKeys {
  public:
   TomlLoadKeys(const toml::table& t, std::string where) : t_(t), where_(std::move(where)) { used_.insert("type"); }
-  Eigen::Vector3d vec3(const char* key, const Eigen::Vector3d& fallback) override {
-    used_.insert(key);
-    const toml::node* n = t_.get(key);
-    return n ? toml_vec3(*n, where_, key) : fallback;
-  }
+  Eigen::Vector3d vec3(const char* key, const Eigen::Vector3d& fallback) override;
   double number(const char* key, double fallback) override {
     used_.insert(key);
     return t_.get(key) ? toml_number(t_, key, where_) : fallback;
   }
-  unsigned seed(const char* key, unsigned fallback) override {
-    used_.insert(key);
-    const toml::node* n = t_.get(key);
-    if (!n) return fallback;
-    auto v = n->value<int64_t>();
-    if (!n->is_integer() || !v || *v < 0 || *v > 4294967295LL)
-      throw InputError(where_ + ": key '" + key + "' must be an integer in [0, 4294967295]");
-    return static_cast<unsigned>(*v);
-  }
-  void reject_unused(const std::string& kind) const {
-    for (const auto& [key, value] : t_)
-      if (!used_.count(std::string(key.str())))
-        throw InputError(where_ + ": key '" + std::string(key.str()) + "' does not apply to load type '" + kind + "'");
-  }
+  unsigned seed(const char* key, unsigned fallback) override;
+  void reject_unused(const std::string& kind) const;
 
  private:
   const toml::table& t_;
@@ -47,13 +32,39 @@ class TomlLoadKeys final : public LoadKeys {
   std::set<std::string> used_;
 };
 
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SCENARIO_TOML)
+CTRFORCE_INLINE Eigen::Vector3d TomlLoadKeys::vec3(const char* key, const Eigen::Vector3d& fallback) {
+  used_.insert(key);
+  const toml::node* n = t_.get(key);
+  return n ? toml_vec3(*n, where_, key) : fallback;
+}
+
+CTRFORCE_INLINE unsigned TomlLoadKeys::seed(const char* key, unsigned fallback) {
+  used_.insert(key);
+  const toml::node* n = t_.get(key);
+  if (!n) return fallback;
+  auto v = n->value<int64_t>();
+  if (!n->is_integer() || !v || *v < 0 || *v > 4294967295LL)
+    throw InputError(where_ + ": key '" + key + "' must be an integer in [0, 4294967295]");
+  return static_cast<unsigned>(*v);
+}
+
+CTRFORCE_INLINE void TomlLoadKeys::reject_unused(const std::string& kind) const {
+  for (const auto& [key, value] : t_)
+    if (!used_.count(std::string(key.str())))
+      throw InputError(where_ + ": key '" + std::string(key.str()) + "' does not apply to load type '" + kind + "'");
+}
+#endif  // CTRFORCE_DEFINE_IO_SCENARIO_TOML
+
 }  // namespace detail
 
 /// Samples a scenario may ask for (a bound on memory and time before anything runs).
 constexpr long long kMaxScenarioSamples = Scenario::kMaxSamples;
 
 /// Parse a scenario (see scenarios/*.toml): path, loads, sensors, tracker noise.
-inline Scenario parse_scenario_toml(const std::string& text, const std::string& source) {
+CTRFORCE_INLINE Scenario parse_scenario_toml(const std::string& text, const std::string& source);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SCENARIO_TOML)
+CTRFORCE_INLINE Scenario parse_scenario_toml(const std::string& text, const std::string& source) {
   const toml::table root = detail::parse_toml(text, source);
   Scenario sc;
   for (const auto& [key, node] : root) {
@@ -115,5 +126,6 @@ inline Scenario parse_scenario_toml(const std::string& text, const std::string& 
   }
   return sc;
 }
+#endif
 
 }  // namespace ctrforce

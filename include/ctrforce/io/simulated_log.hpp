@@ -5,13 +5,16 @@
 
 #include <ostream>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/io/csv_columns.hpp"
 #include "ctrforce/scenario.hpp"
 
 namespace ctrforce {
 
 /// `orientations`: qw_k..qz_k after the positions (scenarios with orientations = true).
-inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors, bool orientations = false) {
+CTRFORCE_INLINE CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors, bool orientations = false);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SIMULATED_LOG)
+CTRFORCE_INLINE CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors, bool orientations) {
   using S = SimulatedSample;
   CsvColumns<S> c;
   c.add("t", [](const S& s) { return s.t; });
@@ -35,16 +38,23 @@ inline CsvColumns<SimulatedSample> simulated_columns(int tubes, int sensors, boo
   c.add("true_snap_energy", [](const S& s) { return s.snap_energy_released_j; });
   return c;
 }
+#endif
 
-inline void write_simulated_header(std::ostream& os, int tubes, int sensors) {
+CTRFORCE_INLINE void write_simulated_header(std::ostream& os, int tubes, int sensors);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SIMULATED_LOG)
+CTRFORCE_INLINE void write_simulated_header(std::ostream& os, int tubes, int sensors) {
   simulated_columns(tubes, sensors).write_header(os);
 }
+#endif
 
 /// One row; builds the schema each call: in a loop, build simulated_columns() once.
-inline void write_simulated_row(std::ostream& os, const SimulatedSample& s) {
+CTRFORCE_INLINE void write_simulated_row(std::ostream& os, const SimulatedSample& s);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SIMULATED_LOG)
+CTRFORCE_INLINE void write_simulated_row(std::ostream& os, const SimulatedSample& s) {
   simulated_columns(static_cast<int>(s.q.alpha.size()), static_cast<int>(s.measured.cols()),
                     s.measured_orientations.cols() > 0)
       .write_row(os, s, 15);
 }
+#endif
 
 }  // namespace ctrforce

@@ -13,21 +13,27 @@
 #include <toml++/toml.h>
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 
 namespace ctrforce {
 
 namespace detail {
 
-inline std::string toml_where(const std::string& file, const toml::source_region& src) {
+CTRFORCE_INLINE std::string toml_where(const std::string& file, const toml::source_region& src);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE std::string toml_where(const std::string& file, const toml::source_region& src) {
   std::ostringstream os;
   os << file;
   if (src.begin.line) os << ':' << src.begin.line;
   return os.str();
 }
+#endif
 
 /// Parse TOML text; a syntax error becomes an InputError naming `source` and the line.
-inline toml::table parse_toml(const std::string& text, const std::string& source) {
+CTRFORCE_INLINE toml::table parse_toml(const std::string& text, const std::string& source);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE toml::table parse_toml(const std::string& text, const std::string& source) {
   try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
@@ -36,9 +42,12 @@ inline toml::table parse_toml(const std::string& text, const std::string& source
     throw InputError(os.str());
   }
 }
+#endif
 
 /// A finite number from a TOML table entry; integers are accepted as numbers.
-inline double toml_number(const toml::table& t, const std::string& key, const std::string& where) {
+CTRFORCE_INLINE double toml_number(const toml::table& t, const std::string& key, const std::string& where);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE double toml_number(const toml::table& t, const std::string& key, const std::string& where) {
   const toml::node* node = t.get(key);
   if (!node) throw InputError(where + ": missing key '" + key + "'");
   if (auto v = node->value<double>()) {
@@ -47,14 +56,18 @@ inline double toml_number(const toml::table& t, const std::string& key, const st
   }
   throw InputError(where + ": key '" + key + "' must be a number");
 }
+#endif
 
 }  // namespace detail
 
 namespace detail {
 
 /// An integer in [lo, hi] (checked before narrowing).
-inline long long toml_integer(const toml::node& node, const std::string& where, const std::string& key, long long lo,
-                              long long hi) {
+CTRFORCE_INLINE long long toml_integer(const toml::node& node, const std::string& where, const std::string& key,
+                                       long long lo, long long hi);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE long long toml_integer(const toml::node& node, const std::string& where, const std::string& key,
+                                       long long lo, long long hi) {
   auto v = node.value<int64_t>();
   if (!node.is_integer() || !v) throw InputError(where + ": key '" + key + "' must be an integer");
   if (*v < lo || *v > hi)
@@ -62,9 +75,13 @@ inline long long toml_integer(const toml::node& node, const std::string& where, 
                      ", " + std::to_string(hi) + "]");
   return *v;
 }
+#endif
 
-inline std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key,
-                                      int expected = -1) {
+CTRFORCE_INLINE std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key,
+                                               int expected = -1);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE std::vector<double> toml_array(const toml::node& node, const std::string& where, const std::string& key,
+                                               int expected) {
   const toml::array* a = node.as_array();
   if (!a) throw InputError(where + ": key '" + key + "' must be an array of numbers");
   std::vector<double> out;
@@ -78,32 +95,44 @@ inline std::vector<double> toml_array(const toml::node& node, const std::string&
                      std::to_string(out.size()));
   return out;
 }
+#endif
 
-inline Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& where, const std::string& key) {
+CTRFORCE_INLINE Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& where, const std::string& key);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE Eigen::Vector3d toml_vec3(const toml::node& node, const std::string& where, const std::string& key) {
   const auto v = toml_array(node, where, key, 3);
   return Eigen::Vector3d(v[0], v[1], v[2]);
 }
+#endif
 
 /// A stream for writing TOML that reads back exactly (17 significant digits), starting with
 /// `header`'s lines as comments.
-inline std::ostringstream toml_writer(const std::string& header) {
+CTRFORCE_INLINE std::ostringstream toml_writer(const std::string& header);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE std::ostringstream toml_writer(const std::string& header) {
   std::ostringstream os;
   os << std::setprecision(std::numeric_limits<double>::max_digits10);
   std::istringstream lines(header);
   for (std::string line; std::getline(lines, line);) os << "# " << line << '\n';
   return os;
 }
+#endif
 
 }  // namespace detail
 
 /// Throws InputError unless `path` names something a file can be read from (a directory opens
 /// as an empty stream on Linux, and would read as "no [[tube]] entries" or "empty log").
-inline void check_input_file(const std::string& path) {
+CTRFORCE_INLINE void check_input_file(const std::string& path);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE void check_input_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory, not a file");
 }
+#endif
 
-inline std::string read_text_file(const std::string& path) {
+CTRFORCE_INLINE std::string read_text_file(const std::string& path);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TOML)
+CTRFORCE_INLINE std::string read_text_file(const std::string& path) {
   check_input_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open file");
@@ -111,5 +140,6 @@ inline std::string read_text_file(const std::string& path) {
   ss << in.rdbuf();
   return ss.str();
 }
+#endif
 
 }  // namespace ctrforce

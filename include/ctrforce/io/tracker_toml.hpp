@@ -11,21 +11,27 @@
 
 #include <Eigen/SVD>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/tracker_frame.hpp"
 
 namespace ctrforce {
 
 namespace detail {
-inline Eigen::VectorXd toml_vector(const toml::node& node, const std::string& where, const std::string& key) {
+CTRFORCE_INLINE Eigen::VectorXd toml_vector(const toml::node& node, const std::string& where, const std::string& key);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TRACKER_TOML)
+CTRFORCE_INLINE Eigen::VectorXd toml_vector(const toml::node& node, const std::string& where, const std::string& key) {
   const std::vector<double> v = toml_array(node, where, key);
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
+#endif
 }  // namespace detail
 
 /// Parse a tracker file (README, File formats). Every key is optional: an empty file is the
 /// identity front end (base frame, metres, points on the backbone).
-inline TrackerFrame parse_tracker_toml(const std::string& text, const std::string& source) {
+CTRFORCE_INLINE TrackerFrame parse_tracker_toml(const std::string& text, const std::string& source);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TRACKER_TOML)
+CTRFORCE_INLINE TrackerFrame parse_tracker_toml(const std::string& text, const std::string& source) {
   const toml::table root = detail::parse_toml(text, source);
   TrackerFrame f;
   for (const auto& [key, node] : root) {
@@ -112,12 +118,20 @@ inline TrackerFrame parse_tracker_toml(const std::string& text, const std::strin
   f.validate(source);
   return f;
 }
+#endif
 
-inline TrackerFrame load_tracker(const std::string& path) { return parse_tracker_toml(read_text_file(path), path); }
+CTRFORCE_INLINE TrackerFrame load_tracker(const std::string& path);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TRACKER_TOML)
+CTRFORCE_INLINE TrackerFrame load_tracker(const std::string& path) {
+  return parse_tracker_toml(read_text_file(path), path);
+}
+#endif
 
 /// The tracker file for `f`, round-trip exact (17 significant digits); `header` lines become
 /// comments at the top.
-inline std::string format_tracker_toml(const TrackerFrame& f, const std::string& header = "") {
+CTRFORCE_INLINE std::string format_tracker_toml(const TrackerFrame& f, const std::string& header = "");
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TRACKER_TOML)
+CTRFORCE_INLINE std::string format_tracker_toml(const TrackerFrame& f, const std::string& header) {
   std::ostringstream os = detail::toml_writer(header);
   auto list = [&](const auto& v) {
     os << '[';
@@ -152,5 +166,6 @@ inline std::string format_tracker_toml(const TrackerFrame& f, const std::string&
   }
   return os.str();
 }
+#endif
 
 }  // namespace ctrforce

@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/pcs/sweep.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/solver/newton.hpp"
@@ -21,9 +22,13 @@ namespace detail {
 /// Iterate P <- P + K (xi(P) - P) while it contracts: K = chord (simplified Newton with
 /// Broyden updates of K = -J_G^{-1}) if given, else I (the plain iteration of Fig. 3). Returns
 /// the iterations used; `out` holds the last sweep, `P` the current point.
-inline int contract(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                    const Eigen::VectorXd& tau0, Eigen::Matrix3Xd& P, const Eigen::MatrixXd* chord, double tol_P,
-                    int max_sweeps, PcsState& out) {
+CTRFORCE_INLINE int contract(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                             const Eigen::VectorXd& tau0, Eigen::Matrix3Xd& P, const Eigen::MatrixXd* chord,
+                             double tol_P, int max_sweeps, PcsState& out);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_FIXED_POINT)
+CTRFORCE_INLINE int contract(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                             const Eigen::VectorXd& tau0, Eigen::Matrix3Xd& P, const Eigen::MatrixXd* chord,
+                             double tol_P, int max_sweeps, PcsState& out) {
   const int nf = d.force_count(), nf3 = 3 * nf;
   const bool use_chord = chord && chord->rows() == nf3 && chord->cols() == nf3;
   Eigen::MatrixXd K = use_chord ? *chord : Eigen::MatrixXd();
@@ -59,11 +64,18 @@ inline int contract(const Definition& d, const Actuation& q, const Grid& g, cons
   }
   return it;
 }
+#endif
 
 /// The fixed point from one start (the guess, or the unloaded shape without one).
-inline PcsState fixed_point_from(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                                 const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd* P_guess, bool record,
-                                 const Eigen::MatrixXd* chord, double tol_P, int max_sweeps) {
+CTRFORCE_INLINE PcsState fixed_point_from(const Definition& d, const Actuation& q, const Grid& g,
+                                          const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                          const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord,
+                                          double tol_P, int max_sweeps);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_FIXED_POINT)
+CTRFORCE_INLINE PcsState fixed_point_from(const Definition& d, const Actuation& q, const Grid& g,
+                                          const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                          const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord,
+                                          double tol_P, int max_sweeps) {
   const int nf = d.force_count(), nf3 = 3 * nf;
   PcsState out;
   Eigen::Matrix3Xd P;
@@ -121,6 +133,7 @@ inline PcsState fixed_point_from(const Definition& d, const Actuation& q, const 
   }
   return out;
 }
+#endif
 
 }  // namespace detail
 
@@ -129,9 +142,14 @@ inline PcsState fixed_point_from(const Definition& d, const Actuation& q, const 
 /// outside the basin of the solution), once more from the unloaded shape. `tolerance` <= 0:
 /// options.fixed_point_tolerance. `max_sweeps` > 0: a quick answer or none (at most that many
 /// sweeps, no second start), for trial points a caller can do without.
-inline PcsState fixed_point(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                            const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd* P_guess, bool record,
-                            const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0, int max_sweeps = -1) {
+CTRFORCE_INLINE PcsState fixed_point(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                                     const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd* P_guess, bool record,
+                                     const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0,
+                                     int max_sweeps = -1);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_FIXED_POINT)
+CTRFORCE_INLINE PcsState fixed_point(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                                     const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd* P_guess, bool record,
+                                     const Eigen::MatrixXd* chord, double tolerance, int max_sweeps) {
   const double tol_P = tolerance > 0 ? tolerance : d.options.fixed_point_tolerance;
   const int limit = max_sweeps > 0 ? std::min(max_sweeps, d.options.max_fixed_point_iterations)
                                    : d.options.max_fixed_point_iterations;
@@ -141,5 +159,6 @@ inline PcsState fixed_point(const Definition& d, const Actuation& q, const Grid&
   cold.fixed_point_iterations += st.fixed_point_iterations;
   return cold.converged ? cold : st;
 }
+#endif
 
 }  // namespace ctrforce::pcs

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/pcs/types.hpp"
 #include "ctrforce/robot.hpp"
 
@@ -26,35 +27,40 @@ struct Definition {
   Eigen::Matrix3Xd sensor_offsets;
 
   Definition(Robot r, std::vector<double> forces, std::vector<double> sensors, PcsOptions opt,
-             Eigen::Matrix3Xd offsets = {})
-      : robot(std::move(r)),
-        force_fractions(std::move(forces)),
-        sensor_fractions(std::move(sensors)),
-        options(opt),
-        sensor_offsets(std::move(offsets)) {
-    robot.validate();
-    options.validate();
-    for (const auto* list : {&force_fractions, &sensor_fractions})
-      for (double f : *list)
-        if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
-          throw InputError("PcsModel: location fraction " + Robot::num(f) + " must be in (0, 1]");
-    if (sensor_offsets.cols() != 0 && sensor_offsets.cols() != sensor_count())
-      throw InputError("PcsModel: " + std::to_string(sensor_offsets.cols()) + " sensor offsets for " +
-                       std::to_string(sensor_count()) + " sensors");
-    if (!sensor_offsets.allFinite()) throw InputError("PcsModel: non-finite sensor offset");
-    if (sensor_offsets.isZero(0.0)) sensor_offsets.resize(3, 0);  // none: the sweeps skip the term
-    const int n = robot.tube_count();
-    EI.resize(n);
-    EI_over_GJ.resize(n);
-    for (int i = 0; i < n; ++i) {
-      EI(i) = robot.tubes[i].bending_stiffness();
-      EI_over_GJ(i) = EI(i) / robot.tubes[i].torsional_stiffness();
-    }
-  }
+             Eigen::Matrix3Xd offsets = {});
   int force_count() const { return static_cast<int>(force_fractions.size()); }
   int sensor_count() const { return static_cast<int>(sensor_fractions.size()); }
   bool has_sensor_offsets() const { return sensor_offsets.cols() != 0; }
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_GRID)
+CTRFORCE_INLINE Definition::Definition(Robot r, std::vector<double> forces, std::vector<double> sensors, PcsOptions opt,
+                                       Eigen::Matrix3Xd offsets)
+    : robot(std::move(r)),
+      force_fractions(std::move(forces)),
+      sensor_fractions(std::move(sensors)),
+      options(opt),
+      sensor_offsets(std::move(offsets)) {
+  robot.validate();
+  options.validate();
+  for (const auto* list : {&force_fractions, &sensor_fractions})
+    for (double f : *list)
+      if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
+        throw InputError("PcsModel: location fraction " + Robot::num(f) + " must be in (0, 1]");
+  if (sensor_offsets.cols() != 0 && sensor_offsets.cols() != sensor_count())
+    throw InputError("PcsModel: " + std::to_string(sensor_offsets.cols()) + " sensor offsets for " +
+                     std::to_string(sensor_count()) + " sensors");
+  if (!sensor_offsets.allFinite()) throw InputError("PcsModel: non-finite sensor offset");
+  if (sensor_offsets.isZero(0.0)) sensor_offsets.resize(3, 0);  // none: the sweeps skip the term
+  const int n = robot.tube_count();
+  EI.resize(n);
+  EI_over_GJ.resize(n);
+  for (int i = 0; i < n; ++i) {
+    EI(i) = robot.tubes[i].bending_stiffness();
+    EI_over_GJ(i) = EI(i) / robot.tubes[i].torsional_stiffness();
+  }
+}
+#endif  // CTRFORCE_DEFINE_PCS_GRID
 
 /// The innermost tube's material frame at a backbone point: the Bishop frame R turned by the
 /// tube's twist theta_1 about the tangent (the frame a coil fixed in that tube turns with).
@@ -84,7 +90,9 @@ struct Grid {
   Grid& operator=(const Grid&) = delete;
 };
 
-inline void make_grid(const Definition& d, const Actuation& q, int pieces_per_section, Grid& g) {
+CTRFORCE_INLINE void make_grid(const Definition& d, const Actuation& q, int pieces_per_section, Grid& g);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_GRID)
+CTRFORCE_INLINE void make_grid(const Definition& d, const Actuation& q, int pieces_per_section, Grid& g) {
   const double L = q.robot_length();
   g.force_s.clear();
   g.sensor_s.clear();
@@ -118,5 +126,6 @@ inline void make_grid(const Definition& d, const Actuation& q, int pieces_per_se
   locate(g.force_s, g.force_corner, g.force_order);
   locate(g.sensor_s, g.sensor_corner, g.sensor_order);
 }
+#endif
 
 }  // namespace ctrforce::pcs

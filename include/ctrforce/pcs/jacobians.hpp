@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/pcs/fixed_point.hpp"
 #include "ctrforce/solver/num_diff.hpp"
@@ -19,9 +20,15 @@ struct JacobianSteps {
 
 /// `with_q = false` skips J_tauq and J_Pq (left empty). Forward differences take half the
 /// sweeps with O(h) ~ 1e-6 relative error (enough for observer gains).
-inline PcsJacobians jacobians(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                              const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool with_q,
-                              solver::DifferenceScheme scheme, const JacobianSteps& h = {}) {
+CTRFORCE_INLINE PcsJacobians jacobians(const Definition& d, const Actuation& q, const Grid& g,
+                                       const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                       const Eigen::Matrix3Xd& P, bool with_q, solver::DifferenceScheme scheme,
+                                       const JacobianSteps& h = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_JACOBIANS)
+CTRFORCE_INLINE PcsJacobians jacobians(const Definition& d, const Actuation& q, const Grid& g,
+                                       const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                       const Eigen::Matrix3Xd& P, bool with_q, solver::DifferenceScheme scheme,
+                                       const JacobianSteps& h) {
   const int n = d.robot.tube_count(), nf = d.force_count(), ns = d.sensor_count();
   const int ny = n + 3 * nf + 3 * ns;  // [chi; xi; Y]
   PcsState work;
@@ -77,5 +84,6 @@ inline PcsJacobians jacobians(const Definition& d, const Actuation& q, const Gri
   J.Gamma = dP.topRows(n) * J.fixed_point_inverse;
   return J;
 }
+#endif
 
 }  // namespace ctrforce::pcs

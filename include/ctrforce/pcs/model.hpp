@@ -13,6 +13,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/pcs/jacobians.hpp"
@@ -44,14 +45,7 @@ class PcsModel {
 
   /// The paper's chi and xi (eq. 9) for given force-point positions P (3, NF): no fixed point.
   PcsState explicit_pass(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                         const Eigen::Matrix3Xd& P, bool record = false) const {
-    check_inputs(q, F, tau0);
-    pcs::Grid g;
-    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    PcsState out;
-    pcs::sweep(d_, q, g, F, tau0, P, false, record, out);
-    return out;
-  }
+                         const Eigen::Matrix3Xd& P, bool record = false) const;
 
   /// PCS shape with the P fixed point solved (Fig. 3). `P_guess` (3, NF) speeds it up, and so
   /// does `chord` = (I - d xi/dP)^{-1} from a nearby PcsJacobians (simplified Newton).
@@ -59,143 +53,183 @@ class PcsModel {
   /// `max_sweeps` > 0 bounds its effort (not converged beyond; see pcs::fixed_point).
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                     const Eigen::Matrix3Xd* P_guess = nullptr, bool record = false,
-                    const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0, int max_sweeps = -1) const {
-    check_inputs(q, F, tau0);
-    pcs::Grid g;
-    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord, tolerance, max_sweeps);
-  }
+                    const Eigen::MatrixXd* chord = nullptr, double tolerance = -1.0, int max_sweeps = -1) const;
 
   /// Proximal torsions with vanishing distal torsions (Theorem 1's goal) by damped Newton on
   /// tau0 (in: the guess), then the shape. If that fails under a large load, load continuation
   /// from the unloaded state. Throws ConvergenceError naming the residual.
-  PcsState solve(const Actuation& q, const Eigen::Matrix3Xd& F, Eigen::VectorXd& tau0, bool record = true) const {
-    check_inputs(q, F, tau0);
-    pcs::Grid g;
-    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    // Newton differentiates through the fixed point: converge it far below the FD step.
-    const double tight = std::min(d_.options.fixed_point_tolerance, 1e-12);
-    Eigen::Matrix3Xd P;  // force points of the last converged evaluation: the next guess
-    double last_tau_L = std::numeric_limits<double>::infinity(), last_change = 0.0;
-    auto evaluate_at = [&](const Eigen::Matrix3Xd& Fl, const Eigen::VectorXd& t) {
-      PcsState st = pcs::fixed_point(d_, q, g, Fl, t, P.cols() ? &P : nullptr, false, nullptr, tight);
-      last_change = st.fixed_point_change;
-      if (st.converged && st.tau_L.allFinite()) {
-        P = st.force_points;
-        last_tau_L = st.tau_L.lpNorm<Eigen::Infinity>();
-      }
-      return st;
-    };
-    solver::NewtonOptions newton;
-    newton.residual_tolerance = d_.options.torsion_tolerance;
-    newton.max_iterations = d_.options.max_torsion_iterations;
-    newton.max_line_search_steps = 8;
-    newton.nonmonotone = true;
-    auto torsion_at = [&](const Eigen::Matrix3Xd& Fl, Eigen::VectorXd& t) {
-      auto residual = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r) {
-        const PcsState st = evaluate_at(Fl, x);
-        r = st.tau_L;
-        return st.converged && r.allFinite();
-      };
-      return solver::newton_solve(residual, solver::forward_difference_jacobian(residual, 1e-6, 1e-6), t, newton)
-          .converged();
-    };
-    Eigen::VectorXd t = tau0;
-    bool ok = torsion_at(F, t);
-    if (!ok && !F.isZero(0.0)) {
-      t = tau0;
-      P.resize(3, 0);
-      ok = torsion_at(Eigen::Matrix3Xd::Zero(3, F.cols()), t);
-      solver::ContinuationOptions co;
-      co.growth = 1.0;  // equal load steps unless one fails
-      co.min_step = 1.0 / 64;
-      co.max_steps = 40;
-      if (ok)
-        ok = solver::continuation([&](double lambda, Eigen::VectorXd& x) { return torsion_at(lambda * F, x); }, t, co)
-                 .converged;
-    }
-    if (!ok) {
-      std::ostringstream os;
-      os.precision(3);
-      os << "PCS torsion solve did not converge: distal torsion " << last_tau_L << " 1/m, fixed point change "
-         << last_change << " m; alpha = " << detail::format_vector(q.alpha)
-         << ", beta = " << detail::format_vector(q.beta);
-      throw ConvergenceError(os.str(), last_tau_L, d_.options.max_torsion_iterations);
-    }
-    tau0 = t;
-    return pcs::fixed_point(d_, q, g, F, tau0, P.cols() ? &P : nullptr, record, nullptr, tight);
-  }
+  PcsState solve(const Actuation& q, const Eigen::Matrix3Xd& F, Eigen::VectorXd& tau0, bool record = true) const;
 
   /// Paper eq. 15 through the fixed point (see pcs/jacobians.hpp). `with_q = false` skips
   /// J_tauq and J_Pq; `central = false` uses forward differences.
   PcsJacobians jacobians(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, bool with_q = true,
-                         bool central = true) const {
-    check_inputs(q, F, tau0);
-    pcs::Grid g;
-    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    const PcsState base = pcs::fixed_point(d_, q, g, F, tau0, nullptr, false);
-    return pcs::jacobians(d_, q, g, F, tau0, base.force_points, with_q,
-                          central ? solver::DifferenceScheme::Central : solver::DifferenceScheme::Forward);
-  }
+                         bool central = true) const;
 
   /// Analytic total derivatives (pcs/tangent.hpp) at (q, F, tau0) whose fixed point converged
   /// to the force points P (3, NF), e.g. PcsState::force_points of that evaluation.
   /// `with_chord`: also Tangents::fixed_point_inverse (one more pass).
   pcs::Tangents tangents(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                         const Eigen::Matrix3Xd& P, bool with_chord = false) const {
-    check_inputs(q, F, tau0);
-    if (P.cols() != force_count())
-      throw InputError("PCS tangents: expected " + std::to_string(force_count()) + " force points, got " +
-                       std::to_string(P.cols()));
-    pcs::Grid g;
-    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    pcs::Tangents t = pcs::tangents(d_, q, g, F, tau0, P);
-    if (with_chord && force_count() > 0) t.fixed_point_inverse = pcs::fixed_point_chord(d_, q, g, F, tau0, P);
-    return t;
-  }
+                         const Eigen::Matrix3Xd& P, bool with_chord = false) const;
 
   /// (I - d xi/dP)^{-1} at a converged evaluation (P = its force points): a chord for the
   /// fixed point near it, from one explicit tangent pass.
   Eigen::MatrixXd fixed_point_chord(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                                    const Eigen::Matrix3Xd& P) const {
-    check_inputs(q, F, tau0);
-    if (P.cols() != force_count() || force_count() == 0) return Eigen::MatrixXd();
-    pcs::Grid g;
-    pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-    return pcs::fixed_point_chord(d_, q, g, F, tau0, P);
-  }
+                                    const Eigen::Matrix3Xd& P) const;
 
   /// Unloaded, torsionally rigid piecewise-constant-curvature shape (the paper's PCC baseline):
   /// one circular arc per section with the stiffness-weighted curvature at theta_i = alpha_i.
-  PcsState pcc(const Actuation& q, bool record = true) const {
-    q.validate(d_.robot);
-    pcs::Grid g;
-    pcs::make_grid(d_, q, 1, g);
-    const int nf = force_count();
-    PcsState out;
-    pcs::sweep(d_, q, g, Eigen::Matrix3Xd::Zero(3, nf), Eigen::VectorXd::Zero(d_.robot.tube_count()),
-               Eigen::Matrix3Xd::Zero(3, nf), true, record, out);
-    out.converged = true;
-    return out;
-  }
+  PcsState pcc(const Actuation& q, bool record = true) const;
 
  private:
-  void check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const {
-    q.validate(d_.robot);
-    if (F.cols() != force_count())
-      throw InputError("PCS: expected " + std::to_string(force_count()) + " forces, got " + std::to_string(F.cols()));
-    if (tau0.size() != d_.robot.tube_count())
-      throw InputError("PCS: expected " + std::to_string(d_.robot.tube_count()) + " proximal torsions, got " +
-                       std::to_string(tau0.size()));
-    if (!F.allFinite() || !tau0.allFinite()) throw InputError("PCS: non-finite force or torsion");
-  }
+  void check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const;
 
   pcs::Definition d_;
 };
 
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_MODEL)
+CTRFORCE_INLINE PcsState PcsModel::explicit_pass(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                                 const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P,
+                                                 bool record) const {
+  check_inputs(q, F, tau0);
+  pcs::Grid g;
+  pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+  PcsState out;
+  pcs::sweep(d_, q, g, F, tau0, P, false, record, out);
+  return out;
+}
+
+CTRFORCE_INLINE PcsState PcsModel::evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                            const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord,
+                                            double tolerance, int max_sweeps) const {
+  check_inputs(q, F, tau0);
+  pcs::Grid g;
+  pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+  return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord, tolerance, max_sweeps);
+}
+
+CTRFORCE_INLINE PcsState PcsModel::solve(const Actuation& q, const Eigen::Matrix3Xd& F, Eigen::VectorXd& tau0,
+                                         bool record) const {
+  check_inputs(q, F, tau0);
+  pcs::Grid g;
+  pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+  // Newton differentiates through the fixed point: converge it far below the FD step.
+  const double tight = std::min(d_.options.fixed_point_tolerance, 1e-12);
+  Eigen::Matrix3Xd P;  // force points of the last converged evaluation: the next guess
+  double last_tau_L = std::numeric_limits<double>::infinity(), last_change = 0.0;
+  auto evaluate_at = [&](const Eigen::Matrix3Xd& Fl, const Eigen::VectorXd& t) {
+    PcsState st = pcs::fixed_point(d_, q, g, Fl, t, P.cols() ? &P : nullptr, false, nullptr, tight);
+    last_change = st.fixed_point_change;
+    if (st.converged && st.tau_L.allFinite()) {
+      P = st.force_points;
+      last_tau_L = st.tau_L.lpNorm<Eigen::Infinity>();
+    }
+    return st;
+  };
+  solver::NewtonOptions newton;
+  newton.residual_tolerance = d_.options.torsion_tolerance;
+  newton.max_iterations = d_.options.max_torsion_iterations;
+  newton.max_line_search_steps = 8;
+  newton.nonmonotone = true;
+  auto torsion_at = [&](const Eigen::Matrix3Xd& Fl, Eigen::VectorXd& t) {
+    auto residual = [&](const Eigen::VectorXd& x, Eigen::VectorXd& r) {
+      const PcsState st = evaluate_at(Fl, x);
+      r = st.tau_L;
+      return st.converged && r.allFinite();
+    };
+    return solver::newton_solve(residual, solver::forward_difference_jacobian(residual, 1e-6, 1e-6), t, newton)
+        .converged();
+  };
+  Eigen::VectorXd t = tau0;
+  bool ok = torsion_at(F, t);
+  if (!ok && !F.isZero(0.0)) {
+    t = tau0;
+    P.resize(3, 0);
+    ok = torsion_at(Eigen::Matrix3Xd::Zero(3, F.cols()), t);
+    solver::ContinuationOptions co;
+    co.growth = 1.0;  // equal load steps unless one fails
+    co.min_step = 1.0 / 64;
+    co.max_steps = 40;
+    if (ok)
+      ok = solver::continuation([&](double lambda, Eigen::VectorXd& x) { return torsion_at(lambda * F, x); }, t, co)
+               .converged;
+  }
+  if (!ok) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "PCS torsion solve did not converge: distal torsion " << last_tau_L << " 1/m, fixed point change "
+       << last_change << " m; alpha = " << detail::format_vector(q.alpha)
+       << ", beta = " << detail::format_vector(q.beta);
+    throw ConvergenceError(os.str(), last_tau_L, d_.options.max_torsion_iterations);
+  }
+  tau0 = t;
+  return pcs::fixed_point(d_, q, g, F, tau0, P.cols() ? &P : nullptr, record, nullptr, tight);
+}
+
+CTRFORCE_INLINE PcsJacobians PcsModel::jacobians(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                                 const Eigen::VectorXd& tau0, bool with_q, bool central) const {
+  check_inputs(q, F, tau0);
+  pcs::Grid g;
+  pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+  const PcsState base = pcs::fixed_point(d_, q, g, F, tau0, nullptr, false);
+  return pcs::jacobians(d_, q, g, F, tau0, base.force_points, with_q,
+                        central ? solver::DifferenceScheme::Central : solver::DifferenceScheme::Forward);
+}
+
+CTRFORCE_INLINE pcs::Tangents PcsModel::tangents(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                                 const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P,
+                                                 bool with_chord) const {
+  check_inputs(q, F, tau0);
+  if (P.cols() != force_count())
+    throw InputError("PCS tangents: expected " + std::to_string(force_count()) + " force points, got " +
+                     std::to_string(P.cols()));
+  pcs::Grid g;
+  pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+  pcs::Tangents t = pcs::tangents(d_, q, g, F, tau0, P);
+  if (with_chord && force_count() > 0) t.fixed_point_inverse = pcs::fixed_point_chord(d_, q, g, F, tau0, P);
+  return t;
+}
+
+CTRFORCE_INLINE Eigen::MatrixXd PcsModel::fixed_point_chord(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                                            const Eigen::VectorXd& tau0,
+                                                            const Eigen::Matrix3Xd& P) const {
+  check_inputs(q, F, tau0);
+  if (P.cols() != force_count() || force_count() == 0) return Eigen::MatrixXd();
+  pcs::Grid g;
+  pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
+  return pcs::fixed_point_chord(d_, q, g, F, tau0, P);
+}
+
+CTRFORCE_INLINE PcsState PcsModel::pcc(const Actuation& q, bool record) const {
+  q.validate(d_.robot);
+  pcs::Grid g;
+  pcs::make_grid(d_, q, 1, g);
+  const int nf = force_count();
+  PcsState out;
+  pcs::sweep(d_, q, g, Eigen::Matrix3Xd::Zero(3, nf), Eigen::VectorXd::Zero(d_.robot.tube_count()),
+             Eigen::Matrix3Xd::Zero(3, nf), true, record, out);
+  out.converged = true;
+  return out;
+}
+
+CTRFORCE_INLINE void PcsModel::check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                            const Eigen::VectorXd& tau0) const {
+  q.validate(d_.robot);
+  if (F.cols() != force_count())
+    throw InputError("PCS: expected " + std::to_string(force_count()) + " forces, got " + std::to_string(F.cols()));
+  if (tau0.size() != d_.robot.tube_count())
+    throw InputError("PCS: expected " + std::to_string(d_.robot.tube_count()) + " proximal torsions, got " +
+                     std::to_string(tau0.size()));
+  if (!F.allFinite() || !tau0.allFinite()) throw InputError("PCS: non-finite force or torsion");
+}
+#endif  // CTRFORCE_DEFINE_PCS_MODEL
+
 /// PCS shape under point loads (torsion solved so the distal torsions vanish). PCS models point
 /// forces only (paper assumption A3): distributed loads are an InputError.
-inline PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& loads, const PcsOptions& options = {}) {
+CTRFORCE_INLINE PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& loads,
+                                   const PcsOptions& options = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_MODEL)
+CTRFORCE_INLINE PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& loads,
+                                   const PcsOptions& options) {
   q.validate(robot);
   loads.validate(q.robot_length());
   if (!loads.distributed_forces.empty())
@@ -214,13 +248,18 @@ inline PcsState pcs_shape(const Robot& robot, const Actuation& q, const Loads& l
   Eigen::VectorXd tau0 = Eigen::VectorXd::Zero(robot.tube_count());
   return model.solve(q, F, tau0, true);
 }
+#endif
 
 /// The unloaded, torsionally rigid PCC baseline; loads are an InputError (it has none).
-inline PcsState pcc_shape(const Robot& robot, const Actuation& q, const Loads& loads = {},
-                          const PcsOptions& options = {}) {
+CTRFORCE_INLINE PcsState pcc_shape(const Robot& robot, const Actuation& q, const Loads& loads = {},
+                                   const PcsOptions& options = {});
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_MODEL)
+CTRFORCE_INLINE PcsState pcc_shape(const Robot& robot, const Actuation& q, const Loads& loads,
+                                   const PcsOptions& options) {
   if (!loads.empty())
     throw InputError("model pcc is the unloaded, torsionally rigid baseline: it takes no loads (use pcs or cosserat)");
   return PcsModel(robot, {}, {}, options).pcc(q);
 }
+#endif
 
 }  // namespace ctrforce

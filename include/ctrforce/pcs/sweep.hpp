@@ -14,6 +14,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/pcs/grid.hpp"
 
 namespace ctrforce::pcs {
@@ -43,25 +44,29 @@ inline void advance(Eigen::Matrix3d& R, Eigen::Vector3d& p, const Eigen::Vector2
 struct DistalLoads {
   std::vector<Eigen::Vector3d> force, moment;
 
-  DistalLoads(const Grid& g, const Eigen::Matrix3Xd& P, const Eigen::Matrix3Xd& F) {
-    const std::size_t K = g.pieces.size();
-    force.assign(K + 1, Eigen::Vector3d::Zero());
-    moment.assign(K + 1, Eigen::Vector3d::Zero());
-    for (Eigen::Index k = 0; k < F.cols(); ++k) {
-      const int c = g.force_corner[static_cast<std::size_t>(k)];
-      if (c < 1) continue;  // at the base: acts on no piece
-      force[static_cast<std::size_t>(c - 1)] += F.col(k);
-      moment[static_cast<std::size_t>(c - 1)] += P.col(k).cross(F.col(k));
-    }
-    for (std::size_t j = K; j-- > 0;) {
-      force[j] += force[j + 1];
-      moment[j] += moment[j + 1];
-    }
-  }
+  DistalLoads(const Grid& g, const Eigen::Matrix3Xd& P, const Eigen::Matrix3Xd& F);
   Eigen::Vector3d moment_about(std::size_t piece, const Eigen::Vector3d& x) const {
     return moment[piece] - x.cross(force[piece]);
   }
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_SWEEP)
+CTRFORCE_INLINE DistalLoads::DistalLoads(const Grid& g, const Eigen::Matrix3Xd& P, const Eigen::Matrix3Xd& F) {
+  const std::size_t K = g.pieces.size();
+  force.assign(K + 1, Eigen::Vector3d::Zero());
+  moment.assign(K + 1, Eigen::Vector3d::Zero());
+  for (Eigen::Index k = 0; k < F.cols(); ++k) {
+    const int c = g.force_corner[static_cast<std::size_t>(k)];
+    if (c < 1) continue;  // at the base: acts on no piece
+    force[static_cast<std::size_t>(c - 1)] += F.col(k);
+    moment[static_cast<std::size_t>(c - 1)] += P.col(k).cross(F.col(k));
+  }
+  for (std::size_t j = K; j-- > 0;) {
+    force[j] += force[j + 1];
+    moment[j] += moment[j + 1];
+  }
+}
+#endif  // CTRFORCE_DEFINE_PCS_SWEEP
 
 /// Calls `fn(index)` for the points (forces or sensors) at corner `c`; corners are visited in
 /// increasing order and `next` keeps the place in `order` (Grid::force_order / sensor_order).
@@ -95,8 +100,13 @@ inline double torsion_rate(const Definition& d, const Piece& pc, int i, const Ei
 
 /// One sweep base -> tip. `rigid`: torsion frozen (theta_i = alpha_i), for PCC. `record`:
 /// dense samples at most options.output_spacing apart.
-inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool rigid, bool record, PcsState& out) {
+CTRFORCE_INLINE void sweep(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                           const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool rigid, bool record,
+                           PcsState& out);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_SWEEP)
+CTRFORCE_INLINE void sweep(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                           const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool rigid, bool record,
+                           PcsState& out) {
   const int n = d.robot.tube_count(), nf = d.force_count(), ns = d.sensor_count();
   Eigen::VectorXd theta(n), tau = rigid ? Eigen::VectorXd::Zero(n) : tau0;
   for (int i = 0; i < n; ++i) theta(i) = q.alpha(i) + (d.robot.tubes[i].length() - q.beta(i)) * tau(i);  // eq. 7
@@ -186,5 +196,6 @@ inline void sweep(const Definition& d, const Actuation& q, const Grid& g, const 
     out.rotation = std::move(rR);
   }
 }
+#endif
 
 }  // namespace ctrforce::pcs

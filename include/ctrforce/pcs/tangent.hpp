@@ -19,6 +19,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/pcs/sweep.hpp"
 
@@ -330,6 +331,19 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
   return t;
 }
 
+#if defined(CTRFORCE_COMPILED)
+// Each tube count's tangents are compiled once, in their own source (cpp/core/pcs_tangent_*.cpp):
+// one instantiation is most of a translation unit's time and memory.
+#define CTRFORCE_PCS_TANGENTS_FOR(prefix, NT)                                                                          \
+  prefix template Tangents tangents_for<NT>(const Definition&, const Actuation&, const Grid&, const Eigen::Matrix3Xd&, \
+                                            const Eigen::VectorXd&, const Eigen::Matrix3Xd&, bool)
+CTRFORCE_PCS_TANGENTS_FOR(extern, 1);
+CTRFORCE_PCS_TANGENTS_FOR(extern, 2);
+CTRFORCE_PCS_TANGENTS_FOR(extern, 3);
+CTRFORCE_PCS_TANGENTS_FOR(extern, 4);
+CTRFORCE_PCS_TANGENTS_FOR(extern, Eigen::Dynamic);
+#endif
+
 template <typename Fn>
 Tangents dispatch_tubes(int tubes, Fn&& fn) {
   switch (tubes) {
@@ -342,27 +356,41 @@ Tangents dispatch_tubes(int tubes, Fn&& fn) {
 }
 
 /// The tangents at (q, F, tau0) with the converged force points P (3, NF) of that evaluation.
-inline Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                         const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P) {
+CTRFORCE_INLINE Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_TANGENT)
+CTRFORCE_INLINE Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
+                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P) {
   return dispatch_tubes(d.robot.tube_count(),
                         [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, true); });
 }
+#endif
 
 /// d xi/dP at (q, F, tau0, P) from one explicit tangent pass (P need not be the fixed point).
-inline Eigen::MatrixXd fixed_point_derivative(const Definition& d, const Actuation& q, const Grid& g,
-                                              const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                                              const Eigen::Matrix3Xd& P) {
+CTRFORCE_INLINE Eigen::MatrixXd fixed_point_derivative(const Definition& d, const Actuation& q, const Grid& g,
+                                                       const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                                       const Eigen::Matrix3Xd& P);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_TANGENT)
+CTRFORCE_INLINE Eigen::MatrixXd fixed_point_derivative(const Definition& d, const Actuation& q, const Grid& g,
+                                                       const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                                       const Eigen::Matrix3Xd& P) {
   return dispatch_tubes(d.robot.tube_count(),
                         [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, false); })
       .fixed_point_derivative;
 }
+#endif
 
 /// (I - d xi/dP)^{-1} at (q, F, tau0, P): a chord for the fixed point near P.
-inline Eigen::MatrixXd fixed_point_chord(const Definition& d, const Actuation& q, const Grid& g,
-                                         const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                                         const Eigen::Matrix3Xd& P) {
+CTRFORCE_INLINE Eigen::MatrixXd fixed_point_chord(const Definition& d, const Actuation& q, const Grid& g,
+                                                  const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                                  const Eigen::Matrix3Xd& P);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_TANGENT)
+CTRFORCE_INLINE Eigen::MatrixXd fixed_point_chord(const Definition& d, const Actuation& q, const Grid& g,
+                                                  const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                                                  const Eigen::Matrix3Xd& P) {
   const Eigen::MatrixXd xi_P = fixed_point_derivative(d, q, g, F, tau0, P);
   return (Eigen::MatrixXd::Identity(xi_P.rows(), xi_P.cols()) - xi_P).partialPivLu().inverse();
 }
+#endif
 
 }  // namespace ctrforce::pcs

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/schema/options.hpp"
 
@@ -62,7 +63,8 @@ struct PcsJacobians {
   Eigen::MatrixXd J_forcepoints_F, J_forcepoints_tau, J_forcepoints_q;
 };
 
-inline const std::vector<schema::Field<PcsOptions>>& PcsOptions::fields() {
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_TYPES)
+CTRFORCE_INLINE const std::vector<schema::Field<PcsOptions>>& PcsOptions::fields() {
   using O = PcsOptions;
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
@@ -85,5 +87,6 @@ inline const std::vector<schema::Field<PcsOptions>>& PcsOptions::fields() {
   };
   return table;
 }
+#endif
 
 }  // namespace ctrforce

@@ -12,6 +12,7 @@
 #include <variant>
 #include <vector>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 
 namespace ctrforce::schema {
@@ -37,32 +38,38 @@ struct Bound {
   static Bound open(double lo, double hi) { return {lo, false, hi, false}; }
   static Bound closed(double lo, double hi) { return {lo, true, hi, true}; }
   /// Up to max (inclusive): keeps resources bounded (pieces, iterations).
-  Bound up_to(double v) const {
-    Bound b = *this;
-    b.max = v;
-    b.max_inclusive = true;
-    return b;
-  }
+  Bound up_to(double v) const;
 
   bool holds(double v) const {
     if (!std::isfinite(v)) return false;
     return (min_inclusive ? v >= min : v > min) && (max_inclusive ? v <= max : v < max);
   }
-  std::string describe() const {
-    std::ostringstream os;
-    os.precision(6);
-    const bool lo = std::isfinite(min), hi = std::isfinite(max);
-    if (lo && hi)
-      os << "in " << (min_inclusive ? '[' : '(') << min << ", " << max << (max_inclusive ? ']' : ')');
-    else if (lo)
-      os << (min_inclusive ? ">= " : "> ") << min;
-    else if (hi)
-      os << (max_inclusive ? "<= " : "< ") << max;
-    else
-      os << "finite";
-    return os.str();
-  }
+  std::string describe() const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCHEMA_OPTIONS)
+CTRFORCE_INLINE Bound Bound::up_to(double v) const {
+  Bound b = *this;
+  b.max = v;
+  b.max_inclusive = true;
+  return b;
+}
+
+CTRFORCE_INLINE std::string Bound::describe() const {
+  std::ostringstream os;
+  os.precision(6);
+  const bool lo = std::isfinite(min), hi = std::isfinite(max);
+  if (lo && hi)
+    os << "in " << (min_inclusive ? '[' : '(') << min << ", " << max << (max_inclusive ? ']' : ')');
+  else if (lo)
+    os << (min_inclusive ? ">= " : "> ") << min;
+  else if (hi)
+    os << (max_inclusive ? "<= " : "< ") << max;
+  else
+    os << "finite";
+  return os.str();
+}
+#endif  // CTRFORCE_DEFINE_SCHEMA_OPTIONS
 
 template <typename Options>
 struct Field {

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 
 namespace ctrforce::solver {
@@ -21,19 +22,23 @@ struct ContinuationOptions {
   int max_steps = 60;          ///< attempts, successful or not
   bool secant_predictor = true;
 
-  void validate(const std::string& source = "ContinuationOptions") const {
-    auto fail = [&](const char* field, double v, const char* rule) {
-      std::ostringstream os;
-      os << source << ": " << field << " = " << v << " " << rule;
-      throw InputError(os.str());
-    };
-    if (!(initial_step > 0 && initial_step <= 1)) fail("initial_step", initial_step, "must be in (0, 1]");
-    if (!(growth >= 1)) fail("growth", growth, "must be >= 1");
-    if (!(shrink > 0 && shrink < 1)) fail("shrink", shrink, "must be in (0, 1)");
-    if (!(min_step > 0)) fail("min_step", min_step, "must be > 0");
-    if (max_steps < 1) fail("max_steps", max_steps, "must be >= 1");
-  }
+  void validate(const std::string& source = "ContinuationOptions") const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SOLVER_CONTINUATION)
+CTRFORCE_INLINE void ContinuationOptions::validate(const std::string& source) const {
+  auto fail = [&](const char* field, double v, const char* rule) {
+    std::ostringstream os;
+    os << source << ": " << field << " = " << v << " " << rule;
+    throw InputError(os.str());
+  };
+  if (!(initial_step > 0 && initial_step <= 1)) fail("initial_step", initial_step, "must be in (0, 1]");
+  if (!(growth >= 1)) fail("growth", growth, "must be >= 1");
+  if (!(shrink > 0 && shrink < 1)) fail("shrink", shrink, "must be in (0, 1)");
+  if (!(min_step > 0)) fail("min_step", min_step, "must be > 0");
+  if (max_steps < 1) fail("max_steps", max_steps, "must be >= 1");
+}
+#endif  // CTRFORCE_DEFINE_SOLVER_CONTINUATION
 
 struct ContinuationSummary {
   bool converged = false;

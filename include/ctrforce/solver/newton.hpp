@@ -12,6 +12,7 @@
 
 #include <Eigen/Dense>
 
+#include "ctrforce/config.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/solver/num_diff.hpp"
 
@@ -57,24 +58,28 @@ struct NewtonOptions {
   double max_step = std::numeric_limits<double>::infinity();
   double max_step_relative = 0.0;
 
-  void validate(const std::string& source = "NewtonOptions") const {
-    auto fail = [&](const char* field, double v, const char* rule) {
-      std::ostringstream os;
-      os << source << ": " << field << " = " << v << " " << rule;
-      throw InputError(os.str());
-    };
-    if (!(residual_tolerance > 0)) fail("residual_tolerance", residual_tolerance, "must be > 0");
-    if (!(step_tolerance >= 0)) fail("step_tolerance", step_tolerance, "must be >= 0");
-    if (max_iterations < 1) fail("max_iterations", max_iterations, "must be >= 1");
-    if (max_line_search_steps < 1) fail("max_line_search_steps", max_line_search_steps, "must be >= 1");
-    if (!(sufficient_decrease >= 0 && sufficient_decrease < 1))
-      fail("sufficient_decrease", sufficient_decrease, "must be in [0, 1)");
-    if (!(fresh_jacobian_ratio > 0 && fresh_jacobian_ratio <= 1))
-      fail("fresh_jacobian_ratio", fresh_jacobian_ratio, "must be in (0, 1]");
-    if (!(max_step > 0)) fail("max_step", max_step, "must be > 0");
-    if (!(max_step_relative >= 0)) fail("max_step_relative", max_step_relative, "must be >= 0");
-  }
+  void validate(const std::string& source = "NewtonOptions") const;
 };
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SOLVER_NEWTON)
+CTRFORCE_INLINE void NewtonOptions::validate(const std::string& source) const {
+  auto fail = [&](const char* field, double v, const char* rule) {
+    std::ostringstream os;
+    os << source << ": " << field << " = " << v << " " << rule;
+    throw InputError(os.str());
+  };
+  if (!(residual_tolerance > 0)) fail("residual_tolerance", residual_tolerance, "must be > 0");
+  if (!(step_tolerance >= 0)) fail("step_tolerance", step_tolerance, "must be >= 0");
+  if (max_iterations < 1) fail("max_iterations", max_iterations, "must be >= 1");
+  if (max_line_search_steps < 1) fail("max_line_search_steps", max_line_search_steps, "must be >= 1");
+  if (!(sufficient_decrease >= 0 && sufficient_decrease < 1))
+    fail("sufficient_decrease", sufficient_decrease, "must be in [0, 1)");
+  if (!(fresh_jacobian_ratio > 0 && fresh_jacobian_ratio <= 1))
+    fail("fresh_jacobian_ratio", fresh_jacobian_ratio, "must be in (0, 1]");
+  if (!(max_step > 0)) fail("max_step", max_step, "must be > 0");
+  if (!(max_step_relative >= 0)) fail("max_step_relative", max_step_relative, "must be >= 0");
+}
+#endif  // CTRFORCE_DEFINE_SOLVER_NEWTON
 
 struct NewtonSummary {
   NewtonTermination termination = NewtonTermination::EvaluationFailed;
