@@ -5,7 +5,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 debs=(libeigen3-dev libsundials-dev libopenblas-serial-dev libcli11-dev libtomlplusplus-dev libgtest-dev libbenchmark-dev
-      clang-format g++ make pkg-config python3-dev python3-venv)
+      clang-format ccache g++ make pkg-config python3-dev python3-venv)
 missing=()
 for p in "${debs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -29,3 +29,21 @@ if ! { "$VENV_PY" -c "import numpy, pytest, scipy, pybind11, scikit_build_core, 
   "$VENV_PY" -m pip install -q -r "$root/scripts/requirements-dev.txt"
 fi
 export VENV_PY
+# Every CMake build tree of the scripts (the Release tree, the sanitizer tree, pip's wheel and
+# install builds) compiles through ccache: an object one build made is not compiled again by
+# another with the same flags (CMake reads the launcher from the environment).
+# Paths are hashed relative to the checkout (CCACHE_BASEDIR), so build trees at the same depth
+# (build/test, build/pip, build/wheel) share objects.
+if [ -z "${CMAKE_CXX_COMPILER_LAUNCHER:-}" ] && command -v ccache >/dev/null 2>&1; then
+  export CMAKE_CXX_COMPILER_LAUNCHER=ccache
+fi
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$root}"
+# One compiler name for every tree (scikit-build-core's Ninja build finds g++, a plain CMake c++):
+# ccache tells compilers apart by name.
+export CXX="${CXX:-g++}"
+export CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-$(nproc)}"
+# The project's own pip builds: warnings are errors as in the Release tree (and so its objects
+# are the Release tree's, for ccache), the build tools from .venv (no isolated build env).
+# pip_build_dir NAME: the config setting that keeps its build tree in build/NAME, beside build/test.
+PIP_BUILD_FLAGS=(--no-build-isolation -Ccmake.define.CTRFORCE_WERROR=ON)
+pip_build_dir() { echo "-Cbuild-dir=$root/build/$1"; }

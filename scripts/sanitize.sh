@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The sanitizer job: build the C++ tests and the CLI with AddressSanitizer + UBSan
 # (float-cast-overflow included, every report fatal, Eigen's bounds asserts on), run the C++
-# tests and the malformed-input corpus against the sanitized CLI. Run by ctest (scripts/test.sh).
+# tests and the malformed-input corpus against the sanitized CLI. Run by `scripts/test.sh --full`.
 #   bash scripts/sanitize.sh [build-dir]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

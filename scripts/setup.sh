@@ -4,7 +4,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$root/scripts/deps.sh"
-"$VENV_PY" -m pip install -q "$root"
+"$VENV_PY" -m pip install -q "${PIP_BUILD_FLAGS[@]}" "$(pip_build_dir pip)" "$root"  # build tree: build/pip
 bin="$root/.venv/bin"
 "$bin/ctrforce" demo --out-dir "$root/ctrforce-demo"
 echo "ctrforce is installed in $root/.venv (activate with: source .venv/bin/activate)"

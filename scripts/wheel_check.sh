@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# The wheel a user gets: build it from the source folder (the build tree goes to a temporary
-# folder, not into the checkout), repair it to a manylinux tag, check that the extension and the
-# bundled CLI need nothing outside the wheel but the C/C++ runtime, install it into a fresh venv
-# (no Debian build dependency used) and run `ctrforce demo`, `import ctrforce` and an estimate there.
-# Run by ctest (scripts/test.sh).
+# The wheel a user gets: build it from the source folder, repair it to a manylinux tag, check
+# that the extension and the bundled CLI need nothing outside the wheel but the C/C++ runtime,
+# install it into a fresh venv (no Debian build dependency used) and run `ctrforce demo`,
+# `import ctrforce` and an estimate there.
+# Run by `scripts/test.sh --full`.
 #   bash scripts/wheel_check.sh [work-dir]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,9 +14,16 @@ work="${1:-$(mktemp -d)}"
 rm -rf "$work" && mkdir -p "$work"
 fail() { echo "wheel_check: $*" >&2; exit 1; }
 
-before="$(ls -A "$root")"
-CMAKE_BUILD_PARALLEL_LEVEL="$(nproc)" "$py" -m pip wheel -q --no-deps --no-build-isolation -w "$work/raw" "$root"
-[ "$(ls -A "$root")" = "$before" ] || fail "the build wrote into the source folder: $(comm -13 <(echo "$before") <(ls -A "$root"))"
+# The build tree: build/wheel, made anew (a clean build), at the depth of build/test and of
+# setup.sh's build/pip, so that ccache serves their objects (scripts/deps.sh). Nothing else may be
+# written into the source folder (stubs, staged files).
+listing() { ls -A "$root" | grep -vx build; }
+before="$(listing)"
+rm -rf "$root/build/wheel"
+# Warnings are errors, as in the Release tree: the two then compile the same objects (ccache).
+CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-$(nproc)}" "$py" -m pip wheel -q --no-deps --no-build-isolation \
+  -Ccmake.define.CTRFORCE_WERROR=ON "-Cbuild-dir=$root/build/wheel" -w "$work/raw" "$root"
+[ "$(listing)" = "$before" ] || fail "the build wrote into the source folder: $(comm -13 <(echo "$before") <(listing))"
 
 "$bin/auditwheel" repair -w "$work/dist" "$work"/raw/*.whl >/dev/null
 wheel="$(ls "$work"/dist/*.whl)"
