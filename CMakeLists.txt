@@ -40,7 +40,7 @@ option(CTRFORCE_SANITIZE "Build with ASan + UBSan" OFF)
 option(CTRFORCE_NATIVE "Compile for this machine's CPU (-march=native): not portable" OFF)
 
 # A wheel must run on machines without the build dependencies: SUNDIALS linked statically,
-# toml++ header-only and the C++ runtime static, so _core and the bundled CLI need nothing but
+# toml++ compiled in and the C++ runtime static, so _core and the bundled CLI need nothing but
 # the C library (auditwheel then names a manylinux policy). On by default under
 # scikit-build-core (`pip wheel .`); a plain CMake build links the Debian shared libraries.
 if(DEFINED SKBUILD)
