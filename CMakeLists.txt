@@ -119,7 +119,11 @@ if(CTRFORCE_NATIVE)
 endif()
 if(CTRFORCE_SANITIZE)
   # Every report is fatal (no recovery), so a test or a CLI run that triggers one fails.
-  set(_sanitizers -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all)
+  # UBSan's null and alignment checks instrument every Eigen access and double the compile
+  # (estimator_kpcs.cpp 83 s -> 44 s without them); ASan reports a null dereference as a fatal
+  # SEGV, and Eigen's own asserts (no NDEBUG here) check the alignment of its fixed-size objects.
+  set(_sanitizers -fsanitize=address,undefined,float-cast-overflow -fno-sanitize=null,alignment
+      -fno-sanitize-recover=all)
   add_compile_options(${_sanitizers} -fno-omit-frame-pointer)
   add_link_options(${_sanitizers})
 endif()
@@ -256,9 +260,11 @@ if(CTRFORCE_BUILD_TESTS)
     set_tests_properties(cmake_package_consumer_core PROPERTIES LABELS full COST 2000)
   endif()
   if(CTRFORCE_BUILD_PYTHON)
+    # The Python tests on every core (pytest-xdist; a test file's tests stay in one worker, so
+    # its module-scoped fixtures are made once). COST: ctest starts the longest tests first.
     add_test(NAME pytest
-      COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
-    # COST: ctest starts the longest tests first.
+      COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider -n auto --dist loadfile
+              ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
     set_tests_properties(pytest PROPERTIES COST 1000 ENVIRONMENT
       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;CTRFORCE_CLI=$<TARGET_FILE:ctrforce_cli>;CTRFORCE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR};MPLBACKEND=Agg")
   endif()
