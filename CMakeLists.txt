@@ -158,6 +158,11 @@ file(GLOB _cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/main.c
 add_executable(ctrforce_cli ${_cli_sources})
 set_target_properties(ctrforce_cli PROPERTIES OUTPUT_NAME ctrforce)
 target_link_libraries(ctrforce_cli PRIVATE ctrforce_compiled CLI11::CLI11 ctrforce_warnings)
+if(CTRFORCE_SANITIZE)
+  # The sanitized CLI runs only the malformed-input corpus (seconds): its own sources (option
+  # parsing, files) unoptimised compile a third faster; the core it links stays at -O1.
+  target_compile_options(ctrforce_cli PRIVATE -O0)
+endif()
 # calibrate / sweep run in Python (apps/commands/python.cpp): where a build tree's CLI finds it.
 if(NOT SKBUILD AND Python_EXECUTABLE)
   set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/apps/commands/python.cpp APPEND PROPERTY COMPILE_DEFINITIONS
@@ -242,6 +247,14 @@ if(CTRFORCE_BUILD_TESTS)
   file(GLOB _test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*.cpp)
   add_executable(ctrforce_tests ${_test_sources})
   target_link_libraries(ctrforce_tests PRIVATE ctrforce_compiled GTest::gtest_main ctrforce_warnings)
+  if(CTRFORCE_SANITIZE)
+    # The sanitizer tree (CI) compiles the test sources in two unity batches: each batch parses
+    # the headers and instantiates Eigen once, half the compile of one file each. Only there:
+    # in the Release tree a one-file change would recompile its whole batch. The anonymous
+    # namespaces of the batched files then sit in one file, which GCC warns about.
+    set_target_properties(ctrforce_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 9)
+    target_compile_options(ctrforce_tests PRIVATE -Wno-subobject-linkage)
+  endif()
   target_compile_definitions(ctrforce_tests PRIVATE
     CTRFORCE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" CTRFORCE_CLI="$<TARGET_FILE:ctrforce_cli>")
   include(GoogleTest)

@@ -29,6 +29,16 @@ void bind_option_fields(Class& cls) {
         },
         f.member);
   }
+  // Choice options by the names of the options files ("iekf"): an unknown name is an
+  // InputError (ValueError) listing the valid ones, never a silent default.
+  cls.def(
+      "set_choice",
+      [](Options& o, const std::string& key, const std::string& value) {
+        schema::set_choice(Options::fields(), key, value, key, o);
+      },
+      pybind11::arg("key"), pybind11::arg("value"),
+      "Set a choice option by its name in options files, e.g. set_choice(\"method\", \"kpcs\"); "
+      "InputError for an unknown key or name");
   cls.def("__repr__", [](const Options& o) {
     std::string out = pybind11::str(pybind11::type::of(pybind11::cast(o)).attr("__name__"));
     out += "(";

@@ -14,17 +14,17 @@ cmake --build "$build" -j "$(nproc)" --target ctrforce_cli ctrforce_tests
 # exitcode 86: a sanitizer report is told apart from a clean error exit (the corpus checks it).
 export ASAN_OPTIONS="halt_on_error=1:exitcode=86:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-# The C++ tests in one shard per core (GoogleTest sharding); each shard's report is kept.
-shards="$(nproc)"
-pids=()
-for ((i = 0; i < shards; ++i)); do
-  GTEST_TOTAL_SHARDS="$shards" GTEST_SHARD_INDEX="$i" "$build/ctrforce_tests" --gtest_brief=1 \
-    >"$build/shard_$i.log" 2>&1 &
-  pids+=($!)
-done
+# The C++ tests in four GoogleTest shards per core, run one per core at a time: shards are
+# dealt round-robin, so small ones even out the long tests (two shards left a core idle for a
+# minute). Each shard's report is kept.
+shards=$((4 * $(nproc)))
+run_shard() {
+  GTEST_TOTAL_SHARDS="$2" GTEST_SHARD_INDEX="$1" "$3/ctrforce_tests" --gtest_brief=1 >"$3/shard_$1.log" 2>&1
+}
+export -f run_shard
 failed=0
+seq 0 $((shards - 1)) | xargs -P "$(nproc)" -I{} bash -c 'run_shard "$@"' _ {} "$shards" "$build" || failed=1
 for ((i = 0; i < shards; ++i)); do
-  wait "${pids[$i]}" || failed=1
   cat "$build/shard_$i.log"
 done
 [ "$failed" -eq 0 ] || { echo "sanitize: C++ tests failed under the sanitizers" >&2; exit 1; }

@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <string>
 
 #include "command.hpp"
 #include "ctrforce/demo.hpp"
@@ -28,8 +29,8 @@ int run(const std::string& out_dir) {
   std::printf("  %-44s %9.2f %%   direction %.2f deg\n", "force magnitude error", d.force_error_pct, d.force_angle_deg);
   std::printf("  %-44s %9.2f %%   (paper Fig. 4a: 25-35 %%)\n", "tip error, unloaded PCC model (of beta_1)",
               d.pcc_tip_error_pct);
-  std::printf("  %-44s %9.3f %%   (second half of the path)\n", "tip error, KPCS estimate (of beta_1)",
-              d.kpcs_tip_error_pct);
+  const std::string tip_label = "tip error, " + d.method + " estimate (of beta_1)";
+  std::printf("  %-44s %9.3f %%   (second half of the path)\n", tip_label.c_str(), d.estimate_tip_error_pct);
   std::printf("  %-44s %9.1f us (paper: 3.8 ms)\n", "estimator time per sample (median)", d.us_per_sample_median);
   std::printf("  wrote %s and %s\n", d.log_path.c_str(), d.estimates_path.c_str());
   std::fflush(stdout);

@@ -1,5 +1,5 @@
 // ctrforce — the built-in demo: the paper's constant-tip-force simulation end to end
-// (Cosserat truth -> tracker log -> KPCS estimator -> estimates), with a summary.
+// (Cosserat truth -> tracker log -> the default estimator -> estimates), with a summary.
 #pragma once
 
 #include <algorithm>
@@ -77,8 +77,9 @@ struct DemoSummary {
   Eigen::Vector3d true_force = Eigen::Vector3d::Zero();
   Eigen::Vector3d estimated_force = Eigen::Vector3d::Zero();  ///< mean over the last quarter
   double force_error_pct = 0, force_angle_deg = 0;
-  double pcc_tip_error_pct = 0;   ///< unloaded PCC model vs truth, mean over the path, % beta_1
-  double kpcs_tip_error_pct = 0;  ///< estimator vs truth, mean over the second half, % beta_1
+  double pcc_tip_error_pct = 0;       ///< unloaded PCC model vs truth, mean over the path, % beta_1
+  std::string method;                 ///< the estimator's method (its default: "iekf")
+  double estimate_tip_error_pct = 0;  ///< estimator vs truth, mean over the second half, % beta_1
   double us_per_sample_median = 0;
 };
 
@@ -98,7 +99,9 @@ CTRFORCE_INLINE DemoSummary run_demo(const std::string& out_dir, const std::func
       simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()), sc.orientations);
   log_columns.write_header(log);
   Estimator estimator(robot, {1.0}, sc.sensors);
-  const CsvColumns<Estimate> estimate_cols = estimate_columns(1);
+  d.method = method_name(estimator.method());
+  // The columns `ctrforce estimate` writes for the same method (error bars for the iekf).
+  const CsvColumns<Estimate> estimate_cols = estimate_columns(1, estimator.method() == EstimatorMethod::Iekf);
   estimate_cols.write_header(est_out);
   const PcsModel pcc(robot, {}, sc.sensors);
   const long total = static_cast<long>(sc.path().size());
@@ -112,7 +115,7 @@ CTRFORCE_INLINE DemoSummary run_demo(const std::string& out_dir, const std::func
     estimate_cols.write_row(est_out, e, 12);
     const double L = s.q.robot_length();
     d.pcc_tip_error_pct += 100 * (pcc.pcc(s.q, false).tip - s.true_tip).norm() / L / total;
-    if (d.samples >= total / 2) d.kpcs_tip_error_pct += 100 * (e.tip - s.true_tip).norm() / L / (total - total / 2);
+    if (d.samples >= total / 2) d.estimate_tip_error_pct += 100 * (e.tip - s.true_tip).norm() / L / (total - total / 2);
     if (d.samples >= total - total / 4) forces.push_back(e.forces.col(0));
     d.true_force = s.true_force;
     ++d.samples;

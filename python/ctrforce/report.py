@@ -49,7 +49,7 @@ def options_for(method, scenario=None):
     """Estimator options of `method`: with a simulated log's `scenario` the iekf is told its
     noise (tracking.iekf_noise); otherwise, and for kpcs, the defaults."""
     opt = ctrforce.ObserverOptions()
-    opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
+    opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     if method == "iekf" and scenario is not None:
         for k, v in tracking.iekf_noise(scenario).items():
             setattr(opt, k, v)

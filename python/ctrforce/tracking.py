@@ -42,7 +42,7 @@ def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=
     """Run the estimator over simulated samples; returns (estimates, seconds of Estimator.update).
     ``orientations``: pass the sensor orientations when the scenario writes them."""
     opt = ctrforce.ObserverOptions()
-    opt.method = ctrforce.EstimatorMethod.Iekf if method == "iekf" else ctrforce.EstimatorMethod.Kpcs
+    opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     for k, v in options.items():
         setattr(opt, k, v)
     est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)

@@ -58,15 +58,22 @@ def test_simulate_errors(cli, table2_path, table1_path, tmp_path):
     assert p.returncode != 0 and "waypoint 1 has 6 values, expected 4" in p.stderr
 
 
-def test_demo_runs_without_files(cli, tmp_path):
+def test_demo_runs_without_files(cli, table2_path, tmp_path):
     p = run(cli, "demo", "--out-dir", str(tmp_path / "d"), cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     out = p.stdout
     assert "true tip force" in out and "estimated (mean of the last quarter)" in out
     pcc = float(out.split("tip error, unloaded PCC model (of beta_1)")[1].split("%")[0])
-    kpcs = float(out.split("tip error, KPCS estimate (of beta_1)")[1].split("%")[0])
+    # The demo runs the default estimator and says which (the iekf, not the paper's kpcs).
+    assert "KPCS" not in out
+    tip = float(out.split("tip error, iekf estimate (of beta_1)")[1].split("%")[0])
     err = float(out.split("force magnitude error")[1].split("%")[0])
-    assert 25 < pcc < 35 and kpcs < 0.5 and err < 5
-    assert (tmp_path / "d" / "log.csv").exists() and (tmp_path / "d" / "estimates.csv").exists()
+    assert 25 < pcc < 35 and tip < 0.5 and err < 5
+    # Its estimates.csv has the columns `ctrforce estimate` writes for the same method (error bars).
+    demo_header = (tmp_path / "d" / "estimates.csv").read_text().splitlines()[0]
+    est = tmp_path / "est.csv"
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(tmp_path / "d" / "log.csv"), "--out", str(est))
+    assert p.returncode == 0, p.stderr
+    assert demo_header == est.read_text().splitlines()[0] and "sfx_1" in demo_header.split(",")
     p = run(cli, "demo", cwd=tmp_path)  # default ./ctrforce-demo
     assert p.returncode == 0 and (tmp_path / "ctrforce-demo" / "estimates.csv").exists()

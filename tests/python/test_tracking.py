@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import ctrforce
 from ctrforce import tracking
@@ -121,3 +122,20 @@ def test_iekf_starting_in_contact_finds_the_force():
         assert np.linalg.norm(samples[0].true_tip - tip0) > 0.02  # the log starts > 20 mm from force-free
         r = tracking.run(robot, scenario, "iekf", samples=samples, position_noise=1e-5)
         assert r["force_error_pct"] < 5 and r["tip_error_pct"] < 0.1, (q, r)
+
+
+def test_a_method_name_is_checked_not_defaulted():
+    robot, scenario, samples = simulated("tracking_contact_noisy", 3)
+    for method, expected in (("iekf", ctrforce.EstimatorMethod.Iekf), ("kpcs", ctrforce.EstimatorMethod.Kpcs)):
+        opt = ctrforce.ObserverOptions()
+        opt.set_choice("method", method)
+        assert opt.method == expected
+    # A typo used to run kpcs silently (tracking.estimate, report.options_for).
+    with pytest.raises(ctrforce.InputError, match=r"^method: 'IEKF' is not one of iekf, kpcs$"):
+        tracking.estimate(robot, scenario, samples, method="IEKF")
+    from ctrforce import report
+
+    with pytest.raises(ctrforce.InputError, match="'ekf' is not one of iekf, kpcs"):
+        report.options_for("ekf")
+    with pytest.raises(ctrforce.InputError, match="'iterations' is not a choice option"):
+        ctrforce.ObserverOptions().set_choice("iterations", "iekf")

@@ -22,6 +22,9 @@ enum class EstimatorMethod {
   Kpcs,  ///< the paper's switched stochastic observer (eq. 18, Theorem 3)
 };
 
+/// The method's name in options files, on the command line and in summaries: "iekf" or "kpcs".
+inline const char* method_name(EstimatorMethod m) { return m == EstimatorMethod::Kpcs ? "kpcs" : "iekf"; }
+
 /// How one sample's estimate came about (the estimates CSV's status column).
 enum class SampleStatus {
   Ok,             ///< updated from the measurement
@@ -184,7 +187,7 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
   using schema::Bound;
   static const std::vector<schema::Field<O>> table = {
       {"method",
-       schema::Choice<O>{{"iekf", "kpcs"},
+       schema::Choice<O>{{method_name(EstimatorMethod::Iekf), method_name(EstimatorMethod::Kpcs)},
                          [](const O& o) { return static_cast<int>(o.method); },
                          [](O& o, int v) { o.method = static_cast<EstimatorMethod>(v); }},
        {},
