@@ -158,7 +158,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
     runs = {m: options_for(m) for m in METHODS} | {TRACKER_NOISE_ONLY: options_for("iekf", scenario)}
     for method, options in runs.items():
         est = ctrforce.Estimator(robot, [1.0], [1.0], options)
-        je, forces, std, no_equilibrium, stopped = [], [], [], 0, ""
+        je, forces, std, sigma, no_equilibrium, stopped = [], [], [], [], 0, ""
         for k, s in enumerate(samples):
             try:
                 e = est.update(s.t, s.q, s.measured)
@@ -169,10 +169,13 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
             je.append(np.linalg.norm(e.tip - s.true_tip) / s.q.beta[0])
             forces.append(e.forces[0])
             std.append(resultant_std(e))
+            cov = np.asarray(e.force_covariance)
+            sigma.append(np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) if cov.size else np.full(3, np.nan))
         out["methods"][method] = {
             "je": np.array(je[skip:]),
             "force": np.array(forces),
             "force_std": np.array(std),
+            "force_sigma": np.array(sigma),  # per component of the first force (NaN: no error bars)
             "no_equilibrium": no_equilibrium,
             "stopped": stopped,
         }

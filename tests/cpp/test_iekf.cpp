@@ -222,3 +222,32 @@ TEST(Iekf, ASampleWithoutEquilibriumHoldsTheEstimateAndTheLogGoesOn) {
   EXPECT_GT(held, 0);
   EXPECT_GT(ok, 0);
 }
+
+// Issue 25: the force scale prior pulls nothing the data determine toward zero. A 0.39 N hung
+// weight on the Table 1 robot (Table 3 path 1, 40 g), 0.5 mm tracker noise, the right robot and
+// the estimator at its defaults: the full F = 0 prior at every sample gave the last-half mean
+// 0.27 N (-31 %); the error here is the noise's and the tracker's, a few percent.
+TEST(Iekf, ALargeForceTheSensorsSeeComesBackUnbiased) {
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table1.toml");
+  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_40g.toml"), "path 1");
+  sc.noise_rms = 0.5e-3;
+  sc.noise_seed = 140;
+  sc.waypoints = {sc.waypoints.front(), sc.path()[119].q()};
+  std::vector<SimulatedSample> sim;
+  simulate(robot, sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  Estimator est(robot, {1.0}, {1.0}, ObserverOptions{});
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), truth = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    const Estimate e = est.update(sim[k].t, sim[k].q, sim[k].measured);
+    if (2 * k < sim.size()) continue;
+    mean += e.forces.col(0);
+    truth += sim[k].true_force;
+    ++count;
+  }
+  mean /= count;
+  truth /= count;
+  ASSERT_GT(truth.norm(), 0.35);
+  EXPECT_LT((mean - truth).norm(), 0.05 * truth.norm()) << mean.transpose() << " for " << truth.transpose();
+}

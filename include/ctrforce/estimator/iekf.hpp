@@ -50,6 +50,10 @@ class IteratedKalman final : public EstimationMethod {
   /// most steps.
   static constexpr double kStartUpStride = 0.005;
   static constexpr int kMaxStartUpSteps = 16;
+  /// force_prior: the full prior fades out where a sample's information times s^2 passes
+  /// this (the weak directions of three point forces for a distributed load: 1e-6; the seen
+  /// directions of a hung weight in the experiment analogue: 2-5, where it is 1e-7 of full).
+  static constexpr double kSeenScale = 0.1;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
       : opt_(options), nf_(forces), n_(tubes), ns_(sensors), rates_(options.force_rate_noise > 0.0) {}
@@ -95,6 +99,20 @@ class IteratedKalman final : public EstimationMethod {
 
   int state_size() const { return (rates_ ? 6 : 3) * nf_; }
 
+  /// This sample's F = 0 prior (force_prior_std = s) as an information matrix on the forces,
+  /// per direction of the force space given this sample's information HtH (eigenvalues lambda):
+  /// - where the sensors barely see (lambda s^2 << 1: equivalent force sets, the axial force
+  ///   of a tip sensor) the full 1/s^2, so that model error cannot drive the forces there;
+  /// - where they see, the weight fades ((1 + (lambda s^2 / kSeenScale)^2)^-2) to the one that holds the
+  ///   stationary prior N(0, s^2) of the random walk (q = omega_F^2 dt): q / (s^2 (s^2 + q)),
+  ///   from 1/s^2 = 1/(s^2 + q) + w with no data. The full weight at every sample would
+  ///   shrink each force by w / (w + lambda) (17-34 % in the experiment analogue) and its
+  ///   error bars with it.
+  /// Until an update succeeds, the full prior in every direction: the first sample has nothing
+  /// else to hold it, and a start from a wrong combination of forces would persist.
+  /// Kept while the tangents are (it costs a factorisation of an f x f matrix).
+  const Eigen::MatrixXd& force_prior(double dt, const Eigen::MatrixXd& HtH);
+
   void propagate(double dt);
 
   PcsState evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q, const Eigen::VectorXd& x,
@@ -110,7 +128,7 @@ class IteratedKalman final : public EstimationMethod {
   /// Above innovation_gate the random-walk prior is too confident for what happened (a contact
   /// onset or release): returns the factor on the prior covariance that makes the innovation
   /// plausible (NIS = 1; else 1), so the update follows the jump at once instead of a Kalman lag.
-  double innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv, double ridge,
+  double innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv, const Eigen::MatrixXd& ridge,
                                const solver::SpdFactor& info);
 
   ObserverOptions opt_;
@@ -125,7 +143,13 @@ class IteratedKalman final : public EstimationMethod {
   Linear last_;                           // tangents of the last linearisation, reused while they predict well
   std::vector<Eigen::Matrix3Xd> points_;  // converged force points of the last two samples
   bool started_ = false;                  // the first update (start_up) is done
+  bool anchored_ = false;                 // an update succeeded: the prior has entered in full
   double last_cost_ = 0.0;                // MAP cost at the last update's final iterate
+  struct PriorCache {                      // force_prior's last result and what it was made from
+    Eigen::MatrixXd HtH, weight;
+    double dt = -1.0;
+    bool anchored = false;
+  } prior_cache_;
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_IEKF)
@@ -139,6 +163,7 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
   last_ = Linear{};
   points_.clear();
   started_ = false;
+  anchored_ = false;
 }
 
 CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const SampleId& where, double dt,
@@ -152,11 +177,12 @@ CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const Samp
 
 CTRFORCE_INLINE PcsState IteratedKalman::update(PcsTracker& tracker, const SampleId& where, double dt,
                                                 const Actuation& q, const SensorReadings& measured) {
-  if (!started_) {
-    started_ = true;
-    return start_up(tracker, where, dt, q, measured);
-  }
-  return update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  const bool first = !started_;
+  started_ = true;
+  const PcsState st = first ? start_up(tracker, where, dt, q, measured)
+                            : update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  anchored_ = true;
+  return st;
 }
 
 CTRFORCE_INLINE PcsState IteratedKalman::start_up(PcsTracker& tracker, const SampleId& where, double dt,
@@ -282,13 +308,12 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   const int f = 3 * nf_;
   // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
   // linearisation and prior.
-  const double ridge = opt_.force_prior_std > 0 ? 1.0 / (opt_.force_prior_std * opt_.force_prior_std) : 0.0;
+  const Eigen::MatrixXd ridge = force_prior(dt, lin.HtH);  // held for this sample's iterations
   solver::SpdFactor& info = info_;
   auto information = [&]() {
     Eigen::MatrixXd& A = A_;
     A = P_inv;
-    A.topLeftCorner(f, f) += lin.HtH;
-    A.topLeftCorner(f, f).diagonal().array() += ridge;
+    A.topLeftCorner(f, f) += lin.HtH + ridge;
     if (!info.compute_in_place(A))
       throw ConvergenceError(where.describe() + ": information matrix lost definiteness", 0, 0);
   };
@@ -302,7 +327,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   auto cost = [&](const Eigen::VectorXd& xs, const Eigen::VectorXd& r, const PcsState& s) {
     const Eigen::VectorXd d = xs - x_prior;
     const double torsion = s.tau_L.squaredNorm() / (opt_.torsion_scale * opt_.torsion_scale);
-    return d.dot(P_inv * d) + r.squaredNorm() + torsion + ridge * xs.head(3 * nf_).squaredNorm();
+    return d.dot(P_inv * d) + r.squaredNorm() + torsion + xs.head(f).dot(ridge * xs.head(f));
   };
   double J = cost(x, residual.at(st), st);
   for (int it = 0; it < opt_.iterations; ++it) {
@@ -312,7 +337,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
     info_current = true;
     Eigen::VectorXd b = Eigen::VectorXd::Zero(x.size());
     b.head(f).noalias() = lin.H.transpose() * (lin.r - lin.H * (x_prior - x).head(f));
-    b.head(f) -= ridge * x_prior.head(f);
+    b.head(f).noalias() -= ridge * x_prior.head(f);
     Eigen::VectorXd dx = info.solve(b) + (x_prior - x);
     // Trust region: far from the data (the first samples, model error) the linearisation can
     // point at forces on another equilibrium branch; walk there in bounded steps instead.
@@ -418,8 +443,44 @@ CTRFORCE_INLINE auto IteratedKalman::linearise(PcsTracker& tracker, const Actuat
   return Linear::from(t, st, residual, nf_);
 }
 
+CTRFORCE_INLINE const Eigen::MatrixXd& IteratedKalman::force_prior(double dt, const Eigen::MatrixXd& HtH) {
+  PriorCache& c = prior_cache_;
+  if (c.dt == dt && c.anchored == anchored_ && c.HtH.rows() == HtH.rows() && c.HtH == HtH) return c.weight;
+  const int f = 3 * nf_;
+  const double s2 = opt_.force_prior_std * opt_.force_prior_std, q = opt_.omega_F * opt_.omega_F * dt;
+  c.HtH = HtH;
+  c.dt = dt;
+  c.anchored = anchored_;
+  if (!(s2 > 0.0)) {
+    c.weight.setZero(f, f);
+  } else if (!anchored_) {
+    c.weight = Eigen::MatrixXd::Identity(f, f) / s2;
+  } else {
+    // (I + M^2)^-2 with M = HtH s^2 / kSeenScale: 1 where the sensors barely see, x^-4 (x the
+    // eigenvalue of M) where they see; one Cholesky and two products instead of an
+    // eigendecomposition (at 150 forces that is a solve's cost, at every new linearisation).
+    const double held = q > 0.0 ? q / (s2 * (s2 + q)) : 0.0;
+    const Eigen::MatrixXd M = HtH * (s2 / kSeenScale);
+    Eigen::MatrixXd B = Eigen::MatrixXd::Identity(f, f);
+    B.noalias() += M * M;
+    solver::SpdFactor factor;
+    Eigen::MatrixXd Binv;
+    if (factor.compute_in_place(B)) {
+      factor.take_inverse(Binv);
+    } else {  // conditioned beyond the factor (x above 1e8): the same function by eigenvalues
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
+      const Eigen::VectorXd d = (1.0 + es.eigenvalues().array().square()).inverse().matrix();
+      Binv = es.eigenvectors() * d.asDiagonal() * es.eigenvectors().transpose();
+    }
+    c.weight.noalias() = Binv * Binv * (1.0 / s2);
+    c.weight.diagonal().array() += held;
+  }
+  return c.weight;
+}
+
 CTRFORCE_INLINE double IteratedKalman::innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv,
-                                                             double ridge, const solver::SpdFactor& info) {
+                                                             const Eigen::MatrixXd& ridge,
+                                                             const solver::SpdFactor& info) {
   const int f = 3 * nf_;
   const Eigen::VectorXd& nu = lin.r;
   Eigen::VectorXd b = Eigen::VectorXd::Zero(P_inv.rows());
@@ -432,8 +493,7 @@ CTRFORCE_INLINE double IteratedKalman::innovation_statistics(const Linear& lin, 
   for (int k = 0; k < 4 && value > 1.0 && scale < kMaxPriorScale; ++k) {
     scale = std::min(scale * value, kMaxPriorScale);
     Eigen::MatrixXd A = P_inv / scale;
-    A.topLeftCorner(f, f) += lin.HtH;
-    A.topLeftCorner(f, f).diagonal().array() += ridge;
+    A.topLeftCorner(f, f) += lin.HtH + ridge;
     const solver::SpdFactor factor(A);
     if (!factor.ok()) break;  // the scale reached so far
     value = nis_from(factor);

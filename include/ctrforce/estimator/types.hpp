@@ -64,11 +64,13 @@ struct ObserverOptions {
   double innovation_gate = 6.0;
   /// IEKF: prior standard deviation of every force component at the first sample (N).
   double initial_force_std = 0.5;
-  /// IEKF: scale of the contact forces (N): a zero-mean pseudo-measurement F = 0 with this
-  /// standard deviation at every sample. Directions the sensors see well are not affected (their
-  /// information is orders larger); directions they barely see (equivalent force sets, paper
-  /// sec. 5.5, where model error would otherwise drive the forces far out) stay within it.
-  /// 0 disables it (the pure Wiener prior).
+  /// IEKF: scale of the contact forces (N), a zero-mean prior on each force component. In
+  /// the directions the sensors barely see (equivalent force sets, paper sec. 5.5; the axial
+  /// force of a tip sensor), where model error would otherwise drive the forces far out, it
+  /// is a pseudo-measurement F = 0 of this standard deviation at every sample. Where they see,
+  /// its weight fades to the one that only holds a stationary prior N(0, s^2) on the random
+  /// walk and does not accumulate, so a force the data determine is not pulled toward zero
+  /// (IteratedKalman::force_prior). 0 disables it (the pure Wiener prior).
   double force_prior_std = 0.05;
   /// IEKF: random-walk intensity of force-rate states (N/s/sqrt(s)); > 0 adds a constant-
   /// velocity model (for ramps), 0 keeps the paper's Wiener forces.
@@ -203,7 +205,7 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
       {"initial_force_std", &O::initial_force_std, Bound::positive().up_to(1e3), "N",
        "iekf: prior standard deviation of the forces at the first sample"},
       {"force_prior_std", &O::force_prior_std, Bound::non_negative().up_to(1e6), "N",
-       "iekf: scale of the contact forces: F = 0 pseudo-measurement per sample (0: off)"},
+       "iekf: scale of the contact forces: F = 0 prior in the directions the sensors barely see (0: off)"},
       {"force_rate_noise", &O::force_rate_noise, Bound::non_negative().up_to(1e6), "N/s/sqrt(s)",
        "iekf: > 0 adds force-rate states (constant-velocity model) with this intensity"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
