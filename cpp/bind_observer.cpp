@@ -98,6 +98,12 @@ void bind_observer(py::module_& m) {
           "(NF, 3) standard deviations of the forces, N (iekf; zeros for kpcs)")
       .def_readonly("normalized_innovation", &Estimate::normalized_innovation,
                     "nu^T S^-1 nu / (3 NS) at the prior: ~1 when position_noise and omega_F fit the data")
+      .def_readonly("position_noise", &Estimate::position_noise,
+                    "(NS) tracker noise per sensor the iekf weighed this sample by, m per coordinate: learned "
+                    "when ObserverOptions.position_noise is 0 (the default), else that value (empty for kpcs)")
+      .def_readonly("omega_F", &Estimate::omega_F,
+                    "force random-walk intensity of the iekf's prediction, N/sqrt(s): learned when "
+                    "ObserverOptions.omega_F is 0 (the default), else that value (0 for kpcs)")
       .def_readonly("weakest_singular_value", &Estimate::weakest_singular_value,
                     "smallest singular value of the whitened force Jacobian (identifiability, 1/N)")
       .def_readonly("weakest_direction", &Estimate::weakest_direction,

@@ -56,8 +56,8 @@ int run(const EstimateArgs& a) {
     shapes = std::make_unique<Output>(a.shape_out);
     shapes->stream() << "t,s,x,y,z\n";
   }
-  const CsvColumns<Estimate> columns =
-      estimate_columns(estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf);
+  const CsvColumns<Estimate> columns = estimate_columns(
+      estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf, estimator.model().sensor_count());
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
   TrackerSample sample;

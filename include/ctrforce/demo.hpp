@@ -101,7 +101,8 @@ CTRFORCE_INLINE DemoSummary run_demo(const std::string& out_dir, const std::func
   Estimator estimator(robot, {1.0}, sc.sensors);
   d.method = method_name(estimator.method());
   // The columns `ctrforce estimate` writes for the same method (error bars for the iekf).
-  const CsvColumns<Estimate> estimate_cols = estimate_columns(1, estimator.method() == EstimatorMethod::Iekf);
+  const CsvColumns<Estimate> estimate_cols =
+      estimate_columns(1, estimator.method() == EstimatorMethod::Iekf, static_cast<int>(sc.sensors.size()));
   estimate_cols.write_header(est_out);
   const PcsModel pcc(robot, {}, sc.sensors);
   const long total = static_cast<long>(sc.path().size());

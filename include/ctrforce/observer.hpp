@@ -21,6 +21,7 @@
 //   estimator/kpcs_observer.hpp  the switched observer (eq. 18) as an estimation method
 //   estimator/measurement.hpp    sensor readings (positions, coil axes) and the whitened residual
 //   estimator/reduced_linearisation.hpp  the iekf's linear model with the torsion solve eliminated
+//   estimator/noise_learner.hpp  the iekf's tracker noise and force intensity, learned online
 //   estimator/iekf.hpp           the iterated extended Kalman estimator as an estimation method
 //   estimator/plausibility.hpp   warnings for implausible measurements (frame, units, jumps)
 //   estimator/estimator.hpp      the streaming Estimator facade

@@ -293,7 +293,7 @@ class Live:
         if self.out is not None:
             try:
                 if self.estimates == 0:
-                    self.out.write(_core.estimate_csv_header(len(self.forces), self.uncertainty))
+                    self.out.write(_core.estimate_csv_header(len(self.forces), self.uncertainty, len(self.sensors)))
                 self.out.write(_core.estimate_csv_row(e))
                 self.out.flush()
             except OSError as err:  # a full disk, a closed pipe: the run stops, it is not a tracker problem

@@ -130,9 +130,9 @@ def perturbed(robot, factor):
 TRACKER_NOISE_ONLY = "iekf, told only the tracker noise"
 
 
-def run_experiment(robot, scenario, truth_robot, skip=15):
+def run_experiment(robot, scenario, truth_robot, skip=15, iekf_options=None):
     """Paper sec. 5.4 analogue: J_e with the known weight vs with the force estimated by each
-    method (same simulated log)."""
+    method (same simulated log). iekf_options: the iekf's options instead of the defaults."""
     samples = ctrforce.simulate(truth_robot, scenario)
     known_model, tau0 = ctrforce.PcsModel(robot, [1.0], [1.0]), None  # known weight, tracked along the path
     je_known, failures = [], 0
@@ -153,12 +153,14 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
         "true_force": np.array([s.true_force for s in samples]),
         "methods": {},
     }
-    # At the defaults (position_noise = 1 mm covers the model error, not only the tracker
-    # noise), and the iekf once more told only the tracker noise.
+    # At the defaults (the iekf learns the tracker noise and the force intensity from the log),
+    # and the iekf once more told the tracker noise.
     runs = {m: options_for(m) for m in METHODS} | {TRACKER_NOISE_ONLY: options_for("iekf", scenario)}
+    if iekf_options is not None:
+        runs["iekf"] = iekf_options
     for method, options in runs.items():
         est = ctrforce.Estimator(robot, [1.0], [1.0], options)
-        je, forces, std, sigma, no_equilibrium, stopped = [], [], [], [], 0, ""
+        je, forces, std, sigma, noise, no_equilibrium, stopped = [], [], [], [], [], 0, ""
         for k, s in enumerate(samples):
             try:
                 e = est.update(s.t, s.q, s.measured)
@@ -168,6 +170,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
             no_equilibrium += str(e.status) == str(ctrforce.SampleStatus.NoEquilibrium)
             je.append(np.linalg.norm(e.tip - s.true_tip) / s.q.beta[0])
             forces.append(e.forces[0])
+            noise.append(e.position_noise[0] if len(e.position_noise) else np.nan)
             std.append(resultant_std(e))
             cov = np.asarray(e.force_covariance)
             sigma.append(np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) if cov.size else np.full(3, np.nan))
@@ -176,6 +179,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15):
             "force": np.array(forces),
             "force_std": np.array(std),
             "force_sigma": np.array(sigma),  # per component of the first force (NaN: no error bars)
+            "position_noise": np.array(noise),  # the first sensor's, as the iekf weighed it (NaN: kpcs)
             "no_equilibrium": no_equilibrium,
             "stopped": stopped,
         }
@@ -434,12 +438,11 @@ def _main(args, eng):
         "",
         "The truth is Cosserat on the two-tube robot with precurvatures +5 % and 0.5 mm tracker "
         "noise. Both estimators and the known-weight model use the nominal robot, both at their "
-        "defaults. For the iekf that means position_noise = 1 mm, which covers the residual of a model "
-        "5 % off. Told only the tracker's 0.29 mm, it weighs the data more and fits part of the model "
-        "error with forces: mean J_e "
+        "defaults: the iekf learns the tracker noise and the force intensity from the log. Told the "
+        "tracker's 0.29 mm per coordinate instead, its mean J_e is "
         + f"{np.mean([_percent(np.mean, r['methods'][TRACKER_NOISE_ONLY]['je']) for _, _, r in exp_rows]):.2f} % "
         + f"over these {len(exp_rows)} runs, against "
-        + f"{np.mean([_percent(np.mean, r['methods']['iekf']['je']) for _, _, r in exp_rows]):.2f} % at the default. "
+        + f"{np.mean([_percent(np.mean, r['methods']['iekf']['je']) for _, _, r in exp_rows]):.2f} % at the defaults. "
         "The first 15 samples of each path are skipped, as in the paper. J_e = |tip error| / robot length.",
         "",
         "| path | mass | J_e known weight, mean (%) | J_e kpcs, mean (%) | J_e iekf, mean (%) "

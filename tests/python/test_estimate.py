@@ -60,7 +60,7 @@ def test_estimate_cli_round_trip(cli, table2_path, tip_log, tmp_path):
     header, data = read_csv(out.read_text())
     assert header == [
         "t", "fx_1", "fy_1", "fz_1", "sfx_1", "sfy_1", "sfz_1", "tip_x", "tip_y", "tip_z", "residual",
-        "nis", "weakest_sv", "weakest_force", "weakest_dx", "weakest_dy", "weakest_dz",
+        "nis", "weakest_sv", "weakest_force", "weakest_dx", "weakest_dy", "weakest_dz", "noise_1", "omega_F",
     ]  # fmt: skip
     assert data.shape == (len(t), len(header))  # one row per input row, same order
     assert read_csv.status == ["ok"] * len(t)
@@ -68,6 +68,10 @@ def test_estimate_cli_round_trip(cli, table2_path, tip_log, tmp_path):
     f = data[150:, 1:4]
     assert np.all(np.abs(np.linalg.norm(f, axis=1) - 0.03) / 0.03 < 0.05)
     assert np.all(data[:, 4:7] > 0)  # error bars
+    # a noise-free log: the learned tracker noise falls from its 1 mm start (at the pace of the
+    # 200-sample forgetting window)
+    noise = data[:, header.index("noise_1")]
+    assert noise[0] == 1e-3 and noise[-1] < 0.3e-3 and np.all(data[:, header.index("omega_F")] > 0)
     tip = header.index("tip_x")
     assert np.all(np.linalg.norm(data[150:, tip : tip + 3] - tips[150:], axis=1) < 0.005 * q[150:, 3])
     sh_header, sh = read_csv(shapes.read_text())
@@ -97,7 +101,7 @@ def test_estimate_from_stdin_streams(cli, table2_path, tip_log, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     _, data = read_csv(p.stdout)
-    assert data.shape == (60, 17)
+    assert data.shape == (60, 19)
 
 
 def test_estimate_errors(cli, table2_path, tip_log, tmp_path):
@@ -179,7 +183,7 @@ def test_estimate_methods_and_dropouts(cli, table2_path, tip_log, tmp_path):
     holes = tips[:40].copy()
     holes[20] = np.nan
     write_log(log, t[:40], q[:40], holes)
-    for method, columns in (("kpcs", 8), ("iekf", 17)):
+    for method, columns in (("kpcs", 8), ("iekf", 19)):
         out = tmp_path / f"{method}.csv"
         p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--method", method, "--out", str(out))
         assert p.returncode == 0, p.stderr

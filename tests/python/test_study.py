@@ -300,18 +300,19 @@ def test_method_options_reach_the_estimator(table2_path):
         configurations='[configurations]\nsource = "random"\ncount = 1\n',
         sensors="[sensors]\nlayouts = [[1.0]]\n",
         noise="[noise]\nlevels = [0.5e-3]\n",
-        method='[[method]]\nname = "iekf"\n[[method]]\nname = "iekf"\nlabel = "iekf, 5 mm"\nposition_noise = 5e-3\n'
+        method='[[method]]\nname = "iekf"\n[[method]]\nname = "iekf"\nlabel = "iekf, 5 mm"\nposition_noise = 5e-3\nforce_prior_std = 1e-3\n'
         '[[method]]\nname = "kpcs"\nlabel = "kpcs, dwell"\nswitching = "dwell"\npieces_per_section = 3\n',
     )
     result = study.run(study.parse_spec(text, "methods.toml"), workers=0)
     by = {r["method"]: r for r in result.runs}
     assert set(by) == {"iekf", "iekf, 5 mm", "kpcs, dwell"}
     assert all(r["status"] == "ok" for r in result.runs), [r["error"] for r in result.runs]
-    # told 5 mm instead of the log's 0.29 mm per coordinate, the iekf's error bars widen
+    # told 5 mm instead of the log's 0.29 mm per coordinate and a force scale of 1 mN, the
+    # iekf's error bars are those of the prior: its options reached it
     std = {
         m: np.median([s["std_fx"] for s in result.samples if s["run"] == by[m]["run"]]) for m in ("iekf", "iekf, 5 mm")
     }
-    assert std["iekf, 5 mm"] > 1.3 * std["iekf"]
+    assert std["iekf, 5 mm"] < 0.5 * std["iekf"]
 
 
 def test_unreachable_scheduler_is_a_one_line_error(cli, root, tmp_path):

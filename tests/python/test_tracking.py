@@ -139,3 +139,23 @@ def test_a_method_name_is_checked_not_defaulted():
         report.options_for("ekf")
     with pytest.raises(ctrforce.InputError, match="'iterations' is not a choice option"):
         ctrforce.ObserverOptions().set_choice("iterations", "iekf")
+
+
+def test_the_learned_noise_levels_are_reported():
+    """Estimate.position_noise (per sensor) and omega_F: learned at the defaults, from the 1 mm and
+    0.02 N/sqrt(s) start toward the log's 0.29 mm per coordinate; held when given; none for kpcs."""
+    robot, scenario, samples = simulated("tracking_contact_noisy", 200, 77)
+    est = ctrforce.Estimator(robot, [1.0], [1.0], ctrforce.ObserverOptions())
+    first, *_, last = [est.update(s.t, s.q, s.measured) for s in samples]
+    assert first.position_noise.shape == (1,) and first.position_noise[0] == 1e-3 and first.omega_F == 0.02
+    assert abs(last.position_noise[0] - 0.5e-3 / np.sqrt(3)) < 0.25 * 0.5e-3 / np.sqrt(3)
+    assert 0 < last.omega_F < 0.02
+    opt = ctrforce.ObserverOptions()
+    opt.position_noise, opt.omega_F = 0.4e-3, 0.03
+    told = ctrforce.Estimator(robot, [1.0], [1.0], opt)
+    e = [told.update(s.t, s.q, s.measured) for s in samples[:20]][-1]
+    assert e.position_noise[0] == 0.4e-3 and e.omega_F == 0.03
+    opt = ctrforce.ObserverOptions()
+    opt.set_choice("method", "kpcs")
+    k = ctrforce.Estimator(robot, [1.0], [1.0], opt).update(samples[0].t, samples[0].q, samples[0].measured)
+    assert k.position_noise.shape == (0,) and k.omega_F == 0

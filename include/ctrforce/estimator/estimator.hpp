@@ -174,6 +174,8 @@ CTRFORCE_INLINE Estimate Estimator::update(double t, const Actuation& q, const E
     e.normalized_innovation = status == SampleStatus::Ok ? u->normalized_innovation : 0.0;
     e.weakest_singular_value = u->weakest_singular_value;
     e.weakest_direction = u->weakest_direction;
+    e.position_noise = u->position_noise;
+    e.omega_F = u->omega_F;
     e.linearisations = u->linearisations;
     e.evaluations = u->evaluations;
   }

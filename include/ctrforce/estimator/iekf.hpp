@@ -20,6 +20,7 @@
 #include "ctrforce/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/method.hpp"
+#include "ctrforce/estimator/noise_learner.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
@@ -36,7 +37,9 @@ class IteratedKalman final : public EstimationMethod {
   /// Fixed-point sweeps above which the chord is refreshed (a good chord takes two; the Newton
   /// fallback counts at least five).
   static constexpr int kChordIterations = 2;
-  /// Fixed-point tolerance as a fraction of position_noise.
+  /// Fixed-point tolerance as a fraction of position_noise, or where it is learned of its 1 mm
+  /// start (a learned noise falls toward its floor on a noise-free log, and the sweeps with it
+  /// would triple the cost of a sample; 0.1 um is far below any tracker).
   static constexpr double kFixedPointFraction = 1e-4;
   /// Cost increase still accepted (the cost is chi-square-like, O(measurements); this is far
   /// below its spread and above the fixed point's rounding at kFixedPointFraction).
@@ -54,13 +57,21 @@ class IteratedKalman final : public EstimationMethod {
   /// this (the weak directions of three point forces for a distributed load: 1e-6; the seen
   /// directions of a hung weight in the experiment analogue: 2-5, where it is 1e-7 of full).
   static constexpr double kSeenScale = 0.1;
+  /// The spread of the estimate at the sensors (the learned noise's evidence, a cubic product)
+  /// is recomputed with new tangents or after this many samples; between, P+ moves little.
+  static constexpr long kSpreadAge = 10;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
-      : opt_(options), nf_(forces), n_(tubes), ns_(sensors), rates_(options.force_rate_noise > 0.0) {}
+      : opt_(options),
+        nf_(forces),
+        n_(tubes),
+        ns_(sensors),
+        rates_(options.force_rate_noise > 0.0),
+        noise_(options, sensors) {}
 
   Eigen::Matrix3Xd forces() const override { return Eigen::Map<const Eigen::Matrix3Xd>(x_.data(), 3, nf_); }
   Eigen::VectorXd tau0() const override { return tau0_; }
-  double force_diffusion(const PcsState&) const override { return opt_.omega_F; }
+  double force_diffusion(const PcsState&) const override { return noise_.omega_F(); }
   const ForceUncertainty* uncertainty() const override { return &u_; }
 
   void start(PcsTracker& tracker, const Actuation& q, long) override;
@@ -110,8 +121,32 @@ class IteratedKalman final : public EstimationMethod {
   ///   error bars with it.
   /// Until an update succeeds, the full prior in every direction: the first sample has nothing
   /// else to hold it, and a start from a wrong combination of forces would persist.
-  /// Kept while the tangents are (it costs a factorisation of an f x f matrix).
-  const Eigen::MatrixXd& force_prior(double dt, const Eigen::MatrixXd& HtH);
+  /// The part from HtH is kept while the tangents are (it costs a factorisation of an f x f matrix).
+  Eigen::MatrixXd force_prior(double dt, const Linear& lin);
+
+  /// Whether this sample starts from the last sample's tangents (which then also fix the
+  /// tracker noise it weighs by: a learned noise enters with the next tangents, at most
+  /// kMaxTangentAge samples later, so that H, H^T H and what is kept with them stay valid).
+  bool reuses_tangents(const SampleId& where, const WhitenedResidual& learned) const {
+    return last_.sample >= 0 && where.sample - last_.sample < kMaxTangentAge &&
+           last_.axis_sensors == learned.axis_sensors() && last_.row_noise.size() == learned.size();
+  }
+
+  /// What the last update_from saw of the noise levels (NoiseLearner's evidence); update()
+  /// hands it on once the sample's estimate is final.
+  struct NoiseEvidence {
+    Eigen::VectorXd squared, coordinates;  // per sensor, NoiseLearner::observe_positions
+    double process = 0.0;                  // |dF|^2 + tr P+ - tr P+_before, N^2
+    bool positions = false, walk = false;
+  };
+  /// Per sensor, sigma_k^2 |r_k|^2 (m^2) of the whitened position rows of r.
+  static Eigen::VectorXd per_sensor_squares(const Eigen::VectorXd& r, const Eigen::VectorXd& sigma) {
+    Eigen::VectorXd out(sigma.size());
+    for (Eigen::Index k = 0; k < sigma.size(); ++k) out(k) = sigma(k) * sigma(k) * r.segment<3>(3 * k).squaredNorm();
+    return out;
+  }
+  /// Per sensor, tr(H~_k P H~_k^T) (whitened) for the force covariance block P (3 NF).
+  static Eigen::VectorXd spread(const Linear& lin, int sensors, const Eigen::MatrixXd& P);
 
   void propagate(double dt);
 
@@ -145,11 +180,18 @@ class IteratedKalman final : public EstimationMethod {
   bool started_ = false;                  // the first update (start_up) is done
   bool anchored_ = false;                 // an update succeeded: the prior has entered in full
   double last_cost_ = 0.0;                // MAP cost at the last update's final iterate
-  struct PriorCache {                      // force_prior's last result and what it was made from
-    Eigen::MatrixXd HtH, weight;
-    double dt = -1.0;
+  struct PriorCache {                     // force_prior's part from HtH and the tangents it was made from
+    Eigen::MatrixXd weight;
+    long tangents = -1;
     bool anchored = false;
   } prior_cache_;
+  struct SpreadCache {  // spread() at the sensors, the tangents and sample it was made at
+    Eigen::VectorXd t;
+    long tangents = -1, sample = -1;
+  } spread_cache_;
+  long tangents_made_ = 0;  // linearisations so far: their ids
+  NoiseLearner noise_;
+  NoiseEvidence evidence_;
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_IEKF)
@@ -164,10 +206,15 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
   points_.clear();
   started_ = false;
   anchored_ = false;
+  prior_cache_ = PriorCache{};
+  spread_cache_ = SpreadCache{};
+  noise_.reset();
+  u_.position_noise = noise_.position_noise();
 }
 
 CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const SampleId& where, double dt,
                                                  const Actuation& q) {
+  u_.omega_F = noise_.omega_F();
   propagate(dt);
   u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
   u_.linearisations = 0;
@@ -179,9 +226,13 @@ CTRFORCE_INLINE PcsState IteratedKalman::update(PcsTracker& tracker, const Sampl
                                                 const Actuation& q, const SensorReadings& measured) {
   const bool first = !started_;
   started_ = true;
+  evidence_ = NoiseEvidence{};
+  // The first sample teaches nothing about the noise: its prior is the wide initial one.
   const PcsState st = first ? start_up(tracker, where, dt, q, measured)
                             : update_from(tracker, where, dt, q, measured, nullptr, nullptr);
   anchored_ = true;
+  if (!first && evidence_.positions) noise_.observe_positions(evidence_.squared, evidence_.coordinates);
+  if (!first && evidence_.walk) noise_.observe_process(evidence_.process, 3 * nf_, dt);
   return st;
 }
 
@@ -272,10 +323,16 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
                                                      const Eigen::VectorXd* x_start, const Eigen::VectorXd* tau_start) {
   const Eigen::VectorXd x_before = x_;
   P_before_ = P_;  // storage kept between samples (150 x 150 with many points)
+  u_.omega_F = noise_.omega_F();
   propagate(dt);
   const Eigen::VectorXd x_prior = x_;
   bool converged = false;
-  const WhitenedResidual residual(measured, opt_.position_noise, opt_.orientation_noise);
+  const WhitenedResidual learned(measured, noise_.position_noise(), opt_.orientation_noise);
+  const bool reuse = reuses_tangents(where, learned);
+  const WhitenedResidual residual(
+      measured, reuse ? Eigen::VectorXd(last_.row_noise(Eigen::seqN(0, ns_, 3))) : noise_.position_noise(),
+      opt_.orientation_noise);
+  u_.position_noise = residual.position_noise();
 
   Eigen::VectorXd x = x_start ? *x_start : x_prior, tau = tau_start ? *tau_start : tau0_;
   PcsState st;
@@ -294,8 +351,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   refresh_chord(tracker, q, x, tau, st);
   // The forces and q move little per sample: the last sample's tangents predict this one's
   // step, and the step's check below re-linearises when they no longer do.
-  if (last_.sample < 0 || where.sample - last_.sample >= kMaxTangentAge ||
-      last_.axis_sensors != residual.axis_sensors()) {
+  if (!reuse) {
     last_ = linearise(tracker, q, x, tau, st, residual);
     last_.sample = where.sample;
   } else {
@@ -308,7 +364,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   const int f = 3 * nf_;
   // The information matrix A = P^-1 + H^T H (+ the force scale's F = 0 rows) of the current
   // linearisation and prior.
-  const Eigen::MatrixXd ridge = force_prior(dt, lin.HtH);  // held for this sample's iterations
+  const Eigen::MatrixXd ridge = force_prior(dt, lin);  // held for this sample's iterations
   solver::SpdFactor& info = info_;
   auto information = [&]() {
     Eigen::MatrixXd& A = A_;
@@ -318,10 +374,18 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
       throw ConvergenceError(where.describe() + ": information matrix lost definiteness", 0, 0);
   };
   information();
-  if (const double scale = innovation_statistics(lin, P_inv, ridge, info); scale != 1.0) {
-    P_ *= scale;
-    P_inv /= scale;
+  const double gate = innovation_statistics(lin, P_inv, ridge, info);
+  if (gate != 1.0) {
+    P_ *= gate;
+    P_inv /= gate;
     information();
+  }
+  const bool regular = x_start == nullptr;  // the sample's own update, not a start-up target
+  if (regular && noise_.learns_positions() && noise_.uses_innovations()) {
+    const Eigen::VectorXd& sigma = residual.position_noise();
+    evidence_.squared = per_sensor_squares(residual.at(st), sigma) -
+                        sigma.cwiseAbs2().cwiseProduct(spread(lin, ns_, P_.topLeftCorner(f, f)));
+    evidence_.coordinates = Eigen::VectorXd::Constant(ns_, 3.0);
   }
   bool info_current = true;  // info belongs to lin
   auto cost = [&](const Eigen::VectorXd& xs, const Eigen::VectorXd& r, const PcsState& s) {
@@ -386,6 +450,21 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   // Posterior at the final linearisation.
   if (!info_current) information();
   info.take_inverse(P_);  // exactly symmetric
+  if (regular && noise_.learns_positions() && !noise_.uses_innovations()) {
+    evidence_.squared = per_sensor_squares(residual.at(st), residual.position_noise());
+    SpreadCache& c = spread_cache_;
+    if (c.tangents != lin.id || where.sample - c.sample >= kSpreadAge || c.t.size() != ns_) {
+      c.t = spread(lin, ns_, P_.topLeftCorner(f, f));
+      c.tangents = lin.id;
+      c.sample = where.sample;
+    }
+    evidence_.coordinates = 3.0 - c.t.array();
+  }
+  evidence_.positions = regular && evidence_.squared.size() == ns_;
+  evidence_.walk = regular && gate == 1.0 && !rates_;
+  if (evidence_.walk)
+    evidence_.process =
+        (x - x_prior).head(f).squaredNorm() + P_.topLeftCorner(f, f).trace() - P_before_.topLeftCorner(f, f).trace();
   x_ = x;
   tau0_ = tau;
   u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
@@ -407,7 +486,7 @@ CTRFORCE_INLINE void IteratedKalman::refresh_chord(PcsTracker& tracker, const Ac
 
 CTRFORCE_INLINE void IteratedKalman::propagate(double dt) {
   const int f = 3 * nf_;
-  const double q = opt_.omega_F * opt_.omega_F * dt;
+  const double q = noise_.omega_F() * noise_.omega_F() * dt;
   if (!rates_) {
     P_.diagonal().array() += q;
     return;
@@ -428,7 +507,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::evaluate(PcsTracker& tracker, const Sam
                                                   int max_sweeps) const {
   // The fixed point far below the tracker noise, not at machine precision: sweeps are the cost.
   const double tol =
-      std::max(tracker.model().options().fixed_point_tolerance, kFixedPointFraction * opt_.position_noise);
+      std::max(tracker.model().options().fixed_point_tolerance, kFixedPointFraction * opt_.position_noise_or_start());
   return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where, tol, max_sweeps);
 }
 
@@ -436,30 +515,46 @@ CTRFORCE_INLINE auto IteratedKalman::linearise(PcsTracker& tracker, const Actuat
                                                const Eigen::VectorXd& tau, const PcsState& st,
                                                const WhitenedResidual& residual) -> Linear {
   ++u_.linearisations;
+  const long id = ++tangents_made_;
   const pcs::Tangents t =
       tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
   const int f = 3 * nf_;
   tracker.set_prediction(t.force_points.leftCols(f), t.force_points.middleCols(f, n_));
-  return Linear::from(t, st, residual, nf_);
+  Linear lin = Linear::from(t, st, residual, nf_);
+  lin.id = id;
+  return lin;
 }
 
-CTRFORCE_INLINE const Eigen::MatrixXd& IteratedKalman::force_prior(double dt, const Eigen::MatrixXd& HtH) {
-  PriorCache& c = prior_cache_;
-  if (c.dt == dt && c.anchored == anchored_ && c.HtH.rows() == HtH.rows() && c.HtH == HtH) return c.weight;
+CTRFORCE_INLINE Eigen::VectorXd IteratedKalman::spread(const Linear& lin, int sensors, const Eigen::MatrixXd& P) {
+  const auto H = lin.H.topRows(3 * sensors);
+  const Eigen::MatrixXd HP = H * P;
+  Eigen::VectorXd out(sensors);
+  for (int k = 0; k < sensors; ++k) out(k) = HP.middleRows<3>(3 * k).cwiseProduct(H.middleRows<3>(3 * k)).sum();
+  return out;
+}
+
+CTRFORCE_INLINE Eigen::MatrixXd IteratedKalman::force_prior(double dt, const Linear& lin) {
+  const Eigen::MatrixXd& HtH = lin.HtH;
   const int f = 3 * nf_;
-  const double s2 = opt_.force_prior_std * opt_.force_prior_std, q = opt_.omega_F * opt_.omega_F * dt;
-  c.HtH = HtH;
-  c.dt = dt;
+  const double s2 = opt_.force_prior_std * opt_.force_prior_std, w = noise_.omega_F(), q = w * w * dt;
+  if (!(s2 > 0.0)) return Eigen::MatrixXd::Zero(f, f);
+  PriorCache& c = prior_cache_;
+  const double held = anchored_ && q > 0.0 ? q / (s2 * (s2 + q)) : 0.0;
+  auto with_held = [&] {
+    Eigen::MatrixXd out = c.weight;
+    out.diagonal().array() += held;
+    return out;
+  };
+  // Kept with the tangents (they also fix the noise H is whitened by).
+  if (c.tangents == lin.id && c.anchored == anchored_ && c.weight.rows() == f) return with_held();
+  c.tangents = lin.id;
   c.anchored = anchored_;
-  if (!(s2 > 0.0)) {
-    c.weight.setZero(f, f);
-  } else if (!anchored_) {
+  if (!anchored_) {
     c.weight = Eigen::MatrixXd::Identity(f, f) / s2;
   } else {
     // (I + M^2)^-2 with M = HtH s^2 / kSeenScale: 1 where the sensors barely see, x^-4 (x the
     // eigenvalue of M) where they see; one Cholesky and two products instead of an
     // eigendecomposition (at 150 forces that is a solve's cost, at every new linearisation).
-    const double held = q > 0.0 ? q / (s2 * (s2 + q)) : 0.0;
     const Eigen::MatrixXd M = HtH * (s2 / kSeenScale);
     Eigen::MatrixXd B = Eigen::MatrixXd::Identity(f, f);
     B.noalias() += M * M;
@@ -473,9 +568,8 @@ CTRFORCE_INLINE const Eigen::MatrixXd& IteratedKalman::force_prior(double dt, co
       Binv = es.eigenvectors() * d.asDiagonal() * es.eigenvectors().transpose();
     }
     c.weight.noalias() = Binv * Binv * (1.0 / s2);
-    c.weight.diagonal().array() += held;
   }
-  return c.weight;
+  return with_held();
 }
 
 CTRFORCE_INLINE double IteratedKalman::innovation_statistics(const Linear& lin, const Eigen::MatrixXd& P_inv,

@@ -38,7 +38,8 @@ CTRFORCE_INLINE ObserverMode design_kpcs_mode(const ObserverOptions& opt, const 
   const int nx = 3 * nf + n, ny = n + 3 * ns;
   Eigen::VectorXd sx(nx), sy(ny);
   sx << Eigen::VectorXd::Constant(3 * nf, opt.force_scale), Eigen::VectorXd::Ones(n) /* tau0 is O(1) 1/m */;
-  sy << Eigen::VectorXd::Constant(n, opt.torsion_scale), Eigen::VectorXd::Constant(3 * ns, opt.position_noise);
+  sy << Eigen::VectorXd::Constant(n, opt.torsion_scale),
+      Eigen::VectorXd::Constant(3 * ns, opt.position_noise_or_start());
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nx, nx), C(ny, nx);
   const Eigen::MatrixXd Q = -opt.gamma * opt.pi * J.J_tautau.transpose();  // eq. 16
   A.bottomLeftCorner(n, 3 * nf) = Q * J.J_tauF;

@@ -44,7 +44,7 @@ class KpcsObserver final : public EstimationMethod {
 
   /// ||Omega_F|| of eq. 12 at a state (diffusion proportional to the distal torsions).
   double force_diffusion(const PcsState& st) const override {
-    return opt_.omega_F * (J_tauF_.transpose() * st.tau_L).cwiseAbs().norm();
+    return opt_.omega_F_or_start() * (J_tauF_.transpose() * st.tau_L).cwiseAbs().norm();
   }
 
  private:
@@ -190,7 +190,8 @@ CTRFORCE_INLINE Eigen::VectorXd KpcsObserver::innovation(const Eigen::Matrix3Xd&
                                                          const Eigen::VectorXd& Y, const Eigen::VectorXd& z) const {
   Eigen::VectorXd nu = Eigen::VectorXd::Zero(mode_.C.rows());
   nu.head(n_) = -tau_L / opt_.torsion_scale;
-  nu.segment(n_, 3 * ns_) = (Eigen::Map<const Eigen::VectorXd>(measured.data(), 3 * ns_) - Y) / opt_.position_noise;
+  nu.segment(n_, 3 * ns_) =
+      (Eigen::Map<const Eigen::VectorXd>(measured.data(), 3 * ns_) - Y) / opt_.position_noise_or_start();
   if (opt_.force_regularization > 0) nu.segment(n_ + 3 * ns_, 3 * nf_) = -opt_.force_regularization * z.head(3 * nf_);
   return nu;
 }

@@ -8,7 +8,9 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -59,7 +61,14 @@ CTRFORCE_INLINE Eigen::Matrix3Xd axes_from_quaternions(const Eigen::Matrix4Xd& q
 /// zero when the model's tangent R e3 is a. `orientation_noise` = 0 ignores the axes.
 class WhitenedResidual {
  public:
-  WhitenedResidual(const SensorReadings& y, double position_noise, double orientation_noise);
+  /// `position_noise`: per sensor (NS), m per coordinate.
+  WhitenedResidual(const SensorReadings& y, Eigen::VectorXd position_noise, double orientation_noise);
+  WhitenedResidual(const SensorReadings& y, double position_noise, double orientation_noise)
+      : WhitenedResidual(y, Eigen::VectorXd::Constant(y.positions.cols(), position_noise), orientation_noise) {}
+
+  const Eigen::VectorXd& position_noise() const { return sp_; }
+  /// The noise of each row's coordinate (size()): position rows per sensor, then the axes'.
+  Eigen::VectorXd row_noise() const;
 
   int position_rows() const { return static_cast<int>(3 * y_.positions.cols()); }
   int size() const { return position_rows() + 2 * static_cast<int>(axis_sensors_.size()); }
@@ -74,25 +83,36 @@ class WhitenedResidual {
 
  private:
   const SensorReadings& y_;
-  double sp_, so_;
+  Eigen::VectorXd sp_;
+  double so_;
   std::vector<int> axis_sensors_;
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_MEASUREMENT)
-CTRFORCE_INLINE WhitenedResidual::WhitenedResidual(const SensorReadings& y, double position_noise,
+CTRFORCE_INLINE WhitenedResidual::WhitenedResidual(const SensorReadings& y, Eigen::VectorXd position_noise,
                                                    double orientation_noise)
-    : y_(y), sp_(position_noise), so_(orientation_noise) {
+    : y_(y), sp_(std::move(position_noise)), so_(orientation_noise) {
+  if (sp_.size() != y_.positions.cols())
+    throw std::invalid_argument("WhitenedResidual: " + std::to_string(sp_.size()) + " noise levels for " +
+                                std::to_string(y_.positions.cols()) + " sensors");
   if (so_ > 0.0 && y_.axes.cols() == y_.positions.cols())
     for (Eigen::Index k = 0; k < y_.axes.cols(); ++k)
       if (y_.axes.col(k).allFinite()) axis_sensors_.push_back(static_cast<int>(k));
+}
+
+CTRFORCE_INLINE Eigen::VectorXd WhitenedResidual::row_noise() const {
+  Eigen::VectorXd s(size());
+  for (Eigen::Index k = 0; k < sp_.size(); ++k) s.segment<3>(3 * k).setConstant(sp_(k));
+  s.tail(size() - position_rows()).setConstant(so_);
+  return s;
 }
 
 CTRFORCE_INLINE Eigen::VectorXd WhitenedResidual::at(const PcsState& st) const {
   Eigen::VectorXd r(size());
   const int np = position_rows();
   r.head(np) = (Eigen::Map<const Eigen::VectorXd>(y_.positions.data(), np) -
-                Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), np)) /
-               sp_;
+                Eigen::Map<const Eigen::VectorXd>(st.sensor_points.data(), np))
+                   .cwiseQuotient(row_noise().head(np));
   for (std::size_t j = 0; j < axis_sensors_.size(); ++j) {
     const int k = axis_sensors_[j];
     const auto R = st.sensor_frames.middleCols<3>(3 * k);
@@ -107,7 +127,7 @@ CTRFORCE_INLINE Eigen::MatrixXd WhitenedResidual::prediction_jacobian(const pcs:
                                                                       const PcsState& st) const {
   const int np = position_rows();
   Eigen::MatrixXd H(size(), t.sensors.cols());
-  H.topRows(np) = t.sensors / sp_;
+  H.topRows(np) = row_noise().head(np).cwiseInverse().asDiagonal() * t.sensors;
   for (std::size_t j = 0; j < axis_sensors_.size(); ++j) {
     const int k = axis_sensors_[j];
     const auto R = st.sensor_frames.middleCols<3>(3 * k);

@@ -23,6 +23,8 @@ struct ForceUncertainty {
   Eigen::VectorXd weakest_direction;  ///< (3 NF), unit
   int linearisations = 0;             ///< Gauss-Newton linearisations at the last sample
   int evaluations = 0;                ///< PCS evaluations at the last sample
+  Eigen::VectorXd position_noise;     ///< (NS) tracker noise the last update weighed by, m
+  double omega_F = 0.0;               ///< force random-walk intensity of its prediction, N/sqrt(s)
 };
 
 class EstimationMethod {

@@ -30,7 +30,9 @@ struct ReducedLinearisation {
   Eigen::PartialPivLU<Eigen::MatrixXd> Jtt;
   Eigen::MatrixXd JYt;            ///< (m, n) prediction w.r.t. tau0
   std::vector<int> axis_sensors;  ///< whose axis rows H has (a reuse needs the same)
+  Eigen::VectorXd row_noise;      ///< what each row of H, r and JYt is whitened by
   long sample = -1;               ///< where the tangents were taken (-1: none yet)
+  long id = 0;                    ///< which tangents (a user's count: what is derived from them is kept by it)
   bool identified = false;        ///< weakest_* below are set
   double weakest_singular_value = 0.0;
   Eigen::VectorXd weakest_direction;
@@ -57,6 +59,7 @@ CTRFORCE_INLINE ReducedLinearisation ReducedLinearisation::from(const pcs::Tange
   const Eigen::MatrixXd Hv = residual.prediction_jacobian(t, st);  // (m, 3 NF + 2 n)
   ReducedLinearisation lin;
   lin.axis_sensors = residual.axis_sensors();
+  lin.row_noise = residual.row_noise();
   lin.Jtt.compute(t.tau_L.middleCols(f, n));
   lin.JYt = Hv.middleCols(f, n);
   lin.torsion_gain = lin.Jtt.solve(t.tau_L.leftCols(f));

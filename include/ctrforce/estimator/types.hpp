@@ -17,6 +17,12 @@ namespace ctrforce {
 
 enum class Switching { Dwell, State };
 
+/// How the iekf learns the tracker noise (estimator/noise_learner.hpp).
+enum class NoiseLearning {
+  Residual,    ///< post-fit residuals plus the estimate's spread (variational Bayes; default)
+  Innovation,  ///< prior innovations minus the prior's spread (covariance matching)
+};
+
 enum class EstimatorMethod {
   Iekf,  ///< iterated extended Kalman estimator on the KPCS model (default)
   Kpcs,  ///< the paper's switched stochastic observer (eq. 18, Theorem 3)
@@ -78,9 +84,11 @@ struct ObserverOptions {
   double gamma = 10.0;  ///< Theorem 1 gain, 1/s
   double pi = 1.0;      ///< Pi = pi I (positive definite)
   /// eq. 11-12: dF = Omega_F dW with Omega_F = omega_F I (N/sqrt(s)). The IEKF's process noise:
-  /// larger follows changing forces faster, smaller averages tracker noise longer. The KPCS
-  /// observer reports it per sample (eq. 12) and is not driven by it.
-  double omega_F = 0.02;
+  /// larger follows changing forces faster, smaller averages tracker noise longer. 0 (default):
+  /// the IEKF learns it from its update steps (estimator/noise_learner.hpp), starting at
+  /// kStartOmegaF; a value > 0 is held. The KPCS observer reports it per sample (eq. 12; the
+  /// start value when 0) and is not driven by it.
+  double omega_F = 0.0;
   double theta = 20.0;     ///< decay rate of the estimation error, 1/s
   int dwell_samples = 40;  ///< re-linearise every dwell time (paper: 40 samples)
   Switching switching = Switching::State;
@@ -92,9 +100,21 @@ struct ObserverOptions {
   double state_switch_force = 0.02;
   double state_switch_rotation = 0.2;
   double state_switch_insertion = 0.02;
-  /// RMS tracker noise per coordinate (m): the IEKF's measurement noise (set it to your
-  /// tracker's for calibrated error bars); the observer's measurement scale.
-  double position_noise = 1e-3;
+  /// RMS tracker noise per coordinate (m): the IEKF's measurement noise; the observer's
+  /// measurement scale. 0 (default): the IEKF learns it per sensor from the data
+  /// (estimator/noise_learner.hpp), starting at kStartPositionNoise, and kpcs weighs by that
+  /// start value; a value > 0 is held (a tracker whose noise you know).
+  double position_noise = 0.0;
+  /// IEKF, learned noise levels: the forgetting horizon (samples; older samples weigh e^-1
+  /// after this many) and the tracker-noise estimator (NoiseLearning).
+  double noise_window = 200.0;
+  NoiseLearning noise_learning = NoiseLearning::Residual;
+  static constexpr double kStartPositionNoise = 1e-3;  ///< m
+  static constexpr double kStartOmegaF = 0.02;         ///< N/sqrt(s)
+  /// position_noise, or where it is learned its start value.
+  double position_noise_or_start() const { return position_noise > 0.0 ? position_noise : kStartPositionNoise; }
+  /// omega_F, or where it is learned its start value.
+  double omega_F_or_start() const { return omega_F > 0.0 ? omega_F : kStartOmegaF; }
   /// Coil-axis noise of sensors that report an orientation (qw_k..qz_k in the log), rad,
   /// 1-sigma per direction of the axis tilt: the IEKF's orientation measurement noise (an EM
   /// coil's is ~0.01); 0 ignores orientations. kpcs never uses them.
@@ -179,6 +199,11 @@ struct Estimate {
   /// Jacobian (position_noise units per N) and its unit direction in force space (3 NF).
   double weakest_singular_value = 0.0;
   Eigen::VectorXd weakest_direction;
+  /// iekf: the tracker noise per sensor (m per coordinate) this sample was weighed by and the
+  /// force intensity (N/sqrt(s)) of its prediction, learned (position_noise = 0, omega_F = 0)
+  /// or given. Empty and 0 for kpcs.
+  Eigen::VectorXd position_noise;
+  double omega_F = 0.0;
   int linearisations = 0;  ///< Gauss-Newton linearisations (PCS tangents) this sample (iekf)
   int evaluations = 0;     ///< PCS evaluations this sample (iekf)
 };
@@ -210,8 +235,8 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
        "iekf: > 0 adds force-rate states (constant-velocity model) with this intensity"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
       {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
-      {"omega_F", &O::omega_F, Bound::positive().up_to(1e6), "N/sqrt(s)",
-       "eq. 11-12 Wiener force intensity: the iekf's process noise (kpcs: reported only)"},
+      {"omega_F", &O::omega_F, Bound::non_negative().up_to(1e6), "N/sqrt(s)",
+       "eq. 11-12 Wiener force intensity: the iekf's process noise, 0: learned (kpcs: reported only)"},
       {"theta", &O::theta, Bound::positive().up_to(1e6), "1/s",
        "decay rate of the estimation error (eig(A - L C) <= -theta)"},
       {"dwell_samples", &O::dwell_samples, Bound::at_least(1).up_to(1e9), "samples",
@@ -229,8 +254,17 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
        "state switching: tube rotation change"},
       {"state_switch_insertion", &O::state_switch_insertion, Bound::positive(), "m",
        "state switching: exterior length change"},
-      {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0), "m",
-       "RMS tracker noise per coordinate (iekf: measurement noise; kpcs: weight)"},
+      {"position_noise", &O::position_noise, Bound::closed(1e-9, 1.0).or_zero(), "m",
+       "RMS tracker noise per coordinate (iekf: measurement noise, 0: learned per sensor; kpcs: weight)"},
+      {"noise_window", &O::noise_window, Bound::at_least(1.0).up_to(1e9), "samples",
+       "iekf: forgetting horizon of the learned noise levels"},
+      {"noise_learning",
+       schema::Choice<O>{{"residual", "innovation"},
+                         [](const O& o) { return static_cast<int>(o.noise_learning); },
+                         [](O& o, int v) { o.noise_learning = static_cast<NoiseLearning>(v); }},
+       {},
+       "",
+       "iekf: tracker noise from post-fit residuals (variational Bayes) or prior innovations"},
       {"orientation_noise", &O::orientation_noise, Bound::non_negative().up_to(1.0), "rad",
        "iekf: 1-sigma of a measured coil axis per direction (0: orientations unused)"},
       {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m",

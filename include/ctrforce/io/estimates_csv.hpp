@@ -1,5 +1,6 @@
 // ctrforce — the estimates CSV: t, fx_k, fy_k, fz_k..., [sfx_k, sfy_k, sfz_k...], tip_x, tip_y,
-// tip_z, residual, status[, nis, weakest_sv, weakest_force, weakest_dx, weakest_dy, weakest_dz].
+// tip_z, residual, status[, nis, weakest_sv, weakest_force, weakest_dx, weakest_dy, weakest_dz,
+// noise_1.., omega_F].
 // The bracketed columns are written by methods with error bars (iekf).
 #pragma once
 
@@ -29,9 +30,10 @@ CTRFORCE_INLINE int dominant_force(const Eigen::VectorXd& v) {
 #endif
 }  // namespace detail
 
-CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false);
+/// `sensors`: with `uncertainty`, the noise_k columns of the tracker noise per sensor.
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false, int sensors = 0);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
-CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty) {
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty, int sensors) {
   CsvColumns<Estimate> c;
   c.add("t", [](const Estimate& e) { return e.t; });
   for (int k = 0; k < forces; ++k)
@@ -55,15 +57,19 @@ CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertain
       const Eigen::Vector3d d = e.weakest_direction.segment<3>(3 * k);
       return d.norm() > 0 ? d(a) / d.norm() : 0.0;
     });
+    for (int k = 0; k < sensors; ++k)
+      c.add("noise_" + std::to_string(k + 1),
+            [k](const Estimate& e) { return k < e.position_noise.size() ? e.position_noise(k) : 0.0; });
+    c.add("omega_F", [](const Estimate& e) { return e.omega_F; });
   }
   return c;
 }
 #endif
 
-CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false);
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false, int sensors = 0);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
-CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty) {
-  estimate_columns(forces, uncertainty).write_header(os);
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty, int sensors) {
+  estimate_columns(forces, uncertainty, sensors).write_header(os);
 }
 #endif
 
@@ -71,7 +77,9 @@ CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool u
 CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
 CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e) {
-  estimate_columns(static_cast<int>(e.forces.cols()), e.force_covariance.size() > 0).write_row(os, e, 12);
+  estimate_columns(static_cast<int>(e.forces.cols()), e.force_covariance.size() > 0,
+                   static_cast<int>(e.position_noise.size()))
+      .write_row(os, e, 12);
 }
 #endif
 

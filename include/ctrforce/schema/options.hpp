@@ -31,6 +31,7 @@ struct Bound {
   bool min_inclusive = true;
   double max = std::numeric_limits<double>::infinity();
   bool max_inclusive = true;
+  bool zero_allowed = false;  ///< 0 holds too (a sentinel such as "learned")
 
   static Bound positive() { return {0.0, false}; }
   static Bound non_negative() { return {0.0, true}; }
@@ -39,9 +40,16 @@ struct Bound {
   static Bound closed(double lo, double hi) { return {lo, true, hi, true}; }
   /// Up to max (inclusive): keeps resources bounded (pieces, iterations).
   Bound up_to(double v) const;
+  /// This range or exactly 0.
+  Bound or_zero() const {
+    Bound b = *this;
+    b.zero_allowed = true;
+    return b;
+  }
 
   bool holds(double v) const {
     if (!std::isfinite(v)) return false;
+    if (zero_allowed && v == 0.0) return true;
     return (min_inclusive ? v >= min : v > min) && (max_inclusive ? v <= max : v < max);
   }
   std::string describe() const;
@@ -58,6 +66,7 @@ CTRFORCE_INLINE Bound Bound::up_to(double v) const {
 CTRFORCE_INLINE std::string Bound::describe() const {
   std::ostringstream os;
   os.precision(6);
+  if (zero_allowed) os << "0 or ";
   const bool lo = std::isfinite(min), hi = std::isfinite(max);
   if (lo && hi)
     os << "in " << (min_inclusive ? '[' : '(') << min << ", " << max << (max_inclusive ? ']' : ')');

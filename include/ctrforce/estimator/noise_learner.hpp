@@ -1,0 +1,97 @@
+// ctrforce — the iekf's noise levels learned from the data (issue 25): the tracker noise per
+// sensor and the intensity omega_F of the random-walk forces, each with exponential forgetting
+// over noise_window samples, so that the defaults need neither. A value the user gives
+// (position_noise > 0, omega_F > 0) is held instead.
+//
+// Tracker noise, two estimators (noise_learning):
+// - residual (default): post-fit residuals e, per sensor sigma_k^2 = sum |e_k|^2 / sum (3 - t_k),
+//   t_k = tr(H~_k P+ H~_k^T) the share of the 3 coordinates' noise the fit absorbed (whitened).
+//   E|e_k|^2 = sigma^2 (3 - t_k) for a consistent filter; the ratio is the fixed point of the
+//   variational-Bayes adaptive Kalman filter (Sarkka & Nummenmaa 2009), whose one-pass form
+//   E|e|^2 + sigma_now^2 t leans on the current value and converged from the 1 mm start only
+//   as a power of the samples (0.19 mm after 400 samples of a 0.115 mm log).
+// - innovation: covariance matching on the prior innovation nu (Mehra 1972; Mohamed & Schwarz
+//   1999): sigma_k^2 = E[|nu_k|^2 - sigma_now^2 tr(H~_k P- H~_k^T)] / 3, a difference of two
+//   large terms where the prior is weak; it collapsed to its floor in 8 of the 12 experiment
+//   runs (BENCHMARKS.md), so it is the comparison, not the default.
+// Force intensity (both): covariance matching on the update steps (Mohamed & Schwarz 1999) for
+// a random walk, omega_F^2 dt = E[|dF|^2 + tr P+_k - tr P+_(k-1)] / (3 NF), dF = F+ - F-,
+// skipping the samples where the innovation gate widened the prior (a jump is not a walk).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Core>
+
+#include "ctrforce/estimator/types.hpp"
+
+namespace ctrforce {
+
+class NoiseLearner {
+ public:
+  /// Weights of the start values (ObserverOptions::kStartPositionNoise, kStartOmegaF), in
+  /// samples: the tracker noise's is small, the first samples of a log replace it.
+  static constexpr double kPositionPriorSamples = 0.1;
+  static constexpr double kProcessPriorSamples = 3.0;
+  /// Smallest learned values, as fractions of the start values: a noise-free log or a constant
+  /// force still leaves the filter a scale to weigh by and a walk to follow.
+  static constexpr double kPositionFloor = 1e-3;
+  static constexpr double kOmegaFloor = 0.05;
+
+  NoiseLearner() = default;
+  NoiseLearner(const ObserverOptions& options, int sensors) : opt_(options), ns_(sensors) { reset(); }
+
+  void reset() {
+    const double s0 = opt_.position_noise_or_start(), w0 = opt_.omega_F_or_start();
+    count_pos_ = Eigen::VectorXd::Constant(ns_, 3 * kPositionPriorSamples);
+    sum_pos_ = count_pos_ * (s0 * s0);
+    sigma_ = Eigen::VectorXd::Constant(ns_, s0);
+    count_q_ = kProcessPriorSamples;
+    sum_q_ = kProcessPriorSamples * w0 * w0;
+    omega_ = w0;
+  }
+
+  bool learns_positions() const { return !(opt_.position_noise > 0.0); }
+  bool learns_process() const { return !(opt_.omega_F > 0.0); }
+  bool uses_innovations() const { return opt_.noise_learning == NoiseLearning::Innovation; }
+
+  /// Tracker noise per sensor (m, per coordinate) for this sample.
+  const Eigen::VectorXd& position_noise() const { return sigma_; }
+  /// Random-walk intensity (N/sqrt(s)) for this sample's prediction.
+  double omega_F() const { return omega_; }
+
+  /// One sample's evidence on the tracker noise, per sensor: `squared` (m^2) has expectation
+  /// sigma_k^2 `coordinates` (residual: |e_k|^2 over 3 - t_k; innovation: |nu_k|^2 - sigma_now^2
+  /// t-_k over 3).
+  void observe_positions(const Eigen::VectorXd& squared, const Eigen::VectorXd& coordinates) {
+    if (!learns_positions() || squared.size() != ns_ || coordinates.size() != ns_) return;
+    const double keep = forgetting(), s0 = opt_.position_noise_or_start();
+    for (int k = 0; k < ns_; ++k) {
+      if (!std::isfinite(squared(k)) || !std::isfinite(coordinates(k))) continue;
+      count_pos_(k) = keep * count_pos_(k) + std::max(0.0, coordinates(k));
+      sum_pos_(k) = keep * sum_pos_(k) + squared(k);
+      sigma_(k) = std::sqrt(std::max(sum_pos_(k) / count_pos_(k), kPositionFloor * kPositionFloor * s0 * s0));
+    }
+  }
+
+  /// One sample's evidence on the force walk: |dF|^2 + tr P+ - tr P+_before (N^2) over
+  /// `components` force components, after `dt` s.
+  void observe_process(double statistic, int components, double dt) {
+    if (!learns_process() || !(dt > 0.0) || components <= 0 || !std::isfinite(statistic)) return;
+    const double keep = forgetting(), w0 = opt_.omega_F_or_start();
+    count_q_ = keep * count_q_ + 1.0;
+    sum_q_ = keep * sum_q_ + statistic / (components * dt);
+    omega_ = std::sqrt(std::max(sum_q_ / count_q_, kOmegaFloor * kOmegaFloor * w0 * w0));
+  }
+
+ private:
+  double forgetting() const { return 1.0 - 1.0 / std::max(1.0, opt_.noise_window); }
+
+  ObserverOptions opt_;
+  int ns_ = 0;
+  Eigen::VectorXd count_pos_, sum_pos_, sigma_;
+  double count_q_ = 0.0, sum_q_ = 0.0, omega_ = 0.0;
+};
+
+}  // namespace ctrforce

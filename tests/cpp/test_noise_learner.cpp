@@ -1,0 +1,101 @@
+// The iekf's learned noise levels (estimator/noise_learner.hpp): the statistics converge to the
+// values that generated them, given values are held, floors hold; and in the estimator, on
+// Cosserat logs at two noise levels, the learned tracker noise is the log's.
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "ctrforce/estimator/noise_learner.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/observer.hpp"
+#include "ctrforce/simulate.hpp"
+
+using namespace ctrforce;
+
+namespace {
+
+// Residual evidence of two sensors with noise 0.2 and 0.7 mm: |e_k|^2 over the 3 - t_k
+// coordinates the fit left (t = 0.9: it absorbed 30 % of the noise).
+NoiseLearner fed_positions(const ObserverOptions& o, int samples) {
+  NoiseLearner learner(o, 2);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01;
+  const Eigen::Vector2d sigma(0.2e-3, 0.7e-3);
+  for (int k = 0; k < samples; ++k) {
+    Eigen::VectorXd squared(2), coordinates = Eigen::VectorXd::Constant(2, 2.1);
+    for (int s = 0; s < 2; ++s) {
+      double e2 = 0.0;
+      for (int c = 0; c < 3; ++c) e2 += std::pow(n01(rng) * sigma(s), 2);
+      squared(s) = 0.7 * e2;
+    }
+    learner.observe_positions(squared, coordinates);
+  }
+  return learner;
+}
+
+}  // namespace
+
+TEST(NoiseLearner, StartsAtTheStartValuesAndLearnsEachSensorsNoise) {
+  const ObserverOptions o;  // position_noise = 0, omega_F = 0: learned
+  EXPECT_EQ(NoiseLearner(o, 2).position_noise(), Eigen::Vector2d::Constant(ObserverOptions::kStartPositionNoise));
+  EXPECT_EQ(NoiseLearner(o, 2).omega_F(), ObserverOptions::kStartOmegaF);
+  const NoiseLearner learned = fed_positions(o, 2000);
+  EXPECT_NEAR(learned.position_noise()(0), 0.2e-3, 0.02e-3);
+  EXPECT_NEAR(learned.position_noise()(1), 0.7e-3, 0.07e-3);
+}
+
+TEST(NoiseLearner, AGivenValueIsHeld) {
+  ObserverOptions o;
+  o.position_noise = 0.4e-3;
+  o.omega_F = 0.05;
+  NoiseLearner learner = fed_positions(o, 500);
+  EXPECT_EQ(learner.position_noise(), Eigen::Vector2d::Constant(0.4e-3));
+  learner.observe_process(1.0, 3, 0.01);
+  EXPECT_EQ(learner.omega_F(), 0.05);
+}
+
+TEST(NoiseLearner, TheForceIntensityIsTheWalksAndHasAFloor) {
+  const ObserverOptions o;
+  NoiseLearner learner(o, 1);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  const double omega = 0.01, dt = 0.01;
+  for (int k = 0; k < 3000; ++k) {
+    double step2 = 0.0;
+    for (int c = 0; c < 6; ++c) step2 += std::pow(omega * std::sqrt(dt) * n01(rng), 2);
+    learner.observe_process(step2, 6, dt);  // a walk seen exactly: P+ does not change
+  }
+  EXPECT_NEAR(learner.omega_F(), omega, 0.1 * omega);
+  for (int k = 0; k < 3000; ++k) learner.observe_process(0.0, 6, dt);  // a force that never moves
+  EXPECT_DOUBLE_EQ(learner.omega_F(), NoiseLearner::kOmegaFloor * ObserverOptions::kStartOmegaF);
+  learner.reset();
+  EXPECT_EQ(learner.omega_F(), ObserverOptions::kStartOmegaF);
+}
+
+// The iekf at its defaults on the contact log (Table 2 robot, onset and release) at 0.5 and
+// 0.2 mm RMS 3-D noise: the tracker noise it learned by the end is the log's per coordinate
+// (0.29 / 0.115 mm) within 15 %, and Estimate reports it.
+TEST(NoiseLearner, TheIekfLearnsTheLogsNoiseLevel) {
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table2.toml");
+  for (const double rms : {0.5e-3, 0.2e-3}) {
+    Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/tracking_contact_noisy.toml"), "contact");
+    sc.noise_rms = rms;
+    ObserverOptions given;
+    given.position_noise = 0.3e-3;
+    Estimator est(robot, {1.0}, {1.0}, ObserverOptions{}), told(robot, {1.0}, {1.0}, given);
+    Estimate last, last_told;
+    simulate(robot, sc, [&](const SimulatedSample& s) {
+      last = est.update(s.t, s.q, s.measured);
+      last_told = told.update(s.t, s.q, s.measured);
+    });
+    ASSERT_EQ(last.position_noise.size(), 1);
+    const double per_coordinate = rms / std::sqrt(3.0);
+    EXPECT_NEAR(last.position_noise(0), per_coordinate, 0.15 * per_coordinate) << rms;
+    EXPECT_GT(last.omega_F, 0.0);
+    EXPECT_EQ(last_told.position_noise(0), 0.3e-3);  // a given value is held
+  }
+}
