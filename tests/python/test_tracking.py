@@ -159,3 +159,16 @@ def test_the_learned_noise_levels_are_reported():
     opt.set_choice("method", "kpcs")
     k = ctrforce.Estimator(robot, [1.0], [1.0], opt).update(samples[0].t, samples[0].q, samples[0].measured)
     assert k.position_noise.shape == (0,) and k.omega_F == 0
+
+
+def test_the_noise_is_learned_where_every_sample_relinearises():
+    """The experiment analogue's path 3 (Table 1 robot, precurvatures +5 %, 20 g, 0.5 mm): its
+    updates re-linearise at every sample, and the learned noise must still enter (it stayed at
+    the 1 mm start when only a new linearisation from the last sample's noise took it)."""
+    from ctrforce import report
+
+    robot = ctrforce.load_robot(str(ROOT / "robots" / "paper_table1.toml"))
+    samples = ctrforce.simulate(report.perturbed(robot, 1.05), report.experiment_scenario(ROOT, 3, 20, False))
+    est = ctrforce.Estimator(robot, [1.0], [1.0], ctrforce.ObserverOptions())
+    last = [est.update(s.t, s.q, s.measured) for s in samples][-1]
+    assert abs(last.position_noise[0] - 0.5e-3 / np.sqrt(3)) < 0.25 * 0.5e-3 / np.sqrt(3), last.position_noise

@@ -59,7 +59,7 @@ class IteratedKalman final : public EstimationMethod {
   static constexpr double kSeenScale = 0.1;
   /// The spread of the estimate at the sensors (the learned noise's evidence, a cubic product)
   /// is recomputed with new tangents or after this many samples; between, P+ moves little.
-  static constexpr long kSpreadAge = 10;
+  static constexpr long kSpreadAge = kMaxTangentAge;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
       : opt_(options),
@@ -129,14 +129,15 @@ class IteratedKalman final : public EstimationMethod {
   /// kMaxTangentAge samples later, so that H, H^T H and what is kept with them stay valid).
   bool reuses_tangents(const SampleId& where, const WhitenedResidual& learned) const {
     return last_.sample >= 0 && where.sample - last_.sample < kMaxTangentAge &&
-           last_.axis_sensors == learned.axis_sensors() && last_.row_noise.size() == learned.size();
+           where.sample - last_.whitened < kMaxTangentAge && last_.axis_sensors == learned.axis_sensors() &&
+           last_.row_noise.size() == learned.size();
   }
 
   /// What the last update_from saw of the noise levels (NoiseLearner's evidence); update()
   /// hands it on once the sample's estimate is final.
   struct NoiseEvidence {
     Eigen::VectorXd squared, coordinates;  // per sensor, NoiseLearner::observe_positions
-    double process = 0.0;                  // |dF|^2 + tr P+ - tr P+_before, N^2
+    double process = 0.0;                  // (|H dF|^2 + <H^T H, P+ - P+_before>) / tr H^T H, N^2
     bool positions = false, walk = false;
   };
   /// Per sensor, sigma_k^2 |r_k|^2 (m^2) of the whitened position rows of r.
@@ -232,7 +233,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update(PcsTracker& tracker, const Sampl
                             : update_from(tracker, where, dt, q, measured, nullptr, nullptr);
   anchored_ = true;
   if (!first && evidence_.positions) noise_.observe_positions(evidence_.squared, evidence_.coordinates);
-  if (!first && evidence_.walk) noise_.observe_process(evidence_.process, 3 * nf_, dt);
+  if (!first && evidence_.walk) noise_.observe_process(evidence_.process, 1, dt);
   return st;
 }
 
@@ -353,7 +354,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   // step, and the step's check below re-linearises when they no longer do.
   if (!reuse) {
     last_ = linearise(tracker, q, x, tau, st, residual);
-    last_.sample = where.sample;
+    last_.sample = last_.whitened = where.sample;
   } else {
     last_.refresh(st, residual);
   }
@@ -441,8 +442,10 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
       converged = !clipped && lambda == 1.0 && mismatch < opt_.iteration_tolerance;
     }
     if (!accepted || converged) break;
+    const long whitened = lin.whitened;  // by this sample's residual: the noise chosen then
     lin = linearise(tracker, q, x, tau, st, residual);
     lin.sample = where.sample;
+    lin.whitened = whitened;
     info_current = false;
   }
   if (points_.size() == 2) points_.erase(points_.begin());
@@ -461,10 +464,15 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
     evidence_.coordinates = 3.0 - c.t.array();
   }
   evidence_.positions = regular && evidence_.squared.size() == ns_;
-  evidence_.walk = regular && gate == 1.0 && !rates_;
+  // The walk seen through the sensors (H whitened; tr(H P H^T) = <H^T H, P>, no cubic product):
+  // the directions they barely see (equivalent force sets) wander with model error, and
+  // counted like the others they drove the learned intensity, and with it their wandering, up.
+  const double seen = lin.HtH.trace();
+  evidence_.walk = regular && gate == 1.0 && !rates_ && seen > 0.0;
   if (evidence_.walk)
-    evidence_.process =
-        (x - x_prior).head(f).squaredNorm() + P_.topLeftCorner(f, f).trace() - P_before_.topLeftCorner(f, f).trace();
+    evidence_.process = ((lin.H * (x - x_prior).head(f)).squaredNorm() +
+                         lin.HtH.cwiseProduct(P_.topLeftCorner(f, f) - P_before_.topLeftCorner(f, f)).sum()) /
+                        seen;
   x_ = x;
   tau0_ = tau;
   u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);

@@ -15,8 +15,9 @@
 //   large terms where the prior is weak; it collapsed to its floor in 8 of the 12 experiment
 //   runs (BENCHMARKS.md), so it is the comparison, not the default.
 // Force intensity (both): covariance matching on the update steps (Mohamed & Schwarz 1999) for
-// a random walk, omega_F^2 dt = E[|dF|^2 + tr P+_k - tr P+_(k-1)] / (3 NF), dF = F+ - F-,
-// skipping the samples where the innovation gate widened the prior (a jump is not a walk).
+// a random walk Q = omega_F^2 dt I, seen through the whitened sensors H:
+// omega_F^2 dt = E[|H dF|^2 + tr H (P+_k - P+_(k-1)) H^T] / tr H^T H, dF = F+ - F-, skipping
+// the samples where the innovation gate widened the prior (a jump is not a walk).
 #pragma once
 
 #include <algorithm>
@@ -75,8 +76,8 @@ class NoiseLearner {
     }
   }
 
-  /// One sample's evidence on the force walk: |dF|^2 + tr P+ - tr P+_before (N^2) over
-  /// `components` force components, after `dt` s.
+  /// One sample's evidence on the force walk: a statistic whose expectation is omega_F^2 dt
+  /// `components` (N^2), after `dt` s.
   void observe_process(double statistic, int components, double dt) {
     if (!learns_process() || !(dt > 0.0) || components <= 0 || !std::isfinite(statistic)) return;
     const double keep = forgetting(), w0 = opt_.omega_F_or_start();

@@ -32,6 +32,7 @@ struct ReducedLinearisation {
   std::vector<int> axis_sensors;  ///< whose axis rows H has (a reuse needs the same)
   Eigen::VectorXd row_noise;      ///< what each row of H, r and JYt is whitened by
   long sample = -1;               ///< where the tangents were taken (-1: none yet)
+  long whitened = -1;             ///< where the noise they are whitened by was chosen (a user's count)
   long id = 0;                    ///< which tangents (a user's count: what is derived from them is kept by it)
   bool identified = false;        ///< weakest_* below are set
   double weakest_singular_value = 0.0;
