@@ -3,6 +3,8 @@
 
 #include <iostream>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -172,4 +174,31 @@ TEST(Observer, BadSamplesAndOptionsAreErrors) {
   bad.theta = -1;
   EXPECT_THROW(Estimator(table2_robot(), {1.0}, {1.0}, bad), InputError);
   EXPECT_THROW(Estimator(table2_robot(), {}, {1.0}), InputError);
+}
+
+// Issue 25 item 6: kpcs on the Table 1 robot under a hung weight with a 5 % precurvature error and
+// 0.5 mm noise (experiment path 1, 20 g), the tip within 1 % of the length after 15 samples. With
+// the fixed point capped at 200 sweeps it was 2.6 % (ef86ba3 to 849e468), 0.83 % at e002ff8.
+TEST(Observer, KpcsOnATwoTubeLogWithModelError) {
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table1.toml");
+  Robot truth = robot;
+  for (Tube& t : truth.tubes) t.precurvature *= 1.05;
+  Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_20g.toml"), "path 1");
+  sc.noise_rms = 0.5e-3;
+  sc.noise_seed = 120;
+  std::vector<SimulatedSample> sim;
+  simulate(truth, sc, [&](const SimulatedSample& s) { sim.push_back(s); });
+  ObserverOptions o;
+  o.method = EstimatorMethod::Kpcs;
+  Estimator est(robot, {1.0}, {1.0}, o);
+  double error = 0.0;
+  int count = 0;
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    const Estimate e = est.update(sim[k].t, sim[k].q, sim[k].measured);
+    if (k < 15) continue;
+    error += (e.tip - sim[k].true_tip).norm() / sim[k].q.robot_length();
+    ++count;
+  }
+  EXPECT_LT(error / count, 0.01);
 }

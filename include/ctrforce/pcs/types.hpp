@@ -18,7 +18,11 @@ struct PcsOptions {
   int pieces_per_section = 5;
   /// Force-point fixed point (Fig. 3): stop when positions move less than this (m).
   double fixed_point_tolerance = 1e-9;
-  int max_fixed_point_iterations = 200;
+  /// Sweeps (a Newton step of the fallback counts four) before an evaluation gives up. A cap,
+  /// not a cost: most evaluations take 2-10. At 200 the Newton fallback of the hard ones (the
+  /// Table 1 robot under a hung weight) was left a few steps, and kpcs, whose eq. 15 Jacobians
+  /// difference through the fixed point, lost half its accuracy (BENCHMARKS.md, issue 25).
+  int max_fixed_point_iterations = 2000;
   /// Torsion solve (distal torsions = 0): Newton tolerance (1/m) and iteration limit.
   double torsion_tolerance = 1e-9;
   int max_torsion_iterations = 30;
