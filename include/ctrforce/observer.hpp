@@ -22,6 +22,7 @@
 //   estimator/measurement.hpp    sensor readings (positions, coil axes) and the whitened residual
 //   estimator/reduced_linearisation.hpp  the iekf's linear model with the torsion solve eliminated
 //   estimator/noise_learner.hpp  the iekf's tracker noise and force intensity, learned online
+//   estimator/model_error.hpp    the iekf error bars' allowance for model error (consider covariance)
 //   estimator/iekf.hpp           the iterated extended Kalman estimator as an estimation method
 //   estimator/plausibility.hpp   warnings for implausible measurements (frame, units, jumps)
 //   estimator/estimator.hpp      the streaming Estimator facade

@@ -109,9 +109,14 @@ void expect_honest_error_bars(const Scores& s) {
   }
 }
 
+// Told the noise and that the robot model is exact (these logs are simulated with the
+// estimator's robot): the filter's own bands. At the defaults they also allow for 5 % model
+// error (model_uncertainty) and hold the truth more often here (test_model_error.cpp: a robot
+// that far off).
 ObserverOptions noisy_options() {
   ObserverOptions o;
   o.position_noise = 0.5e-3 / std::sqrt(3.0);  // 0.5 mm RMS 3-D error = 0.29 mm per coordinate
+  o.model_uncertainty = 0.0;
   return o;
 }
 

@@ -27,7 +27,9 @@ def simulated(name, samples, seed=None):
 def test_iekf_follows_a_contact_the_observer_lags():
     robot, scenario, samples = simulated("tracking_contact_noisy", 300, 4242)
     noise = scenario.noise_rms / np.sqrt(3)
-    iekf = tracking.run(robot, scenario, "iekf", samples=samples, position_noise=noise)
+    # Told the noise and that the model is exact (the log is of the estimator's robot): the
+    # filter's own bands, without the 5 % model-error allowance of the defaults.
+    iekf = tracking.run(robot, scenario, "iekf", samples=samples, position_noise=noise, model_uncertainty=0.0)
     kpcs = tracking.run(robot, scenario, "kpcs", samples=samples, position_noise=noise)
     assert iekf["settle_samples"][0] <= 10 < kpcs["settle_samples"][0]
     assert iekf["left_after_release_pct"][0] <= 10 < kpcs["left_after_release_pct"][0]

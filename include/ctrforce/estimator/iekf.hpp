@@ -20,6 +20,7 @@
 #include "ctrforce/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/method.hpp"
+#include "ctrforce/estimator/model_error.hpp"
 #include "ctrforce/estimator/noise_learner.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
@@ -60,6 +61,11 @@ class IteratedKalman final : public EstimationMethod {
   /// The spread of the estimate at the sensors (the learned noise's evidence, a cubic product)
   /// is recomputed with new tangents or after this many samples; between, P+ moves little.
   static constexpr long kSpreadAge = kMaxTangentAge;
+  /// The model error's allowance (a PCS evaluation per uncertain parameter, together about ten
+  /// samples' cost) is recomputed after this many samples, or at once when the innovation gate
+  /// fired (a jump of the forces): it moves with the configuration and the forces, slowly
+  /// between (1 s at 100 Hz).
+  static constexpr long kModelErrorAge = 100;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
       : opt_(options),
@@ -95,6 +101,15 @@ class IteratedKalman final : public EstimationMethod {
   /// be the one the data favour).
   PcsState start_up(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
                     const SensorReadings& measured);
+
+  /// The first sample once more, from the prior start() left (x0, P0) but iterated from where
+  /// start_up's full force prior found the forces, under the faded prior of every later sample:
+  /// the full one shrinks a force the sensors see (a 0.2 N weight by a third at the 1 mm start
+  /// noise) and claims the shrunk value to a few mN, which the following samples then undo
+  /// only slowly. Keeps start_up's result `found` where the re-solve fails.
+  PcsState resolve_first(PcsTracker& tracker, const SampleId& where, double dt, const Actuation& q,
+                         const SensorReadings& measured, const Eigen::VectorXd& x0, const Eigen::MatrixXd& P0,
+                         const PcsState& found);
 
   /// One update: the MAP cost at this sample from the prior, iterated from (x_start, tau_start)
   /// (default: the prior mean and the last torsions).
@@ -151,6 +166,22 @@ class IteratedKalman final : public EstimationMethod {
 
   void propagate(double dt);
 
+  /// The reported force covariance: the filter's plus the model error's (kept for
+  /// kModelErrorAge samples).
+  Eigen::MatrixXd reported_covariance() const {
+    const int f = 3 * nf_;
+    Eigen::MatrixXd out = P_.topLeftCorner(f, f);
+    if (model_cache_.covariance.rows() == f) out += model_cache_.covariance;
+    return out;
+  }
+
+  /// The fixed point's tolerance (m): far below the tracker noise, not at machine precision
+  /// (sweeps are the cost).
+  double fixed_point_tolerance(const PcsTracker& tracker) const {
+    return std::max(tracker.model().options().fixed_point_tolerance,
+                    kFixedPointFraction * opt_.position_noise_or_start());
+  }
+
   PcsState evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q, const Eigen::VectorXd& x,
                     const Eigen::VectorXd& tau, int max_sweeps = -1) const;
 
@@ -191,6 +222,11 @@ class IteratedKalman final : public EstimationMethod {
     long tangents = -1, sample = -1;
   } spread_cache_;
   long tangents_made_ = 0;  // linearisations so far: their ids
+  ModelError model_error_;  // the error bars' allowance for model error (model_uncertainty)
+  struct ModelErrorCache {  // its covariance and the sample it was made at
+    Eigen::MatrixXd covariance;
+    long sample = -1;
+  } model_cache_;
   NoiseLearner noise_;
   NoiseEvidence evidence_;
 };
@@ -209,6 +245,8 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
   anchored_ = false;
   prior_cache_ = PriorCache{};
   spread_cache_ = SpreadCache{};
+  model_cache_ = ModelErrorCache{};
+  model_error_ = ModelError(tracker.model(), opt_.model_uncertainty);
   noise_.reset();
   u_.position_noise = noise_.position_noise();
 }
@@ -217,7 +255,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const Samp
                                                  const Actuation& q) {
   u_.omega_F = noise_.omega_F();
   propagate(dt);
-  u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
+  u_.covariance = reported_covariance();
   u_.linearisations = 0;
   u_.evaluations = 1;
   return evaluate(tracker, where, q, x_, tau0_);
@@ -229,12 +267,41 @@ CTRFORCE_INLINE PcsState IteratedKalman::update(PcsTracker& tracker, const Sampl
   started_ = true;
   evidence_ = NoiseEvidence{};
   // The first sample teaches nothing about the noise: its prior is the wide initial one.
-  const PcsState st = first ? start_up(tracker, where, dt, q, measured)
-                            : update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  PcsState st;
+  if (first) {
+    const Eigen::VectorXd x0 = x_;
+    const Eigen::MatrixXd P0 = P_;
+    st = start_up(tracker, where, dt, q, measured);
+    anchored_ = true;
+    st = resolve_first(tracker, where, dt, q, measured, x0, P0, st);
+  } else {
+    st = update_from(tracker, where, dt, q, measured, nullptr, nullptr);
+  }
   anchored_ = true;
   if (!first && evidence_.positions) noise_.observe_positions(evidence_.squared, evidence_.coordinates);
   if (!first && evidence_.walk) noise_.observe_process(evidence_.process, 1, dt);
   return st;
+}
+
+CTRFORCE_INLINE PcsState IteratedKalman::resolve_first(PcsTracker& tracker, const SampleId& where, double dt,
+                                                       const Actuation& q, const SensorReadings& measured,
+                                                       const Eigen::VectorXd& x0, const Eigen::MatrixXd& P0,
+                                                       const PcsState& found) {
+  const Eigen::VectorXd xs = x_, ts = tau0_;
+  const Eigen::MatrixXd P_found = P_;
+  const ForceUncertainty u_found = u_;
+  x_ = x0;
+  P_ = P0;
+  last_.sample = -1;  // fresh tangents at the point found: start_up's were taken on the way there
+  try {
+    return update_from(tracker, where, dt, q, measured, &xs, &ts);
+  } catch (const ConvergenceError&) {
+    x_ = xs;
+    tau0_ = ts;
+    P_ = P_found;
+    u_ = u_found;
+    return found;
+  }
 }
 
 CTRFORCE_INLINE PcsState IteratedKalman::start_up(PcsTracker& tracker, const SampleId& where, double dt,
@@ -475,7 +542,17 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
                         seen;
   x_ = x;
   tau0_ = tau;
-  u_.covariance = P_.topLeftCorner(3 * nf_, 3 * nf_);
+  ModelErrorCache& mc = model_cache_;
+  if (regular && model_error_.active() &&
+      (where.sample - mc.sample >= kModelErrorAge || gate != 1.0 || mc.covariance.rows() != f)) {
+    mc.sample = where.sample;
+    try {
+      mc.covariance = model_error_.covariance(model_error_.sensitivity(
+          q, forces(), tau, st, residual, lin, ridge, tracker.chord(), fixed_point_tolerance(tracker)));
+    } catch (const ConvergenceError&) {  // keep the last allowance until the next
+    }
+  }
+  u_.covariance = reported_covariance();
   lin.identify(u_.weakest_direction);
   u_.weakest_singular_value = lin.weakest_singular_value;
   u_.weakest_direction = lin.weakest_direction;
@@ -513,10 +590,8 @@ CTRFORCE_INLINE void IteratedKalman::propagate(double dt) {
 CTRFORCE_INLINE PcsState IteratedKalman::evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q,
                                                   const Eigen::VectorXd& x, const Eigen::VectorXd& tau,
                                                   int max_sweeps) const {
-  // The fixed point far below the tracker noise, not at machine precision: sweeps are the cost.
-  const double tol =
-      std::max(tracker.model().options().fixed_point_tolerance, kFixedPointFraction * opt_.position_noise_or_start());
-  return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where, tol, max_sweeps);
+  return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where,
+                          fixed_point_tolerance(tracker), max_sweeps);
 }
 
 CTRFORCE_INLINE auto IteratedKalman::linearise(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,

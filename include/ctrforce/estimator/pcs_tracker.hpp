@@ -52,6 +52,7 @@ class PcsTracker {
   /// A chord (I - d xi/dP)^{-1} for the fixed point (simplified Newton with Broyden updates).
   void set_chord(const Eigen::MatrixXd& chord) { chord_ = chord; }
   bool has_chord() const { return chord_.rows() == 3 * model_.force_count() && chord_.rows() > 0; }
+  const Eigen::MatrixXd* chord() const { return has_chord() ? &chord_ : nullptr; }
   /// Fixed-point iterations of the last converged evaluation.
   int last_iterations() const { return last_iterations_; }
 

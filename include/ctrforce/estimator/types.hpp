@@ -81,6 +81,11 @@ struct ObserverOptions {
   /// IEKF: random-walk intensity of force-rate states (N/s/sqrt(s)); > 0 adds a constant-
   /// velocity model (for ramps), 0 keeps the paper's Wiener forces.
   double force_rate_noise = 0.0;
+  /// IEKF: relative 1-sigma of each tube's precurvature and stiffness that the error bars
+  /// allow for (estimator/model_error.hpp): the bias a model that far off leaves in the fitted
+  /// forces, which no averaging removes, is added to the reported covariance (not to the
+  /// filter's). 0: the bars assume the robot model exact.
+  double model_uncertainty = 0.05;
   double gamma = 10.0;  ///< Theorem 1 gain, 1/s
   double pi = 1.0;      ///< Pi = pi I (positive definite)
   /// eq. 11-12: dF = Omega_F dW with Omega_F = omega_F I (N/sqrt(s)). The IEKF's process noise:
@@ -233,6 +238,8 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
        "iekf: scale of the contact forces: F = 0 prior in the directions the sensors barely see (0: off)"},
       {"force_rate_noise", &O::force_rate_noise, Bound::non_negative().up_to(1e6), "N/s/sqrt(s)",
        "iekf: > 0 adds force-rate states (constant-velocity model) with this intensity"},
+      {"model_uncertainty", &O::model_uncertainty, Bound::non_negative().up_to(0.5), "",
+       "iekf: relative 1-sigma of tube precurvature and stiffness in the error bars (0: exact model)"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
       {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
       {"omega_F", &O::omega_F, Bound::non_negative().up_to(1e6), "N/sqrt(s)",
