@@ -232,6 +232,15 @@ def pathlib_text(path):
         ),
         ({"head": 'robot = "{robot}"\nsamples = 10\nskip = 20\n'}, "need 0 <= skip < samples"),
         ({"head": 'robot = "/nonexistent/robot.toml"\n'}, "robot:"),
+        ({"head": 'robot = "{robot}"\nmismatch = 3\n'}, "[mismatch] must be a table"),
+        ({"head": 'robot = "{robot}"\n[mismatch]\nlevels = [0.7]\n'}, "mismatch.levels = [0.7]"),
+        ({"head": 'robot = "{robot}"\n[mismatch]\nparameters = ["length"]\n'}, "mismatch.parameters"),
+        ({"head": 'robot = "{robot}"\ntell_noise = 1\n'}, "'tell_noise' = 1: expected bool"),
+        (
+            {"load": '[load]\nmagnitude = 0.02\nprofiles = ["sliding"]\n'},
+            "load.profiles = ['sliding']",
+        ),
+        ({"load": '[load]\nmagnitude = 0.02\ndirection = ["lateral", "up"]\n'}, "load.direction"),
     ],
 )
 def test_spec_errors_name_the_key(table2_path, over, message):
@@ -275,7 +284,7 @@ def test_cli_errors_are_one_line(cli, tmp_path, table2_path):
 
 
 def test_shipped_specs_parse(root):
-    for name in ("accuracy_table2.toml", "placement_table2.toml"):
+    for name in ("accuracy_table2.toml", "placement_table2.toml", "defaults_table1.toml", "defaults_table2.toml"):
         spec = study.load_spec(root / "studies" / name)
         assert spec.run_count > 0
 
@@ -327,3 +336,36 @@ def test_unreachable_scheduler_is_a_one_line_error(cli, root, tmp_path):
     last = p.stderr.strip().splitlines()[-1]
     assert last.startswith("error: cannot start Dask on tcp://127.0.0.1:9"), p.stderr
     assert not (tmp_path / "o").exists()  # nothing written
+
+
+def test_profiles_mismatch_and_nothing_told(table2_path):
+    """Issue 25's axes: load profiles, a simulated robot off the given one, the noise not told;
+    the summary's mismatch tables."""
+    text = spec_text(
+        table2_path,
+        configurations='[configurations]\nsource = "random"\ncount = 1\n',
+        load='[load]\ntype = "tip"\nmagnitude = { distribution = "loguniform", low = 0.02, high = 0.03 }\n'
+        'direction = "oblique"\nprofiles = ["constant", "contact"]\n',
+        sensors="[sensors]\nlayouts = [[1.0]]\n",
+        noise="[noise]\nlevels = [0.5e-3]\n",
+        method='[mismatch]\nlevels = [0.1]\nparameters = ["stiffness"]\n[[method]]\nname = "iekf"\n',
+    )
+    text = f"tell_noise = false\n{text}"  # a top-level key: before the first table
+    spec = study.parse_spec(text, "axes.toml")
+    assert spec.task_count == 2 * 2 and spec.mismatch == [("none", 0.0), ("stiffness", 0.1)]
+    result = study.run(spec, workers=0)
+    runs = {(r["profile"], r["mismatch_level"]): r for r in result.runs}
+    assert set(runs) == {("constant", 0.0), ("constant", 0.1), ("contact", 0.0), ("contact", 0.1)}
+    assert all(r["status"] == "ok" for r in result.runs)
+    load = np.array([runs["constant", 0.0][f"load_{c}"] for c in "xyz"])
+    assert 0.02 <= np.linalg.norm(load) <= 0.03
+    assert abs(load[2]) == pytest.approx(np.linalg.norm(load[:2]))  # oblique: 45 deg from the lateral plane
+    # the contact is on from 30 % to 80 % of the run
+    contact = [r for r in result.samples if r["run"] == runs["contact", 0.0]["run"]]
+    on = [np.linalg.norm([r["true_fx"], r["true_fy"], r["true_fz"]]) > 0 for r in contact]
+    assert on.index(True) == 9 and len(on) - on[::-1].index(True) == 24
+    # the stiffer truth: the nominal model needs larger forces for its shape (not told)
+    stiff, nominal = runs["constant", 0.1], runs["constant", 0.0]
+    assert stiff["force_error_pct"] > nominal["force_error_pct"]
+    md = study.summary(result)
+    assert "## By model mismatch and load profile" in md and "stiffness +10 %" in md

@@ -116,6 +116,9 @@ RUN_COLUMNS = [
     "load_y",
     "load_z",
     "load_magnitude",
+    "profile",
+    "mismatch_parameter",
+    "mismatch_level",
     "true_tip_x",
     "true_tip_y",
     "true_tip_z",
@@ -205,6 +208,7 @@ def summary(result, plots=()):
         f"ctrforce {ctrforce.__version__}; spec `{s.source}`; robot `{s.robot_path}`.",
         f"{s.task_count} tasks, {s.run_count} runs: {len(s.configurations)} configurations x {s.draws} load draw(s) x "
         f"{len(s.layouts)} layout(s) x {len(s.noise_levels)} noise level(s) x {s.noise_seeds} seed(s) x "
+        f"{len(s.profiles)} load profile(s) x {len(s.mismatch)} robot(s) simulated x "
         f"{len(s.methods)} method(s). Each run holds its configuration for {s.samples} samples "
         f"(dt {s.dt:g} s) under a {s.load_type} load, scored from sample {s.skip}.",
         f"Ran on {result.where} in {result.seconds:.1f} s. {len(ok)} runs ok, {len(result.failed)} failed.",
@@ -288,8 +292,80 @@ def summary(result, plots=()):
                 "```",
                 "",
             ]
+    if len(s.mismatch) > 1 or len(s.profiles) > 1:
+        md += _by_mismatch(result)
     md += [f"![{p}]({p})" for p in plots]
     return "\n".join(md) + "\n"
+
+
+# A run is identifiable when its iekf identifiability (1/N, median over the scored samples) times
+# the load's magnitude (N) is at least this: one sample then fixes the force along its least
+# observable direction to a third of its size or better.
+IDENTIFIABLE = 3.0
+
+
+def _identifiable(result):
+    """Tasks whose iekf run (the first iekf method) is identifiable."""
+    iekf = next((label for label, method, _ in result.spec.methods if method == "iekf"), None)
+    return {
+        r["task"]
+        for r in result.runs
+        if r["method"] == iekf and r["status"] == "ok" and r["identifiability"] * r["load_magnitude"] >= IDENTIFIABLE
+    }
+
+
+def _by_mismatch(result):
+    """Force error of the identifiable runs and coverage of all, per method, noise and mismatch;
+    then per method the figures against issue 25's targets."""
+    s, ident = result.spec, _identifiable(result)
+    ok = [r for r in result.runs if r["status"] == "ok"]
+
+    def stats(g):
+        e = np.array([r["force_error_pct"] for r in g if r["task"] in ident], float)
+        e = e[np.isfinite(e)]
+        err = f"{np.median(e):.1f} ({np.percentile(e, 90):.1f})" if len(e) else "-"
+        cov = "/".join(_fmt(100 * median_finite([r[f"coverage_{c}"] for r in g]), ".0f") for c in "xyz")
+        return len(e), err, cov
+
+    md = [
+        "## By model mismatch and load profile",
+        "",
+        f"Identifiable runs: the iekf's identifiability x the load magnitude >= {IDENTIFIABLE:g} "
+        f"({len(ident)} of {s.task_count} tasks). Force error: median (90th percentile) over the identifiable "
+        "runs; coverage: median over all runs ok.",
+        "",
+        "| method | noise (mm) | mismatch | runs ok | identifiable | force error (%) | coverage x/y/z (%) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, _, _ in s.methods:
+        for noise in s.noise_levels:
+            for parameter, level in s.mismatch:
+                g = [
+                    r
+                    for r in ok
+                    if r["method"] == label
+                    and r["noise_m"] == noise
+                    and (r["mismatch_parameter"], r["mismatch_level"]) == (parameter, level)
+                ]
+                n, err, cov = stats(g)
+                what = "none" if parameter == "none" else f"{parameter} +{100 * level:g} %"
+                md.append(f"| {label} | {1e3 * noise:g} | {what} | {len(g)} | {n} | {err} | {cov} |")
+    md += [
+        "",
+        "Against the targets: force error over the identifiable runs with noise <= 1 mm and mismatch <= 5 %; "
+        "coverage over every run ok, mismatched included; then the force error per load profile (same runs).",
+        "",
+        "| method | runs | force error (%) | coverage x/y/z (%) | " + " | ".join(s.profiles) + " |",
+        "|---|---|---|---|" + "---|" * len(s.profiles),
+    ]
+    for label, _, _ in s.methods:
+        mine = [r for r in ok if r["method"] == label]
+        target = [r for r in mine if r["noise_m"] <= 1e-3 + 1e-12 and r["mismatch_level"] <= 0.05 + 1e-12]
+        n, err, _ = stats(target)
+        _, _, cov = stats(mine)
+        per = [stats([r for r in target if r["profile"] == p])[1] for p in s.profiles]
+        md.append(f"| {label} | {n} | {err} | {cov} | " + " | ".join(per) + " |")
+    return md + [""]
 
 
 def main(args):

@@ -45,15 +45,28 @@ KEYS = {
         "noise",
         "method",
         "placement",
+        "tell_noise",
+        "mismatch",
     },
     "configurations": {"source", "count", "file", "alpha_limits", "beta_limits"},
-    "load": {"type", "magnitude", "direction", "draws", "s_begin", "s_end"},
+    "load": {"type", "magnitude", "direction", "draws", "s_begin", "s_end", "profiles"},
+    "mismatch": {"levels", "parameters"},
     "sensors": {"layouts"},
     "noise": {"levels", "seeds"},
     "placement": {"candidates", "sizes", "rank_by"},
     "load.magnitude": {"distribution", "low", "high", "mean", "std", "values"},
 }
-DISTRIBUTIONS = {"uniform": {"low", "high"}, "normal": {"mean", "std"}, "choice": {"values"}}
+DISTRIBUTIONS = {
+    "uniform": {"low", "high"},
+    "loguniform": {"low", "high"},
+    "normal": {"mean", "std"},
+    "choice": {"values"},
+}
+# How a tip load varies over a run (scenario load types): held, switched on at 30 % of the run and
+# off at 80 %, turning at 45 deg/s about the base z axis with a +-25 % magnitude ramp, or a
+# Wiener process (sigma = 20 % of the magnitude per sqrt(s)) around the drawn force.
+PROFILES = ("constant", "contact", "turning", "wiener")
+MISMATCH_PARAMETERS = ("precurvature", "stiffness")
 
 
 @dataclasses.dataclass
@@ -73,7 +86,7 @@ class Spec:
     configurations: np.ndarray  # (N, 2n) model actuation [alpha; beta]
     load_type: str
     magnitude: dict
-    direction: object  # "lateral" | "sphere" | (3,) unit vector
+    direction: object  # "lateral" | "oblique" | "sphere" | (3,) unit vector, or a tuple of them (one per draw)
     draws: int
     s_range: tuple
     layouts: list  # [[fraction, ...], ...]
@@ -81,6 +94,10 @@ class Spec:
     noise_seeds: int
     methods: list  # [(label, method, observer TOML text: method and the spec's options)]
     rank_by: str
+    profiles: list = dataclasses.field(default_factory=lambda: ["constant"])
+    # (parameter, relative error) of the simulated truth against the robot the methods are given
+    mismatch: list = dataclasses.field(default_factory=lambda: [("none", 0.0)])
+    tell_noise: bool = True  # the iekf is told the log's noise (False: nothing told, its defaults)
 
     @property
     def run_count(self):
@@ -88,7 +105,8 @@ class Spec:
 
     @property
     def task_count(self):
-        return len(self.configurations) * self.draws * len(self.layouts) * len(self.noise_levels) * self.noise_seeds
+        grid = len(self.configurations) * self.draws * len(self.layouts) * len(self.noise_levels) * self.noise_seeds
+        return grid * len(self.profiles) * len(self.mismatch)
 
 
 def load_spec(path):
@@ -109,7 +127,7 @@ def parse_spec(text, source="<spec>", base=None):
         raise StudyError(f"{source}: {e}") from None
     base = pathlib.Path(base or ".")
     _known(doc, "", source)
-    for table in ("configurations", "load", "sensors", "noise", "placement"):
+    for table in ("configurations", "load", "sensors", "noise", "placement", "mismatch"):
         if table in doc:
             if not isinstance(doc[table], dict):
                 raise StudyError(f"{source}: [{table}] must be a table")
@@ -169,6 +187,12 @@ def parse_spec(text, source="<spec>", base=None):
     if seeds < 1:
         raise StudyError(f"{source}: noise.seeds = {seeds}: need at least 1")
     methods = _methods(doc.get("method", [{"name": "iekf"}]), source)
+    profiles = get("load", "profiles", list, ["constant"])
+    if not profiles or any(p not in PROFILES for p in profiles) or load_type != "tip" and profiles != ["constant"]:
+        raise StudyError(
+            f"{source}: load.profiles = {profiles!r}: expected a non-empty list of {', '.join(PROFILES)} "
+            "(tip loads; a distributed load is constant)"
+        )
     return Spec(
         source=source,
         text=text,
@@ -191,7 +215,26 @@ def parse_spec(text, source="<spec>", base=None):
         noise_seeds=seeds,
         methods=methods,
         rank_by=rank_by,
+        profiles=profiles,
+        mismatch=_mismatch(doc.get("mismatch"), source),
+        tell_noise=get("", "tell_noise", bool, True),
     )
+
+
+def _mismatch(m, source):
+    """[("none", 0)] and (parameter, level) for every parameter and nonzero level of [mismatch]."""
+    if m is None:
+        return [("none", 0.0)]
+    levels, params = m.get("levels", [0.0]), m.get("parameters", list(MISMATCH_PARAMETERS))
+    if not isinstance(levels, list) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 0.5 for v in levels
+    ):
+        raise StudyError(f"{source}: mismatch.levels = {levels!r}: expected relative errors in [0, 0.5]")
+    if not isinstance(params, list) or not params or any(p not in MISMATCH_PARAMETERS for p in params):
+        raise StudyError(
+            f"{source}: mismatch.parameters = {params!r}: expected a list of {', '.join(MISMATCH_PARAMETERS)}"
+        )
+    return [("none", 0.0)] + [(p, float(v)) for p in params for v in levels if v > 0]
 
 
 def _known(d, table, source):
@@ -273,23 +316,26 @@ def _magnitude(m, source):
     for k, v in nums.items():
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
             raise StudyError(f"{where}.{k} = {v!r}: expected a number")
-    if dist == "uniform" and not 0 < nums["low"] <= nums["high"]:
-        raise StudyError(f"{where}: uniform low = {nums['low']}, high = {nums['high']}: need 0 < low <= high")
+    if dist in ("uniform", "loguniform") and not 0 < nums["low"] <= nums["high"]:
+        raise StudyError(f"{where}: {dist} low = {nums['low']}, high = {nums['high']}: need 0 < low <= high")
     if dist == "normal" and not (nums["mean"] > 0 and nums["std"] >= 0):
         raise StudyError(f"{where}: normal mean = {nums['mean']}, std = {nums['std']}: need mean > 0, std >= 0")
     return {"distribution": dist} | {k: float(v) for k, v in nums.items()}
 
 
 def _direction(d, source):
-    if d in ("lateral", "sphere"):
+    if d in ("lateral", "oblique", "sphere"):
         return d
+    if isinstance(d, list) and d and all(x in ("lateral", "oblique", "sphere") for x in d):
+        return tuple(d)
     if isinstance(d, list) and len(d) == 3 and all(isinstance(x, (int, float)) for x in d):
         v = np.asarray(d, float)
         if np.linalg.norm(v) > 0:
             return v / np.linalg.norm(v)
     raise StudyError(
         f'{source}: load.direction = {d!r}: expected "lateral" (random, perpendicular to the base z axis), '
-        '"sphere" (uniform over all directions) or a nonzero [x, y, z]'
+        '"oblique" (random, 45 deg from it), "sphere" (uniform over all directions), a list of those (one per '
+        "load draw, in turn) or a nonzero [x, y, z]"
     )
 
 

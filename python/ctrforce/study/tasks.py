@@ -3,6 +3,7 @@ score the runs. Plain data in and out (picklable), so tasks run anywhere."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ import tomllib
 import ctrforce
 
 from .. import tracking
+from ..calibration import modified_robot
 
 SHAPE_SAMPLES = 10  # shape error: mean backbone error over the last 10 samples of a run
 BACKBONE = np.linspace(0.0, 1.0, 21)
@@ -19,37 +21,47 @@ BACKBONE = np.linspace(0.0, 1.0, 21)
 def tasks(spec):
     """The study's tasks as plain data (picklable), in a fixed order."""
     out = []
-    for c, q in enumerate(spec.configurations):
-        for d in range(spec.draws):
-            force = _draw_load(spec, c, d)
-            for li, layout in enumerate(spec.layouts):
-                for ni, noise in enumerate(spec.noise_levels):
-                    for si in range(spec.noise_seeds):
-                        task = len(out)
-                        noise_seed = int(np.random.SeedSequence([spec.seed, c, d, ni, si]).generate_state(1)[0])
-                        out.append(
-                            {
-                                "task": task,
-                                "first_run": task * len(spec.methods),
-                                "configuration": c,
-                                "draw": d,
-                                "layout_index": li,
-                                "noise_index": ni,
-                                "seed_index": si,
-                                "q": [float(x) for x in q],
-                                "layout": layout,
-                                "noise_m": noise,
-                                "noise_seed": noise_seed,
-                                "load_type": spec.load_type,
-                                "load": force.tolist(),
-                                "s_range": list(spec.s_range),
-                                "robot_toml": spec.robot_toml,
-                                "samples": spec.samples,
-                                "dt": spec.dt,
-                                "skip": spec.skip,
-                                "methods": spec.methods,
-                            }
-                        )
+    grid = itertools.product(
+        range(len(spec.configurations)),
+        range(spec.draws),
+        enumerate(spec.layouts),
+        enumerate(spec.noise_levels),
+        range(spec.noise_seeds),
+        spec.profiles,
+        spec.mismatch,
+    )
+    for c, d, (li, layout), (ni, noise), si, profile, (parameter, level) in grid:
+        task = len(out)
+        # The noise stream of (configuration, draw, noise level, seed): the same for every
+        # layout, profile and mismatch, so that they compare on one realisation.
+        noise_seed = int(np.random.SeedSequence([spec.seed, c, d, ni, si]).generate_state(1)[0])
+        out.append(
+            {
+                "task": task,
+                "first_run": task * len(spec.methods),
+                "configuration": c,
+                "draw": d,
+                "layout_index": li,
+                "noise_index": ni,
+                "seed_index": si,
+                "q": [float(x) for x in spec.configurations[c]],
+                "layout": layout,
+                "noise_m": noise,
+                "noise_seed": noise_seed,
+                "load_type": spec.load_type,
+                "load": _draw_load(spec, c, d).tolist(),
+                "profile": profile,
+                "mismatch_parameter": parameter,
+                "mismatch_level": level,
+                "tell_noise": spec.tell_noise,
+                "s_range": list(spec.s_range),
+                "robot_toml": spec.robot_toml,
+                "samples": spec.samples,
+                "dt": spec.dt,
+                "skip": spec.skip,
+                "methods": spec.methods,
+            }
+        )
     return out
 
 
@@ -59,19 +71,24 @@ def _draw_load(spec, c, d):
     m = spec.magnitude
     if m["distribution"] == "uniform":
         mag = rng.uniform(m["low"], m["high"])
+    elif m["distribution"] == "loguniform":
+        mag = math.exp(rng.uniform(math.log(m["low"]), math.log(m["high"])))
     elif m["distribution"] == "choice":
         mag = m["values"][rng.integers(len(m["values"]))]
     else:  # normal, redrawn until positive
         mag = -1.0
         while mag <= 0:
             mag = rng.normal(m["mean"], m["std"])
-    if isinstance(spec.direction, str):
+    direction = spec.direction[d % len(spec.direction)] if isinstance(spec.direction, tuple) else spec.direction
+    if isinstance(direction, str):
         v = rng.normal(size=3)
-        if spec.direction == "lateral":
+        if direction in ("lateral", "oblique"):
             v[2] = 0.0
         u = v / np.linalg.norm(v)
+        if direction == "oblique":  # 45 deg between the lateral plane and the base z axis
+            u = (u + np.array([0.0, 0.0, 1.0])) / math.sqrt(2.0)
     else:
-        u = spec.direction
+        u = direction
     return mag * u
 
 
@@ -88,10 +105,11 @@ def scenario_toml(task):
         "[path]",
         f"waypoints = [{q!r}, {q!r}]",
         "[[load]]",
-        f'type = "{task["load_type"]}"',
     ]
+    if task["load_type"] != "tip":
+        lines.append(f'type = "{task["load_type"]}"')
     if task["load_type"] == "tip":
-        lines.append(f"force = {task['load']!r}")
+        lines += _profile_lines(task)
     else:
         lines += [
             f"per_length = {task['load']!r}",
@@ -99,6 +117,42 @@ def scenario_toml(task):
             f"s_end = {task['s_range'][1]!r}",
         ]
     return "\n".join(lines) + "\n"
+
+
+def _profile_lines(task):
+    """The [[load]] keys of a tip load with the task's profile (spec.PROFILES)."""
+    f, profile, T = task["load"], task.get("profile", "constant"), task["samples"] * task["dt"]
+    if profile == "constant":
+        return ['type = "tip"', f"force = {f!r}"]
+    if profile == "contact":
+        return ['type = "contact"', f"force = {f!r}", f"t_on = {0.3 * T!r}", f"t_off = {0.8 * T!r}"]
+    if profile == "turning":
+        return [
+            'type = "turning"',
+            f"force = {f!r}",
+            "axis = [0.0, 0.0, 1.0]",
+            f"rate = {math.pi / 4!r}",
+            "ramp_amplitude = 0.25",
+            "ramp_period = 2.0",
+        ]
+    sigma = 0.2 * float(np.linalg.norm(f))
+    return ['type = "wiener"', f"force = {f!r}", f"sigma = {sigma!r}", f"seed = {task['noise_seed'] % 2**31}"]
+
+
+def _truth(robot, task):
+    """The simulated robot: the given one, or its precurvatures or stiffnesses (E and G) off by
+    the task's mismatch on every tube."""
+    parameter, level = task.get("mismatch_parameter", "none"), task.get("mismatch_level", 0.0)
+    if parameter == "none" or level == 0:
+        return robot
+    f = 1.0 + level
+    if parameter == "precurvature":
+        return modified_robot(robot, precurvature=[t.precurvature * f for t in robot.tubes])
+    return modified_robot(
+        robot,
+        youngs_modulus=[t.youngs_modulus * f for t in robot.tubes],
+        shear_modulus=[t.shear_modulus * f for t in robot.tubes],
+    )
 
 
 _ROBOTS = {}
@@ -118,7 +172,7 @@ def run_task(task):
     scenario = ctrforce.parse_scenario_toml(scenario_toml(task), f"study task {task['task']}")
     base = _base_row(task)
     try:
-        sim = ctrforce.simulate(robot, scenario)
+        sim = ctrforce.simulate(_truth(robot, task), scenario)
     except Exception as e:  # noqa: BLE001 -- no stable equilibrium etc.: a failed run, recorded
         err = f"{type(e).__name__}: {' '.join(str(e).split())}"
         return {
@@ -173,6 +227,9 @@ def _base_row(task):
         "load_y": task["load"][1],
         "load_z": task["load"][2],
         "load_magnitude": float(np.linalg.norm(task["load"])),
+        "profile": task.get("profile", "constant"),
+        "mismatch_parameter": task.get("mismatch_parameter", "none"),
+        "mismatch_level": task.get("mismatch_level", 0.0),
         "true_tip_x": math.nan,
         "true_tip_y": math.nan,
         "true_tip_z": math.nan,
@@ -189,7 +246,8 @@ def _estimate_run(robot, scenario, sim, task, method, toml):
     # The observer file's parser turns the spec's options into ObserverOptions / PcsOptions
     # (choices such as switching = "dwell" included), as `ctrforce estimate --config` does.
     opt, pcs = ctrforce._core.parse_observer_toml(toml, f"study method {method}")
-    if method == "iekf" and "position_noise" not in tomllib.loads(toml):  # the log's noise, as in tracking
+    told = task.get("tell_noise", True) and "position_noise" not in tomllib.loads(toml)
+    if method == "iekf" and told:  # the log's noise, as in tracking
         for key, v in tracking.iekf_noise(scenario).items():
             setattr(opt, key, v)
     forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
