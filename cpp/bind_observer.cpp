@@ -86,7 +86,8 @@ void bind_observer(py::module_& m) {
       .def_readonly("mode", &Estimate::mode, "kpcs observer mode index (0 for iekf)")
       .def_readonly("status", &Estimate::status, "SampleStatus: ok, predicted (dropout) or no-equilibrium (held)")
       .def_readonly("force_covariance", &Estimate::force_covariance,
-                    "(3 NF, 3 NF) covariance of the stacked forces, N^2 (iekf; empty for kpcs)")
+                    "(3 NF, 3 NF) covariance of the stacked forces, N^2, with the allowance for model error "
+                    "(ObserverOptions.model_uncertainty; iekf; empty for kpcs)")
       .def_property_readonly(
           "force_std",
           [](const Estimate& e) {

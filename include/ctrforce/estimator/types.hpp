@@ -195,7 +195,8 @@ struct Estimate {
   int mode = 0;
   SampleStatus status = SampleStatus::Ok;
   /// Methods with error bars (iekf; empty otherwise): covariance of the stacked forces
-  /// [F_1; F_2; ...] (3 NF, 3 NF), N^2.
+  /// [F_1; F_2; ...] (3 NF, 3 NF), N^2: the filter's, plus the allowance for a robot model
+  /// model_uncertainty off (ObserverOptions::model_uncertainty).
   Eigen::MatrixXd force_covariance;
   /// Normalised innovation squared per measurement, nu^T S^-1 nu / (3 NS): ~1 when the noise
   /// levels are right (iekf; 0 otherwise).
