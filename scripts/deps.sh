@@ -23,7 +23,7 @@ if [ ! -x "$root/.venv/bin/python" ]; then
   "$PY" -m venv "$root/.venv"
 fi
 VENV_PY="$root/.venv/bin/python"
-if ! { "$VENV_PY" -c "import numpy, pytest, xdist, scipy, pybind11, scikit_build_core, matplotlib, ruff, pybind11_stubgen, auditwheel, pyigtl, rerun, dask, distributed, pyarrow, tqdm" &&
+if ! { "$VENV_PY" -c "import numpy, pytest, xdist, scipy, pybind11, scikit_build_core, matplotlib, ruff, pybind11_stubgen, auditwheel, pyigtl, rerun, dask, distributed, pyarrow, tqdm, mkdocs, material, mkdocstrings_handlers.python" &&
        [ -x "$root/.venv/bin/patchelf" ]; } >/dev/null 2>&1; then
   "$VENV_PY" -m pip install -q --upgrade pip
   "$VENV_PY" -m pip install -q -r "$root/scripts/requirements-dev.txt"

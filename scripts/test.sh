@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The test command, in two tiers (README "Tests"):
+# The test command, in two tiers (docs/getting-started.md, "The tests"):
 #   bash scripts/test.sh          lint; the Release tree (build/test: CLI, Python module, C++
 #                                 tests); through ctest every C++ test, pytest (the CLI corpus
-#                                 and the README snippets included) and the CMake package consumer
-#                                 of the compiled core (ctrforce::ctrforce)
+#                                 and every code block of README.md and docs/ included) and the
+#                                 CMake package consumer of the compiled core (ctrforce::ctrforce);
+#                                 the docs site built with warnings as errors into site/
 #   bash scripts/test.sh --full   the same, plus the benchmarks compiled, the header-only package
 #                                 consumer (ctrforce::core, ctest label `full`), the sanitizer job
 #                                 (scripts/sanitize.sh: the C++ tests and the CLI corpus under
@@ -72,12 +73,21 @@ run_ctest() {
   fi
 }
 
+# The docs site into site/ (open site/index.html): every warning an error, the API reference
+# from the Release tree's module stubs, the CLI reference from its --help.
+build_docs() {
+  cd "$root"
+  CTRFORCE_PYTHON_DIR="$build/python" CTRFORCE_CLI="$build/ctrforce" NO_MKDOCS_2_WARNING=1 \
+    "$VENV_PY" -m mkdocs build --strict --quiet --site-dir "$root/site"
+}
+
 start=$(date +%s)
 source "$root/scripts/deps.sh"  # Debian packages, .venv, the ccache launcher: in this shell
 record deps "$start"
 stage lint bash "$root/scripts/lint.sh"
 stage build build_release
 stage ctest run_ctest
+stage docs build_docs
 if [ "$full" -eq 1 ]; then
   stage sanitizers bash "$root/scripts/sanitize.sh" "$root/build/sanitize"
   stage wheel bash "$root/scripts/wheel_check.sh" "$root/build/wheel_check"

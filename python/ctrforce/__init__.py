@@ -1,7 +1,7 @@
 """ctrforce: contact-force and shape estimation for concentric tube robots.
 
 The numerics live in the C++ core (``ctrforce._core``); this package re-exports it.
-Units are SI; frames and actuation follow docs/conventions.md (alpha at the proximal end, beta = exterior
+Units are SI; frames and actuation follow docs/how-to/units-frames.md (alpha at the proximal end, beta = exterior
 length, tubes innermost first).
 """
 

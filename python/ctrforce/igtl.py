@@ -3,7 +3,7 @@ threads: every message read is returned in order (pyigtl's client keeps only the
 device), a corrupt message (CRC, body) is reported and skipped, and the caller decides about
 reconnecting.
 
-What ctrforce sends and expects (README, "Live with PLUS and 3D Slicer"):
+What ctrforce sends and expects (docs/tutorials/live.md):
 - tracker: one TRANSFORM (or POSITION) per sensor and frame, all with the frame's timestamp,
   named ``Sensor<k>ToTracker`` by default; metadata ``TransformStatus = INVALID`` (or an
   all-zero rotation) marks a sensor out of the field;

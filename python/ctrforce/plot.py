@@ -137,3 +137,17 @@ def je_boxes(groups, ax=None, title=""):
     ax.legend()
     fig.tight_layout()
     return fig
+
+
+def force_band_3d(ax, point, force, covariance, scale=1.0, color="b", sigmas=1.0):
+    """The ``sigmas`` ellipsoid of a force estimate, drawn at the head of its arrow on a 3-D Axes
+    of ``shapes_3d`` (mm): point (3,) m, force (3,) N, covariance (3, 3) N^2, scale m per N."""
+    values, vectors = np.linalg.eigh(0.5 * (np.asarray(covariance) + np.asarray(covariance).T))
+    radii = 1e3 * scale * sigmas * np.sqrt(np.clip(values, 0.0, None))
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    centre = 1e3 * (np.asarray(point) + scale * np.asarray(force))
+    surface = centre + (sphere * radii) @ vectors.T
+    ax.plot_surface(surface[..., 0], surface[..., 1], surface[..., 2], color=color, alpha=0.25, linewidth=0)
+    ax.plot([], [], color=color, alpha=0.4, lw=6, label=f"{sigmas:g}-sigma band")
+    return ax.figure

@@ -235,9 +235,9 @@ def orientation_table(root, samples=None):
 
 if __name__ == "__main__":
     import sys
-    from pathlib import Path
 
-    root = sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[2]
+    # the shipped scenarios: the source tree's, or an installed package's (data_dir)
+    root = sys.argv[1] if len(sys.argv) > 1 else ctrforce.data_dir()
     print(table(root))
     print()
     print(orientation_table(root))

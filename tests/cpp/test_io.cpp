@@ -1,4 +1,4 @@
-// Robot TOML parsing and errors (README, File formats), number lists, the shipped robot files.
+// Robot TOML parsing and errors (docs/reference/file-formats.md), number lists, the shipped robot files.
 #include <gtest/gtest.h>
 
 #include <sstream>

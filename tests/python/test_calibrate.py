@@ -422,7 +422,7 @@ def test_a_sweep_that_cannot_determine_the_parameters_says_so(cli, tmp_path, tab
 
 
 def test_the_shipped_calibration_example_is_the_tests_truth(root, nominal):
-    """README's calibration example uses robots/calibration_example/: the same truth as here."""
+    """The calibration tutorial (docs/tutorials/calibration.md) uses robots/calibration_example/: the same truth as here."""
     robot = ctrforce.load_robot(str(root / "robots" / "calibration_example" / "truth_robot.toml"))
     frame = ctrforce.load_tracker(str(root / "robots" / "calibration_example" / "truth_tracker.toml"))
     truth = perturbed_truth(nominal)
