@@ -1,5 +1,6 @@
 // ctrforce command-line tool: one subcommand per file under commands/ (register them below).
 #include <iostream>
+#include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -16,6 +17,8 @@ int main(int argc, char** argv) {
   for (Registrar r : {register_shape, register_estimate, register_simulate, register_demo, register_calibrate,
                       register_sweep, register_live, register_replay, register_view, register_study})
     commands.push_back(r(app));
+  std::string names;  // "shape, estimate, ..., study": the message of a missing or unknown command
+  for (const Command& c : commands) names += (names.empty() ? "" : ", ") + c.app->get_name();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -26,18 +29,14 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ExtrasError& e) {
     // `ctrforce shap`, `ctrforce --bogus`: name what was not understood and what would be.
-    std::cerr << "error: " << e.what()
-              << "; commands: shape, estimate, simulate, demo, calibrate, sweep, live, replay, view, study (run with "
-                 "--help)\n";
+    std::cerr << "error: " << e.what() << "; commands: " << names << " (run with --help)\n";
     return 2;
   } catch (const CLI::ParseError& e) {
     std::cerr << "error: " << e.what() << " (run with --help)\n";
     return 2;
   }
   if (app.get_subcommands().empty()) {
-    std::cerr
-        << "error: a command is required: shape, estimate, simulate, demo, calibrate, sweep, live, replay or view "
-           "(run with --help)\n";
+    std::cerr << "error: a command is required: " << names << " (run with --help)\n";
     return 2;
   }
   try {

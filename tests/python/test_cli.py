@@ -124,7 +124,7 @@ def test_directories_unknown_commands_and_resource_limits(cli, table2_path, tmp_
     p = run(cli, "--bogus")
     assert p.returncode == 2 and "--bogus" in p.stderr
     p = run(cli)
-    assert p.returncode == 2 and "a command is required" in p.stderr
+    assert p.returncode == 2 and "a command is required: shape, estimate," in p.stderr and "view, study (" in p.stderr
     log = tmp_path / "log.csv"
     log.write_text(
         "t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3,x_1,y_1,z_1\n"
