@@ -1,6 +1,9 @@
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <filesystem>
 
 #include "bind_arrays.hpp"
 #include "bindings.hpp"
@@ -56,7 +59,10 @@ void bind_robot(py::module_& m) {
                ", sensors=" + std::to_string(r.sensor_fractions.size()) + ")";
       });
 
-  m.def("load_robot", &load_robot, "path"_a, "Load and validate a robot TOML file (README, File formats).");
+  // A path is a str or any os.PathLike (pathlib.Path), as Python users expect.
+  m.def(
+      "load_robot", [](const std::filesystem::path& path) { return load_robot(path.string()); }, "path"_a,
+      "Load and validate a robot TOML file (docs: File formats, Robot file).");
   m.def("parse_robot_toml", &parse_robot_toml, "text"_a, "source"_a = "<string>",
         "Parse and validate a robot from TOML text; errors name source.");
 
@@ -188,7 +194,9 @@ void bind_robot(py::module_& m) {
                ", translation=" + detail::format_vector(f.translation) +
                ", sensors=" + std::to_string(f.sensor_offsets_m.cols()) + ")";
       });
-  m.def("load_tracker", &load_tracker, "path"_a, "Load and validate a tracker file (README, File formats).");
+  m.def(
+      "load_tracker", [](const std::filesystem::path& path) { return load_tracker(path.string()); }, "path"_a,
+      "Load and validate a tracker file (docs: File formats, Tracker file).");
   m.def("parse_tracker_toml", &parse_tracker_toml, "text"_a, "source"_a = "<string>",
         "Parse and validate a tracker file from TOML text; errors name source and the key.");
   m.def("format_tracker_toml", &format_tracker_toml, "frame"_a, "header"_a = "",

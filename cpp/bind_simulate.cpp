@@ -1,6 +1,9 @@
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <filesystem>
 
 #include "bindings.hpp"
 #include "ctrforce/io.hpp"
@@ -33,8 +36,11 @@ void bind_simulate(py::module_& m) {
   m.def("parse_scenario_toml", &parse_scenario_toml, "text"_a, "source"_a = "<string>",
         "Parse a scenario from TOML text; errors name source and the key.");
   m.def(
-      "load_scenario", [](const std::string& path) { return parse_scenario_toml(read_text_file(path), path); },
-      "path"_a, "Load a scenario TOML file (README, File formats).");
+      "load_scenario",
+      [](const std::filesystem::path& path) {
+        return parse_scenario_toml(read_text_file(path.string()), path.string());
+      },
+      "path"_a, "Load a scenario TOML file (docs: File formats, Scenario).");
 
   py::class_<SimulatedSample>(m, "SimulatedSample", "One simulated tracker sample with its Cosserat ground truth.")
       .def_readonly("t", &SimulatedSample::t, "sample time, s")

@@ -63,7 +63,7 @@ class CsvColumns {
   std::vector<Column> columns_;
 };
 
-/// The input columns of a tracker log (README, File formats: t, alpha_i, beta_i, x_k, y_k, z_k).
+/// The input columns of a tracker log (docs/reference/file-formats.md, Tracker log: t, alpha_i, beta_i, x_k, y_k, z_k).
 CTRFORCE_INLINE std::vector<std::string> tracker_log_columns(int tubes, int sensors);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_CSV_COLUMNS)
 CTRFORCE_INLINE std::vector<std::string> tracker_log_columns(int tubes, int sensors) {

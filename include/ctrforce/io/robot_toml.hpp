@@ -13,7 +13,7 @@
 
 namespace ctrforce {
 
-/// Parse a robot description (README, File formats). `source` names the file in error messages.
+/// Parse a robot description (docs/reference/file-formats.md, Robot file). `source` names the file in error messages.
 CTRFORCE_INLINE Robot parse_robot_toml(const std::string& text, const std::string& source);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ROBOT_TOML)
 CTRFORCE_INLINE Robot parse_robot_toml(const std::string& text, const std::string& source) {

@@ -19,7 +19,7 @@
 
 namespace ctrforce {
 
-/// One row of a tracker log (README, File formats).
+/// One row of a tracker log (docs/reference/file-formats.md, Tracker log).
 struct TrackerSample {
   double t = 0.0;
   Actuation q;

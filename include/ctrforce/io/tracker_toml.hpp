@@ -27,7 +27,7 @@ CTRFORCE_INLINE Eigen::VectorXd toml_vector(const toml::node& node, const std::s
 #endif
 }  // namespace detail
 
-/// Parse a tracker file (README, File formats). Every key is optional: an empty file is the
+/// Parse a tracker file (docs/reference/file-formats.md, Tracker file). Every key is optional: an empty file is the
 /// identity front end (base frame, metres, points on the backbone).
 CTRFORCE_INLINE TrackerFrame parse_tracker_toml(const std::string& text, const std::string& source);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_TRACKER_TOML)
