@@ -2,6 +2,7 @@
 // tracking scenarios -> Estimator -> scores against the truth (issue 10's targets, reduced
 // runs), error bars, identifiability, dropouts.
 #include <cmath>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -261,4 +262,39 @@ TEST(Iekf, ALargeForceTheSensorsSeeComesBackUnbiased) {
   truth /= count;
   ASSERT_GT(truth.norm(), 0.35);
   EXPECT_LT((mean - truth).norm(), 0.05 * truth.norm()) << mean.transpose() << " for " << truth.transpose();
+}
+
+// Two configurations of studies/accuracy_table2.toml where one tip sensor, told a small tracker
+// noise (10 um: the log is noise-free), walked onto another branch at the first sample: the
+// iteration's trust region scaled the Gauss-Newton step down, which then moved almost only the
+// axial force the sensor barely sees, to -0.12 N, with an 80 mm misfit reported as ok. Damped
+// instead (solver/damped_step.hpp), the lateral force is found and the misfit is the model's.
+TEST(Iekf, ATrackerTheEstimatorIsToldIsPreciseDoesNotLeadItOntoAnotherBranch) {
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table2.toml");
+  struct Case {
+    const char* q;
+    Eigen::Vector3d force;
+  };
+  for (const Case& c : {Case{"2.9006776961820657, 1.4123968530700362, 0.25903597303685366, 0.1276891204045371, "
+                             "0.05803260043875635, 0.049248135330403314",
+                             {0.017215911470128097, 0.009463013149074204, 0.0}},
+                        Case{"-2.8928232726643004, 0.17963163885845734, -0.2555001831838615, 0.10623495791498756, "
+                             "0.08206640845696875, 0.04631582096201642",
+                             {0.03707086369897438, -0.03261153273909763, 0.0}}}) {
+    std::ostringstream toml;
+    toml << "samples = 30\ndt = 0.01\nsensors = [1.0]\n[path]\nwaypoints = [[" << c.q << "], [" << c.q
+         << "]]\n[[load]]\ntype = \"tip\"\nforce = [" << c.force(0) << ", " << c.force(1) << ", 0.0]\n";
+    std::vector<SimulatedSample> sim;
+    simulate(robot, parse_scenario_toml(toml.str(), "study task"), [&](const SimulatedSample& s) { sim.push_back(s); });
+    ObserverOptions o;
+    o.position_noise = 1e-5;
+    Estimator est(robot, {1.0}, {1.0}, o);
+    for (const auto& s : sim) {
+      const Estimate e = est.update(s.t, s.q, s.measured);
+      EXPECT_LT(e.residual, 1e-4) << "sample " << s.t;
+      EXPECT_LT((e.forces.col(0) - c.force).norm(), 0.05 * c.force.norm())
+          << e.forces.col(0).transpose() << " for " << c.force.transpose();
+    }
+  }
 }

@@ -1,10 +1,12 @@
-// The solver kit: Newton (with and without Broyden), continuation, finite differences.
+// The solver kit: Newton (with and without Broyden), continuation, finite differences, the
+// Cholesky factor, the damped (trust-region) step.
 #include <cmath>
 #include <utility>
 
 #include <gtest/gtest.h>
 
 #include "ctrforce/solver/continuation.hpp"
+#include "ctrforce/solver/damped_step.hpp"
 #include "ctrforce/solver/newton.hpp"
 #include "ctrforce/solver/num_diff.hpp"
 #include "ctrforce/solver/spd_factor.hpp"
@@ -203,4 +205,44 @@ TEST(SpdFactor, SaysWhenTheMatrixIsNotPositiveDefinite) {
     EXPECT_TRUE(factor.compute(A)) << n;
     EXPECT_NEAR(factor.inverse()(n - 1, n - 1), 0.5, 1e-15) << n;
   }
+}
+
+TEST(DampedStep, TheUndampedStepWhereItFits) {
+  Eigen::MatrixXd A(2, 2);
+  A << 4, 1, 1, 3;
+  const Eigen::Vector2d g(0.1, -0.2);
+  DampedStep damped;
+  const Eigen::VectorXd dx = damped(A, g, 2, 1.0);
+  EXPECT_LT((dx + A.ldlt().solve(g)).norm(), 1e-14);
+  EXPECT_EQ(damped.mu(), 0.0);
+}
+
+// One direction the data determine (curvature 1e6) and one they barely see (1): the
+// Gauss-Newton step is (0.01, 10). Scaled into a 0.05 box it would move the first by 5e-5, a
+// two-hundredth of the way; damped, the first moves nearly the whole way and only the second
+// is held at the box, on the Levenberg-Marquardt path (A + mu I) dx = -g.
+TEST(DampedStep, ShortensTheWeakDirectionFirstAndStaysOnTheBox) {
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(0.3).toRotationMatrix();  // not axis-aligned
+  const Eigen::MatrixXd A = R * Eigen::Vector2d(1e6, 1.0).asDiagonal() * R.transpose();
+  const Eigen::VectorXd gn = R * Eigen::Vector2d(0.01, 10.0);
+  const Eigen::VectorXd g = -(A * gn);
+  DampedStep damped;
+  const double radius = 0.05;
+  const Eigen::VectorXd dx = damped(A, g, 2, radius);
+  EXPECT_LE(dx.lpNorm<Eigen::Infinity>(), radius * (1 + 1e-12));
+  EXPECT_GT(dx.lpNorm<Eigen::Infinity>(), 0.99 * radius);  // the largest step that fits
+  const Eigen::Vector2d along = R.transpose() * dx;        // in the curvature directions
+  EXPECT_GT(along(0), 0.0099);                             // the seen direction: > 99 % of the way
+  EXPECT_LT(std::abs(along(1)), 0.06);
+  EXPECT_LT(((A + damped.mu() * Eigen::MatrixXd::Identity(2, 2)) * dx + g).norm(), 1e-9 * g.norm());
+}
+
+TEST(DampedStep, TheBoxBindsOnlyTheLeadingEntries) {
+  const Eigen::MatrixXd A = Eigen::Vector3d(1.0, 1.0, 1e-3).asDiagonal();
+  const Eigen::Vector3d g(-1.0, -0.01, -1.0);  // undamped step (1, 0.01, 1000)
+  DampedStep damped;
+  const Eigen::VectorXd dx = damped(A, g, 2, 0.1);
+  EXPECT_LE(dx.head(2).lpNorm<Eigen::Infinity>(), 0.1 * (1 + 1e-12));
+  EXPECT_GT(dx(0), 0.099);
+  EXPECT_GT(dx(2), dx(0));  // the trailing entry is not boxed: it keeps more of its step
 }

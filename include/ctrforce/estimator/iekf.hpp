@@ -25,6 +25,7 @@
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
+#include "ctrforce/solver/damped_step.hpp"
 #include "ctrforce/solver/spd_factor.hpp"
 
 namespace ctrforce {
@@ -206,6 +207,7 @@ class IteratedKalman final : public EstimationMethod {
   // Workspaces of update_from, kept so that their storage is reused from sample to sample.
   Eigen::MatrixXd P_before_, P_inv_, A_;
   solver::SpdFactor prior_, info_;
+  solver::DampedStep damped_;  // the trust region's step (update_from)
   ForceUncertainty u_;
   Linear last_;                           // tangents of the last linearisation, reused while they predict well
   std::vector<Eigen::Matrix3Xd> points_;  // converged force points of the last two samples
@@ -472,10 +474,16 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
     b.head(f).noalias() -= ridge * x_prior.head(f);
     Eigen::VectorXd dx = info.solve(b) + (x_prior - x);
     // Trust region: far from the data (the first samples, model error) the linearisation can
-    // point at forces on another equilibrium branch; walk there in bounded steps instead.
+    // point at forces on another equilibrium branch; walk there in bounded steps instead,
+    // damped (the weakly seen directions shortened first), not scaled (solver/damped_step.hpp).
     const double biggest = dx.head(f).lpNorm<Eigen::Infinity>();
     const bool clipped = opt_.iteration_force_step > 0 && biggest > opt_.iteration_force_step;
-    if (clipped) dx *= opt_.iteration_force_step / biggest;
+    if (clipped) {
+      Eigen::MatrixXd A = P_inv;  // the information matrix (info holds only its factor)
+      A.topLeftCorner(f, f) += lin.HtH + ridge;
+      const Eigen::VectorXd g = -(A * dx);
+      dx = damped_(A, g, f, opt_.iteration_force_step);
+    }
     bool accepted = false;
     double lambda = 4.0;
     for (int shorten = 0; shorten <= kMaxShortenings && !accepted; ++shorten) {

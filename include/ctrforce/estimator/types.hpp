@@ -61,7 +61,8 @@ struct ObserverOptions {
   int iterations = 6;
   double iteration_tolerance = 0.05;
   /// IEKF: trust region, the largest change of any force component in one Gauss-Newton
-  /// iteration (N); a longer step is scaled down and the next iteration re-linearises. It keeps
+  /// iteration (N); a longer step is damped (Levenberg-Marquardt, the weakly seen directions
+  /// shortened first: solver/damped_step.hpp) and the next iteration re-linearises. It keeps
   /// the first samples and strong model error from jumping to forces on another equilibrium
   /// branch. 0 disables it.
   double iteration_force_step = 0.05;
