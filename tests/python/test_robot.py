@@ -1,4 +1,5 @@
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -13,6 +14,15 @@ def test_load_shipped_robot(table2_path):
     i1 = math.pi / 64 * (0.515e-3**4 - 0.385e-3**4)
     assert r.tubes[0].bending_stiffness == pytest.approx(70e9 * i1, rel=1e-12)
     assert r.sensor_fractions == [1.0]
+
+
+def test_the_loaders_take_a_path_as_well_as_a_string(root, table2_path):
+    assert ctrforce.load_robot(pathlib.Path(table2_path)).tube_count == 3
+    assert ctrforce.load_scenario(root / "scenarios" / "paper_constant_tip.toml").samples == 400
+    tracker = ctrforce.load_tracker(root / "robots" / "calibration_example" / "truth_tracker.toml")
+    assert tracker.units == "mm"
+    with pytest.raises(ctrforce.InputError, match="missing.toml"):
+        ctrforce.load_robot(pathlib.Path("missing.toml"))
 
 
 def test_toml_errors_are_value_errors_with_context():
