@@ -289,11 +289,14 @@ TEST(Cosserat, ZeroIsAGenuineWarmStart) {
 }
 
 TEST(Cosserat, ConcurrentUseOfOneSolverIsAnError) {
+  // Two threads share one solver until the detection has fired at least once and solves have
+  // also gone through: an event, not a time. Without the detection there is no error (or a
+  // corrupted solve), and the test fails; the bound only stops a run that never overlaps.
   CosseratSolver solver(ctrforce::test::table2_robot());
   const Actuation q = make_q({kPi / 4, 0, 0}, {0.2, 0.12, 0.06});
   std::atomic<int> errors{0}, done{0};
   auto work = [&] {
-    for (int k = 0; k < 200; ++k) {
+    for (int k = 0; k < 20000 && !(errors > 0 && done > 0); ++k) {
       try {
         solver.solve(q, Loads::tip(Eigen::Vector3d(0, 0.001 * (k % 7), 0), 0.2));
         ++done;
@@ -306,6 +309,6 @@ TEST(Cosserat, ConcurrentUseOfOneSolverIsAnError) {
   std::thread t1(work), t2(work);
   t1.join();
   t2.join();
-  EXPECT_EQ(errors + done, 400);
+  EXPECT_GT(errors, 0) << "the second thread's use was never detected";
   EXPECT_GT(done, 0);
 }

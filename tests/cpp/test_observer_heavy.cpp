@@ -141,8 +141,25 @@ TEST(Observer, Theorem3ConditionHoldsForTheModesOfThePapersTipForceRun) {
     EXPECT_TRUE(t3.holds(a11, 0.0)) << "mode " << m.index << ": a11 " << a11 << " vs rhs " << t3.rhs;
     const double omega_max = (t3.rhs - a11) / (t3.k * a21);
     EXPECT_GT(omega_max, 0.0);
-    EXPECT_TRUE(t3.holds(a11, 0.99 * omega_max * a21));
-    EXPECT_FALSE(t3.holds(a11, 1.01 * omega_max * a21));
+    // k and rhs from an independent solve of the Theorem's Lyapunov equation: its Kronecker
+    // form (I x A0t^T + A0t^T x I) vec W = -2 vec I by dense LU, not lyapunov.hpp's solver.
+    const Eigen::Index nz = m.A.rows();
+    const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(nz, nz);
+    const Eigen::MatrixXd At = (m.A - m.L * m.C + t3.theta * I).transpose();
+    Eigen::MatrixXd K = Eigen::MatrixXd::Zero(nz * nz, nz * nz);
+    for (Eigen::Index a = 0; a < nz; ++a) {
+      K.block(a * nz, a * nz, nz, nz) += At;
+      for (Eigen::Index b = 0; b < nz; ++b) K.block(a * nz, b * nz, nz, nz) += At(a, b) * I;
+    }
+    const Eigen::VectorXd vecW = K.partialPivLu().solve(-2.0 * Eigen::Map<const Eigen::VectorXd>(I.data(), nz * nz));
+    const Eigen::MatrixXd W = Eigen::Map<const Eigen::MatrixXd>(vecW.data(), nz, nz);
+    const Eigen::VectorXd lambda =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (W + W.transpose())).eigenvalues();
+    const double k_ref = (m.L.transpose() * W).norm() / lambda.maxCoeff();
+    const double rhs_ref = 0.5 + t3.theta * lambda.minCoeff() / lambda.maxCoeff();
+    EXPECT_NEAR(t3.k, k_ref, 1e-8 * k_ref) << "mode " << m.index;
+    EXPECT_NEAR(t3.rhs, rhs_ref, 1e-8 * rhs_ref) << "mode " << m.index;
+    EXPECT_EQ(t3.holds(a11, a21), a11 + k_ref * a21 < rhs_ref);
     EXPECT_GT(t3.rhs, 0.5);
     std::cout << "[ Theorem 3 ] mode " << m.index << ": a11 = " << a11 << ", k = " << t3.k << ", rhs = " << t3.rhs
               << ", a21 / omega_F = " << a21 << ", holds for omega_F < " << omega_max << " N/sqrt(s)\n";

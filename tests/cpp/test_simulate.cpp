@@ -67,6 +67,22 @@ TEST(Scenario, PerSampleStepsLikeThePapersTable3) {
   EXPECT_NEAR(path.back().beta(0), 0.12, 1e-12);
 }
 
+// noise_rms is the 3-D RMS error per sensor (the scenario format), not a per-coordinate sigma:
+// over 600 samples of two sensors the 3-D RMS comes back within 5 % of it (its sampling error
+// is about 1.2 %), where the per-coordinate reading would give sqrt(3) times as much.
+TEST(Simulate, NoiseRmsIsTheThreeDimensionalRmsPerSensor) {
+  const Scenario sc = parse_scenario_toml(
+      std::string("samples = 600\nnoise_rms = 0.5e-3\nnoise_seed = 11\nsensors = [0.5, 1.0]\n") + kPath, "s.toml");
+  double squares = 0.0;
+  long count = 0;
+  simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) {
+    squares += (s.measured - s.true_sensors).colwise().squaredNorm().sum();
+    count += s.measured.cols();
+  });
+  ASSERT_EQ(count, 1200);
+  EXPECT_NEAR(std::sqrt(squares / count), 0.5e-3, 0.05 * 0.5e-3);
+}
+
 TEST(Simulate, GroundTruthAndSeededNoise) {
   Scenario sc = parse_scenario_toml(
       std::string("samples = 5\nnoise_rms = 0.5e-3\nnoise_seed = 3\nsensors = [0.5, 1.0]\n") + kPath +

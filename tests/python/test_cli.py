@@ -59,6 +59,17 @@ def test_shape_to_file_and_point_and_distributed_forces(cli, table2_path, tmp_pa
     assert p.returncode == 0, p.stderr
     assert p.stdout.startswith("tip [m]:")
     assert out.read_text().startswith("s,x,y,z\n")
+    # The loads reached the solver as given (s, then the force; s0, s1, then the force per
+    # length): the same shape from the Python API, and not the one with the values swapped.
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    q = ctrforce.Actuation([0, 0, 0], [0.2, 0.12, 0.06])
+    loads = ctrforce.Loads().add_point_force(0.1, [0, 0.01, 0]).add_point_force(0.15, [0.01, 0, 0])
+    loads.add_distributed_force(0.05, 0.2, [0, 0, -0.05])
+    solver = ctrforce.CosseratSolver(ctrforce.load_robot(table2_path))
+    assert np.allclose(data[-1, 1:], solver.solve(q, loads).tip_position, atol=1e-9)
+    swapped = ctrforce.Loads().add_point_force(0.15, [0, 0.01, 0]).add_point_force(0.1, [0.01, 0, 0])
+    swapped.add_distributed_force(0.05, 0.2, [0, 0, -0.05])
+    assert np.linalg.norm(data[-1, 1:] - solver.solve(q, swapped).tip_position) > 1e-4
 
 
 def one_line_error(p):
@@ -108,6 +119,11 @@ def test_shape_models_agree_and_pcc_is_unloaded(cli, table2_path):
     assert np.linalg.norm(tips["pcs"] - tips["cosserat"]) < 0.005 * 0.2  # default h: within 0.5 % of beta_1
     p = run(cli, *common, "--model", "pcc")
     assert p.returncode == 0, p.stderr
+    pcc_tip = np.array([float(v) for v in p.stdout.strip().splitlines()[-1].split(",")[1:]])
+    robot = ctrforce.load_robot(table2_path)
+    assert np.allclose(
+        pcc_tip, ctrforce.pcc_shape(robot, ctrforce.Actuation([0.785398163397, 0, 0], [0.2, 0.12, 0.06])).tip, atol=1e-9
+    )
     assert "pcc is the unloaded" in one_line_error(run(cli, *common, "--model", "pcc", "--tip-force", "0,0.02,0"))
     assert "distributed forces are not supported" in one_line_error(
         run(cli, *common, "--model", "pcs", "--distributed-force", "0,0.2,0,0.1,0")

@@ -13,8 +13,8 @@ import pytest
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    tomllib = pytest.importorskip("tomli")
+except ModuleNotFoundError:  # Python < 3.11: tomli, a declared test dependency (requirements-dev)
+    import tomli as tomllib
 
 ROOT = Path(os.environ.get("CTRFORCE_SOURCE_DIR", Path(__file__).resolve().parents[2]))
 CASES = sorted((ROOT / "tests" / "corpus").glob("*.toml"))

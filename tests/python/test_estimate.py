@@ -163,7 +163,13 @@ def test_sigterm_in_file_mode_keeps_every_processed_row(cli, table2_path, tip_lo
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(0.5)
+    # Signalled once estimates are reaching the file (an event, not a time: the log lasts
+    # thousands of samples); the bound only guards against a hang.
+    deadline = time.monotonic() + 120
+    while not (out.exists() and out.read_text().count("\n") >= 2):
+        assert proc.poll() is None, "estimate ended before it was signalled"
+        assert time.monotonic() < deadline, "no estimate reached the file"
+        time.sleep(0.01)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err

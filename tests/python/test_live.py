@@ -13,11 +13,10 @@ import threading
 import time
 
 import numpy as np
+import pyigtl  # noqa: F401 -- a declared dependency (requirements-dev): missing, the run fails
 import pytest
 
-pytest.importorskip("pyigtl")
-
-from ctrforce import igtl  # noqa: E402
+from ctrforce import igtl
 
 SCENARIO = """name = "live test: a tip force on a moving robot"
 samples = 60

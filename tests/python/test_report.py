@@ -1,10 +1,8 @@
 import re
 
-import pytest
+import matplotlib  # noqa: F401 -- a declared dependency (requirements-dev): missing, the run fails
 
-pytest.importorskip("matplotlib")
-
-import ctrforce.report as report  # noqa: E402
+import ctrforce.report as report
 
 
 def test_report_at_reduced_size(tmp_path):

@@ -51,7 +51,10 @@ def test_moving_distributed_load_with_three_point_forces():
     # Point forces represent the patch only up to equivalent force sets (paper sec. 5.5): the
     # resultant is weakly determined. The force scale prior keeps it bounded; without it, model
     # error drives the weakly seen directions far out.
-    assert r["force_error_pct"] <= 100
+    # A regression guard, not a target (58 % measured when it was set): below 100 % the
+    # estimate beats a zero force, which scores exactly 100 %. The claim itself is the
+    # comparison below, against the same run without the prior.
+    assert r["force_error_pct"] < 75
     free = tracking.run(
         robot, scenario, "iekf", forces, samples=samples, force_prior_std=0.0, **tracking.iekf_noise(scenario)
     )
