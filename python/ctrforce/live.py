@@ -239,7 +239,7 @@ class Live:
             self._finish_pending()
 
     def _stdin_actuations(self):
-        header = None
+        header, count = None, 0
         for line in sys.stdin:
             if self._stop.is_set():
                 return
@@ -254,8 +254,12 @@ class Live:
                 if len(v) != 1 + 2 * self.robot.tube_count:
                     raise ValueError(f"expected t and {2 * self.robot.tube_count} actuator values")
                 self.actuations.add(v[0], np.array(v[1:]))
+                count += 1
             except ValueError as e:
                 self.say(f"warning: stdin actuation line skipped: {e}")
+        # Said once stdin ends (the controller or the file behind it is done): the estimates go
+        # on with the actuations read, which go stale after --stale.
+        self.say(f"ctrforce live: actuation stdin ended after {count} samples")
 
     # --- estimation ------------------------------------------------------------------------
 

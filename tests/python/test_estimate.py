@@ -205,7 +205,6 @@ def test_estimate_methods_and_dropouts(cli, table2_path, tip_log, tmp_path):
 def test_live_mode_stops_when_its_output_is_gone(cli, table2_path, tip_log):
     # A tracker that keeps streaming; the reader of the estimates goes away after two rows. The
     # estimator must stop at its next write (SIGPIPE or a write error), not keep consuming.
-    import time
 
     t, q, tips = tip_log
     proc = subprocess.Popen(
@@ -222,16 +221,10 @@ def test_live_mode_stops_when_its_output_is_gone(cli, table2_path, tip_log):
     assert proc.stdout.readline().startswith(b"t,fx_1")  # the header, then two estimates, live
     assert proc.stdout.readline() and proc.stdout.readline()
     proc.stdout.close()
-    deadline = time.monotonic() + 20
-    sent = 3
-    try:
-        while proc.poll() is None and time.monotonic() < deadline:
-            proc.stdin.write(rows[sent % len(rows)].encode())
-            proc.stdin.flush()
-            sent += 1
-            time.sleep(0.02)
-    except BrokenPipeError:
-        pass  # it is gone: the tracker side sees that too
-    code = proc.wait(timeout=10)
+    # One more sample: its estimate is the first write after the reader left, so the estimator
+    # must stop there. Had it gone on, it would sit waiting for the next sample and the wait
+    # below would run out (a hang guard, not a race).
+    proc.stdin.write(rows[3].encode())
+    proc.stdin.flush()
+    code = proc.wait(timeout=120)
     assert code != 0, "exit 0 although the estimates were not read"
-    assert sent < 3 + 50, f"kept consuming the tracker stream for {sent - 3} rows after the output closed"

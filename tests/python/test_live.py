@@ -74,6 +74,8 @@ def wait_rows(path, n, timeout=60.0):
 
 
 def stop(proc, timeout=30):
+    if proc.stdin is not None and proc.stdin.closed:  # closed by the test: communicate would flush it
+        proc.stdin = None
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=timeout)
     return proc.returncode, err
@@ -345,8 +347,8 @@ def test_live_takes_the_actuation_from_stdin_or_a_second_server(cli, logs, table
     )
     live.stdin.write("t,alpha_1,alpha_2,alpha_3,beta_1,beta_2,beta_3\n" + "\n".join(actuation_lines(logs / "log.csv")))
     live.stdin.write("\n")
-    live.stdin.flush()
-    time.sleep(0.5)  # the lines are read before the first frame arrives
+    live.stdin.close()  # the lines are read before the first frame arrives: live says so at EOF
+    first_line_with(live, "actuation stdin ended after 60 samples")
     replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
     assert replay.wait(timeout=60) == 0
     wait_rows(tmp_path / "stdin.csv", 60)
@@ -404,8 +406,8 @@ def test_live_does_not_use_a_stale_actuation(cli, logs, table2_path, tmp_path):
     )
     first = actuation_lines(logs / "log.csv")[0]
     live.stdin.write(first + "\n")  # one actuation at t = 0, then nothing: stale after 0.1 s
-    live.stdin.flush()
-    time.sleep(0.5)
+    live.stdin.close()
+    first_line_with(live, "actuation stdin ended after 1 samples")
     replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
     assert replay.wait(timeout=60) == 0
     time.sleep(0.5)
