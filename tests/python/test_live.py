@@ -73,6 +73,14 @@ def wait_rows(path, n, timeout=60.0):
     raise AssertionError(f"{path}: {len(rows(path)) if os.path.exists(path) else 0} rows of {n}")
 
 
+def wait_for(condition, what, timeout=60.0):
+    """Until condition() holds: an event; the timeout only guards against a hang."""
+    end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < end, f"{what} never came"
+        time.sleep(0.01)
+
+
 def stop(proc, timeout=30):
     if proc.stdin is not None and proc.stdin.closed:  # closed by the test: communicate would flush it
         proc.stdin = None
@@ -177,7 +185,7 @@ def test_replay_live_and_view_serve_one_estimate_per_sample(cli, logs, table2_pa
     # replay waits for its first client (live), which already serves the collector and the view
     assert replay.wait(timeout=60) == 0, replay.stderr.read()
     wait_rows(tmp_path / "live.csv", 60)
-    time.sleep(0.3)
+    wait_for(lambda: sum(m.device_name == "CtrBackbone" for m in collector.messages) >= 60, "the 60th backbone")
     rc, err = stop(live)
     assert rc == 130, err
     assert "60 tracker frames, 60 estimates, 0 not estimated" in err
@@ -252,8 +260,7 @@ def test_live_skips_a_malformed_message_and_stops_cleanly(cli, table2_path, tmp_
     header[42:50] = len(body).to_bytes(8, "big")
     header[50:58] = igtl.CRC64(body).to_bytes(8, "big")
     conn.sendall(sample(0.0) + bytes(bad_crc) + bytes(header) + body + sample(0.025))
-    wait_rows(tmp_path / "live.csv", 2)
-    time.sleep(0.3)
+    wait_rows(tmp_path / "live.csv", 2)  # the second frame came after the malformed ones
     conn.close()
     server.close()
     rc, err = stop(live)
