@@ -228,3 +228,94 @@ def test_live_mode_stops_when_its_output_is_gone(cli, table2_path, tip_log):
     proc.stdin.flush()
     code = proc.wait(timeout=120)
     assert code != 0, "exit 0 although the estimates were not read"
+
+
+def test_print_config_shows_every_key_and_a_config_files_values(cli, tmp_path):
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python < 3.11
+        import tomli as tomllib
+    config = tmp_path / "observer.toml"
+    config.write_text('position_noise = 0.3e-3\nmodel_uncertainty = 0.02\nmethod = "kpcs"\n')
+    defaults = tomllib.loads(run(cli, "estimate", "--print-config").stdout)
+    given = tomllib.loads(run(cli, "estimate", "--print-config", "--config", str(config)).stdout)
+    options = ctrforce.ObserverOptions()
+    for key in ("position_noise", "model_uncertainty", "omega_F", "innovation_gate", "theta"):
+        assert defaults[key] == pytest.approx(getattr(options, key)), key
+    assert set(given) == set(defaults) and len(defaults) > 30  # every observer and PCS key
+    assert given["position_noise"] == 0.3e-3 and given["model_uncertainty"] == 0.02 and given["method"] == "kpcs"
+    assert {k: v for k, v in given.items() if k not in ("position_noise", "model_uncertainty", "method")} == {
+        k: v for k, v in defaults.items() if k not in ("position_noise", "model_uncertainty", "method")
+    }
+
+
+def test_a_config_file_reaches_the_estimator(cli, table2_path, tip_log, tmp_path):
+    t, q, tips = tip_log
+    log = tmp_path / "log.csv"
+    write_log(log, t[:20], q[:20], tips[:20])
+    config = tmp_path / "observer.toml"
+    config.write_text("position_noise = 0.3e-3\n")
+    out = tmp_path / "est.csv"
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--config", str(config), "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    header, data = read_csv(out.read_text())
+    assert np.all(data[:, header.index("noise_1")] == 0.3e-3)  # held, not learned
+
+
+def test_implausible_sensors_are_warned_about_and_the_checks_can_be_turned_off(cli, table2_path, tip_log, tmp_path):
+    t, q, tips = tip_log
+    far = tips[:12].copy()
+    far[9:] += [2.0, 0.0, 0.0]  # from sample 9 on, 2 m away: a wrong frame or unit, and a jump
+    log = tmp_path / "log.csv"
+    write_log(log, t[:12], q[:12], far)
+    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(tmp_path / "a.csv"))
+    assert p.returncode == 0, p.stderr
+    warnings = [ln for ln in p.stderr.splitlines() if ln.startswith("warning: ")]
+    assert warnings and all(f"{log}:" in w and "sample" in w for w in warnings[:10]), p.stderr
+    assert any("moved" in w or "jump" in w for w in warnings) and any("from the estimated robot" in w for w in warnings)
+    quiet = run(
+        cli,
+        "estimate",
+        "--robot",
+        table2_path,
+        "--log",
+        str(log),
+        "--out",
+        str(tmp_path / "b.csv"),
+        "--warn-distance",
+        "0",
+        "--warn-jump",
+        "0",
+    )
+    assert quiet.returncode == 0 and "warning" not in quiet.stderr, quiet.stderr
+
+
+def test_several_forces_from_as_many_sensors(cli, table2_path, tmp_path):
+    log, out = tmp_path / "log.csv", tmp_path / "est.csv"
+    scenario = ctrforce.data_dir() / "scenarios" / "paper_distributed_3.toml"
+    sim = tmp_path / "scenario.toml"
+    sim.write_text(scenario.read_text().replace("samples = 400", "samples = 40"))
+    assert run(cli, "simulate", "--robot", table2_path, "--scenario", str(sim), "--out", str(log)).returncode == 0
+    p = run(
+        cli,
+        "estimate",
+        "--robot",
+        table2_path,
+        "--log",
+        str(log),
+        "--sensors",
+        "0.3333333333,0.6666666667,1",
+        "--forces",
+        "3",
+        "--out",
+        str(out),
+    )
+    assert p.returncode == 0, p.stderr
+    header, data = read_csv(out.read_text())
+    assert [h for h in header if h.startswith("fx_")] == ["fx_1", "fx_2", "fx_3"]
+    assert data.shape[0] == 40 and read_csv.status.count("ok") == 40
+    true = np.loadtxt(log, delimiter=",", skiprows=1, usecols=range(len(open(log).readline().split(","))))
+    names = open(log).readline().strip().split(",")
+    resultant = sum(data[-1, header.index(f"fy_{k}")] for k in (1, 2, 3))
+    # the resultant, not each force (equivalent force sets); 30 %: a regression guard, not a target
+    assert resultant == pytest.approx(true[-1, names.index("true_fy")], rel=0.3)
