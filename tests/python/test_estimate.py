@@ -50,6 +50,11 @@ def run(cli, *args, stdin=None):
     return subprocess.run([cli, *args], capture_output=True, text=True, input=stdin, timeout=300)
 
 
+def estimate(cli, robot, log, *args):
+    """`ctrforce estimate --robot ROBOT --log LOG ARGS...`"""
+    return run(cli, "estimate", "--robot", robot, "--log", str(log), *(str(a) for a in args))
+
+
 def test_estimate_cli_round_trip(cli, table2_path, tip_log, tmp_path):
     t, q, tips = tip_log
     log = tmp_path / "log.csv"
@@ -256,7 +261,7 @@ def test_a_config_file_reaches_the_estimator(cli, table2_path, tip_log, tmp_path
     config = tmp_path / "observer.toml"
     config.write_text("position_noise = 0.3e-3\n")
     out = tmp_path / "est.csv"
-    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--config", str(config), "--out", str(out))
+    p = estimate(cli, table2_path, log, "--config", str(config), "--out", str(out))
     assert p.returncode == 0, p.stderr
     header, data = read_csv(out.read_text())
     assert np.all(data[:, header.index("noise_1")] == 0.3e-3)  # held, not learned
@@ -268,18 +273,15 @@ def test_implausible_sensors_are_warned_about_and_the_checks_can_be_turned_off(c
     far[9:] += [2.0, 0.0, 0.0]  # from sample 9 on, 2 m away: a wrong frame or unit, and a jump
     log = tmp_path / "log.csv"
     write_log(log, t[:12], q[:12], far)
-    p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--out", str(tmp_path / "a.csv"))
+    p = estimate(cli, table2_path, log, "--out", str(tmp_path / "a.csv"))
     assert p.returncode == 0, p.stderr
     warnings = [ln for ln in p.stderr.splitlines() if ln.startswith("warning: ")]
     assert warnings and all(f"{log}:" in w and "sample" in w for w in warnings[:10]), p.stderr
     assert any("moved" in w or "jump" in w for w in warnings) and any("from the estimated robot" in w for w in warnings)
-    quiet = run(
+    quiet = estimate(
         cli,
-        "estimate",
-        "--robot",
         table2_path,
-        "--log",
-        str(log),
+        log,
         "--out",
         str(tmp_path / "b.csv"),
         "--warn-distance",
@@ -296,13 +298,10 @@ def test_several_forces_from_as_many_sensors(cli, table2_path, tmp_path):
     sim = tmp_path / "scenario.toml"
     sim.write_text(scenario.read_text().replace("samples = 400", "samples = 40"))
     assert run(cli, "simulate", "--robot", table2_path, "--scenario", str(sim), "--out", str(log)).returncode == 0
-    p = run(
+    p = estimate(
         cli,
-        "estimate",
-        "--robot",
         table2_path,
-        "--log",
-        str(log),
+        log,
         "--sensors",
         "0.3333333333,0.6666666667,1",
         "--forces",
