@@ -162,6 +162,10 @@ TEST(TrackerLog, MalformedRowsNameFileAndLine) {
   EXPECT_EQ(log_error(h + "0,0,0,0.1,0.12,0,0,0.18,x\n"),
             "log.csv:2: beta_2 = 0.12 exceeds beta_1 = 0.1 (need beta_1 >= beta_2 >= ... > 0)");
   EXPECT_NE(log_error(h + ok, 2).find("log.csv:1: missing column 'x_2'"), std::string::npos);
+  // a second sensor in the log, one location given: its columns would be read as the wrong sensor's
+  EXPECT_EQ(log_error("t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,x_2,y_2,z_2\n0,0,0,0.19,0.1,0,0,0.1,0,0,0.18\n"),
+            "log.csv:1: column 'x_2' but 1 sensor location(s) given (--sensors, or the robot file's [[sensor]] "
+            "entries): give one per sensor of the log");
   EXPECT_EQ(log_error(""), "log.csv: empty log (a header row is required)");
   EXPECT_EQ(log_error("t,t\n"), "log.csv:1: duplicate column 't'");
 }

@@ -94,6 +94,12 @@ CTRFORCE_INLINE TrackerLogReader::TrackerLogReader(std::istream& in, std::string
     want_index_.push_back(it->second);
     want_name_.push_back(w);
   }
+  // A sensor the log has but the estimator was not told about would shift every location: an error.
+  const std::string extra = "x_" + std::to_string(sensors + 1);
+  if (index.count(extra))
+    throw InputError(where() + ": column '" + extra + "' but " + std::to_string(sensors) +
+                     " sensor location(s) given (--sensors, or the robot file's [[sensor]] entries): give one per "
+                     "sensor of the log");
   // Optional orientations: all four quaternion columns of a sensor, or none.
   for (int k = 1; k <= sensors; ++k) {
     const std::string sfx = "_" + std::to_string(k);
