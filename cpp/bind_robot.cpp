@@ -203,6 +203,11 @@ void bind_robot(py::module_& m) {
         "The tracker file for a TrackerFrame (round-trip exact); header lines become comments.");
   m.def("format_robot_toml", &format_robot_toml, "robot"_a, "header"_a = "",
         "The robot file for a Robot (round-trip exact); header lines become comments.");
+  // The command-line lists of the Python commands parse as the C++ commands' do.
+  m.def("_parse_locations", &parse_locations, "spec"_a, "what"_a,
+        "Locations as fractions of beta_1: 'tip', N (k/N) or 'f1,f2,..'; InputError naming `what`.");
+  m.def("_parse_number_list", &parse_number_list, "text"_a, "what"_a, "expected"_a = -1,
+        "Comma-separated finite numbers; InputError naming `what` (and the count when expected >= 0).");
 }
 
 }  // namespace ctrforce::python

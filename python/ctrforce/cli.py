@@ -20,13 +20,8 @@ def _write(path, text):
 
 
 def _fractions(text, what):
-    try:
-        v = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise CalibrationError(f"{what} '{text}': expected numbers f1,f2,..") from None
-    if not v or not all(0 < f <= 1 for f in v):
-        raise CalibrationError(f"{what} '{text}': fractions of beta_1 in (0, 1]")
-    return v
+    """Sensor or force locations as the C++ commands read them: 'tip', N (k/N) or 'f1,f2,..'."""
+    return _core._parse_locations(text, what)
 
 
 def _limits(text, n, what):
@@ -164,12 +159,7 @@ def cmd_sweep(args):
     sensors = _fractions(args.sensors, "--sensors") if args.sensors else None
     force = None
     if args.tip_force:
-        try:
-            force = [float(v) for v in args.tip_force.split(",")]
-        except ValueError:
-            force = []
-        if len(force) != 3:
-            raise CalibrationError(f"--tip-force '{args.tip_force}': expected fx,fy,fz in N")
+        force = _core._parse_number_list(args.tip_force, "--tip-force (fx,fy,fz N)", 3)
     text = sweep.simulate(
         truth, q, sensors=sensors, tracker=tracker, noise=args.noise, seed=args.seed + 1, tip_force=force, dt=args.dt
     )
@@ -222,7 +212,9 @@ def parser():
     s.add_argument("--count", type=int, default=200, help="configurations (default 200)")
     s.add_argument("--grid", action="store_true", help="a full grid (ceil(count^(1/2n)) values per actuator)")
     s.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    s.add_argument("--alpha-range", help="lo:hi rad, or one per tube (default -pi:pi)")
+    s.add_argument(
+        "--alpha-range", help="lo:hi rad, or one per tube (default -pi:pi; a negative lo: --alpha-range=-1:1)"
+    )
     s.add_argument("--beta-range", help="lo:hi m exterior length, or one per tube (default: the curved parts)")
     s.add_argument("--out", help="CSV (default stdout)")
     s.add_argument("--dt", type=float, default=0.1, help="time between configurations, s (default 0.1)")

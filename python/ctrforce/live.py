@@ -412,8 +412,8 @@ def main(args):
             options, pcs = _core.parse_observer_toml(f.read(), args.config)
     if args.method:
         options.method = {"iekf": _core.EstimatorMethod.Iekf, "kpcs": _core.EstimatorMethod.Kpcs}[args.method]
-    sensors = [float(v) for v in args.sensors.split(",")] if args.sensors else None
-    forces = _forces(args.forces)
+    sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
+    forces = _core._parse_locations(args.forces or "tip", "--forces")
     try:
         tracker_address = igtl.parse_address(args.igtl, "--igtl")
         actuation_address = igtl.parse_address(args.actuation_igtl, "--actuation-igtl") if args.actuation_igtl else None
@@ -473,13 +473,3 @@ def main(args):
         f"estimated; latency median {med:.2f} ms, p99 {p99:.2f} ms"
     )
     return 128 + got["sig"] if "sig" in got else 0
-
-
-def _forces(text):
-    if text in (None, "", "tip"):
-        return [1.0]
-    v = [float(x) for x in text.split(",") if x.strip()]
-    if len(v) == 1 and v[0] >= 1 and float(v[0]).is_integer() and "." not in text:
-        n = int(v[0])
-        return [k / n for k in range(1, n + 1)]
-    return v

@@ -136,7 +136,13 @@ def from_live(address, save=None, spawn=True, force_scale=0.5, samples=None, say
     and CtrBackbone, converted back to metres. Stops after `samples` tips (None: until the
     server closes or Ctrl-C). Returns the samples logged."""
     rr = start(save, spawn)
-    sock = socket.create_connection(address, timeout=5.0)
+    try:
+        sock = socket.create_connection(address, timeout=5.0)
+    except OSError as e:
+        where = f"{address[0]}:{address[1]}"
+        raise ValueError(
+            f"--igtl {where}: cannot connect ({e.strerror or e}); is ctrforce live serving there?"
+        ) from None
     sock.settimeout(0.5)
     say(f"ctrforce view: following {address[0]}:{address[1]}")
     got, forces, stds, points, backbone = 0, {}, {}, {}, None
@@ -198,7 +204,7 @@ def main(args):
     else:
         if not (args.log and args.estimates):
             raise ValueError("view needs --log and --estimates (a finished run), or --igtl host:port (ctrforce live)")
-        forces = [float(v) for v in args.forces.split(",")] if args.forces else None
+        forces = _core._parse_locations(args.forces, "--forces") if args.forces else None
         n = from_files(
             args.log,
             args.estimates,
