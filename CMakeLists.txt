@@ -279,7 +279,7 @@ if(CTRFORCE_BUILD_TESTS)
       COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider -n auto --dist loadfile
               ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
     set_tests_properties(pytest PROPERTIES COST 1000 ENVIRONMENT
-      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;CTRFORCE_CLI=$<TARGET_FILE:ctrforce_cli>;CTRFORCE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR};MPLBACKEND=Agg")
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;CTRFORCE_CLI=$<TARGET_FILE:ctrforce_cli>;CTRFORCE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR};MPLBACKEND=Agg;CTRFORCE_TEST_SUMMARY=${CMAKE_BINARY_DIR}/pytest-summary.txt")
   endif()
 endif()
 

@@ -66,11 +66,14 @@ build_release() {
 # Tests labelled `full` (the header-only package consumer) run in the full tier only.
 run_ctest() {
   cd "$build"
+  rm -f "$build/pytest-summary.txt"
   if [ "$full" -eq 1 ]; then
     ctest --output-on-failure -j "$(nproc)"
   else
     ctest --output-on-failure -j "$(nproc)" -LE full
   fi
+  # ctest shows pytest's output only on failure: its counts (skips included) here
+  cat "$build/pytest-summary.txt"
 }
 
 # The docs site into site/ (open site/index.html): every warning an error, the API reference

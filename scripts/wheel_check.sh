@@ -2,7 +2,7 @@
 # The wheel a user gets: build it from the source folder, repair it to a manylinux tag, check
 # that the extension and the bundled CLI need nothing outside the wheel but the C/C++ runtime,
 # install it into a fresh venv (no Debian build dependency used) and run `ctrforce demo`,
-# `import ctrforce` and an estimate there.
+# `import ctrforce` and an estimate there; then, with the extras, every other command once.
 # Run by `scripts/test.sh --full`.
 #   bash scripts/wheel_check.sh [work-dir]
 set -euo pipefail
@@ -86,4 +86,57 @@ assert np.all(np.isfinite(e.forces)), e
 assert (pathlib.Path(ctrforce.__file__).parent / "py.typed").exists()
 print("wheel_check: import, shape and estimate ok in a fresh venv:", ctrforce.__version__)
 PY
-echo "wheel_check: $(basename "$wheel") installs and runs in a fresh venv"
+
+# Every command once from the installed wheel, with its extras (pip's cache from .venv serves them).
+"$work/venv/bin/python" -m pip install -q "$wheel[calibrate,live,view,study]"
+clean=(env -i PATH="$work/venv/bin:/usr/bin:/bin" HOME="$work" MPLBACKEND=Agg)
+run() { "${clean[@]}" "$@"; }
+data="$("$work/venv/bin/python" -c 'import ctrforce; print(ctrforce.data_dir())')"
+robot="$data/robots/paper_table2.toml"
+run ctrforce shape --robot "$robot" --alpha 0,0,0 --beta 0.2,0.12,0.06 --tip-force 0,0.02,0 --out shape.csv 2>/dev/null |
+  grep -q '^tip' || fail "ctrforce shape printed no tip"
+run ctrforce simulate --robot "$robot" --scenario "$data/scenarios/paper_constant_tip.toml" --out log.csv 2>/dev/null
+run ctrforce estimate --robot "$robot" --log log.csv --out est.csv --shape-out shapes.csv 2>/dev/null
+[ "$(wc -l <est.csv)" -eq 401 ] || fail "ctrforce estimate: expected a header and 400 rows"
+run ctrforce sweep --robot "$data/robots/paper_table1.toml" --count 12 --simulate --noise 0.0002 --out sweep.csv 2>/dev/null
+run ctrforce calibrate --robot "$data/robots/paper_table1.toml" --log sweep.csv --fit precurvature \
+  --max-iterations 3 --out calibrated.toml --quiet 2>/dev/null
+grep -q '^\[\[tube\]\]' calibrated.toml || fail "ctrforce calibrate wrote no robot"
+run ctrforce view --log log.csv --estimates est.csv --shapes shapes.csv --save view.rrd 2>/dev/null
+[ -s view.rrd ] || fail "ctrforce view wrote no recording"
+# replay serves the log on a free port once live connects; live stops on Ctrl-C (exit 130)
+port="$("$work/venv/bin/python" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+# (started directly, not through a shell function: $! is then the command itself, which gets the signal)
+"${clean[@]}" ctrforce replay --log log.csv --igtl-port "$port" --rate 0 2>replay.txt &
+replay=$!
+"${clean[@]}" ctrforce live --robot "$robot" --igtl "127.0.0.1:$port" --out live.csv 2>live.txt &
+live=$!
+for _ in $(seq 600); do [ -f live.csv ] && [ "$(wc -l <live.csv)" -ge 401 ] && break; sleep 0.1; done
+kill -INT "$live"
+rc=0 && wait "$live" || rc=$?
+wait "$replay" || fail "ctrforce replay: $(cat replay.txt)"
+[ "$rc" -eq 130 ] && [ "$(wc -l <live.csv)" -eq 401 ] || fail "ctrforce live (exit $rc): $(cat live.txt)"
+cat >study.toml <<TOML
+name = "wheel check"
+robot = "$robot"
+seed = 1
+samples = 20
+skip = 5
+[configurations]
+source = "random"
+count = 1
+[load]
+type = "tip"
+magnitude = { distribution = "uniform", low = 0.01, high = 0.02 }
+direction = "lateral"
+[sensors]
+layouts = [[1.0]]
+[noise]
+levels = [0.0]
+[[method]]
+name = "iekf"
+TOML
+run ctrforce study --spec study.toml --out study --workers 0 --no-progress 2>/dev/null
+[ -s study/runs.parquet ] || fail "ctrforce study wrote no runs.parquet"
+echo "wheel_check: $(basename "$wheel") installs and runs in a fresh venv; shape, simulate, estimate, sweep," \
+  "calibrate, view, replay, live and study ran from it"

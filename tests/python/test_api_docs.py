@@ -140,3 +140,57 @@ def test_type_stubs_cover_the_extension():
             continue
         assert name in (classes | functions), f"{name} missing from {stub}"
     assert (stub.parent / "testing.pyi").exists()
+
+
+def _documented_entry_points(root):
+    """(name, object) of every function and class the API reference page documents (`::: X`,
+    a module's functions, or its `members:` list)."""
+    import importlib
+
+    page = (root / "docs" / "reference" / "python.md").read_text()
+    out = []
+    for m in re.finditer(r"^::: (ctrforce(?:\.\w+)*)\n((?:    .*\n)*)", page, flags=re.M):
+        path, opts = m.group(1), m.group(2)
+        parent, _, attr = path.rpartition(".")
+        try:
+            obj = importlib.import_module(path)
+        except ImportError:
+            obj = getattr(importlib.import_module(parent), attr)
+        if not inspect.ismodule(obj):
+            out.append((attr, obj))
+            continue
+        members = re.search(r"members: \[(.*)\]", opts)
+        names = [n.strip() for n in members.group(1).split(",")] if members else vars(obj)
+        for n in names:
+            v = getattr(obj, n)
+            if not n.startswith("_") and (inspect.isfunction(v) or inspect.isclass(v)):
+                if members or getattr(v, "__module__", "") == obj.__name__:
+                    out.append((n, v))
+    return out
+
+
+def _is_called(obj):
+    """A function, or a core type a user constructs (an options struct, a robot, a solver); not a
+    result type, an enum, an error or a Python result dataclass, which a test meets as values."""
+    if not inspect.isclass(obj):
+        return True
+    if obj.__module__ != "ctrforce._core" or issubclass(obj, BaseException) or hasattr(obj, "__members__"):
+        return False
+    try:
+        obj()
+    except TypeError as e:
+        return "No constructor defined" not in str(e)
+    return True
+
+
+def test_every_documented_entry_point_is_used_by_a_test(root):
+    """A guard: each function and constructible class of the API reference is called by a test
+    (result types, enums and errors are met as values); the docs' own tests do not count."""
+    skip = {"test_api_docs.py", "test_docs.py"}
+    text = "\n".join(p.read_text() for p in (root / "tests" / "python").glob("*.py") if p.name not in skip)
+    entries = _documented_entry_points(root)
+    assert len(entries) > 50, len(entries)
+    called = [name for name, obj in entries if _is_called(obj)]
+    assert len(called) > 30, called
+    missing = [name for name in called if not re.search(rf"\b{re.escape(name)}\(", text)]
+    assert not missing, f"documented, used by no test: {missing}"

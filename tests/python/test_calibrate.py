@@ -437,3 +437,74 @@ def test_the_shipped_calibration_example_is_the_tests_truth(root, nominal):
         frame.translation, want.translation
     )
     assert np.array_equal(frame.sensor_offsets_m, want.sensor_offsets_m) and frame.units == "mm"
+
+
+def test_cli_sweep_grid_ranges_and_calibrate_two_coils_on_a_holdout_log(cli, tmp_path, table1_path, nominal):
+    """sweep --grid/--alpha-range/--beta-range/--dt writes the grid it says; calibrate fits two coils
+    from a start tracker file (its units), scores a separate hold-out log and stops at its limit."""
+    plan = tmp_path / "plan.csv"
+    r = run(
+        cli,
+        "sweep",
+        "--robot",
+        table1_path,
+        "--grid",
+        "--count",
+        "16",
+        "--alpha-range=-1:1",  # a negative value after an option needs the = form (argparse)
+        "--beta-range",
+        "0.1:0.14,0.04:0.06",
+        "--dt",
+        "0.5",
+        "--out",
+        plan,
+    )
+    assert r.returncode == 0, r.stderr
+    q = np.loadtxt(plan, delimiter=",", skiprows=1)
+    assert q.shape == (16, 5)  # 2 values per actuator, every one ordered (beta_1 >= 0.1 > 0.06 >= beta_2)
+    np.testing.assert_allclose(q[:, 0], 0.5 * np.arange(16))
+    for c, values in ((1, [-1, 1]), (2, [-1, 1]), (3, [0.1, 0.14]), (4, [0.04, 0.06])):
+        assert sorted(set(q[:, c].tolist())) == values, c
+    truth = tmp_path / "truth.toml"
+    truth.write_text(ctrforce.format_robot_toml(perturbed_truth(nominal)))
+    frame = tmp_path / "truth_frame.toml"
+    frame.write_text(ctrforce.format_tracker_toml(ctrforce.TrackerFrame(np.eye(3), [4.0, -3.0, 2.0], "mm")))
+    start = tmp_path / "start.toml"
+    start.write_text('units = "mm"\n')
+    logs = {}
+    truth_args = ["--truth-robot", truth, "--tracker", frame, "--sensors", "0.5,1", "--noise", NOISE]
+    for name, count, seed in (("fit", 40, 1), ("holdout", 20, 2)):
+        logs[name] = tmp_path / f"{name}.csv"
+        r = run(cli, "sweep", "--robot", table1_path, "--count", count, "--seed", seed, "--simulate", *truth_args)
+        assert r.returncode == 0, r.stderr
+        logs[name].write_text(r.stdout)
+    assert "x_2" in logs["fit"].read_text().splitlines()[0]
+    fit = ["--log", logs["fit"], "--holdout-log", logs["holdout"], "--tracker", start, "--sensors", "0.5,1"]
+    fit += ["--fit", "precurvature,registration", "--max-iterations", "3", "--quiet"]
+    out = ["--out", tmp_path / "cal.toml", "--registration-out", tmp_path / "reg.toml"]
+    out += ["--report", tmp_path / "rep.json"]
+    cal = run(cli, "calibrate", "--robot", table1_path, *fit, *out)
+    assert cal.returncode == 0, cal.stderr
+    assert "iteration 1:" not in cal.stderr  # --quiet
+    rep = json.loads((tmp_path / "rep.json").read_text())
+    assert rep["train"]["after"]["count"] == 40 and rep["holdout"]["after"]["count"] == 20
+    assert rep["iterations"] <= 3 + 2  # the limit, plus the start and the final evaluation
+    assert ctrforce.load_tracker(str(tmp_path / "reg.toml")).units == "mm"  # the start file's units
+    # two coils per configuration and the right parameters: the hold-out log is fitted too
+    assert rep["holdout"]["after"]["mean_mm"] < 0.5 * rep["holdout"]["before"]["mean_mm"], rep["holdout"]
+    for k in (1, 2):
+        value = rep["parameters"][f"precurvature_{k}"]["value"]
+        assert value == pytest.approx(perturbed_truth(nominal).tubes[k - 1].precurvature, rel=0.03), k
+
+
+def test_default_sweep_limits_exercise_the_curved_parts(nominal):
+    """The documented defaults (ctrforce.sweep): alpha in [-pi, pi]; the outer tube out by half to
+    all of its curved length, the inner one beyond it by half to all of its own."""
+    alpha, beta = sweep.default_limits(nominal)
+    np.testing.assert_allclose(alpha, [[-math.pi, math.pi]] * 2)
+    inner, outer = nominal.tubes
+    np.testing.assert_allclose(beta[1], [0.5 * outer.curved_length, outer.curved_length])
+    lo = 0.5 * outer.curved_length + 0.5 * inner.curved_length
+    np.testing.assert_allclose(beta[0], [lo, min(inner.length, outer.curved_length + inner.curved_length)])
+    q = sweep.configurations(nominal, 50, seed=5)
+    assert np.all((q[:, 2:] >= beta[:, 0]) & (q[:, 2:] <= beta[:, 1])) and np.all(q[:, 2] >= q[:, 3])

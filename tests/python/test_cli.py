@@ -1,3 +1,4 @@
+import re
 import subprocess
 
 import numpy as np
@@ -107,6 +108,26 @@ def test_help_and_version(cli):
     assert p.returncode == 0 and "--tip-force" in p.stdout
     p = run(cli, "--version")
     assert p.returncode == 0 and ctrforce.__version__ in p.stdout
+
+
+def test_every_option_of_every_command_appears_in_a_test(cli, root):
+    """A guard: an option a command's --help lists and no test names is an option nobody checked.
+    The commands and options come from the help texts, so a new option needs its test."""
+    top = run(cli, "--help").stdout
+    commands = re.findall(r"^  ([a-z]+) {2,}", top.split("Subcommands:")[1], flags=re.M)
+    assert len(commands) >= 10, top
+    tests = [p for p in (root / "tests").rglob("*") if p.is_file() and p.suffix in (".py", ".cpp", ".toml")]
+    text = "\n".join(p.read_text() for p in tests)
+    missing = {}
+    for command in commands:
+        p = run(cli, command, "--help")
+        assert p.returncode == 0, (command, p.stderr)
+        options = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*[a-z0-9]", re.sub(r"-\n\s+", "-", p.stdout))) - {"--help"}
+        assert options, command
+        absent = sorted(o for o in options if not re.search(re.escape(o) + r"(?![a-z0-9-])", text))
+        if absent:
+            missing[command] = absent
+    assert not missing, f"options no test names: {missing}"
 
 
 def test_shape_models_agree_and_pcc_is_unloaded(cli, table2_path):

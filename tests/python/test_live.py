@@ -16,6 +16,7 @@ import numpy as np
 import pyigtl  # noqa: F401 -- a declared dependency (requirements-dev): missing, the run fails
 import pytest
 
+import ctrforce
 from ctrforce import igtl
 
 SCENARIO = """name = "live test: a tip force on a moving robot"
@@ -92,9 +93,9 @@ def stop(proc, timeout=30):
 class Collector(threading.Thread):
     """A plain OpenIGTLink client of `ctrforce live --serve-port` that keeps every message."""
 
-    def __init__(self, port):
+    def __init__(self, port, host="127.0.0.1"):
         super().__init__(daemon=True)
-        self.sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+        self.sock = socket.create_connection((host, port), timeout=5)
         self.sock.settimeout(0.2)
         self.messages = []
         self.done = False
@@ -383,8 +384,9 @@ def test_live_takes_the_actuation_from_stdin_or_a_second_server(cli, logs, table
     for line in actuation_lines(logs / "log.csv"):
         v = [float(x) for x in line.split(",")]
         conn.sendall(igtl.actuation_message(v[1:], "Actuation", v[0]).pack())
-    first_line_with(live, "connected to the actuation server")
-    time.sleep(0.5)
+    # one stream, read in order: the warning about a last, short actuation says the 60 before it are in
+    conn.sendall(igtl.actuation_message([0.0], "Actuation", 2.0).pack())
+    first_line_with(live, "actuation message 'Actuation' skipped: expected 6 numbers")
     replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
     assert replay.wait(timeout=60) == 0
     wait_rows(tmp_path / "second.csv", 60)
@@ -417,8 +419,10 @@ def test_live_does_not_use_a_stale_actuation(cli, logs, table2_path, tmp_path):
     first_line_with(live, "actuation stdin ended after 1 samples")
     replay = start(cli, "replay", "--log", logs / "log.csv", "--igtl-port", port, "--rate", 100, "--no-actuation")
     assert replay.wait(timeout=60) == 0
-    time.sleep(0.5)
+    # the tracker stream is read in order: its end comes after the last frame was handled
+    _, seen = first_line_with(live, "closed the connection")
     rc, err = stop(live)
+    err = "".join(seen) + err
     assert rc == 130, err
     assert "60 tracker frames, 5 estimates, 55 not estimated" in err, err  # t = 0, .., 0.1 s at dt = 0.025
     assert "(--stale 0.1): not estimated" in err
@@ -432,3 +436,190 @@ def test_live_stops_with_an_error_when_its_output_cannot_be_written(cli, logs, t
     replay.kill()
     assert live.returncode == 1, err
     assert "error: /dev/full: write failed" in err
+
+
+def quaternion_product(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def coils(tmp_path_factory, cli, table2_path):
+    """Two 6-DOF coils (0.5 and 1 of beta_1) on a loaded moving robot: the log in the base frame
+    (base.csv), and the same log as a tracker turned 90 deg about z, shifted and in mm, with
+    encoder zeros, records it (tracker.csv, tracker.toml)."""
+    d = tmp_path_factory.mktemp("coils")
+    scenario = SCENARIO.replace("samples = 60", "samples = 40").replace("sensors = [1.0]", "sensors = [0.5, 1.0]")
+    (d / "scenario.toml").write_text(
+        scenario.replace("noise_rms = 0.0005\n", "noise_rms = 0.0005\norientations = true\n")
+    )
+    subprocess.run(
+        [cli, "simulate", "--robot", table2_path, "--scenario", d / "scenario.toml", "--out", d / "base.csv"],
+        check=True,
+        capture_output=True,
+    )
+    h = np.sqrt(0.5)
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # base from tracker
+    frame = ctrforce.TrackerFrame(turn, [12.0, -7.0, 30.0], "mm", None, [0.1, 0.0, 0.0], [0.002, 0.0, 0.0])
+    (d / "tracker.toml").write_text(ctrforce.format_tracker_toml(frame, "the test's tracker"))
+    out = []
+    for r in rows(d / "base.csv"):
+        q = ctrforce.Actuation([float(r[f"alpha_{i}"]) for i in (1, 2, 3)], [float(r[f"beta_{i}"]) for i in (1, 2, 3)])
+        log_q = frame.actuation_to_log(q)
+        for i in range(3):
+            r[f"alpha_{i + 1}"], r[f"beta_{i + 1}"] = repr(float(log_q.alpha[i])), repr(float(log_q.beta[i]))
+        for k in (1, 2):
+            p = np.asarray(frame.positions_to_log(np.array([[float(r[f"{c}_{k}"]) for c in "xyz"]])))[0]
+            qb = np.array([float(r[f"q{c}_{k}"]) for c in "wxyz"])
+            ql = quaternion_product([h, 0.0, 0.0, -h], qb)  # R^-1 q_base: the coil in the tracker's axes
+            for c, v in zip("xyz", p):
+                r[f"{c}_{k}"] = repr(float(v))
+            for c, v in zip("wxyz", ql):
+                r[f"q{c}_{k}"] = repr(float(v))
+        out.append(r)
+    with open(d / "tracker.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(out[0]))
+        w.writeheader()
+        w.writerows(out)
+    (d / "estimator.toml").write_text('method = "kpcs"\nposition_noise = 0.0005\n')
+    (d / "no_orientations.toml").write_text("position_noise = 0.0005\norientation_noise = 0\n")
+    common = ["--robot", table2_path, "--log", d / "base.csv", "--sensors", "0.5,1", "--forces", "0.5,1"]
+    for name, config in (("ref", "estimator.toml"), ("ref_positions_only", "no_orientations.toml")):
+        own = ["--config", d / config, "--method", "iekf", "--out", d / f"{name}.csv"]
+        subprocess.run([cli, "estimate", *common, *own], check=True, capture_output=True)
+    return d
+
+
+def assert_same_rows(a_csv, b_csv, n, forces):
+    """Same columns, statuses, times, forces and tips (positions travel as float32)."""
+    a, b = rows(a_csv), rows(b_csv)
+    assert len(a) == len(b) == n
+    assert list(a[0]) == list(b[0])
+    for ra, rb in zip(a, b):
+        assert ra["status"] == rb["status"] and abs(float(ra["t"]) - float(rb["t"])) < 1e-8
+        for c in [f"f{x}_{k}" for k in range(1, forces + 1) for x in "xyz"]:
+            assert abs(float(ra[c]) - float(rb[c])) < 2e-6, (c, ra["t"], ra[c], rb[c])
+        for c in ("tip_x", "tip_y", "tip_z"):
+            assert abs(float(ra[c]) - float(rb[c])) < 1e-7, (c, ra["t"])
+
+
+def test_live_and_replay_options_reach_the_estimator(cli, coils, table2_path, tmp_path):
+    """Two coils under their own message names, in a turned, shifted mm tracker frame with encoder
+    zeros, their orientations used, two forces, an estimator file overridden by --method, served
+    on another loopback address: live equals `ctrforce estimate` on the base-frame log."""
+    host, port = "127.0.0.2", free_port()
+    where = ["--igtl", f"{host}:{port}", "--serve-host", host, "--serve-port", 0, "--out", tmp_path / "live.csv"]
+    sensors = ["--tracker", coils / "tracker.toml", "--orientations", "--sensors", "0.5,1"]
+    sensors += ["--sensor-names", "CoilA,CoilB", "--actuation-name", "Encoders"]
+    estimator = ["--forces", "0.5,1", "--config", coils / "estimator.toml", "--method", "iekf"]
+    live = start(cli, "live", "--robot", table2_path, *where, *sensors, *estimator)
+    line, _ = first_line_with(live, "serving estimates on")
+    assert f"on {host}:" in line
+    collector = Collector(int(line.split(" on ")[1].split()[0].split(":")[1]), host)
+    names = ["--sensor-names", "CoilA,CoilB", "--actuation-name", "Encoders"]
+    replay = start(
+        cli, "replay", "--log", coils / "tracker.csv", "--igtl-port", port, "--host", host, "--rate", 100, *names
+    )
+    assert replay.wait(timeout=60) == 0, replay.stderr.read()
+    wait_rows(tmp_path / "live.csv", 40)
+    wait_for(lambda: sum(m.device_name == "CtrForce2" for m in collector.messages) >= 40, "the 40th CtrForce2")
+    rc, err = stop(live)
+    collector.done = True
+    assert rc == 130 and "40 tracker frames, 40 estimates, 0 not estimated" in err, err
+    assert_same_rows(tmp_path / "live.csv", coils / "ref.csv", 40, 2)
+    # the coils' axes carry information: without them the estimate is another one
+    ref, plain = rows(coils / "ref.csv"), rows(coils / "ref_positions_only.csv")
+    assert max(abs(float(a["fy_1"]) - float(b["fy_1"])) for a, b in zip(ref, plain)) > 1e-4
+    middle = [m for m in collector.messages if m.device_name == "CtrForce1"]
+    assert np.allclose(
+        [float(v) for v in middle[-1].metadata["ForceN"].split()], [float(ref[-1][f"f{c}_1"]) for c in "xyz"], atol=1e-6
+    )
+
+
+def test_replay_starts_without_a_client_and_loops_with_time_increasing(cli, logs):
+    # --no-wait: nobody connects, every sample is sent (a replay that waited would hang here)
+    r = subprocess.run(
+        [cli, "replay", "--log", logs / "a.csv", "--igtl-port", "0", "--no-wait", "--rate", "0"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0 and "30 samples sent" in r.stderr, r.stderr  # a.csv: t = 0 .. 0.725 s
+    # --loop: the second pass continues the clock one step after the last row
+    replay = start(cli, "replay", "--log", logs / "a.csv", "--igtl-port", 0, "--rate", 200, "--loop")
+    line, _ = first_line_with(replay, "serving")
+    collector = Collector(int(line.split(" on ")[1].split(":")[1]))
+
+    def frames():
+        return [m.timestamp for m in collector.messages if m.device_name == "Sensor1ToTracker"]
+
+    wait_for(lambda: len(frames()) >= 70, "two passes of the log")
+    replay.kill()
+    replay.wait()
+    collector.done = True
+    t = np.array(frames())
+    assert t[0] == pytest.approx(0.0, abs=1e-6)  # waited for this client: the first row first
+    np.testing.assert_allclose(np.diff(t[:70]), 0.025, atol=1e-6)  # 0.725 s, then 0.75 s: no step back
+    assert t[30] == pytest.approx(0.75, abs=1e-6)
+
+
+def test_view_draws_a_tracker_frame_log_with_two_forces_at_their_points(cli, coils, table2_path, tmp_path):
+    est = ["--robot", table2_path, "--log", coils / "tracker.csv", "--tracker", coils / "tracker.toml"]
+    est += ["--sensors", "0.5,1", "--forces", "0.5,1", "--out", tmp_path / "e.csv", "--shape-out", tmp_path / "s.csv"]
+    subprocess.run([cli, "estimate", *est], check=True, capture_output=True)
+    r = subprocess.run(
+        [cli, "view", "--log", coils / "tracker.csv", "--estimates", tmp_path / "e.csv", "--shapes", tmp_path / "s.csv"]
+        + ["--tracker", coils / "tracker.toml", "--forces", "0.5,1", "--force-scale", "0.25"]
+        + ["--save", tmp_path / "v.rrd"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    import rerun as rr
+
+    batches = {}
+    for chunk in rr.chunk.RrdReader(str(tmp_path / "v.rrd")).stream():
+        batches.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+
+    def column(entity, name):
+        return [v for b in batches[entity] for v in b.column(name).to_pylist()]
+
+    base, est_rows = rows(coils / "base.csv"), rows(tmp_path / "e.csv")
+    measured = np.array(column("/scene/measured", "Points3D:positions"))  # (40, 2, 3), base frame, m
+    truth = np.array([[[float(b[f"{c}_{k}"]) for c in "xyz"] for k in (1, 2)] for b in base])
+    np.testing.assert_allclose(measured, truth, atol=1e-6)  # the tracker file undone (float32 in the recording)
+    origins = np.array(column("/scene/forces", "Arrows3D:origins"))
+    vectors = np.array(column("/scene/forces", "Arrows3D:vectors"))
+    F = np.array([[[float(e[f"f{c}_{k}"]) for c in "xyz"] for k in (1, 2)] for e in est_rows])
+    np.testing.assert_allclose(vectors, 0.25 * F, atol=1e-7)
+    tips = np.array([[float(e[f"tip_{c}"]) for c in "xyz"] for e in est_rows])
+    np.testing.assert_allclose(origins[:, 1], tips, atol=1e-6)
+    shape = [r for r in rows(tmp_path / "s.csv") if r["t"] == est_rows[-1]["t"]]
+    s = np.array([float(r["s"]) for r in shape])
+    half = [np.interp(0.5 * s[-1], s, [float(r[c]) for r in shape]) for c in "xyz"]
+    np.testing.assert_allclose(origins[-1, 0], half, atol=1e-6)  # force 1 at half the arc length
+
+
+def test_view_errors_are_one_line(cli, logs, coils, table2_path, tmp_path):
+    port = free_port()  # nothing listens there
+    cases = [
+        ([], "error: view needs --log and --estimates (a finished run), or --igtl host:port (ctrforce live)"),
+        (["--log", logs / "log.csv", "--estimates", coils / "ref.csv"], "has 60 rows"),
+        (["--log", coils / "base.csv", "--estimates", coils / "ref.csv", "--forces", "1"], "has 2 forces, --forces"),
+        (["--log", coils / "base.csv", "--estimates", coils / "ref.csv", "--forces", "0.5,x"], "--forces: 'x' is not"),
+        (["--log", tmp_path / "none.csv", "--estimates", coils / "ref.csv"], "none.csv: cannot read"),
+        (["--igtl", f"127.0.0.1:{port}"], f"--igtl 127.0.0.1:{port}: cannot connect"),
+        (["--igtl", "localhost"], "--igtl 'localhost': expected host:port"),
+    ]
+    for args, message in cases:
+        r = subprocess.run([cli, "view", *map(str, args), "--save", tmp_path / "x.rrd"], capture_output=True, text=True)
+        assert r.returncode == 1 and message in r.stderr, (args, r.stderr)
+        assert r.stderr.startswith("error: ") and r.stderr.count("\n") == 1, r.stderr

@@ -51,3 +51,24 @@ def test_every_result_names_its_tip_tip():
     np.testing.assert_array_equal(cos.tip, cos.tip_position)
     np.testing.assert_array_equal(pcs.tip, pcs.tip_position)
     np.testing.assert_allclose(shp.tip, cos.tip, atol=1e-12)
+
+
+def test_shape_options_reach_each_model():
+    """ShapeOptions carries the Cosserat and PCS options: finer PCS pieces come closer to the
+    exact shape (PCS converges to Cosserat), the output spacing sets the points returned."""
+    robot = kit.paper_table2_robot()
+    q = kit.paper_path(0.5)
+    loads = ctrforce.Loads.tip(np.array([0.0, 0.03, 0.0]), q.beta[0])
+    exact = ctrforce.shape(robot, q, loads)
+    errors = []
+    for pieces in (1, 8):
+        options = ctrforce.ShapeOptions()
+        options.pcs.pieces_per_section = pieces
+        r = ctrforce.shape(robot, q, loads, model=ctrforce.ShapeModelKind.Pcs, options=options)
+        errors.append(np.linalg.norm(r.tip - exact.tip))
+    assert errors[1] < 0.25 * errors[0], errors
+    options = ctrforce.ShapeOptions()
+    options.cosserat.output_spacing = 0.02
+    coarse = ctrforce.shape(robot, q, loads, options=options)
+    assert np.diff(coarse.s).max() <= 0.02 + 1e-12 and len(coarse.s) < len(exact.s) / 5
+    np.testing.assert_allclose(coarse.tip, exact.tip, atol=1e-6)

@@ -47,6 +47,43 @@ def test_simulate_then_estimate_round_trip(cli, table2_path, tmp_path):
     assert np.linalg.norm(data[-1, tip : tip + 3] - tip_true[-1]) < 0.005 * 0.21
 
 
+def test_simulate_with_a_truth_robot_records_the_truths_physics(cli, table2_path, tmp_path):
+    """--truth-robot: the columns follow --robot, the physics the truth (here every precurvature
+    10 % higher): the log's first tip is the truth's Cosserat tip under the scenario's load."""
+    import ctrforce
+
+    nominal = ctrforce.load_robot(table2_path)
+    tubes = [
+        ctrforce.Tube(
+            t.outer_diameter,
+            t.inner_diameter,
+            t.straight_length,
+            t.curved_length,
+            t.youngs_modulus,
+            t.shear_modulus,
+            1.1 * t.precurvature,
+        )
+        for t in nominal.tubes
+    ]
+    truth = ctrforce.Robot(tubes, list(nominal.sensor_fractions), "truth")
+    (tmp_path / "truth.toml").write_text(ctrforce.format_robot_toml(truth))
+    (tmp_path / "s.toml").write_text(SCENARIO.replace("samples = 120", "samples = 3"))
+    logs = {}
+    for name, extra in (("nominal", []), ("truth", ["--truth-robot", str(tmp_path / "truth.toml")])):
+        p = run(cli, "simulate", "--robot", table2_path, "--scenario", str(tmp_path / "s.toml"), *extra)
+        assert p.returncode == 0, p.stderr
+        logs[name] = p.stdout.splitlines()
+    header = logs["truth"][0].split(",")
+    assert header == logs["nominal"][0].split(",")
+    i = header.index("true_tip_x")
+    tips = {k: np.array([float(v) for v in lines[1].split(",")[i : i + 3]]) for k, lines in logs.items()}
+    q = ctrforce.Actuation([0.7853981633974483, 0.0, 0.0], [0.2, 0.12, 0.06])
+    loads = ctrforce.Loads.tip(np.array([0.0, 0.03, 0.0]), q.beta[0])
+    expected = ctrforce.shape(truth, q, loads).tip
+    np.testing.assert_allclose(tips["truth"], expected, atol=1e-6)
+    assert np.linalg.norm(tips["truth"] - tips["nominal"]) > 3e-3  # 10 % more curvature: 4.6 mm here
+
+
 def test_simulate_errors(cli, table2_path, table1_path, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(SCENARIO.replace("samples = 120", "smaples = 120"))

@@ -2,7 +2,9 @@
 recorded, Parquet results, the placement winner, the CLI."""
 
 import math
+import os
 import subprocess
+import sys
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -82,11 +84,39 @@ def test_noise_free_round_trip_is_accurate(serial):
     assert max(r["shape_error_pct"] for r in ok) < 0.5
 
 
-def test_local_cluster_equals_serial_row_for_row(small, serial):
-    dask_result = study.run(small, workers=2)
-    assert "2 worker" in dask_result.where
-    rows_equal(dask_result.runs, serial.runs)
-    rows_equal(dask_result.samples, serial.samples)
+def test_cli_on_a_local_cluster_equals_serial_row_for_row(small, serial, cli, tmp_path):
+    """`ctrforce study --workers 2`: a real local cluster of two processes, the same rows."""
+    spec = tmp_path / "small.toml"
+    spec.write_text(small.text)
+    out = tmp_path / "res"
+    p = subprocess.run(
+        [cli, "study", "--spec", spec, "--out", out, "--workers", "2", "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "on Dask, 2 worker process(es)" in p.stderr, p.stderr
+    runs, samples = study.tables(serial)
+    rows_equal(pq.read_table(out / "runs.parquet").to_pylist(), runs.to_pylist())
+    rows_equal(pq.read_table(out / "samples.parquet").to_pylist(), samples.to_pylist())
+
+
+def exit_on_two(item):
+    """A task whose process dies (no exception, no cleanup) on item 2."""
+    if item == 2:
+        os._exit(3)
+    return 10 * item
+
+
+def test_a_worker_that_dies_under_a_task_is_an_outcome_not_the_end_of_the_run():
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import this file
+    with engine.Engine(workers=2) as eng:
+        out = eng.map(exit_on_two, range(5))
+    assert [o.value for o in out if o.ok] == [0, 10, 30, 40]
+    assert not out[2].ok and out[2].error.startswith("KilledWorker"), out[2].error
 
 
 def test_existing_scheduler_equals_serial(small, serial, cli, tmp_path):

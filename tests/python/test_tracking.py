@@ -35,9 +35,10 @@ def test_iekf_follows_a_contact_the_observer_lags():
     assert iekf["left_after_release_pct"][0] <= 10 < kpcs["left_after_release_pct"][0]
     assert iekf["tip_error_pct"] <= 0.3
     assert iekf["lateral_error_of_force_pct"] <= iekf["lateral_error_pct"] <= 10 < kpcs["lateral_error_pct"]
-    # Held-out seeds give 74-88 %: a piecewise-constant contact changes more slowly than the
-    # omega_F random walk assumes, so the bars run conservative here (55-80 % on the shipped seed).
-    assert all(0.55 <= c <= 0.90 for c in iekf["coverage"])
+    # The target band of honest 1-sigma bars (55-85 %, 68 % ideal). A piecewise-constant contact
+    # changes more slowly than the omega_F random walk assumes, so the bars run conservative:
+    # held-out seeds give 74-88 %, so the upper edge can fail on another seed.
+    assert all(0.55 <= c <= 0.85 for c in iekf["coverage"])
     assert "coverage" not in kpcs  # no error bars from the paper's observer
     assert iekf["status"][str(ctrforce.SampleStatus.Ok)] == 300
 
