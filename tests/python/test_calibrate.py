@@ -508,3 +508,19 @@ def test_default_sweep_limits_exercise_the_curved_parts(nominal):
     np.testing.assert_allclose(beta[0], [lo, min(inner.length, outer.curved_length + inner.curved_length)])
     q = sweep.configurations(nominal, 50, seed=5)
     assert np.all((q[:, 2:] >= beta[:, 0]) & (q[:, 2:] <= beta[:, 1])) and np.all(q[:, 2] >= q[:, 3])
+
+
+def test_cli_sweep_with_a_known_tip_load_writes_it_and_the_loaded_shapes(cli, table1_path, nominal):
+    r = run(
+        cli, "sweep", "--robot", table1_path, "--count", "3", "--simulate", "--sensors", "1", "--tip-force", "0,-0.05,0"
+    )
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(r.stdout.splitlines()))
+    assert len(rows) == 3
+    for row in rows:
+        assert [float(row[f"load_f{c}"]) for c in "xyz"] == [0.0, -0.05, 0.0]
+        q = ctrforce.Actuation([float(row[f"alpha_{i}"]) for i in (1, 2)], [float(row[f"beta_{i}"]) for i in (1, 2)])
+        tip = ctrforce.shape(nominal, q, ctrforce.Loads.tip(np.array([0.0, -0.05, 0.0]), q.beta[0])).tip
+        np.testing.assert_allclose([float(row[f"true_{c}_1"]) for c in "xyz"], tip, atol=1e-6)
+    r = run(cli, "sweep", "--robot", table1_path, "--count", "3", "--simulate", "--tip-force", "0,1")
+    assert r.returncode == 1 and "--tip-force (fx,fy,fz N): expected 3 values, got 2" in r.stderr

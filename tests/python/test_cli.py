@@ -1,3 +1,4 @@
+import ast
 import re
 import subprocess
 
@@ -110,24 +111,42 @@ def test_help_and_version(cli):
     assert p.returncode == 0 and ctrforce.__version__ in p.stdout
 
 
+def _test_units(root):
+    """The text of every Python test function and every corpus case."""
+    units = []
+    for path in (root / "tests" / "python").glob("test_*.py"):
+        source = path.read_text()
+        lines = source.splitlines()
+        for node in ast.parse(source).body:
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
+                units.append("\n".join(lines[node.lineno - 1 : node.end_lineno]))
+    units += [p.read_text() for p in (root / "tests" / "corpus").glob("*.toml")]
+    return units
+
+
 def test_every_option_of_every_command_appears_in_a_test(cli, root):
-    """A guard: an option a command's --help lists and no test names is an option nobody checked.
-    The commands and options come from the help texts, so a new option needs its test."""
+    """A guard: each option a command's --help defines is named by a test of that command (a test
+    function or corpus case that names both). The commands and options come from the help
+    texts, so a new option needs its test."""
     top = run(cli, "--help").stdout
     commands = re.findall(r"^  ([a-z]+) {2,}", top.split("Subcommands:")[1], flags=re.M)
     assert len(commands) >= 10, top
-    tests = [p for p in (root / "tests").rglob("*") if p.is_file() and p.suffix in (".py", ".cpp", ".toml")]
-    text = "\n".join(p.read_text() for p in tests)
+    units = _test_units(root)
     missing = {}
     for command in commands:
         p = run(cli, command, "--help")
         assert p.returncode == 0, (command, p.stderr)
-        options = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*[a-z0-9]", re.sub(r"-\n\s+", "-", p.stdout))) - {"--help"}
+        defined = re.findall(r"^\s+(?:-\w, ?)?(--[a-z][a-z0-9-]*[a-z0-9])", p.stdout, flags=re.M)
+        options = set(defined) - {"--help"}
         assert options, command
-        absent = sorted(o for o in options if not re.search(re.escape(o) + r"(?![a-z0-9-])", text))
+        absent = sorted(
+            o
+            for o in options
+            if not any(re.search(re.escape(o) + r"(?![a-z0-9-])", u) and re.search(rf"\b{command}\b", u) for u in units)
+        )
         if absent:
             missing[command] = absent
-    assert not missing, f"options no test names: {missing}"
+    assert not missing, f"options no test of their command names: {missing}"
 
 
 def test_shape_models_agree_and_pcc_is_unloaded(cli, table2_path):
