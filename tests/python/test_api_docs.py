@@ -144,7 +144,7 @@ def test_type_stubs_cover_the_extension():
 
 def _documented_entry_points(root):
     """(name, object) of every function and class the API reference page documents (`::: X`,
-    a module's functions, or its `members:` list)."""
+    a module's functions, or its `members:` list, named module.member)."""
     import importlib
 
     page = (root / "docs" / "reference" / "python.md").read_text()
@@ -165,7 +165,7 @@ def _documented_entry_points(root):
             v = getattr(obj, n)
             if not n.startswith("_") and (inspect.isfunction(v) or inspect.isclass(v)):
                 if members or getattr(v, "__module__", "") == obj.__name__:
-                    out.append((n, v))
+                    out.append((f"{attr}.{n}", v))
     return out
 
 
@@ -192,5 +192,9 @@ def test_every_documented_entry_point_is_used_by_a_test(root):
     assert len(entries) > 50, len(entries)
     called = [name for name, obj in entries if _is_called(obj)]
     assert len(called) > 30, called
-    missing = [name for name in called if not re.search(rf"\b{re.escape(name)}\(", text)]
+
+    def call(name):  # a module's member as module.name(, a package name not as another's method
+        return re.escape(name) + r"\(" if "." in name else rf"(?<![\w.]){re.escape(name)}\(|ctrforce\.{name}\("
+
+    missing = [name for name in called if not re.search(call(name), text)]
     assert not missing, f"documented, used by no test: {missing}"
