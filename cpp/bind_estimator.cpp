@@ -109,6 +109,32 @@ void bind_estimator(py::module_& m) {
                ")";
       });
 
+  // The checks behind `ctrforce estimate`'s implausible-measurement warnings, for ctrforce live.
+  py::class_<PlausibilityCheck>(m, "PlausibilityCheck",
+                                "Warnings for implausible tracker measurements: a sensor far from the estimated robot "
+                                "or one that jumped between samples (the wrong frame, units or sensor order, a coil "
+                                "out of its field), as ctrforce estimate prints them.")
+      .def(py::init([](double max_distance, double max_jump) {
+             if (!(max_distance >= 0) || !(max_jump >= 0))
+               throw InputError("PlausibilityCheck: max_distance and max_jump must be >= 0 (0: off)");
+             return PlausibilityCheck(PlausibilityOptions{max_distance, max_jump});
+           }),
+           "max_distance"_a = PlausibilityOptions{}.max_distance, "max_jump"_a = PlausibilityOptions{}.max_jump,
+           "max_distance: measured to estimated sensor, max_jump: a sensor's motion between two samples, both in "
+           "robot lengths (beta_1); 0 turns a check off.")
+      .def(
+          "check",
+          [](PlausibilityCheck& c, const Array& measured, const Array& estimated, double robot_length) {
+            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", -1, true);
+            const Eigen::Matrix3Xd e = points_from_rows(estimated, "estimated", m.cols());
+            if (!(robot_length > 0)) throw InputError("PlausibilityCheck.check: robot_length must be > 0");
+            return c.check(m, e, robot_length);
+          },
+          "measured"_a, "estimated"_a, "robot_length"_a,
+          "One message per implausible sensor at this sample (empty: none). measured (NS, 3) m, NaN rows are "
+          "dropouts; estimated (NS, 3) m (Estimate.sensors); robot_length: beta_1, m. Remembers the last "
+          "measurement of each sensor for the jump check.");
+
   // The estimates CSV as `ctrforce estimate` writes it, for writers in Python (ctrforce live).
   m.def(
       "estimate_csv_header",

@@ -253,6 +253,18 @@ def parser():
     lv.add_argument("--serve-host", default="127.0.0.1", help="interface to serve on (default 127.0.0.1)")
     lv.add_argument("--out", help="estimates CSV (default stdout)")
     lv.add_argument("--latency-every", type=float, default=5.0, help="print the latency every S seconds (default 5)")
+    lv.add_argument(
+        "--warn-distance",
+        type=float,
+        default=5.0,
+        help="warn when a sensor is farther than this from the estimated robot, in robot lengths (default 5; 0: off)",
+    )
+    lv.add_argument(
+        "--warn-jump",
+        type=float,
+        default=0.5,
+        help="warn when a sensor moves more than this between samples, in robot lengths (default 0.5; 0: off)",
+    )
     lv.set_defaults(run=lambda a: _live().main(a))
 
     rp = sub.add_parser(

@@ -101,6 +101,7 @@ class Live:
         out=None,
         latency_every=5.0,
         say=print,
+        plausibility=None,
     ):
         self.robot = robot
         self.frame = tracker or _core.TrackerFrame()
@@ -129,6 +130,7 @@ class Live:
         self.orientations = orientations
         self.actuations = Actuations()
         self.say = say
+        self.plausibility = plausibility or _core.PlausibilityCheck()  # ctrforce estimate's warnings
         self.out = out
         self.latency_every = latency_every
         self.server = igtl.Server(serve_port, serve_host) if serve_port is not None else None
@@ -289,6 +291,8 @@ class Live:
             self.not_estimated += 1
             self.say(f"warning: tracker frame at t = {f.t:.6f}: {err}: not estimated")
             return
+        for w in self.plausibility.check(positions, np.asarray(e.sensors), float(q.beta[0])):
+            self._warn(tuple(w.split()[:3]), f"warning: tracker frame at t = {f.t:.6f}: {w}")  # per sensor, kind
         self._emit(e)
         self.latencies.append(time.perf_counter() - f.received)
         self.estimates += 1
@@ -412,6 +416,9 @@ def main(args):
             options, pcs = _core.parse_observer_toml(f.read(), args.config)
     if args.method:
         options.method = {"iekf": _core.EstimatorMethod.Iekf, "kpcs": _core.EstimatorMethod.Kpcs}[args.method]
+    for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
+        if not value >= 0:
+            raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")
     sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
     forces = _core._parse_locations(args.forces or "tip", "--forces")
     try:
@@ -443,6 +450,7 @@ def main(args):
         out,
         args.latency_every,
         say,
+        plausibility=_core.PlausibilityCheck(args.warn_distance, args.warn_jump),
     )
     if live.server is not None:
         say(

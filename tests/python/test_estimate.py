@@ -318,3 +318,20 @@ def test_several_forces_from_as_many_sensors(cli, table2_path, tmp_path):
     resultant = sum(data[-1, header.index(f"fy_{k}")] for k in (1, 2, 3))
     # the resultant, not each force (equivalent force sets); 30 %: a regression guard, not a target
     assert resultant == pytest.approx(true[-1, names.index("true_fy")], rel=0.3)
+
+
+def test_plausibility_check_from_python_says_what_estimate_says():
+    check = ctrforce.PlausibilityCheck(max_distance=5.0, max_jump=0.5)
+    est = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 0.2]])
+    assert check.check(est + 1e-3, est, 0.2) == []
+    far = check.check(est + [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]], est, 0.2)
+    assert len(far) == 2 and all(w.startswith("sensor 2 ") for w in far)  # 10 lengths off, moved 2 m
+    assert "from the estimated robot (more than 5 robot lengths)" in far[0]
+    assert "moved 2 m since the previous sample (more than 0.5 robot lengths)" in far[1]
+    nan = np.full((2, 3), np.nan)
+    assert check.check(nan, est, 0.2) == []  # dropouts are not implausible
+    assert ctrforce.PlausibilityCheck(0.0, 0.0).check(est + 5.0, est, 0.2) == []  # both off
+    with pytest.raises(ctrforce.InputError, match=r"estimated: expected an array of shape \(2, 3\)"):
+        check.check(est, est[:1], 0.2)
+    with pytest.raises(ctrforce.InputError, match="must be >= 0"):
+        ctrforce.PlausibilityCheck(max_jump=-1.0)

@@ -623,3 +623,35 @@ def test_view_errors_are_one_line(cli, logs, coils, table2_path, tmp_path):
         r = subprocess.run([cli, "view", *map(str, args), "--save", tmp_path / "x.rrd"], capture_output=True, text=True)
         assert r.returncode == 1 and message in r.stderr, (args, r.stderr)
         assert r.stderr.startswith("error: ") and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_live_warns_about_implausible_measurements_as_estimate_does(cli, logs, table2_path, tmp_path):
+    """A sensor 2 m off at one frame (a coil out of its field, a swapped sensor): live prints
+    `ctrforce estimate`'s warnings for it; --warn-distance 0 --warn-jump 0 turn them off."""
+    lines = (logs / "a.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    row = lines[11].split(",")
+    row[head.index("x_1")] = repr(float(row[head.index("x_1")]) + 2.0)
+    lines[11] = ",".join(row)
+    log = tmp_path / "jump.csv"
+    log.write_text("\n".join(lines) + "\n")
+    ref = subprocess.run(
+        [cli, "estimate", "--robot", table2_path, "--log", log, "--out", tmp_path / "ref.csv"],
+        capture_output=True,
+        text=True,
+    )
+    assert ref.returncode == 0, ref.stderr
+    expected = {line.split(": ", 3)[3] for line in ref.stderr.splitlines() if line.startswith("warning:")}
+    assert any("from the estimated robot" in w for w in expected) and any("since the previous" in w for w in expected)
+    for off in (False, True):
+        port = free_port()
+        quiet = ["--warn-distance", "0", "--warn-jump", "0"] if off else []
+        out = tmp_path / f"live_{off}.csv"
+        live = start(cli, "live", "--robot", table2_path, "--igtl", f"127.0.0.1:{port}", "--out", out, *quiet)
+        replay = start(cli, "replay", "--log", log, "--igtl-port", port, "--rate", 100)
+        assert replay.wait(timeout=60) == 0
+        _, seen = first_line_with(live, "closed the connection")
+        rc, err = stop(live)
+        assert rc == 130, err
+        warned = {line.split(": ", 2)[2].strip() for line in seen if "warning: tracker frame" in line}
+        assert warned == (set() if off else expected), "".join(seen)
