@@ -19,6 +19,7 @@ Slicer shows): TRANSFORM ``CtrTip`` (estimated tip and its frame), TRANSFORM ``C
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 import signal
 import socket
@@ -78,31 +79,43 @@ class Frame:
         self.received = time.perf_counter()
 
 
+@dataclasses.dataclass
+class LiveSettings:
+    """What the live loop reads and serves (the options of ``ctrforce live``)."""
+
+    sensors: list | None = None  # fractions of beta_1; None: the robot file's [[sensor]] entries
+    forces: tuple = (1.0,)  # force locations, fractions of beta_1
+    sensor_names: list | None = None  # message names per sensor; None: Sensor1ToTracker, ..
+    actuation_name: str = "Actuation"  # the actuation STRING message
+    actuation_address: tuple | None = None  # (host, port) of a separate actuation server
+    actuation_stdin: bool = False  # the actuation as CSV lines t,alpha..,beta.. on stdin
+    stale: float = 0.5  # largest actuation age used, s
+    orientations: bool = False  # use the sensors' rotations (5/6-DOF coils)
+    serve_port: int | None = None  # serve the estimates here (0: any free port; None: not at all)
+    serve_host: str = "127.0.0.1"
+    latency_every: float = 5.0  # print the latency every this many seconds
+
+
 class Live:
-    """The live loop; see the module doc. `say` takes status lines (stderr in the CLI)."""
+    """The live loop; see the module doc. `tracker`: the front end (TrackerFrame); `options`,
+    `pcs_options`: the estimator's; `plausibility`: the implausible-measurement checks; `out`:
+    the estimates CSV (a text file); `say` takes status lines (stderr in the CLI)."""
 
     def __init__(
         self,
         robot,
         tracker_address,
+        settings=None,
+        *,
         tracker=None,
-        sensors=None,
-        forces=(1.0,),
         options=None,
         pcs_options=None,
-        sensor_names=None,
-        actuation_name="Actuation",
-        actuation_address=None,
-        actuation_stdin=False,
-        stale=0.5,
-        orientations=False,
-        serve_port=None,
-        serve_host="127.0.0.1",
-        out=None,
-        latency_every=5.0,
-        say=print,
         plausibility=None,
+        out=None,
+        say=print,
     ):
+        st = settings or LiveSettings()
+        sensors, forces, sensor_names = st.sensors, st.forces, st.sensor_names
         self.robot = robot
         self.frame = tracker or _core.TrackerFrame()
         self.sensors = list(sensors) if sensors is not None else list(robot.sensor_fractions)
@@ -123,17 +136,17 @@ class Live:
         self.forces = list(forces)
         self.uncertainty = options.method == _core.EstimatorMethod.Iekf
         self.tracker_address = tracker_address
-        self.actuation_name = actuation_name
-        self.actuation_address = actuation_address
-        self.actuation_stdin = actuation_stdin
-        self.stale = stale
-        self.orientations = orientations
+        self.actuation_name = st.actuation_name
+        self.actuation_address = st.actuation_address
+        self.actuation_stdin = st.actuation_stdin
+        self.stale = st.stale
+        self.orientations = st.orientations
         self.actuations = Actuations()
         self.say = say
         self.plausibility = plausibility or _core.PlausibilityCheck()  # ctrforce estimate's warnings
         self.out = out
-        self.latency_every = latency_every
-        self.server = igtl.Server(serve_port, serve_host) if serve_port is not None else None
+        self.latency_every = st.latency_every
+        self.server = igtl.Server(st.serve_port, st.serve_host) if st.serve_port is not None else None
         self.estimates = 0
         self.frames = 0
         self.not_estimated = 0
@@ -419,38 +432,23 @@ def main(args):
     for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
         if not value >= 0:
             raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")
-    sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
-    forces = _core._parse_locations(args.forces or "tip", "--forces")
-    try:
-        tracker_address = igtl.parse_address(args.igtl, "--igtl")
-        actuation_address = igtl.parse_address(args.actuation_igtl, "--actuation-igtl") if args.actuation_igtl else None
-    except ValueError as e:
-        raise LiveError(str(e)) from None
+    tracker_address, settings = _settings(args)
     out = open(args.out, "w") if args.out not in (None, "-") else sys.stdout
 
     def say(line):
         print(line, file=sys.stderr, flush=True)
 
+    plausibility = _core.PlausibilityCheck(args.warn_distance, args.warn_jump)
     live = Live(
         robot,
         tracker_address,
-        frame,
-        sensors,
-        forces,
-        options,
-        pcs,
-        [s.strip() for s in args.sensor_names.split(",")] if args.sensor_names else None,
-        args.actuation_name,
-        actuation_address,
-        args.actuation_stdin,
-        args.stale,
-        args.orientations,
-        args.serve_port,
-        args.serve_host,
-        out,
-        args.latency_every,
-        say,
-        plausibility=_core.PlausibilityCheck(args.warn_distance, args.warn_jump),
+        settings,
+        tracker=frame,
+        options=options,
+        pcs_options=pcs,
+        plausibility=plausibility,
+        out=out,
+        say=say,
     )
     if live.server is not None:
         say(
@@ -481,3 +479,28 @@ def main(args):
         f"estimated; latency median {med:.2f} ms, p99 {p99:.2f} ms"
     )
     return 128 + got["sig"] if "sig" in got else 0
+
+
+def _settings(args):
+    """(tracker address, LiveSettings) from the command line, errors naming the option."""
+    sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
+    forces = _core._parse_locations(args.forces or "tip", "--forces")
+    try:
+        tracker_address = igtl.parse_address(args.igtl, "--igtl")
+        actuation_address = igtl.parse_address(args.actuation_igtl, "--actuation-igtl") if args.actuation_igtl else None
+    except ValueError as e:
+        raise LiveError(str(e)) from None
+    settings = LiveSettings(
+        sensors=sensors,
+        forces=forces,
+        sensor_names=[s.strip() for s in args.sensor_names.split(",")] if args.sensor_names else None,
+        actuation_name=args.actuation_name,
+        actuation_address=actuation_address,
+        actuation_stdin=args.actuation_stdin,
+        stale=args.stale,
+        orientations=args.orientations,
+        serve_port=args.serve_port,
+        serve_host=args.serve_host,
+        latency_every=args.latency_every,
+    )
+    return tracker_address, settings
