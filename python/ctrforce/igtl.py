@@ -34,7 +34,11 @@ class MalformedMessage(ValueError):
     """One message could not be read (CRC, body); the stream is still in step."""
 
 
-def _read_exact(sock, n):
+class Stopped(Exception):
+    """The reader was asked to stop while a message was half read (a peer that stalled)."""
+
+
+def _read_exact(sock, n, stop=None):
     buf = bytearray()
     while len(buf) < n:
         try:
@@ -42,6 +46,8 @@ def _read_exact(sock, n):
         except socket.timeout:
             if not buf:
                 raise
+            if stop is not None and stop():
+                raise Stopped(f"stopped with {len(buf)} of {n} bytes of a message read") from None
             continue  # mid-message: the rest is on its way
         if not chunk:
             if buf:
@@ -51,11 +57,12 @@ def _read_exact(sock, n):
     return bytes(buf)
 
 
-def read_message(sock):
+def read_message(sock, stop=None):
     """The next message (a pyigtl message object), None at a clean end of stream. Raises
     socket.timeout when nothing arrives within the socket's timeout, MalformedMessage for one
-    unreadable message (skip it) and StreamError when the stream cannot be followed."""
-    head = _read_exact(sock, HEADER)
+    unreadable message (skip it) and StreamError when the stream cannot be followed. `stop`: a
+    callable polled at each timeout inside a half-read message; true raises Stopped."""
+    head = _read_exact(sock, HEADER, stop)
     if head is None:
         return None
     try:
@@ -65,7 +72,7 @@ def read_message(sock):
     size = fields["body_size"]
     if size > MAX_BODY:
         raise StreamError(f"message '{fields['device_name']}' declares a {size}-byte body")
-    body = _read_exact(sock, size) if size else b""
+    body = _read_exact(sock, size, stop) if size else b""
     if body is None:
         raise ConnectionError("connection closed in the middle of a message")
     crc = struct.unpack("> Q", head[50:58])[0]

@@ -194,10 +194,12 @@ class Live:
             try:
                 while not self._stop.is_set():
                     try:
-                        msg = igtl.read_message(sock)
+                        msg = igtl.read_message(sock, self._stop.is_set)
                     except socket.timeout:
                         idle()
                         continue
+                    except igtl.Stopped:
+                        break  # Ctrl-C while a peer stalled mid-message
                     except igtl.MalformedMessage as e:
                         self.say(f"warning: {what}: malformed message skipped: {e}")
                         continue

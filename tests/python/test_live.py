@@ -322,6 +322,14 @@ def test_live_and_replay_errors_are_one_line(cli, table2_path, tmp_path):
         [cli, "live", "--robot", table2_path, "--igtl", "localhost:99999"], capture_output=True, text=True, timeout=30
     )
     assert r.returncode == 1 and r.stderr.strip() == "error: --igtl 'localhost:99999': port must be in 1..65535"
+    for option, value, message in (
+        ("--forces", "3.0", "error: --forces: fraction 3 must be in (0, 1]"),  # not 3 points: a fraction
+        ("--sensors", "0.5,x", "error: --sensors: 'x' is not a number (in '0.5,x')"),
+        ("--warn-jump", "-1", "error: --warn-jump -1: must be >= 0 (0: off)"),
+    ):
+        args = [cli, "live", "--robot", table2_path, "--igtl", "127.0.0.1:1", option, value]
+        r = subprocess.run(args, capture_output=True, text=True, timeout=30)
+        assert r.returncode == 1 and r.stderr.strip() == message, (option, r.stderr)
     (tmp_path / "bad.csv").write_text("t,x_1\n0,1\n")
     r = subprocess.run(
         [cli, "replay", "--log", tmp_path / "bad.csv", "--igtl-port", "0"], capture_output=True, text=True, timeout=30
@@ -655,3 +663,39 @@ def test_live_warns_about_implausible_measurements_as_estimate_does(cli, logs, t
         assert rc == 130, err
         warned = {line.split(": ", 2)[2].strip() for line in seen if "warning: tracker frame" in line}
         assert warned == (set() if off else expected), "".join(seen)
+
+
+def unread_bytes(remote_port):
+    """Bytes waiting in the receive queue of this machine's socket connected to remote_port
+    (Linux /proc/net/tcp); None when there is no such socket."""
+    with open("/proc/net/tcp") as f:
+        for line in f.read().splitlines()[1:]:
+            fields = line.split()
+            local, remote, queues = fields[1], fields[2], fields[4]
+            if int(remote.split(":")[1], 16) == remote_port and int(local.split(":")[1], 16) != remote_port:
+                return int(queues.split(":")[1], 16)
+    return None
+
+
+def test_ctrl_c_stops_live_while_its_tracker_stalls_in_the_middle_of_a_message(cli, table2_path, tmp_path):
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    live = start(cli, "live", "--robot", table2_path, "--igtl", f"127.0.0.1:{port}", "--out", tmp_path / "live.csv")
+    try:
+        server.settimeout(30)
+        conn, _ = server.accept()
+        q, tip = [0.785, 0.0, 0.0, 0.2, 0.12, 0.06], [0.0595, 0.0140, 0.1832]
+        whole = (
+            igtl.actuation_message(q, "Actuation", 0.0).pack()
+            + igtl.transform(tip, None, "Sensor1ToTracker", 0.0).pack()
+        )
+        half = igtl.transform(tip, None, "Sensor1ToTracker", 0.025).pack()[:40]  # a header cut short
+        conn.sendall(whole + half)
+        wait_rows(tmp_path / "live.csv", 1)
+        wait_for(lambda: unread_bytes(port) == 0, "live reading the half message")  # now inside it
+        rc, err = stop(live, timeout=30)
+        assert rc == 130, err
+        assert "1 tracker frames, 1 estimates" in err
+    finally:
+        live.kill()
+        server.close()
