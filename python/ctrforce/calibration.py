@@ -490,7 +490,9 @@ def calibrate(
     default: everything identifiable); tracker: start ``TrackerFrame`` (or a path); units: the
     log's position units (default the tracker's, else m); sensors: fractions (default the robot
     file's); holdout: fraction of configurations kept out of the fit (or holdout_logs);
-    bounds: {name: (lower, upper)} in the parameter's unit; progress: a callable taking a line.
+    bounds: {name: (lower, upper)} in the parameter's unit; progress: a callable taking a line;
+    max_iterations: at most this many residual evaluations of the fit (SciPy's max_nfev), so at
+    most this many trust-region iterations (the result's ``iterations``, one Jacobian each).
     """
     t_start = time.perf_counter()
     try:
@@ -642,18 +644,19 @@ def calibrate(
         P, R = evaluate(x)
         return (measured(x, y_all) - predict(x, P, R)).ravel()
 
-    iteration = [0]
+    iteration, fitting = [0], [True]
 
     def jacobian(x):
         P, R = evaluate(x)
         rot, _, off, w = unpack(x)
         J = np.zeros((m_res, len(params)))
         r0 = residual(x)
-        iteration[0] += 1
-        say(
-            f"iteration {iteration[0]}: RMS {1e3 * math.sqrt(np.mean(r0**2) * 3):.3f} mm per point, "
-            f"{model.solves} solves, {time.perf_counter() - t_start:.1f} s"
-        )
+        if fitting[0]:  # one Jacobian per trust-region iteration; not the covariance's after the fit
+            iteration[0] += 1
+            say(
+                f"iteration {iteration[0]}: RMS {1e3 * math.sqrt(np.mean(r0**2) * 3):.3f} mm per point, "
+                f"{model.solves} solves, {time.perf_counter() - t_start:.1f} s"
+            )
         ymeas = y_all @ rot.T  # R y, rows
         Jl = _left_jacobian(w)
         for c, p in enumerate(params):
@@ -696,6 +699,7 @@ def calibrate(
         gtol=1e-8,
     )
     x = sol.x
+    fitting[0] = False
     J = jacobian(x)
     r = residual(x)
     dof = max(1, m_res - len(params))

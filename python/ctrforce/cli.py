@@ -198,7 +198,12 @@ def parser():
     c.add_argument("--bound", action="append", help="name=lo:hi in the parameter's unit (repeat)")
     c.add_argument("--report", help="JSON report (parameters, standard errors, tip errors)")
     c.add_argument("--seed", type=int, default=0, help="seed of the hold-out split (default 0)")
-    c.add_argument("--max-iterations", type=int, default=50, help="least-squares evaluations limit (default 50)")
+    c.add_argument(
+        "--max-iterations",
+        type=int,
+        default=50,
+        help="at most this many residual evaluations, so at most this many iterations (default 50)",
+    )
     c.add_argument("--quiet", action="store_true", help="no progress lines (the report is still printed)")
     c.set_defaults(run=cmd_calibrate)
 

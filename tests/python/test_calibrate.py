@@ -488,7 +488,7 @@ def test_cli_sweep_grid_ranges_and_calibrate_two_coils_on_a_holdout_log(cli, tmp
     assert "iteration 1:" not in cal.stderr  # --quiet
     rep = json.loads((tmp_path / "rep.json").read_text())
     assert rep["train"]["after"]["count"] == 40 and rep["holdout"]["after"]["count"] == 20
-    assert rep["iterations"] <= 3 + 2  # the limit, plus the start and the final evaluation
+    assert 1 <= rep["iterations"] <= 3  # one Jacobian per iteration, within the evaluation limit
     assert ctrforce.load_tracker(str(tmp_path / "reg.toml")).units == "mm"  # the start file's units
     # two coils per configuration and the right parameters: the hold-out log is fitted too
     assert rep["holdout"]["after"]["mean_mm"] < 0.5 * rep["holdout"]["before"]["mean_mm"], rep["holdout"]
