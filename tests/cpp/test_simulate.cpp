@@ -1,4 +1,5 @@
 // Scenarios, simulated logs and the built-in demo (issue 4).
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
@@ -132,6 +133,13 @@ TEST(Simulate, OrientationsAreTheInnerTubesFrameAtTheSensor) {
   const auto columns = simulated_columns(3, 2, true);
   columns.write_header(os);
   EXPECT_NE(os.str().find("x_2,y_2,z_2,qw_1,qx_1,qy_1,qz_1,qw_2"), std::string::npos) << os.str();
+  // The one-call writers agree: the header has a name for every field of the row.
+  std::ostringstream head, row;
+  write_simulated_header(head, 3, 2, true);
+  write_simulated_row(row, a[0]);
+  const auto fields = [](const std::string& line) { return std::count(line.begin(), line.end(), ',') + 1; };
+  EXPECT_EQ(head.str(), os.str());
+  EXPECT_EQ(fields(head.str()), fields(row.str())) << head.str() << row.str();
   // Noise: RMS rotation angle as asked (many draws on one sample's two sensors).
   sc.orientation_noise_rms = 0.01;
   sc.samples = 40;

@@ -40,10 +40,12 @@ CTRFORCE_INLINE CsvColumns<SimulatedSample> simulated_columns(int tubes, int sen
 }
 #endif
 
-CTRFORCE_INLINE void write_simulated_header(std::ostream& os, int tubes, int sensors);
+/// The header of write_simulated_row's rows: `orientations` for samples with measured
+/// orientations (the scenario's `orientations = true`), which add qw_k..qz_k.
+CTRFORCE_INLINE void write_simulated_header(std::ostream& os, int tubes, int sensors, bool orientations = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SIMULATED_LOG)
-CTRFORCE_INLINE void write_simulated_header(std::ostream& os, int tubes, int sensors) {
-  simulated_columns(tubes, sensors).write_header(os);
+CTRFORCE_INLINE void write_simulated_header(std::ostream& os, int tubes, int sensors, bool orientations) {
+  simulated_columns(tubes, sensors, orientations).write_header(os);
 }
 #endif
 
