@@ -38,10 +38,14 @@ void bind_cosserat(py::module_& m) {
       .def_readonly("margin_arc_length_m", &CosseratStability::margin_arc_length_m, "s where the minimum is, m")
       .def_readonly("base_determinant", &CosseratStability::base_determinant, "D at the actuators")
       .def_readonly("conjugate_points", &CosseratStability::conjugate_points, "sign changes of D: unstable modes")
+      .def_readonly("carried", &CosseratStability::carried,
+                    "the verdict (and margin) of the last tested equilibrium of this warm path "
+                    "(CosseratOptions.stability_reuse)")
       .def("__repr__", [](const CosseratStability& s) {
         if (!s.computed) return std::string("CosseratStability(computed=False)");
         return std::string("CosseratStability(stable=") + (s.stable ? "True" : "False") +
-               ", margin=" + Robot::num(s.margin) + ", conjugate_points=" + std::to_string(s.conjugate_points) + ")";
+               ", margin=" + Robot::num(s.margin) + ", conjugate_points=" + std::to_string(s.conjugate_points) +
+               (s.carried ? ", carried=True)" : ")");
       });
 
   py::class_<CosseratResult>(m, "CosseratResult", "A solved backbone; arrays are copies.")

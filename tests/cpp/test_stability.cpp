@@ -190,3 +190,89 @@ TEST(Stability, StableBranchSelection) {
   EXPECT_FALSE(unchecked.stability.computed);
   EXPECT_NEAR(unchecked.tip_position().y(), 0.0, 1e-9);
 }
+
+namespace {
+
+/// Solves a warm path twice, with stability_reuse on (the default) and off, and compares every
+/// verdict. `step(k)` gives sample k's actuation and loads.
+struct PathComparison {
+  int carried = 0, samples = 0, disagreements = 0;
+  double lowest_carried_margin = 1.0;  // the fresh margin where a verdict was carried
+};
+
+template <typename Step>
+PathComparison compare_along(const Robot& robot, int samples, Step&& step) {
+  CosseratOptions on = no_branch_selection(), off = no_branch_selection();
+  off.stability_reuse = false;
+  CosseratSolver a(robot, on), b(robot, off);
+  PathComparison out;
+  CosseratResult ra, rb;
+  for (int k = 0; k < samples; ++k) {
+    const auto [q, loads] = step(k);
+    ra = k == 0 ? a.solve(q, loads) : a.solve(q, loads, ra.unknowns);
+    rb = k == 0 ? b.solve(q, loads) : b.solve(q, loads, rb.unknowns);
+    EXPECT_FALSE(rb.stability.carried);
+    EXPECT_NEAR((ra.tip_position() - rb.tip_position()).norm(), 0.0, 1e-9) << "sample " << k;
+    ++out.samples;
+    out.disagreements += ra.stability.stable != rb.stability.stable;
+    if (ra.stability.carried) {
+      ++out.carried;
+      out.lowest_carried_margin = std::min(out.lowest_carried_margin, rb.stability.margin);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Stability, CarriedVerdictsAgreeWithFreshTests) {
+  // A fold (the torsion pair, lambda = 2, rotated towards its snap), a buckling load (the
+  // clamped column up to 1.5 Euler loads) and the paper's path under a tip force: every carried
+  // verdict equals the fresh test's, and none is carried where the fresh margin is small.
+  const double L = 0.1;
+  double c = 0;
+  const Robot pair = test::torsion_pair(2.0, L, &c);
+  const auto fold = compare_along(pair, 120, [&](int k) {
+    return std::make_pair(test::make_q({kPi * k / 119.0, 0}, {L, L}), Loads::none());
+  });
+  Robot column;
+  column.tubes = {test::tube(0.76e-3, 0.55e-3, 0.1, L, 0.0)};
+  const double P_cr = kPi * kPi * column.tubes[0].bending_stiffness() / (4 * L * L);
+  const auto buckling = compare_along(column, 150, [&](int k) {
+    return std::make_pair(test::make_q({0}, {L}), Loads::tip(Eigen::Vector3d(0, 0, -1.5 * P_cr * k / 149.0), L));
+  });
+  const auto path = compare_along(test::table2_robot(), 200, [&](int k) {
+    const Actuation q = ctrforce::testing::paper_path(k / 199.0);
+    return std::make_pair(q, Loads::tip(Eigen::Vector3d(0, 0.02, 0), q.robot_length()));
+  });
+  for (const auto* r : {&fold, &buckling, &path}) {
+    EXPECT_EQ(r->disagreements, 0);
+    EXPECT_GT(r->lowest_carried_margin, 0.05);
+  }
+  EXPECT_GT(path.carried, path.samples / 2) << "the verdict is carried along a smooth path";
+  EXPECT_GT(buckling.carried, 0);
+  EXPECT_LT(buckling.carried, buckling.samples - 30) << "tested near the Euler load";
+}
+
+TEST(Stability, ColdStartsAndReuseOffAlwaysTest) {
+  const Robot robot = test::table2_robot();
+  const Actuation q = ctrforce::testing::paper_path(0.3);
+  CosseratSolver solver(robot);
+  const CosseratResult first = solver.solve(q, Loads::none());
+  EXPECT_FALSE(first.stability.carried);
+  EXPECT_FALSE(solver.solve(q, Loads::none()).stability.carried) << "a cold solve is tested";
+  CosseratResult r = solver.solve(ctrforce::testing::paper_path(0.301), Loads::none(), first.unknowns);
+  EXPECT_FALSE(r.stability.carried) << "the first warm step measures the margin's rate";
+  const double tested = r.stability.margin;
+  r = solver.solve(ctrforce::testing::paper_path(0.302), Loads::none(), r.unknowns);
+  EXPECT_TRUE(r.stability.carried) << "the next small step carries it";
+  EXPECT_EQ(r.stability.margin, tested);
+  CosseratOptions off;
+  off.stability_reuse = false;
+  CosseratSolver every(robot, off);
+  r = every.solve(q, Loads::none());
+  for (int k = 0; k < 5; ++k) {
+    r = every.solve(q, Loads::none(), r.unknowns);
+    EXPECT_FALSE(r.stability.carried);
+  }
+}

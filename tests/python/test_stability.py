@@ -100,3 +100,24 @@ def test_simulated_log_has_stability_and_snap_columns(cli, robot_file, tmp_path)
     # The log still feeds the estimator (extra columns are ignored).
     p = run(cli, "estimate", "--robot", str(robot_file), "--log", str(log), "--out", str(tmp_path / "e.csv"))
     assert p.returncode == 0, p.stderr
+
+
+def test_warm_path_carries_verdicts_that_fresh_tests_confirm(robot_file):
+    """Along a warm path most verdicts are carried (stability.carried), each equal to a fresh
+    test's; stability_reuse = False tests every solution."""
+    robot = ctrforce.load_robot(str(robot_file))
+    fresh = ctrforce.CosseratOptions()
+    fresh.stability_reuse = False
+    path, every = ctrforce.CosseratSolver(robot), ctrforce.CosseratSolver(robot, fresh)
+    a = b = None
+    carried = 0
+    for alpha in np.linspace(0.5, 1.5, 40):
+        q = ctrforce.Actuation([alpha, 0], [0.095, 0.055])
+        a = path.solve(q, hung(0.005)) if a is None else path.solve(q, hung(0.005), a.unknowns)
+        b = every.solve(q, hung(0.005)) if b is None else every.solve(q, hung(0.005), b.unknowns)
+        assert not b.stability.carried
+        assert a.stable == b.stable
+        carried += a.stability.carried
+        if a.stability.carried:
+            assert "carried=True" in repr(a.stability)
+    assert 20 <= carried < 40

@@ -153,12 +153,12 @@ def test_seed_decides_the_draws(table2_path, small, serial):
 
 
 def test_failed_task_is_recorded_not_lost(table2_path):
-    """A 1 N tip load has no stable equilibrium the simulator finds: those runs are failed rows with
+    """A 5 N tip load has no equilibrium the simulator finds: those runs are failed rows with
     the error; the others run; the study goes on; a broken task (the engine's guard) too."""
     text = spec_text(
         table2_path,
         configurations='[configurations]\nsource = "random"\ncount = 2\n',
-        load='[load]\ntype = "tip"\nmagnitude = { distribution = "choice", values = [0.02, 1.0] }\ndraws = 2\n',
+        load='[load]\ntype = "tip"\nmagnitude = { distribution = "choice", values = [0.02, 5.0] }\ndraws = 2\n',
         sensors="[sensors]\nlayouts = [[1.0]]\n",
         noise="[noise]\nlevels = [0.0]\n",
         method='[[method]]\nname = "iekf"\n',
@@ -175,7 +175,7 @@ def test_failed_task_is_recorded_not_lost(table2_path):
         assert o.ok
         (row,) = o.value["runs"]
         if t["task"] in heavy:
-            if row["status"] == "failed":  # 1 N: the simulator finds no stable equilibrium at most configurations
+            if row["status"] == "failed":  # 5 N: the simulator finds no equilibrium
                 assert "equilibri" in row["error"] and math.isnan(row["force_error_pct"]) and o.value["samples"] == []
         else:
             assert row["status"] == "ok" and row["error"] == ""

@@ -15,6 +15,7 @@
 #include "ctrforce/config.hpp"
 #include "ctrforce/cosserat/integrator.hpp"
 #include "ctrforce/cosserat/rod.hpp"
+#include "ctrforce/cosserat/stability_reuse.hpp"
 #include "ctrforce/cosserat/types.hpp"
 #include "ctrforce/loads.hpp"
 #include "ctrforce/robot.hpp"
@@ -116,6 +117,7 @@ class CosseratWorkspace {
   bool capture_valid_ = false;
   double prepared_scale_ = 1.0;
   solver::JacobianCache jacobian;
+  detail::StabilityReuse stability_reuse;
   std::atomic<bool> in_use{false};  // a workspace serves one solve at a time
 };
 
@@ -221,6 +223,10 @@ class Shooting {
   /// plain evaluation doubles as the output. False on ODE failure.
   bool integrate(const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd* J);
 
+  /// The residual alone: a plain pass that records nothing (no output points, no step cap),
+  /// about a third of a recording pass. For Newton's trial points far from convergence.
+  bool residual(const Eigen::VectorXd& x, Eigen::VectorXd& r);
+
   /// The stability test of the equilibrium whose samples were recorded last (see
   /// CosseratStability): one stacked pass from the tip to the base at the stability tolerance,
   /// carrying the nominal state and one copy per configuration direction (tip tangent about
@@ -234,6 +240,12 @@ class Shooting {
   /// (m(0) = sum p_k x f_k + int p x w ds, one plain integration) instead of zero. Splits its
   /// axial part over the tubes in proportion to G_i J_i. Falls back to zero on ODE failure.
   Eigen::VectorXd load_moment_guess(const Actuation& q, const Loads& loads);
+
+  /// dx/dlambda of the load scale lambda at the unloaded solution x0 of (q, loads x 0), with
+  /// its Jacobian J: -J^{-1} dr/dlambda, the derivative from one plain pass at a small scale.
+  /// Leaves (q, loads) prepared at that scale; NaN where the pass or J fails.
+  Eigen::VectorXd load_tangent(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x0,
+                               const Eigen::MatrixXd& J);
 
   /// Total potential energy (J) of the recorded samples under `loads` (the full, unscaled
   /// loads the samples were solved for): trapezoidal quadrature per sample interval (samples
@@ -393,6 +405,17 @@ CTRFORCE_INLINE bool Shooting::integrate(const Eigen::VectorXd& x, Eigen::Vector
   return r.allFinite();
 }
 
+CTRFORCE_INLINE bool Shooting::residual(const Eigen::VectorXd& x, Eigen::VectorXd& r) {
+  w_.capture_valid_ = false;
+  OdeIntegrator& ode = *w_.single_;
+  if (!sweep(x, ode, false, false, 0.0, [](double, int, const double*, const Eigen::MatrixXd&) {})) return false;
+  r.resize(m_.unknown_count());
+  boundary_residual(ode.state(), uz_end_.col(0), r);
+  w_.last_x_ = x;
+  w_.last_residual_ = solver::norm_of(r, solver::Norm::Infinity);
+  return r.allFinite();
+}
+
 CTRFORCE_INLINE CosseratStability Shooting::stability() {
   CosseratStability out;
   if (!w_.profile_ || w_.rec_s_.empty()) return out;
@@ -501,10 +524,29 @@ CTRFORCE_INLINE Eigen::VectorXd Shooting::load_moment_guess(const Actuation& q, 
   return x.allFinite() ? x : Eigen::VectorXd::Zero(m_.unknown_count());
 }
 
+CTRFORCE_INLINE Eigen::VectorXd Shooting::load_tangent(const Actuation& q, const Loads& loads,
+                                                       const Eigen::VectorXd& x0, const Eigen::MatrixXd& J) {
+  const int nu = m_.unknown_count();
+  Eigen::VectorXd t = Eigen::VectorXd::Constant(nu, std::numeric_limits<double>::quiet_NaN());
+  if (J.rows() != nu || J.cols() != nu || !J.allFinite()) return t;
+  const double scale = 1e-3;  // r is smooth in the load: a forward difference from r(x0, 0) = 0
+  prepare(q, loads, scale);
+  Eigen::VectorXd r(nu);
+  if (!integrate(x0, r, nullptr)) return t;
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(J);
+  if (lu.rank() < nu) return t;
+  t = -lu.solve(r / scale);
+  return t;
+}
+
 CTRFORCE_INLINE double Shooting::energy(const Loads& loads) const {
   const auto& rs = w_.rec_s_;
   const int dim = L_.size();
   const auto& secs = w_.sections_geom_;
+  // Elastic energy per length at sample j with section sec's tubes and precurvatures:
+  // sum_i 1/2 E_i I_i |Rz(theta_i)^T u - kappa_i e_y|^2 + 1/2 G_i J_i u_iz^2, expanded so that
+  // each tube's angle needs one sine and one cosine.
+  std::vector<double> sn(L_.n), cs(L_.n);
   auto density = [&](std::size_t j, const Section& sec) {
     const double* y = w_.rec_y_.data() + j * dim;
     Eigen::Map<const Eigen::Matrix3d> R(y + L_.R);
@@ -513,27 +555,32 @@ CTRFORCE_INLINE double Shooting::energy(const Loads& loads) const {
     double ux = mB.x(), uy = mB.y(), sum_EI = 0.0;
     for (int i = 0; i < sec.tube_count; ++i) {
       const double k = m_.EI()(i) * sec.precurvature(i), th = y[L_.theta + i];
-      ux -= k * std::sin(th);
-      uy += k * std::cos(th);
+      sn[i] = std::sin(th);
+      cs[i] = std::cos(th);
+      ux -= k * sn[i];
+      uy += k * cs[i];
       sum_EI += m_.EI()(i);
     }
     ux /= sum_EI;
     uy /= sum_EI;
     double e = 0.0;
     for (int i = 0; i < sec.tube_count; ++i) {
-      const double th = y[L_.theta + i], c = std::cos(th), sn = std::sin(th);
-      const double a = c * ux + sn * uy, b = -sn * ux + c * uy - sec.precurvature(i);
-      const double uz = y[L_.uz() + i];
-      e += 0.5 * m_.EI()(i) * (a * a + b * b) + 0.5 * m_.GJ()(i) * uz * uz;
+      const double kap = sec.precurvature(i), uz = y[L_.uz() + i];
+      const double uy_material = -sn[i] * ux + cs[i] * uy;
+      e += 0.5 * m_.EI()(i) * (ux * ux + uy * uy - 2.0 * kap * uy_material + kap * kap) + 0.5 * m_.GJ()(i) * uz * uz;
     }
     return e;
   };
   double E = 0.0;
-  std::size_t k = 0;
+  std::size_t k = 0, cached_section = secs.size();
+  double right = 0.0;  // the density at sample j - 1 of section cached_section
   for (std::size_t j = 1; j < rs.size(); ++j) {
     const double mid = 0.5 * (rs[j - 1] + rs[j]);
     while (k + 1 < secs.size() && mid > secs[k].s_end) ++k;
-    E += 0.5 * (density(j - 1, secs[k]) + density(j, secs[k])) * (rs[j] - rs[j - 1]);
+    const double left = cached_section == k ? right : density(j - 1, secs[k]);
+    right = density(j, secs[k]);
+    cached_section = k;
+    E += 0.5 * (left + right) * (rs[j] - rs[j - 1]);
     for (const auto& d : loads.distributed_forces) {
       const double a = std::max(rs[j - 1], d.s_begin), b = std::min(rs[j], d.s_end);
       if (b > a) E -= (b - a) * d.force_per_length_world.dot(0.5 * (recorded_position(a) + recorded_position(b)));

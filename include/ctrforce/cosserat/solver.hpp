@@ -70,11 +70,18 @@ class ShootingSolve {
   /// Newton at (q, loads) from x; on failure, load continuation from the unloaded solution.
   bool solve(const Actuation& q, const Loads& loads, Eigen::VectorXd& x, bool reuse);
 
+  /// How result() tests stability: always afresh, or as a step of a warm path (the verdict
+  /// carried where StabilityReuse allows) or the start of one (tested, remembered).
+  enum class Pass { Fresh, PathStep, PathStart };
+
   /// The result at converged unknowns x (samples, energy, stability).
-  CosseratResult result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x, bool ok);
+  CosseratResult result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x, bool ok,
+                        Pass pass = Pass::Fresh);
 
   int iterations = 0, jacobians = 0, continuation_steps = 0;
   std::string failure = "no failure";
+  static constexpr double kIntermediateResidual = 1e-3;  // 1/m, in the scaled residual
+  static constexpr double kRecordBelow = 1e3;            // x residual_tolerance
 
  private:
   const CosseratModel& model_;
@@ -95,12 +102,29 @@ CTRFORCE_INLINE ShootingSolve::ShootingSolve(const CosseratModel& model, Cossera
   // costs more than the whole solve.
   newton_.max_step = 2.0 * kPi / q.robot_length();
   newton_.max_step_relative = 1.0;
+  // A Newton direction that needs more than three halvings, or steps that keep leaving 90 % of
+  // the residual, mark a guess in a shallow minimum far from the root: load continuation from
+  // the unloaded solution is cheaper than the dozen residuals per iteration the creep costs
+  // (cold solves under a 0.05 N tip force: 13 -> 4 Newton iterations at the median, BENCHMARKS.md).
+  newton_.max_line_search_steps = 4;
+  newton_.max_stagnant_iterations = 2;
 }
 
 CTRFORCE_INLINE bool ShootingSolve::newton(Eigen::VectorXd& x, bool reuse) {
-  auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) { return shoot_.integrate(xx, r, nullptr); };
+  // Record the backbone only on trial points that will likely be the answer (the last residual
+  // seen within kRecordBelow of the tolerance: Newton converges superlinearly there); result()
+  // records the converged point if its pass recorded nothing.
+  double last = std::numeric_limits<double>::infinity();
+  auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) {
+    const bool record = ws_.prepared_scale_ == 1.0 && last <= kRecordBelow * model_.options().residual_tolerance;
+    const bool ok = record ? shoot_.integrate(xx, r, nullptr) : shoot_.residual(xx, r);
+    last = ok ? solver::norm_of(r, solver::Norm::Infinity) : last;
+    return ok;
+  };
   auto jacobian = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
-    return shoot_.integrate(xx, r, &J);
+    const bool ok = shoot_.integrate(xx, r, &J);
+    last = ok ? solver::norm_of(r, solver::Norm::Infinity) : last;
+    return ok;
   };
   const solver::NewtonSummary s = solver::newton_solve(residual, jacobian, x, newton_, &ws_.jacobian, reuse);
   iterations += s.iterations;
@@ -116,14 +140,21 @@ CTRFORCE_INLINE bool ShootingSolve::solve(const Actuation& q, const Loads& loads
   Eigen::VectorXd xc = Eigen::VectorXd::Zero(model_.unknown_count());
   shoot_.prepare(q, loads, 0.0);
   if (!newton(xc, false)) return false;
+  const Eigen::VectorXd tangent = shoot_.load_tangent(q, loads, xc, ws_.jacobian.J);
   solver::ContinuationOptions co;
   co.max_steps = model_.options().max_continuation_steps;
+  co.initial_step = 0.5;  // with the tangent predictor the first half of the load is one step
   const solver::ContinuationSummary cs = solver::continuation(
       [&](double lambda, Eigen::VectorXd& xl) {
         shoot_.prepare(q, loads, lambda);
-        return newton(xl, false);
+        // A point on the way only seeds the next prediction: a loose residual will do.
+        const double tight = newton_.residual_tolerance;
+        if (lambda < 1.0) newton_.residual_tolerance = std::max(tight, kIntermediateResidual);
+        const bool ok = newton(xl, false);
+        newton_.residual_tolerance = tight;
+        return ok;
       },
-      xc, co);
+      xc, co, tangent.allFinite() ? &tangent : nullptr);
   continuation_steps += cs.steps;
   if (!cs.converged) {
     failure = cs.message + "; last Newton: " + failure;
@@ -134,7 +165,7 @@ CTRFORCE_INLINE bool ShootingSolve::solve(const Actuation& q, const Loads& loads
 }
 
 CTRFORCE_INLINE CosseratResult ShootingSolve::result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x,
-                                                     bool ok) {
+                                                     bool ok, Pass pass) {
   CosseratResult result;
   // The last integration usually was at the final unknowns and full load: reuse its samples.
   // (Callers leave (q, loads) at scale 1 prepared last.)
@@ -154,7 +185,16 @@ CTRFORCE_INLINE CosseratResult ShootingSolve::result(const Actuation& q, const L
   if (result.converged_) {
     result.message = "converged";
     result.energy = shoot_.energy(loads);
-    if (model_.options().stability_check) result.stability = shoot_.stability();
+    if (model_.options().stability_check) {
+      StabilityReuse& memo = ws_.stability_reuse;
+      const bool reuse = pass != Pass::Fresh && model_.options().stability_reuse;
+      const Eigen::VectorXd z =
+          reuse ? StabilityReuse::coordinates(q, loads, x, model_.moment_scale()) : Eigen::VectorXd();
+      if (!(reuse && pass == Pass::PathStep && memo.carry(z, result.stability))) {
+        result.stability = shoot_.stability();
+        if (reuse) memo.record(z, result.stability, pass == Pass::PathStep);
+      }
+    }
   }
   return result;
 }
@@ -202,6 +242,7 @@ CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel&
   detail::WorkspaceLock lock(ws);
   const int nu = model.unknown_count();
   const int budget = model.options().branch_starts;
+  ws.stability_reuse.reset();  // the search leaves the path: its next step is tested
   std::vector<CosseratResult> found;
   int tried = 0;
   auto keep = [&](CosseratResult r) {
@@ -317,10 +358,12 @@ CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWor
         warm ? model.to_scaled(*initial_unknowns)
              : (loads.empty() ? Eigen::VectorXd::Zero(nu) : solve.shooting().load_moment_guess(q, loads));
     const bool ok = solve.solve(q, loads, x, warm && opt.reuse_jacobian);
-    result = solve.result(q, loads, x, ok);
+    using Pass = detail::ShootingSolve::Pass;
+    result = solve.result(q, loads, x, ok, warm ? Pass::PathStep : Pass::PathStart);
     if (!result.converged()) {
       result.message = detail::failure_message(result, solve, q, loads);
       ws.jacobian.valid = false;
+      ws.stability_reuse.reset();
       return result;
     }
   }

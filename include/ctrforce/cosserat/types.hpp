@@ -58,6 +58,11 @@ struct CosseratOptions {
   /// point lies within the sampling, or a double one (two planes at once, as in a straight rod
   /// under a purely axial load) touches zero without changing the determinant's sign.
   double stability_threshold = 1e-3;
+  /// Along a warm-started path, carry the last tested verdict to an equilibrium so close to it
+  /// that the margin cannot have lost half its value (the rate the margin moved between the last
+  /// two tests, doubled); tested at least every 17th solve, and always near zero, after a cold
+  /// start or a jump to another branch. False: the pass runs on every solution.
+  bool stability_reuse = true;
   /// Branch selection: when the solve lands on an unstable equilibrium, search for a stable one
   /// (twisted and perturbed starts, load continuation) and return it; if none is found the
   /// solve fails with "only unstable equilibria found". False returns what Newton found (with
@@ -88,6 +93,7 @@ struct CosseratStability {
       std::numeric_limits<double>::quiet_NaN();                        ///< s of that minimum (0: base or transmission)
   double base_determinant = std::numeric_limits<double>::quiet_NaN();  ///< D at the actuators
   int conjugate_points = 0;                                            ///< sign changes of D (unstable modes)
+  bool carried = false;  ///< the verdict of the last tested equilibrium of this warm path (stability_reuse)
 };
 
 /// A solved backbone. Columns are samples along s (at every transition point and at most
@@ -165,6 +171,11 @@ CTRFORCE_INLINE const std::vector<schema::Field<CosseratOptions>>& CosseratOptio
        "largest spacing of the cuts where the stability determinant is evaluated"},
       {"stability_threshold", &O::stability_threshold, Bound::closed(0.0, 1.0), "",
        "stable when the stability margin exceeds this"},
+      {"stability_reuse",
+       &O::stability_reuse,
+       {},
+       "",
+       "carry the last tested stability verdict along a warm path where the margin cannot have moved"},
       {"stable_branch", &O::stable_branch, {}, "", "search for a stable equilibrium when the first is unstable"},
       {"branch_starts", &O::branch_starts, Bound::at_least(1).up_to(10000), "",
        "starts tried by the stable-branch search"},

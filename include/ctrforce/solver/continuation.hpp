@@ -49,9 +49,11 @@ struct ContinuationSummary {
 
 /// `solve_at(lambda, x) -> bool`: x holds the predicted start on entry and the solution on
 /// success. `x`: the solution at lambda = 0 on entry; the one at lambda = 1 on success
-/// (unchanged on failure).
+/// (unchanged on failure). `initial_tangent` (dx/dlambda at lambda = 0, if given) predicts the
+/// steps out of lambda = 0, where no secant exists yet.
 template <typename SolveAt>
-ContinuationSummary continuation(SolveAt&& solve_at, Eigen::VectorXd& x, const ContinuationOptions& opt) {
+ContinuationSummary continuation(SolveAt&& solve_at, Eigen::VectorXd& x, const ContinuationOptions& opt,
+                                 const Eigen::VectorXd* initial_tangent = nullptr) {
   ContinuationSummary sum;
   Eigen::VectorXd current = x, previous = x;
   double lambda = 0.0, lambda_previous = 0.0, step = opt.initial_step;
@@ -61,6 +63,8 @@ ContinuationSummary continuation(SolveAt&& solve_at, Eigen::VectorXd& x, const C
     Eigen::VectorXd trial = current;
     if (opt.secant_predictor && lambda > lambda_previous)
       trial += (target - lambda) / (lambda - lambda_previous) * (current - previous);
+    else if (initial_tangent && lambda == 0.0)
+      trial += target * *initial_tangent;
     if (solve_at(target, trial)) {
       previous = current;
       lambda_previous = lambda;

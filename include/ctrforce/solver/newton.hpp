@@ -29,6 +29,7 @@ enum class NewtonTermination {
   Converged,
   IterationLimit,
   LineSearchStalled,  ///< no step along the Newton direction reduced the residual
+  Stagnated,          ///< accepted steps kept reducing the residual by too little (a shallow minimum)
   RankDeficientJacobian,
   EvaluationFailed,  ///< the residual has no value at the initial guess
 };
@@ -54,6 +55,13 @@ struct NewtonOptions {
   /// iteration leave a shallow local minimum of norm(r) where no root is near; the iteration
   /// limit bounds the cost.
   bool nonmonotone = false;
+  /// Stop (Stagnated) after this many consecutive accepted steps that each left more than
+  /// `stagnation_ratio` of the residual (0: off). Near a shallow minimum of norm(r) with no root
+  /// close by, the line search creeps on with tiny steps (a fresh Jacobian and a dozen residuals
+  /// per iteration) until the iteration limit; a caller with a fallback (load continuation)
+  /// does better to stop early.
+  int max_stagnant_iterations = 0;
+  double stagnation_ratio = 0.9;
   /// Trust radius on the step (inf norm): max(max_step, max_step_relative * |x|_inf).
   double max_step = std::numeric_limits<double>::infinity();
   double max_step_relative = 0.0;
@@ -78,6 +86,8 @@ CTRFORCE_INLINE void NewtonOptions::validate(const std::string& source) const {
     fail("fresh_jacobian_ratio", fresh_jacobian_ratio, "must be in (0, 1]");
   if (!(max_step > 0)) fail("max_step", max_step, "must be > 0");
   if (!(max_step_relative >= 0)) fail("max_step_relative", max_step_relative, "must be >= 0");
+  if (max_stagnant_iterations < 0) fail("max_stagnant_iterations", max_stagnant_iterations, "must be >= 0");
+  if (!(stagnation_ratio > 0 && stagnation_ratio < 1)) fail("stagnation_ratio", stagnation_ratio, "must be in (0, 1)");
 }
 #endif  // CTRFORCE_DEFINE_SOLVER_NEWTON
 
@@ -127,6 +137,7 @@ NewtonSummary newton_solve(Residual&& residual, Jacobian&& jacobian, Eigen::Vect
     return jacobian(x, r, J);
   };
   bool fresh = true;
+  int stagnant = 0;
   if (cache && reuse && cache->valid && J.rows() == n && J.cols() == n) {
     ++sum.residual_evaluations;
     fresh = !residual(x, r);
@@ -176,6 +187,11 @@ NewtonSummary newton_solve(Residual&& residual, Jacobian&& jacobian, Eigen::Vect
     if (sum.residual <= opt.residual_tolerance) return finish(NewtonTermination::Converged, "converged");
     if (!forced && opt.step_tolerance > 0 && sx.lpNorm<Eigen::Infinity>() <= opt.step_tolerance)
       return finish(NewtonTermination::Converged, "converged (step below tolerance)");
+    stagnant = trial > opt.stagnation_ratio * previous ? stagnant + 1 : 0;
+    if (opt.max_stagnant_iterations > 0 && stagnant >= opt.max_stagnant_iterations)
+      return finish(NewtonTermination::Stagnated, "stagnated (" + std::to_string(stagnant) + " steps each left over " +
+                                                      std::to_string(static_cast<int>(100 * opt.stagnation_ratio)) +
+                                                      " % of the residual)");
     if (!opt.broyden || t < 1.0 || sum.residual > opt.fresh_jacobian_ratio * previous) {
       if (!refresh()) return finish(NewtonTermination::EvaluationFailed, "no residual at the current point");
       fresh = true;
