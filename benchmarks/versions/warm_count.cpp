@@ -1,0 +1,52 @@
+// A fixed amount of work that compiles against this tree's headers and against old commits'
+// (header-only, no CMake): 399 warm solves along the paper's path (sec. 5.2) on the Table 2
+// robot, each warm-started from the last. Instruction counts of it compare versions where the
+// wall clock of this 2-core VM cannot (see count.sh).
+//   usage: warm_count FY [STABILITY]   (FY: tip force y-component, N; STABILITY: 0 or 1)
+#include <cstdio>
+#include <cstdlib>
+
+#include "ctrforce/cosserat.hpp"
+#include "ctrforce/demo.hpp"
+
+using namespace ctrforce;
+
+namespace {
+Actuation path(double u) {
+  Eigen::VectorXd q0(6), q1(6);
+  q0 << kPi / 4, 0, 0, 0.2, 0.12, 0.06;
+  q1 << kPi / 3, kPi / 5, -kPi / 3, 0.21, 0.14, 0.07;
+  const Eigen::VectorXd q = q0 + (q1 - q0) * u;
+  Actuation a;
+  a.alpha = q.head(3);
+  a.beta = q.tail(3);
+  return a;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: warm_count FY [STABILITY]\n");
+    return 2;
+  }
+  const double fy = std::atof(argv[1]);
+  const Robot robot = parse_robot_toml(builtin_table2_robot_toml(), "<Table 2 robot>");
+  CosseratOptions options;
+#ifdef WARM_COUNT_HAS_STABILITY
+  options.stability_check = argc > 2 && std::atoi(argv[2]) == 1;
+#endif
+  CosseratSolver solver(robot, options);
+  auto loads = [&](const Actuation& q) {
+    return fy == 0.0 ? Loads::none() : Loads::tip(Eigen::Vector3d(0, fy, 0), q.robot_length());
+  };
+  CosseratResult r = solver.solve(path(0), loads(path(0)));
+  double iterations = 0;
+  for (int k = 1; k < 400; ++k) {
+    const Actuation q = path(k / 399.0);
+    r = solver.solve(q, loads(q), r.unknowns);
+    iterations += r.iterations;
+  }
+  std::printf("tip %.12f %.12f %.12f m, %.3f Newton iterations per solve\n", r.tip_position().x(), r.tip_position().y(),
+              r.tip_position().z(), iterations / 399);
+  return 0;
+}
