@@ -8,6 +8,8 @@
 
 #include "ctrforce/branch.hpp"
 #include "ctrforce/cosserat/integrator.hpp"
+#include "ctrforce/cosserat/samples.hpp"
 #include "ctrforce/cosserat/shooting.hpp"
 #include "ctrforce/cosserat/solver.hpp"
+#include "ctrforce/cosserat/stability_pass.hpp"
 #include "ctrforce/cosserat/types.hpp"

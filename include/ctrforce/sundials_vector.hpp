@@ -109,18 +109,38 @@ inline double min_quotient(N_Vector num, N_Vector den) {
 }
 // z may alias any X[k] (SUNDIALS allows it): column sweeps when z is at most X[0], else an
 // element-by-element sweep.
+// z = sum_k c_k X_k in one pass over z: every element reads its operands and is written once.
+// This is the integrators' hottest kernel (an explicit Runge-Kutta step combines up to eight
+// stacked vectors per stage and per solution); one pass per operand instead reads and writes z
+// eight times (cold solves: 40 % of all instructions). The operand count is a template
+// argument so that the sum over k unrolls and the loop over i vectorises. z may be one of the
+// X_k (SUNDIALS passes the same vector, never an overlapping one): element i is read before it
+// is written and no iteration touches another's element, which is what `ivdep` promises.
+template <int NV>
+inline void combine(const double* c, const double* const* x, double* z, sunindextype n) {
+#pragma GCC ivdep
+  for (sunindextype i = 0; i < n; ++i) {
+    double s = c[0] * x[0][i];
+    for (int k = 1; k < NV; ++k) s += c[k] * x[k][i];
+    z[i] = s;
+  }
+}
 inline int linear_combination(int nv, double* c, N_Vector* X, N_Vector z) {
-  double* zs = d(z);
+  constexpr int kUnrolled = 8;
   const sunindextype n = len(z);
-  bool alias = false;
-  for (int k = 1; k < nv; ++k) alias = alias || X[k] == z;
-  if (!alias) {
-    const double* x0 = d(X[0]);
-    for (sunindextype i = 0; i < n; ++i) zs[i] = c[0] * x0[i];
-    for (int k = 1; k < nv; ++k) {
-      const double* xk = d(X[k]);
-      const double ck = c[k];
-      for (sunindextype i = 0; i < n; ++i) zs[i] += ck * xk[i];
+  double* zs = d(z);
+  if (nv >= 1 && nv <= kUnrolled) {
+    const double* x[kUnrolled];
+    for (int k = 0; k < nv; ++k) x[k] = d(X[k]);
+    switch (nv) {
+      case 1: combine<1>(c, x, zs, n); break;
+      case 2: combine<2>(c, x, zs, n); break;
+      case 3: combine<3>(c, x, zs, n); break;
+      case 4: combine<4>(c, x, zs, n); break;
+      case 5: combine<5>(c, x, zs, n); break;
+      case 6: combine<6>(c, x, zs, n); break;
+      case 7: combine<7>(c, x, zs, n); break;
+      default: combine<8>(c, x, zs, n); break;
     }
     return 0;
   }

@@ -116,6 +116,7 @@ class CosseratWorkspace {
   double last_residual_ = std::numeric_limits<double>::infinity();
   bool capture_valid_ = false;
   double prepared_scale_ = 1.0;
+  double first_converged_rate_ = 0.0;  // running share of solves converged at their first residual
   solver::JacobianCache jacobian;
   detail::StabilityReuse stability_reuse;
   std::atomic<bool> in_use{false};  // a workspace serves one solve at a time
@@ -133,8 +134,10 @@ CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model)
   if (model.options().stability_check) {
     // The stability pass needs the sign of a determinant, not 1e-7 shapes: looser tolerances.
     CosseratOptions loose = model.options();
-    const double ratio = loose.stability_tolerance / loose.relative_tolerance;
-    loose.relative_tolerance = loose.stability_tolerance;
+    // Never tighter than the shape's own tolerance.
+    const double tol = std::max(loose.stability_tolerance, loose.relative_tolerance);
+    const double ratio = tol / loose.relative_tolerance;
+    loose.relative_tolerance = tol;
     // Always Dormand-Prince (cheaper per pass than a lower order at this tolerance, and than
     // Adams, which restarts from order 1 at every section).
     profile_ = std::make_unique<detail::ErkIntegrator>(L.size() * (model.unknown_count() + 1), &data_, loose,
@@ -144,62 +147,6 @@ CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model)
 #endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
 
 namespace detail {
-
-/// The running minimum of a determinant D sampled along a sweep (D = 1 where it starts), its
-/// sign changes, and a parabola through the last three samples at each local minimum, so that
-/// a double zero (D touching zero, e.g. a straight rod compressed in two planes at once) or two
-/// close ones between samples are not stepped over.
-class MarginTracker {
- public:
-  MarginTracker(CosseratStability& out, double s_start);
-  /// Sample at sweep coordinate x (increasing) and arc length s.
-  void add(double x, double s, double D);
-
-  /// D has a kink here (a section boundary): no parabola through samples on both sides.
-  void kink() { have_ = std::min(have_, 1); }
-
- private:
-  void lower(double D, double s);
-  CosseratStability& out_;
-  double previous_ = 1.0, x1_ = 0.0, D1_ = 1.0, x2_ = 0.0, D2_ = 1.0, s1_ = 0.0;
-  int have_ = 1;  // the implicit D = 1 at x = 0
-};
-
-#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
-CTRFORCE_INLINE MarginTracker::MarginTracker(CosseratStability& out, double s_start) : out_(out) {
-  out_.margin = 1.0;
-  out_.margin_arc_length_m = s_start;
-  out_.conjugate_points = 0;
-}
-
-CTRFORCE_INLINE void MarginTracker::add(double x, double s, double D) {
-  if (!std::isfinite(D)) return;
-  if ((D > 0.0) != (previous_ > 0.0)) ++out_.conjugate_points;
-  previous_ = D;
-  lower(D, s);
-  if (have_ >= 2 && D1_ < D2_ && D1_ <= D) {
-    const double a = ((D - D1_) / (x - x1_) - (D1_ - D2_) / (x1_ - x2_)) / (x - x2_);
-    const double b = (D1_ - D2_) / (x1_ - x2_) - a * (x1_ + x2_);
-    if (a > 0.0) {
-      const double xv = -b / (2.0 * a);
-      if (xv > x2_ && xv < x) lower(D1_ + (2.0 * a * x1_ + b) * (xv - x1_) + a * (xv - x1_) * (xv - x1_), s1_);
-    }
-  }
-  x2_ = x1_;
-  D2_ = D1_;
-  x1_ = x;
-  D1_ = D;
-  s1_ = s;
-  have_ = std::min(have_ + 1, 2);
-}
-
-CTRFORCE_INLINE void MarginTracker::lower(double D, double s) {
-  if (D < out_.margin) {
-    out_.margin = D;
-    out_.margin_arc_length_m = s;
-  }
-}
-#endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
 
 /// One shooting evaluation of `model` in `ws`: prepare the sections for (q, loads x scale),
 /// integrate, and form the scaled boundary residual.
@@ -226,34 +173,6 @@ class Shooting {
   /// The residual alone: a plain pass that records nothing (no output points, no step cap),
   /// about a third of a recording pass. For Newton's trial points far from convergence.
   bool residual(const Eigen::VectorXd& x, Eigen::VectorXd& r);
-
-  /// The stability test of the equilibrium whose samples were recorded last (see
-  /// CosseratStability): one stacked pass from the tip to the base at the stability tolerance,
-  /// carrying the nominal state and one copy per configuration direction (tip tangent about
-  /// the Bishop x and y axes, each tube's twist where the tube ends). D(s) is the determinant of
-  /// the copies' configuration variations at s (tangent rotation, material twist of the tubes
-  /// present), evaluated at every section end and at most `stability_spacing` apart, then
-  /// continued through the transmissions behind the base. Does not touch the recorded samples.
-  CosseratStability stability();
-
-  /// Cold start under load: the base moment the loads exert on the unloaded, untwisted backbone
-  /// (m(0) = sum p_k x f_k + int p x w ds, one plain integration) instead of zero. Splits its
-  /// axial part over the tubes in proportion to G_i J_i. Falls back to zero on ODE failure.
-  Eigen::VectorXd load_moment_guess(const Actuation& q, const Loads& loads);
-
-  /// dx/dlambda of the load scale lambda at the unloaded solution x0 of (q, loads x 0), with
-  /// its Jacobian J: -J^{-1} dr/dlambda, the derivative from one plain pass at a small scale.
-  /// Leaves (q, loads) prepared at that scale; NaN where the pass or J fails.
-  Eigen::VectorXd load_tangent(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x0,
-                               const Eigen::MatrixXd& J);
-
-  /// Total potential energy (J) of the recorded samples under `loads` (the full, unscaled
-  /// loads the samples were solved for): trapezoidal quadrature per sample interval (samples
-  /// include every transition point, so the integrand is smooth inside each interval).
-  double energy(const Loads& loads) const;
-
-  /// The recorded samples of the last plain integration as a result.
-  void fill_result(CosseratResult& out) const;
 
   /// One pass from s = 0 to beta_1 of the nominal copy and, if `stacked`, one perturbed copy
   /// per unknown (steps delta_). `at_point(s, section, y, uz_end)` sees the state at s = 0, at
@@ -316,17 +235,7 @@ class Shooting {
   /// Forward-difference Jacobian from the perturbed copies of the last stacked sweep.
   void difference_jacobian(const double* y, const Eigen::VectorXd& r, Eigen::MatrixXd& J) const;
 
-  /// Natural boundary conditions of the rod cut at s (scaled like the residual): bending moment
-  /// in the Bishop frame, and each tube's torsional moment there (frozen where the tube ended).
-  void cut_conditions(const double* y, int section, const Eigen::VectorXd& uz_end, Eigen::VectorXd& b) const;
-
  private:
-  /// Backbone position at s from the recorded samples, linear between them (loads and section
-  /// ends sit on samples).
-  Eigen::Vector3d recorded_position(double s) const;
-
-  Eigen::Vector3d internal_force_at(double s) const;
-
   const CosseratModel& m_;
   CosseratWorkspace& w_;
   const CosseratLayout& L_;
@@ -416,212 +325,6 @@ CTRFORCE_INLINE bool Shooting::residual(const Eigen::VectorXd& x, Eigen::VectorX
   return r.allFinite();
 }
 
-CTRFORCE_INLINE CosseratStability Shooting::stability() {
-  CosseratStability out;
-  if (!w_.profile_ || w_.rec_s_.empty()) return out;
-  const int dim = L_.size(), n = L_.n, nu = m_.unknown_count();
-  const double L = w_.q_.beta(0), eps = 1e-7;
-  OdeIntegrator& ode = *w_.profile_;
-  double* y = ode.state();
-  const double* tip = w_.rec_y_.data() + (w_.rec_s_.size() - 1) * dim;
-  for (int c = 0; c <= nu; ++c) std::copy(tip, tip + dim, y + c * dim);
-  for (int j = 0; j < 2; ++j) {  // tip tangent rotated about Bishop x, y
-    Eigen::Map<Eigen::Matrix3d> R(y + (j + 1) * dim + L_.R);
-    R = R * Eigen::AngleAxisd(eps, Eigen::Vector3d::Unit(j)).toRotationMatrix();
-  }
-  MarginTracker track(out, L);
-  Eigen::MatrixXd U(nu, nu);
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
-  auto configuration = [&](int present) {  // U(s): columns = copies present, in angle units
-    const int size = 2 + present;
-    U.setZero(size, size);
-    Eigen::Map<const Eigen::Matrix3d> R0(y + L_.R);
-    for (int j = 0; j < size; ++j) {
-      const double* yc = y + (j + 1) * dim;
-      const Eigen::Matrix3d dR = R0.transpose() * Eigen::Map<const Eigen::Matrix3d>(yc + L_.R);
-      const Eigen::Vector3d phi(0.5 * (dR(2, 1) - dR(1, 2)), 0.5 * (dR(0, 2) - dR(2, 0)), 0.5 * (dR(1, 0) - dR(0, 1)));
-      U(0, j) = phi.x() / eps;
-      U(1, j) = phi.y() / eps;
-      // Material twist of tube i: Bishop-relative twist plus the Bishop frame's own rotation.
-      for (int i = 0; i < present; ++i) U(2 + i, j) = (yc[L_.theta + i] - y[L_.theta + i] + phi.z()) / eps;
-    }
-    lu.compute(U);
-    return lu.determinant();
-  };
-  w_.data_.copies = nu + 1;
-  w_.data_.reverse = true;
-  w_.data_.s_flip = L;
-  struct Restore {  // the forward passes must not see the reversal
-    RhsData& d;
-    ~Restore() { d.reverse = false; }
-  } restore{w_.data_};
-  ode.begin();
-  const double spacing = m_.options().stability_spacing;
-  int present = 0;
-  for (int k = static_cast<int>(w_.sections_.size()) - 1; k >= 0; --k) {
-    const Section& g = w_.sections_geom_[k];
-    w_.data_.section = &w_.sections_[k];
-    for (; present < g.tube_count; ++present) y[(present + 3) * dim + L_.theta + present] += eps;  // tube ends here
-    const double t0 = L - g.s_end, t1 = L - g.s_begin, len = g.length();
-    if (len < 1e-9) {
-      Eigen::VectorXd dy(ode.size());
-      for (int c = 0; c <= nu; ++c) rod_rhs(w_.data_, g.s_end, y + c * dim, dy.data() + c * dim);
-      for (int i = 0; i < ode.size(); ++i) y[i] -= len * dy(i);
-      continue;
-    }
-    if (!ode.restart(t0, t1, false)) return out;
-    track.kink();
-    const int pieces = std::max(1, static_cast<int>(std::ceil(len / spacing - 1e-9)));
-    for (int p = 1; p <= pieces; ++p) {
-      const double t = p == pieces ? t1 : t0 + len * p / pieces;
-      if (!ode.advance(t)) return out;
-      if (!Eigen::Map<const Eigen::VectorXd>(y, ode.size()).allFinite()) return out;
-      track.add(t, L - t, configuration(present));
-    }
-  }
-  // The transmissions behind the base only twist, at their constant u_iz(0): continue each
-  // tube's twist variation over its transmission length (all in proportion, tau in [0, 1]).
-  const double D0 = configuration(n);
-  Eigen::MatrixXd U0 = U, T = Eigen::MatrixXd::Zero(nu, nu);
-  bool transmission = false;
-  for (int i = 0; i < n; ++i) {
-    const double lt = m_.robot().tubes[i].length() - w_.q_.beta(i);
-    if (lt <= 0.0) continue;
-    transmission = true;
-    for (int j = 0; j < nu; ++j) T(2 + i, j) = lt * (y[(j + 1) * dim + L_.uz() + i] - y[L_.uz() + i]) / eps;
-  }
-  track.kink();
-  if (transmission)
-    for (int k = 1; k <= 16; ++k) {
-      lu.compute(U0 - (k / 16.0) * T);
-      track.add(L + k / 16.0, 0.0, lu.determinant());
-    }
-  out.base_determinant = transmission ? lu.determinant() : D0;
-  out.computed = std::isfinite(out.base_determinant);
-  out.stable = out.computed && out.margin > m_.options().stability_threshold;
-  return out;
-}
-
-CTRFORCE_INLINE Eigen::VectorXd Shooting::load_moment_guess(const Actuation& q, const Loads& loads) {
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(m_.unknown_count());
-  prepare(q, loads, 0.0);
-  Eigen::VectorXd r;
-  if (!integrate(x, r, nullptr)) return x;
-  const auto& rs = w_.rec_s_;
-  auto position = [&](double s) { return recorded_position(s); };
-  Eigen::Vector3d m0 = Eigen::Vector3d::Zero();
-  for (const auto& f : loads.point_forces) m0 += position(f.s).cross(f.force_world);
-  for (const auto& d : loads.distributed_forces)
-    for (std::size_t k = 1; k < rs.size(); ++k) {
-      const double a = std::max(rs[k - 1], d.s_begin), b = std::min(rs[k], d.s_end);
-      if (b > a) m0 += (b - a) * (0.5 * (position(a) + position(b))).cross(d.force_per_length_world);
-    }
-  Eigen::VectorXd u = Eigen::VectorXd::Zero(m_.unknown_count());
-  u.head<2>() = m0.head<2>();  // R(0) = I: base-frame and Bishop-frame components coincide
-  const double GJ = m_.GJ().sum();
-  for (int i = 0; i < L_.n; ++i) u(2 + i) = m0.z() / GJ;
-  x = m_.to_scaled(u);
-  return x.allFinite() ? x : Eigen::VectorXd::Zero(m_.unknown_count());
-}
-
-CTRFORCE_INLINE Eigen::VectorXd Shooting::load_tangent(const Actuation& q, const Loads& loads,
-                                                       const Eigen::VectorXd& x0, const Eigen::MatrixXd& J) {
-  const int nu = m_.unknown_count();
-  Eigen::VectorXd t = Eigen::VectorXd::Constant(nu, std::numeric_limits<double>::quiet_NaN());
-  if (J.rows() != nu || J.cols() != nu || !J.allFinite()) return t;
-  const double scale = 1e-3;  // r is smooth in the load: a forward difference from r(x0, 0) = 0
-  prepare(q, loads, scale);
-  Eigen::VectorXd r(nu);
-  if (!integrate(x0, r, nullptr)) return t;
-  Eigen::FullPivLU<Eigen::MatrixXd> lu(J);
-  if (lu.rank() < nu) return t;
-  t = -lu.solve(r / scale);
-  return t;
-}
-
-CTRFORCE_INLINE double Shooting::energy(const Loads& loads) const {
-  const auto& rs = w_.rec_s_;
-  const int dim = L_.size();
-  const auto& secs = w_.sections_geom_;
-  // Elastic energy per length at sample j with section sec's tubes and precurvatures:
-  // sum_i 1/2 E_i I_i |Rz(theta_i)^T u - kappa_i e_y|^2 + 1/2 G_i J_i u_iz^2, expanded so that
-  // each tube's angle needs one sine and one cosine.
-  std::vector<double> sn(L_.n), cs(L_.n);
-  auto density = [&](std::size_t j, const Section& sec) {
-    const double* y = w_.rec_y_.data() + j * dim;
-    Eigen::Map<const Eigen::Matrix3d> R(y + L_.R);
-    Eigen::Map<const Eigen::Vector3d> m(y + L_.m);
-    const Eigen::Vector3d mB = R.transpose() * m;
-    double ux = mB.x(), uy = mB.y(), sum_EI = 0.0;
-    for (int i = 0; i < sec.tube_count; ++i) {
-      const double k = m_.EI()(i) * sec.precurvature(i), th = y[L_.theta + i];
-      sn[i] = std::sin(th);
-      cs[i] = std::cos(th);
-      ux -= k * sn[i];
-      uy += k * cs[i];
-      sum_EI += m_.EI()(i);
-    }
-    ux /= sum_EI;
-    uy /= sum_EI;
-    double e = 0.0;
-    for (int i = 0; i < sec.tube_count; ++i) {
-      const double kap = sec.precurvature(i), uz = y[L_.uz() + i];
-      const double uy_material = -sn[i] * ux + cs[i] * uy;
-      e += 0.5 * m_.EI()(i) * (ux * ux + uy * uy - 2.0 * kap * uy_material + kap * kap) + 0.5 * m_.GJ()(i) * uz * uz;
-    }
-    return e;
-  };
-  double E = 0.0;
-  std::size_t k = 0, cached_section = secs.size();
-  double right = 0.0;  // the density at sample j - 1 of section cached_section
-  for (std::size_t j = 1; j < rs.size(); ++j) {
-    const double mid = 0.5 * (rs[j - 1] + rs[j]);
-    while (k + 1 < secs.size() && mid > secs[k].s_end) ++k;
-    const double left = cached_section == k ? right : density(j - 1, secs[k]);
-    right = density(j, secs[k]);
-    cached_section = k;
-    E += 0.5 * (left + right) * (rs[j] - rs[j - 1]);
-    for (const auto& d : loads.distributed_forces) {
-      const double a = std::max(rs[j - 1], d.s_begin), b = std::min(rs[j], d.s_end);
-      if (b > a) E -= (b - a) * d.force_per_length_world.dot(0.5 * (recorded_position(a) + recorded_position(b)));
-    }
-  }
-  for (int i = 0; i < L_.n; ++i) {  // the transmission behind the base twists uniformly
-    const double uz0 = w_.rec_y_[L_.uz() + i];
-    E += 0.5 * m_.GJ()(i) * (m_.robot().tubes[i].length() - w_.q_.beta(i)) * uz0 * uz0;
-  }
-  for (const auto& f : loads.point_forces) E -= f.force_world.dot(recorded_position(f.s));
-  return E;
-}
-
-CTRFORCE_INLINE void Shooting::fill_result(CosseratResult& out) const {
-  const std::vector<double>& s = w_.rec_s_;
-  const int N = static_cast<int>(s.size());
-  const int n = L_.n;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  out.s.resize(N);
-  out.position.resize(3, N);
-  out.rotation.resize(N);
-  out.torsion.resize(n, N);
-  out.twist.resize(n, N);
-  out.moment_world.resize(3, N);
-  out.force_world.resize(3, N);
-  const double tol = 1e-12 * std::max(1.0, w_.q_.beta(0));
-  for (int k = 0; k < N; ++k) {
-    Eigen::Map<const Eigen::VectorXd> y(w_.rec_y_.data() + k * L_.size(), L_.size());
-    out.s(k) = s[k];
-    out.position.col(k) = y.segment<3>(L_.p);
-    out.rotation[k] = Eigen::Map<const Eigen::Matrix3d>(y.data() + L_.R);
-    out.moment_world.col(k) = y.segment<3>(L_.m);
-    out.force_world.col(k) = internal_force_at(s[k]);
-    for (int i = 0; i < n; ++i) {
-      const bool present = s[k] <= w_.q_.beta(i) + tol;
-      out.torsion(i, k) = present ? y(L_.uz() + i) : nan;
-      out.twist(i, k) = present ? y(L_.theta + i) : nan;
-    }
-  }
-}
-
 CTRFORCE_INLINE void Shooting::difference_jacobian(const double* y, const Eigen::VectorXd& r,
                                                    Eigen::MatrixXd& J) const {
   const int nu = m_.unknown_count();
@@ -633,41 +336,6 @@ CTRFORCE_INLINE void Shooting::difference_jacobian(const double* y, const Eigen:
   }
 }
 
-CTRFORCE_INLINE void Shooting::cut_conditions(const double* y, int section, const Eigen::VectorXd& uz_end,
-                                              Eigen::VectorXd& b) const {
-  Eigen::Map<const Eigen::Matrix3d> R(y + L_.R);
-  Eigen::Map<const Eigen::Vector3d> m(y + L_.m);
-  const Eigen::Vector3d mB = R.transpose() * m;
-  b(0) = mB.x() / m_.tip_moment_scale();
-  b(1) = mB.y() / m_.tip_moment_scale();
-  const int present = w_.sections_[section].tube_count;
-  for (int i = 0; i < L_.n; ++i) {
-    const double uz = i < present && std::isnan(uz_end(i)) ? y[L_.uz() + i] : uz_end(i);
-    b(2 + i) = m_.GJ()(i) * uz / m_.tip_moment_scale();
-  }
-}
-
-CTRFORCE_INLINE Eigen::Vector3d Shooting::recorded_position(double s) const {
-  const auto& rs = w_.rec_s_;
-  const auto& ry = w_.rec_y_;
-  const int dim = L_.size();
-  const auto it = std::lower_bound(rs.begin(), rs.end(), s);
-  const std::size_t k = std::min<std::size_t>(it - rs.begin(), rs.size() - 1);
-  Eigen::Map<const Eigen::Vector3d> pk(ry.data() + k * dim + L_.p);
-  if (k == 0 || rs[k] - s <= 0.0) return Eigen::Vector3d(pk);
-  Eigen::Map<const Eigen::Vector3d> pj(ry.data() + (k - 1) * dim + L_.p);
-  const double t = (s - rs[k - 1]) / (rs[k] - rs[k - 1]);
-  return Eigen::Vector3d((1 - t) * pj + t * pk);
-}
-
-CTRFORCE_INLINE Eigen::Vector3d Shooting::internal_force_at(double s) const {
-  // Sections hold the force in closed form; pick the section containing s (the proximal one
-  // at a boundary, i.e. the value just before a distal point force).
-  const auto& secs = w_.sections_;
-  for (std::size_t k = 0; k < secs.size(); ++k)
-    if (s <= w_.sections_geom_[k].s_end || k + 1 == secs.size()) return secs[k].n_mid + (secs[k].s_mid - s) * secs[k].w;
-  return Eigen::Vector3d::Zero();
-}
 #endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
 
 }  // namespace detail

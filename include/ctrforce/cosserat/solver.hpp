@@ -9,7 +9,9 @@
 #include <string>
 
 #include "ctrforce/config.hpp"
+#include "ctrforce/cosserat/samples.hpp"
 #include "ctrforce/cosserat/shooting.hpp"
+#include "ctrforce/cosserat/stability_pass.hpp"
 #include "ctrforce/errors.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
@@ -70,6 +72,17 @@ class ShootingSolve {
   /// Newton at (q, loads) from x; on failure, load continuation from the unloaded solution.
   bool solve(const Actuation& q, const Loads& loads, Eigen::VectorXd& x, bool reuse);
 
+  /// Cold start under load: the base moment the loads exert on the unloaded, untwisted backbone
+  /// (m(0) = sum p_k x f_k + int p x w ds, one plain integration) instead of zero. Splits its
+  /// axial part over the tubes in proportion to G_i J_i. Falls back to zero on ODE failure.
+  Eigen::VectorXd load_moment_guess(const Actuation& q, const Loads& loads);
+
+  /// dx/dlambda of the load scale lambda at the unloaded solution x0 of (q, loads x 0), with
+  /// its Jacobian J: -J^{-1} dr/dlambda, the derivative from one plain pass at a small scale.
+  /// Leaves (q, loads) prepared at that scale; NaN where the pass or J fails.
+  Eigen::VectorXd load_tangent(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x0,
+                               const Eigen::MatrixXd& J);
+
   /// How result() tests stability: always afresh, or as a step of a warm path (the verdict
   /// carried where StabilityReuse allows) or the start of one (tested, remembered).
   enum class Pass { Fresh, PathStep, PathStart };
@@ -114,11 +127,20 @@ CTRFORCE_INLINE bool ShootingSolve::newton(Eigen::VectorXd& x, bool reuse) {
   // Record the backbone only on trial points that will likely be the answer (the last residual
   // seen within kRecordBelow of the tolerance: Newton converges superlinearly there); result()
   // records the converged point if its pass recorded nothing.
+  // The first residual is recorded too when recent solves mostly converged at their first
+  // residual: a recording pass costs about three plain ones, so recording first pays when that
+  // happens more than 2/3 of the time (warm paths at loose tolerances; at the defaults a warm
+  // solve takes one iteration and the rate stays near zero).
+  const double tol = model_.options().residual_tolerance;
   double last = std::numeric_limits<double>::infinity();
+  bool first = true;
   auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) {
-    const bool record = ws_.prepared_scale_ == 1.0 && last <= kRecordBelow * model_.options().residual_tolerance;
+    const bool full = ws_.prepared_scale_ == 1.0;
+    const bool record = full && (last <= kRecordBelow * tol || (first && ws_.first_converged_rate_ > 2.0 / 3.0));
     const bool ok = record ? shoot_.integrate(xx, r, nullptr) : shoot_.residual(xx, r);
     last = ok ? solver::norm_of(r, solver::Norm::Infinity) : last;
+    if (first && full) ws_.first_converged_rate_ += 0.25 * (double(ok && last <= tol) - ws_.first_converged_rate_);
+    first = false;
     return ok;
   };
   auto jacobian = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r, Eigen::MatrixXd& J) {
@@ -140,7 +162,7 @@ CTRFORCE_INLINE bool ShootingSolve::solve(const Actuation& q, const Loads& loads
   Eigen::VectorXd xc = Eigen::VectorXd::Zero(model_.unknown_count());
   shoot_.prepare(q, loads, 0.0);
   if (!newton(xc, false)) return false;
-  const Eigen::VectorXd tangent = shoot_.load_tangent(q, loads, xc, ws_.jacobian.J);
+  const Eigen::VectorXd tangent = load_tangent(q, loads, xc, ws_.jacobian.J);
   solver::ContinuationOptions co;
   co.max_steps = model_.options().max_continuation_steps;
   co.initial_step = 0.5;  // with the tangent predictor the first half of the load is one step
@@ -164,6 +186,44 @@ CTRFORCE_INLINE bool ShootingSolve::solve(const Actuation& q, const Loads& loads
   return true;
 }
 
+CTRFORCE_INLINE Eigen::VectorXd ShootingSolve::load_moment_guess(const Actuation& q, const Loads& loads) {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(model_.unknown_count());
+  shoot_.prepare(q, loads, 0.0);
+  Eigen::VectorXd r;
+  if (!shoot_.integrate(x, r, nullptr)) return x;
+  const auto& rs = ws_.rec_s_;
+  const RecordedSamples samples(model_, ws_);
+  auto position = [&](double s) { return samples.position(s); };
+  Eigen::Vector3d m0 = Eigen::Vector3d::Zero();
+  for (const auto& f : loads.point_forces) m0 += position(f.s).cross(f.force_world);
+  for (const auto& d : loads.distributed_forces)
+    for (std::size_t k = 1; k < rs.size(); ++k) {
+      const double a = std::max(rs[k - 1], d.s_begin), b = std::min(rs[k], d.s_end);
+      if (b > a) m0 += (b - a) * (0.5 * (position(a) + position(b))).cross(d.force_per_length_world);
+    }
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(model_.unknown_count());
+  u.head<2>() = m0.head<2>();  // R(0) = I: base-frame and Bishop-frame components coincide
+  const double GJ = model_.GJ().sum();
+  for (int i = 0; i < model_.layout().n; ++i) u(2 + i) = m0.z() / GJ;
+  x = model_.to_scaled(u);
+  return x.allFinite() ? x : Eigen::VectorXd::Zero(model_.unknown_count());
+}
+
+CTRFORCE_INLINE Eigen::VectorXd ShootingSolve::load_tangent(const Actuation& q, const Loads& loads,
+                                                            const Eigen::VectorXd& x0, const Eigen::MatrixXd& J) {
+  const int nu = model_.unknown_count();
+  Eigen::VectorXd t = Eigen::VectorXd::Constant(nu, std::numeric_limits<double>::quiet_NaN());
+  if (J.rows() != nu || J.cols() != nu || !J.allFinite()) return t;
+  const double scale = 1e-3;  // r is smooth in the load: a forward difference from r(x0, 0) = 0
+  shoot_.prepare(q, loads, scale);
+  Eigen::VectorXd r(nu);
+  if (!shoot_.integrate(x0, r, nullptr)) return t;
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(J);
+  if (lu.rank() < nu) return t;
+  t = -lu.solve(r / scale);
+  return t;
+}
+
 CTRFORCE_INLINE CosseratResult ShootingSolve::result(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x,
                                                      bool ok, Pass pass) {
   CosseratResult result;
@@ -176,7 +236,7 @@ CTRFORCE_INLINE CosseratResult ShootingSolve::result(const Actuation& q, const L
                                                          : std::numeric_limits<double>::infinity();
   }
   result.residual = ws_.last_residual_;
-  if (ws_.capture_valid_) shoot_.fill_result(result);
+  if (ws_.capture_valid_) RecordedSamples(model_, ws_).fill(result);
   result.iterations = iterations;
   result.jacobian_evaluations = jacobians;
   result.continuation_steps = continuation_steps;
@@ -184,14 +244,14 @@ CTRFORCE_INLINE CosseratResult ShootingSolve::result(const Actuation& q, const L
   result.converged_ = ok && ws_.capture_valid_ && result.residual <= 10.0 * model_.options().residual_tolerance;
   if (result.converged_) {
     result.message = "converged";
-    result.energy = shoot_.energy(loads);
+    result.energy = RecordedSamples(model_, ws_).energy(loads);
     if (model_.options().stability_check) {
       StabilityReuse& memo = ws_.stability_reuse;
       const bool reuse = pass != Pass::Fresh && model_.options().stability_reuse;
       const Eigen::VectorXd z =
           reuse ? StabilityReuse::coordinates(q, loads, x, model_.moment_scale()) : Eigen::VectorXd();
       if (!(reuse && pass == Pass::PathStep && memo.carry(z, result.stability))) {
-        result.stability = shoot_.stability();
+        result.stability = StabilityPass(model_, ws_).run();
         if (reuse) memo.record(z, result.stability, pass == Pass::PathStep);
       }
     }
@@ -286,8 +346,7 @@ CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel&
 
   {  // the cold guess (with load continuation on failure)
     detail::ShootingSolve solve(model, ws, q);
-    detail::Shooting& sh = solve.shooting();
-    from_guess(loads.empty() ? Eigen::VectorXd::Zero(nu) : sh.load_moment_guess(q, loads));
+    from_guess(loads.empty() ? Eigen::VectorXd::Zero(nu) : solve.load_moment_guess(q, loads));
   }
   const Eigen::Vector3d total = [&] {
     Eigen::Vector3d f = Eigen::Vector3d::Zero();
@@ -354,9 +413,8 @@ CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWor
     detail::ShootingSolve solve(model, ws, q);
     const CosseratOptions& opt = model.options();
     const bool warm = initial_unknowns != nullptr;
-    Eigen::VectorXd x =
-        warm ? model.to_scaled(*initial_unknowns)
-             : (loads.empty() ? Eigen::VectorXd::Zero(nu) : solve.shooting().load_moment_guess(q, loads));
+    Eigen::VectorXd x = warm ? model.to_scaled(*initial_unknowns)
+                             : (loads.empty() ? Eigen::VectorXd::Zero(nu) : solve.load_moment_guess(q, loads));
     const bool ok = solve.solve(q, loads, x, warm && opt.reuse_jacobian);
     using Pass = detail::ShootingSolve::Pass;
     result = solve.result(q, loads, x, ok, warm ? Pass::PathStep : Pass::PathStart);

@@ -1,5 +1,5 @@
 // ctrforce — carrying a stability verdict along a warm-started path: the conjugate-point pass
-// (Shooting::stability) runs where the margin could have moved, and the last verdict is
+// (StabilityPass, stability_pass.hpp) runs where the margin could have moved, and the last verdict is
 // carried where it could not (CosseratOptions::stability_reuse).
 #pragma once
 

@@ -50,9 +50,11 @@ struct CosseratOptions {
   double max_step = 0.01;
   /// Test the elastic stability of every solution (conjugate-point test, see stability.hpp).
   bool stability_check = true;
-  /// Relative tolerance of the stability pass (its sign test needs far less than the shape).
+  /// Relative tolerance of the stability pass (its sign test needs far less than the shape);
+  /// relative_tolerance where that is looser.
   double stability_tolerance = 1e-4;
-  /// Largest spacing (m) of the cuts s at which the stability determinant is evaluated.
+  /// Largest spacing (m) of the cuts s at which the stability determinant is evaluated;
+  /// output_spacing where that is larger.
   double stability_spacing = 1e-2;
   /// Stable when the margin exceeds this. Below it the equilibrium is marginal: a conjugate
   /// point lies within the sampling, or a double one (two planes at once, as in a straight rod
@@ -166,9 +168,9 @@ CTRFORCE_INLINE const std::vector<schema::Field<CosseratOptions>>& CosseratOptio
        "largest integration step while samples are recorded"},
       {"stability_check", &O::stability_check, {}, "", "conjugate-point stability test of every solution"},
       {"stability_tolerance", &O::stability_tolerance, Bound::open(0.0, 1e-2), "",
-       "integrator relative tolerance of the stability pass"},
+       "integrator relative tolerance of the stability pass (relative_tolerance if looser)"},
       {"stability_spacing", &O::stability_spacing, Bound::closed(1e-5, 1.0), "m",
-       "largest spacing of the cuts where the stability determinant is evaluated"},
+       "largest spacing of the cuts where the stability determinant is evaluated (output_spacing if larger)"},
       {"stability_threshold", &O::stability_threshold, Bound::closed(0.0, 1.0), "",
        "stable when the stability margin exceeds this"},
       {"stability_reuse",

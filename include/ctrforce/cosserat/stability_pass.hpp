@@ -1,0 +1,182 @@
+// ctrforce — the conjugate-point stability test of a Cosserat equilibrium: one stacked pass
+// from the tip to the base over the samples the last recorded shooting pass left in the
+// workspace (docs/explanation/stability.md).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Dense>
+
+#include "ctrforce/config.hpp"
+#include "ctrforce/cosserat/shooting.hpp"
+#include "ctrforce/cosserat/types.hpp"
+
+namespace ctrforce {
+namespace detail {
+
+/// The running minimum of a determinant D sampled along a sweep (D = 1 where it starts), its
+/// sign changes, and a parabola through the last three samples at each local minimum, so that
+/// a double zero (D touching zero, e.g. a straight rod compressed in two planes at once) or two
+/// close ones between samples are not stepped over.
+class MarginTracker {
+ public:
+  MarginTracker(CosseratStability& out, double s_start);
+  /// Sample at sweep coordinate x (increasing) and arc length s.
+  void add(double x, double s, double D);
+
+  /// D has a kink here (a section boundary): no parabola through samples on both sides.
+  void kink() { have_ = std::min(have_, 1); }
+
+ private:
+  void lower(double D, double s);
+  CosseratStability& out_;
+  double previous_ = 1.0, x1_ = 0.0, D1_ = 1.0, x2_ = 0.0, D2_ = 1.0, s1_ = 0.0;
+  int have_ = 1;  // the implicit D = 1 at x = 0
+};
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
+CTRFORCE_INLINE MarginTracker::MarginTracker(CosseratStability& out, double s_start) : out_(out) {
+  out_.margin = 1.0;
+  out_.margin_arc_length_m = s_start;
+  out_.conjugate_points = 0;
+}
+
+CTRFORCE_INLINE void MarginTracker::add(double x, double s, double D) {
+  if (!std::isfinite(D)) return;
+  if ((D > 0.0) != (previous_ > 0.0)) ++out_.conjugate_points;
+  previous_ = D;
+  lower(D, s);
+  if (have_ >= 2 && D1_ < D2_ && D1_ <= D) {
+    const double a = ((D - D1_) / (x - x1_) - (D1_ - D2_) / (x1_ - x2_)) / (x - x2_);
+    const double b = (D1_ - D2_) / (x1_ - x2_) - a * (x1_ + x2_);
+    if (a > 0.0) {
+      const double xv = -b / (2.0 * a);
+      if (xv > x2_ && xv < x) lower(D1_ + (2.0 * a * x1_ + b) * (xv - x1_) + a * (xv - x1_) * (xv - x1_), s1_);
+    }
+  }
+  x2_ = x1_;
+  D2_ = D1_;
+  x1_ = x;
+  D1_ = D;
+  s1_ = s;
+  have_ = std::min(have_ + 1, 2);
+}
+
+CTRFORCE_INLINE void MarginTracker::lower(double D, double s) {
+  if (D < out_.margin) {
+    out_.margin = D;
+    out_.margin_arc_length_m = s;
+  }
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
+
+/// The stability test of the equilibrium whose samples were recorded last (see
+/// CosseratStability): one stacked pass from the tip to the base at the stability tolerance,
+/// carrying the nominal state and one copy per configuration direction (tip tangent about
+/// the Bishop x and y axes, each tube's twist where the tube ends). D(s) is the determinant of
+/// the copies' configuration variations at s (tangent rotation, material twist of the tubes
+/// present), evaluated at every section end and at most `stability_spacing` apart, then
+/// continued through the transmissions behind the base. Does not touch the recorded samples.
+class StabilityPass {
+ public:
+  StabilityPass(const CosseratModel& model, CosseratWorkspace& ws) : m_(model), w_(ws), L_(model.layout()) {}
+  CosseratStability run();
+
+ private:
+  const CosseratModel& m_;
+  CosseratWorkspace& w_;
+  const CosseratLayout& L_;
+};
+
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
+CTRFORCE_INLINE CosseratStability StabilityPass::run() {
+  CosseratStability out;
+  if (!w_.profile_ || w_.rec_s_.empty()) return out;
+  const int dim = L_.size(), n = L_.n, nu = m_.unknown_count();
+  const double L = w_.q_.beta(0), eps = 1e-7;
+  OdeIntegrator& ode = *w_.profile_;
+  double* y = ode.state();
+  const double* tip = w_.rec_y_.data() + (w_.rec_s_.size() - 1) * dim;
+  for (int c = 0; c <= nu; ++c) std::copy(tip, tip + dim, y + c * dim);
+  for (int j = 0; j < 2; ++j) {  // tip tangent rotated about Bishop x, y
+    Eigen::Map<Eigen::Matrix3d> R(y + (j + 1) * dim + L_.R);
+    R = R * Eigen::AngleAxisd(eps, Eigen::Vector3d::Unit(j)).toRotationMatrix();
+  }
+  MarginTracker track(out, L);
+  Eigen::MatrixXd U(nu, nu);
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  auto configuration = [&](int present) {  // U(s): columns = copies present, in angle units
+    const int size = 2 + present;
+    U.setZero(size, size);
+    Eigen::Map<const Eigen::Matrix3d> R0(y + L_.R);
+    for (int j = 0; j < size; ++j) {
+      const double* yc = y + (j + 1) * dim;
+      const Eigen::Matrix3d dR = R0.transpose() * Eigen::Map<const Eigen::Matrix3d>(yc + L_.R);
+      const Eigen::Vector3d phi(0.5 * (dR(2, 1) - dR(1, 2)), 0.5 * (dR(0, 2) - dR(2, 0)), 0.5 * (dR(1, 0) - dR(0, 1)));
+      U(0, j) = phi.x() / eps;
+      U(1, j) = phi.y() / eps;
+      // Material twist of tube i: Bishop-relative twist plus the Bishop frame's own rotation.
+      for (int i = 0; i < present; ++i) U(2 + i, j) = (yc[L_.theta + i] - y[L_.theta + i] + phi.z()) / eps;
+    }
+    lu.compute(U);
+    return lu.determinant();
+  };
+  w_.data_.copies = nu + 1;
+  w_.data_.reverse = true;
+  w_.data_.s_flip = L;
+  struct Restore {  // the forward passes must not see the reversal
+    RhsData& d;
+    ~Restore() { d.reverse = false; }
+  } restore{w_.data_};
+  ode.begin();
+  // Points no denser than the shape's own output.
+  const double spacing = std::max(m_.options().stability_spacing, m_.options().output_spacing);
+  int present = 0;
+  for (int k = static_cast<int>(w_.sections_.size()) - 1; k >= 0; --k) {
+    const Section& g = w_.sections_geom_[k];
+    w_.data_.section = &w_.sections_[k];
+    for (; present < g.tube_count; ++present) y[(present + 3) * dim + L_.theta + present] += eps;  // tube ends here
+    const double t0 = L - g.s_end, t1 = L - g.s_begin, len = g.length();
+    if (len < 1e-9) {
+      Eigen::VectorXd dy(ode.size());
+      for (int c = 0; c <= nu; ++c) rod_rhs(w_.data_, g.s_end, y + c * dim, dy.data() + c * dim);
+      for (int i = 0; i < ode.size(); ++i) y[i] -= len * dy(i);
+      continue;
+    }
+    if (!ode.restart(t0, t1, false)) return out;
+    track.kink();
+    const int pieces = std::max(1, static_cast<int>(std::ceil(len / spacing - 1e-9)));
+    for (int p = 1; p <= pieces; ++p) {
+      const double t = p == pieces ? t1 : t0 + len * p / pieces;
+      if (!ode.advance(t)) return out;
+      if (!Eigen::Map<const Eigen::VectorXd>(y, ode.size()).allFinite()) return out;
+      track.add(t, L - t, configuration(present));
+    }
+  }
+  // The transmissions behind the base only twist, at their constant u_iz(0): continue each
+  // tube's twist variation over its transmission length (all in proportion, tau in [0, 1]).
+  const double D0 = configuration(n);
+  Eigen::MatrixXd U0 = U, T = Eigen::MatrixXd::Zero(nu, nu);
+  bool transmission = false;
+  for (int i = 0; i < n; ++i) {
+    const double lt = m_.robot().tubes[i].length() - w_.q_.beta(i);
+    if (lt <= 0.0) continue;
+    transmission = true;
+    for (int j = 0; j < nu; ++j) T(2 + i, j) = lt * (y[(j + 1) * dim + L_.uz() + i] - y[L_.uz() + i]) / eps;
+  }
+  track.kink();
+  if (transmission)
+    for (int k = 1; k <= 16; ++k) {
+      lu.compute(U0 - (k / 16.0) * T);
+      track.add(L + k / 16.0, 0.0, lu.determinant());
+    }
+  out.base_determinant = transmission ? lu.determinant() : D0;
+  out.computed = std::isfinite(out.base_determinant);
+  out.stable = out.computed && out.margin > m_.options().stability_threshold;
+  return out;
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
+
+}  // namespace detail
+}  // namespace ctrforce
