@@ -54,7 +54,9 @@ int run(const ShapeArgs& a) {
     throw InputError("--all-equilibria and --any-branch need --model cosserat (the only model with a stability test)");
   ShapeOptions options;
   options.cosserat.stable_branch = !a.any_branch;
-  const ShapeResult r = compute_shape(kind, robot, q, loads, options);
+  std::vector<ShapeResult> all;  // --all-equilibria: the search that chose r, listed
+  const ShapeResult r = a.all_equilibria ? cosserat_shape_and_equilibria(robot, q, loads, options.cosserat, all)
+                                         : compute_shape(kind, robot, q, loads, options);
   Output out(a.out);
   write_shape_csv(out.stream(), r.s, r.positions);
   out.check();
@@ -64,7 +66,6 @@ int run(const ShapeArgs& a) {
                 r.tip.z(), to_string(r.model), r.residual, stability_text(r).c_str());
   info << line << '\n';
   if (a.all_equilibria) {
-    const std::vector<ShapeResult> all = cosserat_equilibria(robot, q, loads, options.cosserat);
     info << all.size() << " equilibria found (lowest energy first):\n";
     for (std::size_t k = 0; k < all.size(); ++k) {
       std::snprintf(line, sizeof line, "  %zu: tip [m] %.6f %.6f %.6f  energy %.6e J  %s", k + 1, all[k].tip.x(),

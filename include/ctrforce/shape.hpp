@@ -89,6 +89,9 @@ class CosseratShape final : public ShapeModel {
   /// Every equilibrium the branch search finds, lowest energy first.
   std::vector<ShapeResult> equilibria(const Actuation& q, const Loads& loads);
 
+  /// solve() and equilibria() from one search.
+  ShapeResult solve(const Actuation& q, const Loads& loads, std::vector<ShapeResult>& all);
+
   static ShapeResult from_cosserat(const CosseratResult& r);
 
  private:
@@ -100,6 +103,15 @@ CTRFORCE_INLINE std::vector<ShapeResult> CosseratShape::equilibria(const Actuati
   std::vector<ShapeResult> out;
   for (const auto& r : solver_.equilibria(q, loads)) out.push_back(from_cosserat(r));
   return out;
+}
+
+CTRFORCE_INLINE ShapeResult CosseratShape::solve(const Actuation& q, const Loads& loads,
+                                                 std::vector<ShapeResult>& all) {
+  std::vector<CosseratResult> found;
+  const ShapeResult chosen = from_cosserat(solver_.solve(q, loads, found));
+  all.clear();
+  for (const auto& r : found) all.push_back(from_cosserat(r));
+  return chosen;
 }
 
 CTRFORCE_INLINE ShapeResult CosseratShape::from_cosserat(const CosseratResult& r) {
@@ -190,6 +202,19 @@ CTRFORCE_INLINE std::vector<ShapeResult> cosserat_equilibria(const Robot& robot,
 CTRFORCE_INLINE std::vector<ShapeResult> cosserat_equilibria(const Robot& robot, const Actuation& q, const Loads& loads,
                                                              const CosseratOptions& options) {
   return detail::CosseratShape(robot, options).equilibria(q, loads);
+}
+#endif
+
+/// The exact model's shape at (q, loads) as compute_shape returns it, and every equilibrium
+/// the branch search finds (as cosserat_equilibria), from one search.
+CTRFORCE_INLINE ShapeResult cosserat_shape_and_equilibria(const Robot& robot, const Actuation& q, const Loads& loads,
+                                                          const CosseratOptions& options,
+                                                          std::vector<ShapeResult>& all);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SHAPE)
+CTRFORCE_INLINE ShapeResult cosserat_shape_and_equilibria(const Robot& robot, const Actuation& q, const Loads& loads,
+                                                          const CosseratOptions& options,
+                                                          std::vector<ShapeResult>& all) {
+  return detail::CosseratShape(robot, options).solve(q, loads, all);
 }
 #endif
 

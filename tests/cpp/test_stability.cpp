@@ -1,4 +1,4 @@
-// Elastic stability of Cosserat equilibria (cosserat/stability in shooting.hpp, the branch
+// Elastic stability of Cosserat equilibria (cosserat/stability_pass.hpp, the branch
 // search in solver.hpp) against independent references: the analytic two-tube torsion
 // bifurcation, and the Rayleigh-Ritz second variation of the energy (energy_reference.hpp).
 #include <cmath>
@@ -224,6 +224,31 @@ PathComparison compare_along(const Robot& robot, int samples, Step&& step) {
 }
 
 }  // namespace
+
+TEST(Stability, OneSearchGivesTheAnswerAndTheList) {
+  // `shape --all-equilibria`: the solve that also lists the equilibria returns what solve()
+  // does and lists what equilibria() does, from one search, whether the first solution is
+  // stable (5 g) or not (20 g: the search picks a twisted one).
+  const Robot robot = two_tube_prototype();
+  const Actuation q = planar_q();
+  for (double mass : {0.005, 0.02}) {
+    CosseratSolver listing(robot), plain(robot), search(robot);
+    std::vector<CosseratResult> all;
+    const CosseratResult both = listing.solve(q, hung(mass, q), all);
+    const CosseratResult alone = plain.solve(q, hung(mass, q));
+    const std::vector<CosseratResult> listed = search.equilibria(q, hung(mass, q));
+    EXPECT_NEAR((both.tip_position() - alone.tip_position()).norm(), 0.0, 1e-12) << mass << " kg";
+    EXPECT_EQ(both.message, alone.message);
+    ASSERT_EQ(all.size(), listed.size()) << mass << " kg";
+    int chosen = 0;
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      EXPECT_NEAR((all[k].tip_position() - listed[k].tip_position()).norm(), 0.0, 1e-12);
+      EXPECT_EQ(all[k].stability.stable, listed[k].stability.stable);
+      chosen += (all[k].tip_position() - both.tip_position()).norm() < 1e-9;
+    }
+    EXPECT_EQ(chosen, 1) << "the answer is one of the listed equilibria";
+  }
+}
 
 TEST(Stability, CarriedVerdictsAgreeWithFreshTests) {
   // A fold (the torsion pair, lambda = 2, rotated towards its snap), a buckling load (the

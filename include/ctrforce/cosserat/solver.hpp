@@ -289,14 +289,17 @@ CTRFORCE_INLINE bool same_equilibrium(const CosseratResult& a, const CosseratRes
 /// stability, sorted by energy (lowest first). Starts, `branch_starts` of them at most: the
 /// cold guess, load continuation from the unloaded state, the unknowns of `seed` (if given)
 /// perturbed along each unknown, and symmetry-breaking homotopies (a lateral force, a rotated
-/// inner tube) continued back to the given problem.
+/// inner tube) continued back to the given problem. `seed_is_cold_solution`: the seed is what
+/// the cold guess converges to at (q, loads) (try_solve's first solution): it is kept as found
+/// instead of solved again.
 CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel& model, CosseratWorkspace& ws,
                                                             const Actuation& q, const Loads& loads,
-                                                            const CosseratResult* seed = nullptr);
+                                                            const CosseratResult* seed = nullptr,
+                                                            bool seed_is_cold_solution = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
 CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel& model, CosseratWorkspace& ws,
                                                             const Actuation& q, const Loads& loads,
-                                                            const CosseratResult* seed) {
+                                                            const CosseratResult* seed, bool seed_is_cold_solution) {
   q.validate(model.robot());
   loads.validate(q.robot_length());
   detail::WorkspaceLock lock(ws);
@@ -344,7 +347,10 @@ CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel&
     keep(solve.result(q, loads, x, ok));
   };
 
-  {  // the cold guess (with load continuation on failure)
+  if (seed && seed_is_cold_solution) {  // the cold guess, solved already
+    ++tried;
+    keep(*seed);
+  } else {  // the cold guess (with load continuation on failure)
     detail::ShootingSolve solve(model, ws, q);
     from_guess(loads.empty() ? Eigen::VectorXd::Zero(nu) : solve.load_moment_guess(q, loads));
   }
@@ -396,11 +402,16 @@ CTRFORCE_INLINE std::vector<CosseratResult> find_equilibria(const CosseratModel&
 /// With stability_check and stable_branch, an unstable first solution starts the search of
 /// find_equilibria: the stable equilibrium of lowest energy is returned, or a failure saying
 /// that only unstable equilibria were found.
+/// `all` non-null: the branch search runs whatever the first solution's verdict (seeded with
+/// it) and `all` receives every equilibrium it found, lowest energy first (find_equilibria),
+/// so that one search serves both the answer and the list.
 CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q,
-                                         const Loads& loads, const Eigen::VectorXd* initial_unknowns);
+                                         const Loads& loads, const Eigen::VectorXd* initial_unknowns,
+                                         std::vector<CosseratResult>* all = nullptr);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SOLVER)
 CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWorkspace& ws, const Actuation& q,
-                                         const Loads& loads, const Eigen::VectorXd* initial_unknowns) {
+                                         const Loads& loads, const Eigen::VectorXd* initial_unknowns,
+                                         std::vector<CosseratResult>* all) {
   q.validate(model.robot());
   loads.validate(q.robot_length());
   const int nu = model.unknown_count();
@@ -422,25 +433,30 @@ CTRFORCE_INLINE CosseratResult try_solve(const CosseratModel& model, CosseratWor
       result.message = detail::failure_message(result, solve, q, loads);
       ws.jacobian.valid = false;
       ws.stability_reuse.reset();
+      if (all) all->clear();
       return result;
     }
   }
   const CosseratOptions& opt = model.options();
-  if (!opt.stability_check || !opt.stable_branch || result.stability.stable) return result;
-  std::vector<CosseratResult> all = find_equilibria(model, ws, q, loads, &result);
+  const bool search = opt.stability_check && opt.stable_branch && !result.stability.stable;
+  if (!search && !all) return result;
+  std::vector<CosseratResult> found =
+      find_equilibria(model, ws, q, loads, &result, /*seed_is_cold_solution=*/initial_unknowns == nullptr);
   ws.jacobian.valid = false;  // the search left another problem's Jacobian behind
-  for (auto& r : all)
+  if (all) *all = found;
+  if (!search) return result;
+  for (auto& r : found)
     if (r.stability.stable) {
       r.message = "converged (stable branch: the first solution was unstable, margin " +
                   Robot::num(result.stability.margin) + ")";
       return r;
     }
   const CosseratResult* best = &result;
-  for (const auto& r : all)
+  for (const auto& r : found)
     if (r.stability.margin > best->stability.margin) best = &r;
   std::ostringstream os;
   os.precision(3);
-  os << "only unstable equilibria found (" << all.size() << " distinct, best stability margin "
+  os << "only unstable equilibria found (" << found.size() << " distinct, best stability margin "
      << best->stability.margin << " at s = " << best->stability.margin_arc_length_m
      << " m); alpha = " << detail::format_vector(q.alpha) << ", beta = " << detail::format_vector(q.beta) << ", "
      << detail::describe(loads) << ". Set stable_branch = false to get the unstable equilibrium";
@@ -483,6 +499,11 @@ class CosseratSolver {
   /// `seed`: also perturb around that equilibrium.
   std::vector<CosseratResult> equilibria(const Actuation& q, const Loads& loads, const CosseratResult* seed = nullptr) {
     return ctrforce::find_equilibria(*model_, *ws_, q, loads, seed);
+  }
+  /// solve() and equilibria() from one branch search: throws as solve() does; `all` receives
+  /// every equilibrium found (the chosen one among them).
+  CosseratResult solve(const Actuation& q, const Loads& loads, std::vector<CosseratResult>& all) {
+    return checked(ctrforce::try_solve(*model_, *ws_, q, loads, nullptr, &all));
   }
 
   /// Scaled shooting residual (1/m) at physical unknowns: [(R^T m)_xy(beta_1) / E_1 I_1,
