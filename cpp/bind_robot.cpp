@@ -35,6 +35,23 @@ void bind_robot(py::module_& m) {
       .def_property_readonly("length", &Tube::length, "straight_length + curved_length, m")
       .def_property_readonly("bending_stiffness", &Tube::bending_stiffness, "E I, N m^2")
       .def_property_readonly("torsional_stiffness", &Tube::torsional_stiffness, "G J, N m^2")
+      .def(py::pickle(
+          [](const Tube& t) {
+            return py::make_tuple(t.outer_diameter, t.inner_diameter, t.straight_length, t.curved_length,
+                                  t.youngs_modulus, t.shear_modulus, t.precurvature);
+          },
+          [](const py::tuple& s) {
+            if (s.size() != 7) throw InputError("Tube: a pickled tube has 7 values, got " + std::to_string(s.size()));
+            Tube t;
+            t.outer_diameter = s[0].cast<double>();
+            t.inner_diameter = s[1].cast<double>();
+            t.straight_length = s[2].cast<double>();
+            t.curved_length = s[3].cast<double>();
+            t.youngs_modulus = s[4].cast<double>();
+            t.shear_modulus = s[5].cast<double>();
+            t.precurvature = s[6].cast<double>();
+            return t;
+          }))
       .def("__repr__", [](const Tube& t) {
         return "Tube(od=" + Robot::num(t.outer_diameter) + ", id=" + Robot::num(t.inner_diameter) +
                ", length=" + Robot::num(t.length()) + ", precurvature=" + Robot::num(t.precurvature) + ")";
@@ -54,6 +71,9 @@ void bind_robot(py::module_& m) {
       .def_property_readonly("tube_count", &Robot::tube_count, "number of tubes n")
       .def("validate", &Robot::validate, "source"_a = "robot",
            "Raise InputError (naming source, the tube and the key) if a value is outside its physical range.")
+      // Pickled as its robot file (every digit kept): the same validation on the way back.
+      .def(py::pickle([](const Robot& r) { return format_robot_toml(r); },
+                      [](const std::string& text) { return parse_robot_toml(text, "<pickled robot>"); }))
       .def("__repr__", [](const Robot& r) {
         return "Robot(name=\"" + r.name + "\", tubes=" + std::to_string(r.tube_count()) +
                ", sensors=" + std::to_string(r.sensor_fractions.size()) + ")";
@@ -68,6 +88,11 @@ void bind_robot(py::module_& m) {
 
   py::class_<Actuation>(m, "Actuation", "alpha (n,) rad, beta (n,) m exterior lengths, innermost first.")
       .def(py::init<Eigen::VectorXd, Eigen::VectorXd>(), "alpha"_a, "beta"_a)
+      .def(py::pickle([](const Actuation& q) { return py::make_tuple(q.alpha, q.beta); },
+                      [](const py::tuple& s) {
+                        if (s.size() != 2) throw InputError("Actuation: a pickled actuation is (alpha, beta)");
+                        return Actuation(s[0].cast<Eigen::VectorXd>(), s[1].cast<Eigen::VectorXd>());
+                      }))
       .def_readwrite("alpha", &Actuation::alpha, "(n,) tube base rotations, rad, innermost first")
       .def_readwrite("beta", &Actuation::beta, "(n,) exterior tube lengths, m (beta_1 >= beta_2 >= ... > 0)")
       .def_property_readonly("q", &Actuation::q, "(2n,) [alpha; beta]")

@@ -52,7 +52,7 @@ def options_for(method, scenario=None):
     opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     if method == "iekf" and scenario is not None:
         for k, v in tracking.iekf_noise(scenario).items():
-            setattr(opt, k, v)
+            opt.set(k, v)
     return opt
 
 

@@ -44,7 +44,7 @@ def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=
     opt = ctrforce.ObserverOptions()
     opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     for k, v in options.items():
-        setattr(opt, k, v)
+        opt.set(k, v)  # the option table's rule, InputError naming the key
     est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
     use = orientations and scenario.orientations
     out = []

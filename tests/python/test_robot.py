@@ -1,10 +1,12 @@
 import math
 import pathlib
+import pickle
 
 import numpy as np
 import pytest
 
 import ctrforce
+import ctrforce.testing as kit
 
 
 def test_load_shipped_robot(table2_path):
@@ -56,3 +58,26 @@ def test_transition_points(table2_path):
     r = ctrforce.load_robot(table2_path)
     t = ctrforce.transition_points(r, ctrforce.Actuation([0, 0, 0], [0.2, 0.12, 0.06]))
     assert np.allclose(t, [0, 0.01, 0.06, 0.07, 0.1, 0.12, 0.2])
+
+
+def test_robots_tubes_and_actuations_pickle_exactly():
+    """Dask ships them to workers: a robot as its robot file (every digit), validated back."""
+    r = kit.paper_table2_robot()
+    r.sensor_fractions = [1 / 3, 1.0]
+    back = pickle.loads(pickle.dumps(r))
+    assert ctrforce.format_robot_toml(back) == ctrforce.format_robot_toml(r)
+    assert back.sensor_fractions == r.sensor_fractions and back.name == r.name
+    tube = pickle.loads(pickle.dumps(r.tubes[1]))
+    assert (tube.outer_diameter, tube.precurvature, tube.length) == (
+        r.tubes[1].outer_diameter,
+        r.tubes[1].precurvature,
+        r.tubes[1].length,
+    )
+    q = ctrforce.Actuation([0.1, -0.2, 3.0], [0.2, 0.12, 1 / 30])
+    q_back = pickle.loads(pickle.dumps(q))
+    np.testing.assert_array_equal(q_back.alpha, q.alpha)
+    np.testing.assert_array_equal(q_back.beta, q.beta)
+    broken = kit.paper_table2_robot()
+    broken.tubes = []
+    with pytest.raises(ValueError, match="pickled robot"):
+        pickle.loads(pickle.dumps(broken))
