@@ -19,7 +19,8 @@ BACKBONE = np.linspace(0.0, 1.0, 21)
 
 
 def tasks(spec):
-    """The study's tasks as plain data (picklable), in a fixed order."""
+    """The study's tasks as plain data and core objects (all picklable), in a fixed order."""
+    robot = ctrforce.parse_robot_toml(spec.robot_toml, "study robot")  # pickled as its robot file
     out = []
     grid = itertools.product(
         range(len(spec.configurations)),
@@ -55,7 +56,7 @@ def tasks(spec):
                 "mismatch_level": level,
                 "tell_noise": spec.tell_noise,
                 "s_range": list(spec.s_range),
-                "robot_toml": spec.robot_toml,
+                "robot": robot,
                 "samples": spec.samples,
                 "dt": spec.dt,
                 "skip": spec.skip,
@@ -155,20 +156,10 @@ def _truth(robot, task):
     )
 
 
-_ROBOTS = {}
-
-
-def _robot(text):
-    """Parsed robots, cached per worker process (a study sends one robot many times)."""
-    if text not in _ROBOTS:
-        _ROBOTS[text] = ctrforce.parse_robot_toml(text, "study robot")
-    return _ROBOTS[text]
-
-
 def run_task(task):
     """Simulate one task's log with Cosserat and estimate it with every method. Returns
     {"runs": [row per method], "samples": [rows]}; a simulation that fails gives failed rows."""
-    robot = _robot(task["robot_toml"])
+    robot = task["robot"]
     scenario = ctrforce.parse_scenario_toml(scenario_toml(task), f"study task {task['task']}")
     base = _base_row(task)
     try:
@@ -249,7 +240,7 @@ def _estimate_run(robot, scenario, sim, task, method, toml):
     told = task.get("tell_noise", True) and "position_noise" not in tomllib.loads(toml)
     if method == "iekf" and told:  # the log's noise, as in tracking
         for key, v in tracking.iekf_noise(scenario).items():
-            setattr(opt, key, v)
+            opt.set(key, v)
     forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
     est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt, pcs)
     estimates, shape_err, rows = [], [], []
