@@ -131,7 +131,7 @@ endif()
 # --- the compiled core (the project's own targets) --------------------------------------------
 # The headers are the library (ctrforce::core above, installed as is). The CLI, the Python
 # module, the tests and the benchmarks link the core compiled once instead (cpp/core/*.cpp,
-# include/ctrforce/config.hpp): every translation unit that includes a header then compiles
+# include/ctrforce/core/config.hpp): every translation unit that includes a header then compiles
 # declarations only, not the whole solver stack again.
 file(GLOB _compiled_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/core/*.cpp)
 if(CTRFORCE_PORTABLE)

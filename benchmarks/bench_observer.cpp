@@ -12,7 +12,7 @@
 
 #include "bench_support.hpp"
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/observer.hpp"
+#include "ctrforce/estimator.hpp"
 
 using namespace ctrforce;
 

@@ -1,7 +1,7 @@
 // Shared benchmark fixtures: the test kit's Table 2 robot and paper path (sec. 5.2).
 #pragma once
 
-#include "ctrforce/testing.hpp"
+#include "ctrforce/simulation/testing.hpp"
 
 namespace ctrforce::bench {
 

@@ -9,7 +9,7 @@
 #include <pybind11/pybind11.h>
 #include <Eigen/Core>
 
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/errors.hpp"
 
 namespace ctrforce::python {
 

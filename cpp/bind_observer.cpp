@@ -10,8 +10,8 @@
 #include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/observer.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

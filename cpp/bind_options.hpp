@@ -11,7 +11,7 @@
 
 #include <pybind11/pybind11.h>
 
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/schema/options.hpp"
 
 namespace ctrforce::python {

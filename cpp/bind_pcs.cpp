@@ -6,7 +6,7 @@
 #include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
-#include "ctrforce/lyapunov.hpp"
+#include "ctrforce/estimator/lyapunov.hpp"
 #include "ctrforce/pcs.hpp"
 
 namespace py = pybind11;

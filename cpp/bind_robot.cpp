@@ -7,10 +7,10 @@
 
 #include "bind_arrays.hpp"
 #include "bindings.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
+#include "ctrforce/core/tracker_frame.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/tracker_frame.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

@@ -3,7 +3,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
-#include "ctrforce/shape.hpp"
+#include "ctrforce/simulation/shape.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

@@ -7,7 +7,7 @@
 
 #include "bindings.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

@@ -4,7 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
-#include "ctrforce/testing.hpp"
+#include "ctrforce/simulation/testing.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

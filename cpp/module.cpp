@@ -2,8 +2,8 @@
 #include <pybind11/pybind11.h>
 
 #include "bindings.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/version.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/version.hpp"
 
 namespace py = pybind11;
 

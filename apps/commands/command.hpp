@@ -11,7 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/errors.hpp"
 
 namespace ctrforce::cli {
 
@@ -21,18 +21,26 @@ struct Command {
   std::function<int()> run;
 };
 
-using Registrar = Command (*)(CLI::App& parent);
+/// Adds a command's options to its (created) subcommand and returns what runs it.
+using AddCommand = Command (*)(CLI::App& command);
 
-Command register_shape(CLI::App& parent);
-Command register_estimate(CLI::App& parent);
-Command register_simulate(CLI::App& parent);
-Command register_demo(CLI::App& parent);
-Command register_calibrate(CLI::App& parent);
-Command register_sweep(CLI::App& parent);
-Command register_live(CLI::App& parent);
-Command register_replay(CLI::App& parent);
-Command register_view(CLI::App& parent);
-Command register_study(CLI::App& parent);
+/// One row of the command table: the name, the summary in `ctrforce --help`, and how it is
+/// added (`add_python` for the commands of the Python package).
+struct CommandSpec {
+  const char* name;
+  const char* help;
+  AddCommand add;
+};
+
+/// Every command, in the order of `ctrforce --help` (main.cpp; the one list of them).
+const std::vector<CommandSpec>& command_table();
+
+Command add_shape(CLI::App& command);
+Command add_estimate(CLI::App& command);
+Command add_simulate(CLI::App& command);
+Command add_demo(CLI::App& command);
+/// A command of the Python package: the rest of the command line goes to `python -m ctrforce`.
+Command add_python(CLI::App& command);
 
 /// SIGINT / SIGTERM while a command runs: a flag the command's sample loop checks, so it stops
 /// between samples, flushes what it wrote and exits 128 + signal (instead of dying with rows

@@ -2,16 +2,85 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
+#include <fstream>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "command.hpp"
-#include "ctrforce/demo.hpp"
+#include "ctrforce/estimator.hpp"
+#include "ctrforce/io.hpp"
+#include "ctrforce/pcs.hpp"
+#include "ctrforce/simulation/paper.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 
 namespace ctrforce::cli {
 
 namespace {
+
+// The built-in run (Cosserat truth -> tracker log -> the default estimator -> estimates).
+struct DemoSummary {
+  std::string log_path, estimates_path;
+  long samples = 0;
+  Eigen::Vector3d true_force = Eigen::Vector3d::Zero();
+  Eigen::Vector3d estimated_force = Eigen::Vector3d::Zero();  ///< mean over the last quarter
+  double force_error_pct = 0, force_angle_deg = 0;
+  double pcc_tip_error_pct = 0;       ///< unloaded PCC model vs truth, mean over the path, % beta_1
+  std::string method;                 ///< the estimator's method (its default: "iekf")
+  double estimate_tip_error_pct = 0;  ///< estimator vs truth, mean over the second half, % beta_1
+  double us_per_sample_median = 0;
+};
+
+/// Run the demo, writing log.csv and estimates.csv into `out_dir` (which must exist).
+DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, long)>& progress) {
+  const Robot robot = paper_table2_robot();
+  const Scenario sc = parse_scenario_toml(paper_constant_tip_scenario_toml(), "<built-in scenario>");
+  DemoSummary d;
+  d.log_path = out_dir + "/log.csv";
+  d.estimates_path = out_dir + "/estimates.csv";
+  std::ofstream log(d.log_path), est_out(d.estimates_path);
+  if (!log) throw InputError(d.log_path + ": cannot open for writing");
+  if (!est_out) throw InputError(d.estimates_path + ": cannot open for writing");
+  const CsvColumns<SimulatedSample> log_columns =
+      simulated_columns(robot.tube_count(), static_cast<int>(sc.sensors.size()), sc.orientations);
+  log_columns.write_header(log);
+  Estimator estimator(robot, {1.0}, sc.sensors);
+  d.method = method_name(estimator.method());
+  // The columns `ctrforce estimate` writes for the same method (error bars for the iekf).
+  const CsvColumns<Estimate> estimate_cols =
+      estimate_columns(1, estimator.method() == EstimatorMethod::Iekf, static_cast<int>(sc.sensors.size()));
+  estimate_cols.write_header(est_out);
+  const PcsModel pcc(robot, {}, sc.sensors);
+  const long total = static_cast<long>(sc.path().size());
+  std::vector<double> times;
+  std::vector<Eigen::Vector3d> forces;
+  simulate(robot, sc, [&](const SimulatedSample& s) {
+    log_columns.write_row(log, s, 15);
+    const auto t0 = std::chrono::steady_clock::now();
+    const Estimate e = estimator.update(s.t, s.q, s.measured);
+    times.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    estimate_cols.write_row(est_out, e, 12);
+    const double L = s.q.robot_length();
+    d.pcc_tip_error_pct += 100 * (pcc.pcc(s.q, false).tip - s.true_tip).norm() / L / total;
+    if (d.samples >= total / 2) d.estimate_tip_error_pct += 100 * (e.tip - s.true_tip).norm() / L / (total - total / 2);
+    if (d.samples >= total - total / 4) forces.push_back(e.forces.col(0));
+    d.true_force = s.true_force;
+    ++d.samples;
+    if (progress) progress(d.samples, total);
+  });
+  for (const auto& f : forces) d.estimated_force += f / static_cast<double>(forces.size());
+  d.force_error_pct = 100 * std::abs(d.estimated_force.norm() - d.true_force.norm()) / d.true_force.norm();
+  d.force_angle_deg =
+      std::acos(std::clamp(d.estimated_force.normalized().dot(d.true_force.normalized()), -1.0, 1.0)) * 180 / kPi;
+  std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
+  d.us_per_sample_median = times[times.size() / 2];
+  if (!log || !est_out) throw InputError(out_dir + ": write failed");
+  return d;
+}
 
 int run(const std::string& out_dir) {
   if (mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) throw InputError(out_dir + ": cannot create directory");
@@ -40,11 +109,10 @@ int run(const std::string& out_dir) {
 
 }  // namespace
 
-Command register_demo(CLI::App& parent) {
+Command add_demo(CLI::App& c) {
   auto dir = std::make_shared<std::string>("ctrforce-demo");
-  CLI::App* c = parent.add_subcommand("demo", "The paper's constant-tip-force simulation end to end (no files needed)");
-  c->add_option("--out-dir", *dir, "Where log.csv and estimates.csv go (default ./ctrforce-demo)");
-  return {c, [dir] { return run(*dir); }};
+  c.add_option("--out-dir", *dir, "Where log.csv and estimates.csv go (default ./ctrforce-demo)");
+  return {&c, [dir] { return run(*dir); }};
 }
 
 }  // namespace ctrforce::cli

@@ -4,9 +4,9 @@
 #include <cstdio>
 
 #include "command.hpp"
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/estimator/plausibility.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/observer.hpp"
 
 namespace ctrforce::cli {
 
@@ -100,30 +100,29 @@ int run(const EstimateArgs& a) {
 
 }  // namespace
 
-Command register_estimate(CLI::App& parent) {
+Command add_estimate(CLI::App& c) {
   auto a = std::make_shared<EstimateArgs>();
-  CLI::App* c = parent.add_subcommand("estimate", "Estimate contact forces and shape from a tracker log (CSV)");
-  c->add_option("--robot", a->robot, "Robot TOML file");
-  c->add_option("--log", a->log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)");
-  c->add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
-  c->add_option("--forces", a->forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
-  c->add_option("--tracker", a->tracker,
-                "Tracker file (TOML): registration, units, sensor offsets, encoder zeros (ctrforce calibrate "
-                "--registration-out); default: the log is in the base frame, in m");
-  c->add_option("--method", a->method, "Estimation method: iekf (default) | kpcs (overrides --config)");
-  c->add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
-  c->add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
-  c->add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");
-  c->add_option("--warn-distance", a->plausibility.max_distance,
-                "Warn when a sensor is farther than this from the estimated robot, in robot lengths (default 5; 0: "
-                "off)")
+  c.add_option("--robot", a->robot, "Robot TOML file");
+  c.add_option("--log", a->log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)");
+  c.add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
+  c.add_option("--forces", a->forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
+  c.add_option("--tracker", a->tracker,
+               "Tracker file (TOML): registration, units, sensor offsets, encoder zeros (ctrforce calibrate "
+               "--registration-out); default: the log is in the base frame, in m");
+  c.add_option("--method", a->method, "Estimation method: iekf (default) | kpcs (overrides --config)");
+  c.add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
+  c.add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
+  c.add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");
+  c.add_option("--warn-distance", a->plausibility.max_distance,
+               "Warn when a sensor is farther than this from the estimated robot, in robot lengths (default 5; 0: "
+               "off)")
       ->check(CLI::NonNegativeNumber);
-  c->add_option("--warn-jump", a->plausibility.max_jump,
-                "Warn when a sensor moves more than this between samples, in robot lengths (default 0.5; 0: off)")
+  c.add_option("--warn-jump", a->plausibility.max_jump,
+               "Warn when a sensor moves more than this between samples, in robot lengths (default 0.5; 0: off)")
       ->check(CLI::NonNegativeNumber);
-  c->add_flag("--print-config", a->print_config,
-              "Print every estimator option with its value (defaults, or --config's) as TOML");
-  return {c, [a] { return run(*a); }};
+  c.add_flag("--print-config", a->print_config,
+             "Print every estimator option with its value (defaults, or --config's) as TOML");
+  return {&c, [a] { return run(*a); }};
 }
 
 }  // namespace ctrforce::cli

@@ -1,4 +1,4 @@
-// ctrforce calibrate | sweep | live | replay | view | study: commands that live in the Python package
+// The commands that live in the Python package (calibrate, sweep, live, replay, view, study: main.cpp's table)
 // (SciPy's bounded least squares, OpenIGTLink through pyigtl, the Rerun viewer). The CLI hands the whole command line
 // to `python -m ctrforce`, replacing this process, so the exit code, stdout and stderr are Python's.
 #include <unistd.h>
@@ -59,41 +59,12 @@ int run(const std::string& name, const std::vector<std::string>& rest) {
                    "); set CTRFORCE_PYTHON to an interpreter with the ctrforce package");
 }
 
-Command register_python(CLI::App& parent, const std::string& name, const std::string& help) {
-  CLI::App* c = parent.add_subcommand(name, help + " (Python; ctrforce " + name + " --help)");
-  c->prefix_command();  // everything after the name goes to Python, --help included
-  c->set_help_flag();
-  return {c, [c, name] { return run(name, c->remaining()); }};
-}
-
 }  // namespace
 
-Command register_calibrate(CLI::App& parent) {
-  return register_python(parent, "calibrate",
-                         "Fit tube parameters, tracker registration and sensor offset to tracker logs");
-}
-
-Command register_live(CLI::App& parent) {
-  return register_python(parent, "live", "Estimate live from an OpenIGTLink tracker (PLUS) and serve the estimates");
-}
-
-Command register_replay(CLI::App& parent) {
-  return register_python(parent, "replay", "Serve a tracker log as a PLUS-like OpenIGTLink server");
-}
-
-Command register_view(CLI::App& parent) {
-  return register_python(parent, "view", "3-D view of shape, sensors and forces with time plots (Rerun)");
-}
-
-Command register_sweep(CLI::App& parent) {
-  return register_python(parent, "sweep",
-                         "Write an unloaded workspace sweep (the data collection plan, or its "
-                         "simulated measurement)");
-}
-
-Command register_study(CLI::App& parent) {
-  return register_python(parent, "study",
-                         "Monte Carlo accuracy and sensor-placement studies (simulate, estimate, score) on Dask");
+Command add_python(CLI::App& command) {
+  command.prefix_command();  // everything after the name goes to Python, --help included
+  command.set_help_flag();
+  return {&command, [c = &command] { return run(c->get_name(), c->remaining()); }};
 }
 
 }  // namespace ctrforce::cli

@@ -3,7 +3,7 @@
 
 #include "command.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/shape.hpp"
+#include "ctrforce/simulation/shape.hpp"
 
 namespace ctrforce::cli {
 
@@ -78,24 +78,23 @@ int run(const ShapeArgs& a) {
 
 }  // namespace
 
-Command register_shape(CLI::App& parent) {
+Command add_shape(CLI::App& c) {
   auto args = std::make_shared<ShapeArgs>();
-  CLI::App* c = parent.add_subcommand("shape", "Loaded shape of a CTR; prints the tip, writes s,x,y,z CSV");
-  c->add_option("--robot", args->robot, "Robot TOML file")->required();
-  c->add_option("--alpha", args->alpha, "Tube rotations a1,a2,.. (rad), innermost first")->required();
-  c->add_option("--beta", args->beta, "Exterior lengths b1,b2,.. (m), innermost first")->required();
-  c->add_option("--tip-force", args->tip_force, "Tip force fx,fy,fz (N, base frame)");
-  c->add_option("--point-force", args->point_forces, "Point force s,fx,fy,fz (m, N); repeatable");
-  c->add_option("--distributed-force", args->distributed_forces,
-                "Uniform force s0,s1,wx,wy,wz (m, N/m) on [s0,s1]; repeatable");
-  c->add_option("--model", args->model, "cosserat (exact), pcs (paper sec. 3) or pcc (unloaded baseline)")
+  c.add_option("--robot", args->robot, "Robot TOML file")->required();
+  c.add_option("--alpha", args->alpha, "Tube rotations a1,a2,.. (rad), innermost first")->required();
+  c.add_option("--beta", args->beta, "Exterior lengths b1,b2,.. (m), innermost first")->required();
+  c.add_option("--tip-force", args->tip_force, "Tip force fx,fy,fz (N, base frame)");
+  c.add_option("--point-force", args->point_forces, "Point force s,fx,fy,fz (m, N); repeatable");
+  c.add_option("--distributed-force", args->distributed_forces,
+               "Uniform force s0,s1,wx,wy,wz (m, N/m) on [s0,s1]; repeatable");
+  c.add_option("--model", args->model, "cosserat (exact), pcs (paper sec. 3) or pcc (unloaded baseline)")
       ->check(CLI::IsMember({"cosserat", "pcs", "pcc"}));
-  c->add_option("--out", args->out, "Shape CSV file (default or -: stdout)");
-  c->add_flag("--all-equilibria", args->all_equilibria,
-              "Also list every equilibrium the branch search finds, with its energy and stability (cosserat)");
-  c->add_flag("--any-branch", args->any_branch,
-              "Return the equilibrium Newton finds even if it is unstable (default: search for a stable one)");
-  return {c, [args] { return run(*args); }};
+  c.add_option("--out", args->out, "Shape CSV file (default or -: stdout)");
+  c.add_flag("--all-equilibria", args->all_equilibria,
+             "Also list every equilibrium the branch search finds, with its energy and stability (cosserat)");
+  c.add_flag("--any-branch", args->any_branch,
+             "Return the equilibrium Newton finds even if it is unstable (default: search for a stable one)");
+  return {&c, [args] { return run(*args); }};
 }
 
 }  // namespace ctrforce::cli

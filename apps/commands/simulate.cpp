@@ -5,7 +5,7 @@
 
 #include "command.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 
 namespace ctrforce::cli {
 
@@ -48,14 +48,13 @@ int run(const SimulateArgs& a) {
 
 }  // namespace
 
-Command register_simulate(CLI::App& parent) {
+Command add_simulate(CLI::App& c) {
   auto a = std::make_shared<SimulateArgs>();
-  CLI::App* c = parent.add_subcommand("simulate", "Make a tracker log with Cosserat ground truth from a scenario");
-  c->add_option("--robot", a->robot, "Robot TOML file (log columns follow it)")->required();
-  c->add_option("--scenario", a->scenario, "Scenario TOML (path, loads, sensors, noise)")->required();
-  c->add_option("--truth-robot", a->truth_robot, "Robot used for the physics (model mismatch); default --robot");
-  c->add_option("--out", a->out, "Log CSV (default or -: stdout)");
-  return {c, [a] { return run(*a); }};
+  c.add_option("--robot", a->robot, "Robot TOML file (log columns follow it)")->required();
+  c.add_option("--scenario", a->scenario, "Scenario TOML (path, loads, sensors, noise)")->required();
+  c.add_option("--truth-robot", a->truth_robot, "Robot used for the physics (model mismatch); default --robot");
+  c.add_option("--out", a->out, "Log CSV (default or -: stdout)");
+  return {&c, [a] { return run(*a); }};
 }
 
 }  // namespace ctrforce::cli

@@ -7,7 +7,7 @@
 #include <cstdlib>
 
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/demo.hpp"
+#include "ctrforce/simulation/paper.hpp"
 
 using namespace ctrforce;
 
@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const double fy = std::atof(argv[1]);
-  const Robot robot = parse_robot_toml(builtin_table2_robot_toml(), "<Table 2 robot>");
+  const Robot robot = paper_table2_robot();
   CosseratOptions options;
 #ifdef WARM_COUNT_HAS_STABILITY
   options.stability_check = argc > 2 && std::atoi(argv[2]) == 1;

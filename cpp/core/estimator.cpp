@@ -1,5 +1,5 @@
 // ctrforce — the compiled core: the Estimator facade, its measurement model, the PCS tracker and the plausibility
-// checks, compiled once for the project's own targets (include/ctrforce/config.hpp).
+// checks, compiled once for the project's own targets (include/ctrforce/core/config.hpp).
 #define CTRFORCE_DEFINE_ESTIMATOR_ESTIMATOR
 #define CTRFORCE_DEFINE_ESTIMATOR_MEASUREMENT
 #define CTRFORCE_DEFINE_ESTIMATOR_PCS_TRACKER

@@ -1,5 +1,5 @@
 // ctrforce — the compiled core: the KPCS observer and its reduced linearisation, compiled once for the project's own
-// targets (include/ctrforce/config.hpp).
+// targets (include/ctrforce/core/config.hpp).
 #define CTRFORCE_DEFINE_ESTIMATOR_KPCS_OBSERVER
 #define CTRFORCE_DEFINE_ESTIMATOR_REDUCED_LINEARISATION
 

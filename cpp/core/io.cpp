@@ -1,5 +1,5 @@
 // ctrforce — the compiled core: file formats (TOML, CSV) and the option schema, compiled once for the project's own
-// targets (include/ctrforce/config.hpp).
+// targets (include/ctrforce/core/config.hpp).
 #define CTRFORCE_DEFINE_IO_CSV_COLUMNS
 #define CTRFORCE_DEFINE_IO_ESTIMATES_CSV
 #define CTRFORCE_DEFINE_IO_LISTS
@@ -25,5 +25,5 @@
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/io/tracker_log.hpp"
 #include "ctrforce/io/tracker_toml.hpp"
-#include "ctrforce/options_reference.hpp"
 #include "ctrforce/schema/options.hpp"
+#include "ctrforce/io/options_reference.hpp"

@@ -1,5 +1,5 @@
 // ctrforce — the compiled core: the Lyapunov solve and the observer gain design, compiled once for the project's own
-// targets (include/ctrforce/config.hpp).
+// targets (include/ctrforce/core/config.hpp).
 #define CTRFORCE_DEFINE_LYAPUNOV
 
-#include "ctrforce/lyapunov.hpp"
+#include "ctrforce/estimator/lyapunov.hpp"

@@ -1,5 +1,5 @@
 // ctrforce — the compiled core: robot, loads, scenarios, shapes, simulation, tracker frame and the solver kit, compiled
-// once for the project's own targets (include/ctrforce/config.hpp).
+// once for the project's own targets (include/ctrforce/core/config.hpp).
 #define CTRFORCE_DEFINE_ROBOT
 #define CTRFORCE_DEFINE_LOADS
 #define CTRFORCE_DEFINE_SCENARIO
@@ -10,12 +10,12 @@
 #define CTRFORCE_DEFINE_SOLVER_CONTINUATION
 #define CTRFORCE_DEFINE_SOLVER_NEWTON
 
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/scenario.hpp"
-#include "ctrforce/scenario_loads.hpp"
-#include "ctrforce/shape.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
+#include "ctrforce/core/tracker_frame.hpp"
+#include "ctrforce/simulation/load_kinds.hpp"
+#include "ctrforce/simulation/scenario.hpp"
+#include "ctrforce/simulation/shape.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
-#include "ctrforce/tracker_frame.hpp"

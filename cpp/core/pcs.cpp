@@ -1,5 +1,5 @@
 // ctrforce — the compiled core: the PCS model (grid, sweep, fixed point, Jacobians), compiled once for the project's
-// own targets (include/ctrforce/config.hpp).
+// own targets (include/ctrforce/core/config.hpp).
 #define CTRFORCE_DEFINE_PCS_FIXED_POINT
 #define CTRFORCE_DEFINE_PCS_GRID
 #define CTRFORCE_DEFINE_PCS_JACOBIANS

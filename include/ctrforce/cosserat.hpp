@@ -20,6 +20,7 @@
 
 // The concept is split along its parts:
 //   cosserat/types.hpp       options and result
+//   cosserat/nvector.hpp     SUNDIALS serial vectors as Eigen maps, fused kernels
 //   cosserat/rod.hpp         state layout and right-hand side
 //   cosserat/integrator.hpp  SUNDIALS ARKODE / CVODE integrators
 //   cosserat/shooting.hpp    CosseratModel (immutable), CosseratWorkspace (per thread), one shot

@@ -1,16 +1,12 @@
-// ctrforce — umbrella header.
+// ctrforce — umbrella header: the whole library, one umbrella per folder. The layers, each
+// including only those before it: core, schema, solver, pcs, cosserat, estimator, simulation, io.
 #pragma once
 
+#include "ctrforce/core.hpp"
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/demo.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/lyapunov.hpp"
-#include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/scenario.hpp"
-#include "ctrforce/shape.hpp"
-#include "ctrforce/simulate.hpp"
-#include "ctrforce/version.hpp"
+#include "ctrforce/schema/options.hpp"
+#include "ctrforce/simulation.hpp"
+#include "ctrforce/solver.hpp"

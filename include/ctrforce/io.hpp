@@ -6,6 +6,7 @@
 #include "ctrforce/io/csv_columns.hpp"
 #include "ctrforce/io/estimates_csv.hpp"
 #include "ctrforce/io/lists.hpp"
+#include "ctrforce/io/options_reference.hpp"
 #include "ctrforce/io/options_toml.hpp"
 #include "ctrforce/io/robot_toml.hpp"
 #include "ctrforce/io/scenario_toml.hpp"

@@ -205,7 +205,7 @@ def parser():
         help="at most this many residual evaluations, so at most this many iterations (default 50)",
     )
     c.add_argument("--quiet", action="store_true", help="no progress lines (the report is still printed)")
-    c.set_defaults(run=cmd_calibrate)
+    c.set_defaults(run=cmd_calibrate, extra="calibrate")
 
     s = sub.add_parser(
         "sweep",
@@ -229,7 +229,7 @@ def parser():
     s.add_argument("--sensors", help="sensor fractions f1,f2,.. (default: the robot file's)")
     s.add_argument("--noise", type=float, default=0.0, help="tracker noise, m RMS per coordinate (default 0)")
     s.add_argument("--tip-force", help="known tip load fx,fy,fz N (base frame), written as load_f* columns")
-    s.set_defaults(run=cmd_sweep)
+    s.set_defaults(run=cmd_sweep, extra="calibrate")
 
     lv = sub.add_parser(
         "live",
@@ -270,7 +270,7 @@ def parser():
         default=0.5,
         help="warn when a sensor moves more than this between samples, in robot lengths (default 0.5; 0: off)",
     )
-    lv.set_defaults(run=lambda a: _live().main(a))
+    lv.set_defaults(run=lambda a: _live().main(a), extra="live")
 
     rp = sub.add_parser(
         "replay",
@@ -288,7 +288,7 @@ def parser():
     rp.add_argument("--no-actuation", action="store_true", help="send no actuation messages")
     rp.add_argument("--no-wait", action="store_true", help="start at once instead of at the first client")
     rp.add_argument("--loop", action="store_true", help="start over at the end (time keeps increasing)")
-    rp.set_defaults(run=lambda a: _replay().main(a))
+    rp.set_defaults(run=lambda a: _replay().main(a), extra="live")
 
     st = sub.add_parser(
         "study",
@@ -309,7 +309,7 @@ def parser():
         help="local cluster size, one single-threaded process each (default: one per CPU; 0: serial)",
     )
     st.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    st.set_defaults(run=lambda a: _study().main(a))
+    st.set_defaults(run=lambda a: _study().main(a), extra="study")
 
     vw = sub.add_parser(
         "view",
@@ -327,7 +327,7 @@ def parser():
     vw.add_argument("--samples", type=int, help="live: stop after this many samples")
     vw.add_argument("--save", help="write a Rerun recording (.rrd) instead of opening the viewer")
     vw.add_argument("--force-scale", type=float, default=0.5, help="arrow length per force, m/N (default 0.5)")
-    vw.set_defaults(run=lambda a: _view().main(a))
+    vw.set_defaults(run=lambda a: _view().main(a), extra="view")
     return ap
 
 
@@ -364,9 +364,7 @@ def main(argv=None):
         print(f"error: {e}", file=sys.stderr)
         return 1
     except ImportError as e:  # an optional dependency of this command is not installed
-        extra = {"calibrate": "calibrate", "live": "live", "replay": "live", "view": "view", "study": "study"}.get(
-            args.command, "live"
-        )
+        extra = args.extra  # the optional-dependency group of the command (pyproject.toml)
         package = (e.name or str(e)).split(".")[0]
         print(f"error: ctrforce {args.command} needs {package}: pip install 'ctrforce[{extra}]'", file=sys.stderr)
         return 1

@@ -1,6 +1,6 @@
 """The test kit, from Python: the paper's robot and path, a Cosserat ground truth along any
 path with any loads, and analytic references. The same C++ code the library's own tests use
-(``ctrforce/testing.hpp``), so each is defined once."""
+(``ctrforce/simulation/testing.hpp``), so each is defined once."""
 
 from ._core.testing import (  # noqa: F401
     TruthSample,

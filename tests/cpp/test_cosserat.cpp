@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/testing.hpp"
+#include "ctrforce/simulation/testing.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;

@@ -8,9 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/observer.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "ctrforce/lyapunov.hpp"
+#include "ctrforce/estimator/lyapunov.hpp"
 
 using namespace ctrforce;
 

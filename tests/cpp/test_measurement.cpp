@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "ctrforce/observer.hpp"
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/pcs.hpp"
 #include "test_support.hpp"
 

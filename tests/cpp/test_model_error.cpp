@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/estimator/model_error.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/observer.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 
 using namespace ctrforce;
 

@@ -11,10 +11,10 @@
 #include <algorithm>
 
 #include "ctrforce/cosserat.hpp"
+#include "ctrforce/estimator.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/observer.hpp"
 #include "ctrforce/pcs.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "ctrforce/io/options_toml.hpp"
-#include "ctrforce/options_reference.hpp"
+#include "ctrforce/io/options_reference.hpp"
 
 using namespace ctrforce;
 

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "ctrforce/observer.hpp"
+#include "ctrforce/estimator.hpp"
 
 using namespace ctrforce;
 

@@ -1,8 +1,8 @@
 // Robot, actuation and load validation; segmentation (issue 2, item 2).
 #include <gtest/gtest.h>
 
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;

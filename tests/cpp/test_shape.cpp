@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "ctrforce/shape.hpp"
-#include "ctrforce/testing.hpp"
+#include "ctrforce/simulation/shape.hpp"
+#include "ctrforce/simulation/testing.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;

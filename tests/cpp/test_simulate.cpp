@@ -5,9 +5,10 @@
 
 #include <gtest/gtest.h>
 
-#include "ctrforce/demo.hpp"
+#include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/io.hpp"
-#include "ctrforce/simulate.hpp"
+#include "ctrforce/simulation/paper.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;
@@ -186,8 +187,8 @@ TEST(Simulate, HungMassIsItsWeightAtTheTip) {
   });
 }
 
-TEST(Demo, BuiltInRobotMatchesTheShippedFile) {
-  const Robot a = parse_robot_toml(builtin_table2_robot_toml(), "<built-in>");
+TEST(Paper, BuiltInRobotMatchesTheShippedFile) {
+  const Robot a = paper_table2_robot();
   const Robot b = load_robot(std::string(CTRFORCE_SOURCE_DIR) + "/robots/paper_table2.toml");
   ASSERT_EQ(a.tube_count(), b.tube_count());
   for (int i = 0; i < a.tube_count(); ++i) {
@@ -197,8 +198,11 @@ TEST(Demo, BuiltInRobotMatchesTheShippedFile) {
     EXPECT_EQ(a.tubes[i].curved_length, b.tubes[i].curved_length);
     EXPECT_EQ(a.tubes[i].precurvature, b.tubes[i].precurvature);
     EXPECT_EQ(a.tubes[i].shear_modulus, b.tubes[i].shear_modulus);
+    EXPECT_EQ(a.tubes[i].youngs_modulus, b.tubes[i].youngs_modulus);
+    EXPECT_EQ(a.tubes[i].straight_length, b.tubes[i].straight_length);
   }
   EXPECT_EQ(a.sensor_fractions, b.sensor_fractions);
+  EXPECT_EQ(a.name, b.name);
 }
 
 TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
@@ -231,8 +235,8 @@ TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
   EXPECT_EQ(count, 25);
 }
 
-TEST(Demo, BuiltInScenarioMatchesTheShippedFile) {
-  const Scenario a = parse_scenario_toml(builtin_constant_tip_scenario_toml(), "<built-in>");
+TEST(Paper, BuiltInScenarioMatchesTheShippedFile) {
+  const Scenario a = parse_scenario_toml(paper_constant_tip_scenario_toml(), "<built-in>");
   const std::string path = std::string(CTRFORCE_SOURCE_DIR) + "/scenarios/paper_constant_tip.toml";
   const Scenario b = parse_scenario_toml(read_text_file(path), path);
   EXPECT_EQ(a.samples, b.samples);

@@ -1,10 +1,10 @@
-// Shared fixtures for the C++ tests over the library's test kit (ctrforce/testing.hpp).
+// Shared fixtures for the C++ tests over the library's test kit (ctrforce/simulation/testing.hpp).
 #pragma once
 #include <cmath>
 
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/testing.hpp"
+#include "ctrforce/simulation/testing.hpp"
 
 namespace ctrforce::test {
 
@@ -54,8 +54,8 @@ inline CosseratOptions tight_options(CosseratIntegrator integrator = CosseratInt
 #include <functional>
 #include <random>
 
+#include "ctrforce/core/loads.hpp"
 #include "ctrforce/estimator/types.hpp"
-#include "ctrforce/loads.hpp"
 
 namespace ctrforce::test {
 

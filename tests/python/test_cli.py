@@ -188,3 +188,25 @@ def test_directories_unknown_commands_and_resource_limits(cli, table2_path, tmp_
     )
     p = run(cli, "estimate", "--robot", table2_path, "--log", str(log), "--forces", "1000")
     assert p.returncode != 0 and "1000 force locations (at most 64 are supported)" in p.stderr
+
+
+def test_the_clis_python_commands_are_the_python_parsers(cli):
+    # One command table in C++ (apps/main.cpp); the commands it hands to Python are the ones
+    # the Python parser knows, and each names its optional-dependency group.
+    import argparse
+
+    from ctrforce import cli as pycli
+
+    listed = run(cli, "--help").stdout
+    python_commands = set(re.findall(r"^\s+(\w+)\s+.*\(Python; ctrforce \1 --help\)", listed, re.M))
+    sub = next(a for a in pycli.parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert python_commands == set(sub.choices), (python_commands, set(sub.choices))
+    extras = {name: p.get_default("extra") for name, p in sub.choices.items()}
+    assert extras == {
+        "calibrate": "calibrate",
+        "sweep": "calibrate",
+        "live": "live",
+        "replay": "live",
+        "view": "view",
+        "study": "study",
+    }

@@ -15,10 +15,10 @@
 #include <sundials/sundials_context.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/cosserat/nvector.hpp"
 #include "ctrforce/cosserat/rod.hpp"
 #include "ctrforce/cosserat/types.hpp"
-#include "ctrforce/sundials_vector.hpp"
 
 namespace ctrforce::detail {
 

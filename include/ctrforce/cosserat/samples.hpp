@@ -9,10 +9,10 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/loads.hpp"
 #include "ctrforce/cosserat/shooting.hpp"
 #include "ctrforce/cosserat/types.hpp"
-#include "ctrforce/loads.hpp"
 
 namespace ctrforce {
 namespace detail {

@@ -12,13 +12,13 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat/integrator.hpp"
 #include "ctrforce/cosserat/rod.hpp"
 #include "ctrforce/cosserat/stability_reuse.hpp"
 #include "ctrforce/cosserat/types.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
 #include "ctrforce/solver/newton.hpp"
 #include "ctrforce/solver/num_diff.hpp"
 

@@ -8,11 +8,11 @@
 #include <sstream>
 #include <string>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/cosserat/samples.hpp"
 #include "ctrforce/cosserat/shooting.hpp"
 #include "ctrforce/cosserat/stability_pass.hpp"
-#include "ctrforce/errors.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
 

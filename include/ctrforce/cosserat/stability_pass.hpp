@@ -8,7 +8,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/cosserat/shooting.hpp"
 #include "ctrforce/cosserat/types.hpp"
 

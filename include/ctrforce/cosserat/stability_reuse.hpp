@@ -9,10 +9,10 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat/types.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
 
 namespace ctrforce::detail {
 

@@ -10,8 +10,8 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/estimator/iekf.hpp"
 #include "ctrforce/estimator/kpcs_observer.hpp"
 #include "ctrforce/estimator/method.hpp"

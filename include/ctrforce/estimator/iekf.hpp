@@ -17,7 +17,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/model_error.hpp"

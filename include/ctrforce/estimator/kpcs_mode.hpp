@@ -1,14 +1,14 @@
 // ctrforce — one mode of the paper's switched observer: the eq. 16 linearisation in scaled
-// coordinates and its gain from a Lyapunov solve (Theorem 3, see observer.hpp).
+// coordinates and its gain from a Lyapunov solve (Theorem 3, see estimator.hpp).
 #pragma once
 
 #include <algorithm>
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/estimator/lyapunov.hpp"
 #include "ctrforce/estimator/types.hpp"
-#include "ctrforce/lyapunov.hpp"
 #include "ctrforce/pcs/types.hpp"
 
 namespace ctrforce {

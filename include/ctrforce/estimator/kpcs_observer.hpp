@@ -1,6 +1,6 @@
 // ctrforce — the paper's switched stochastic observer (eq. 18, Theorem 3) as one estimation
 // method: per-mode gains, the sampled linearly implicit update with the nonlinear innovation,
-// and an adaptive trust region on the force step. See observer.hpp for the equations.
+// and an adaptive trust region on the force step. See estimator.hpp for the equations.
 #pragma once
 
 #include <algorithm>
@@ -10,7 +10,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/estimator/kpcs_mode.hpp"
 #include "ctrforce/estimator/method.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"

@@ -15,8 +15,8 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/pcs/types.hpp"
 

@@ -23,7 +23,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/pcs/model.hpp"

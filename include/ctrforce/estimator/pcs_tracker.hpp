@@ -9,8 +9,8 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/pcs/model.hpp"
 #include "ctrforce/solver/continuation.hpp"
 

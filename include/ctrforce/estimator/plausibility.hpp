@@ -11,7 +11,7 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 
 namespace ctrforce {
 

@@ -10,7 +10,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/pcs/types.hpp"

@@ -8,9 +8,9 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/robot.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/schema/options.hpp"
 
 namespace ctrforce {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 
 namespace ctrforce {
 

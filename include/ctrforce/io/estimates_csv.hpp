@@ -7,7 +7,7 @@
 #include <cmath>
 #include <ostream>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/io/csv_columns.hpp"
 

@@ -9,7 +9,7 @@
 #include <variant>
 #include <vector>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/io/toml.hpp"
 #include "ctrforce/pcs/types.hpp"

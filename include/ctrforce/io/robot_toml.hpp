@@ -7,9 +7,9 @@
 #include <sstream>
 #include <string>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/io/toml.hpp"
-#include "ctrforce/robot.hpp"
 
 namespace ctrforce {
 

@@ -5,10 +5,10 @@
 #include <set>
 #include <string>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/io/lists.hpp"
 #include "ctrforce/io/toml.hpp"
-#include "ctrforce/scenario.hpp"
+#include "ctrforce/simulation/scenario.hpp"
 
 namespace ctrforce {
 

@@ -5,9 +5,9 @@
 
 #include <ostream>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/io/csv_columns.hpp"
-#include "ctrforce/scenario.hpp"
+#include "ctrforce/simulation/scenario.hpp"
 
 namespace ctrforce {
 

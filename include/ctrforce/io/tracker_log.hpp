@@ -11,11 +11,11 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/robot.hpp"
+#include "ctrforce/core/tracker_frame.hpp"
 #include "ctrforce/io/csv_columns.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/tracker_frame.hpp"
 
 namespace ctrforce {
 

@@ -1,5 +1,5 @@
 // ctrforce — the tracker file (TOML): registration, position units, sensor offsets and
-// actuator zeros of the tracker front end (tracker_frame.hpp). Written by `ctrforce calibrate
+// actuator zeros of the tracker front end (core/tracker_frame.hpp). Written by `ctrforce calibrate
 // --registration-out`, read by `--tracker`.
 #pragma once
 
@@ -11,9 +11,9 @@
 
 #include <Eigen/SVD>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/tracker_frame.hpp"
 #include "ctrforce/io/toml.hpp"
-#include "ctrforce/tracker_frame.hpp"
 
 namespace ctrforce {
 

@@ -7,7 +7,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/pcs/sweep.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/solver/newton.hpp"

@@ -9,9 +9,9 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/pcs/types.hpp"
-#include "ctrforce/robot.hpp"
 
 namespace ctrforce::pcs {
 

@@ -5,8 +5,8 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/pcs/fixed_point.hpp"
 #include "ctrforce/solver/num_diff.hpp"
 

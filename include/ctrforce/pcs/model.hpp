@@ -13,12 +13,12 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/loads.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/pcs/jacobians.hpp"
 #include "ctrforce/pcs/tangent.hpp"
-#include "ctrforce/robot.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
 

@@ -14,7 +14,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/pcs/grid.hpp"
 
 namespace ctrforce::pcs {

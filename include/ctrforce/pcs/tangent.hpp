@@ -19,8 +19,8 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/pcs/sweep.hpp"
 
 namespace ctrforce::pcs {

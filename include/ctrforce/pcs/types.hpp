@@ -7,8 +7,8 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/schema/options.hpp"
 
 namespace ctrforce {

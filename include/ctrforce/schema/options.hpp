@@ -12,8 +12,8 @@
 #include <variant>
 #include <vector>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 
 namespace ctrforce::schema {
 

@@ -13,7 +13,7 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 
 namespace ctrforce::solver {
 

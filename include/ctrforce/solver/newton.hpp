@@ -12,8 +12,8 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 #include "ctrforce/solver/num_diff.hpp"
 
 namespace ctrforce::solver {

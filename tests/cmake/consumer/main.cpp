@@ -1,9 +1,9 @@
 // Solves the paper robot's unloaded shape through the installed headers; exit 0 if it converged.
 #include <cstdio>
 
-#include <ctrforce/shape.hpp>
-#include <ctrforce/testing.hpp>
-#include <ctrforce/version.hpp>
+#include <ctrforce/core/version.hpp>
+#include <ctrforce/simulation/shape.hpp>
+#include <ctrforce/simulation/testing.hpp>
 
 int main() {
   const ctrforce::ShapeResult r = ctrforce::compute_shape(

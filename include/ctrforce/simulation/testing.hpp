@@ -13,24 +13,16 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/backbone.hpp"
-#include "ctrforce/branch.hpp"
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/backbone.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat/solver.hpp"
-#include "ctrforce/demo.hpp"
-#include "ctrforce/io/robot_toml.hpp"
-#include "ctrforce/robot.hpp"
+#include "ctrforce/simulation/branch.hpp"
+#include "ctrforce/simulation/paper.hpp"
 
 namespace ctrforce::testing {
 
-/// The paper's Table 2 simulation robot (the built-in demo robot; a test keeps it equal to
-/// robots/paper_table2.toml).
-CTRFORCE_INLINE Robot paper_table2_robot();
-#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_TESTING)
-CTRFORCE_INLINE Robot paper_table2_robot() {
-  return parse_robot_toml(builtin_table2_robot_toml(), "<paper Table 2 robot>");
-}
-#endif
+using ctrforce::paper_table2_robot;
 
 /// The paper's simulation path (sec. 5.2) at u in [0, 1]: from [pi/4, 0, 0, 0.2, 0.12, 0.06]
 /// to [pi/3, pi/5, -pi/3, 0.21, 0.14, 0.07] at a constant slope.

@@ -8,8 +8,8 @@
 
 #include <Eigen/Dense>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
 
 namespace ctrforce {
 

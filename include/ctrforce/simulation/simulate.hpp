@@ -9,14 +9,14 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/backbone.hpp"
-#include "ctrforce/branch.hpp"
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/backbone.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/scenario.hpp"
+#include "ctrforce/simulation/branch.hpp"
+#include "ctrforce/simulation/scenario.hpp"
 
 namespace ctrforce {
 

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "ctrforce/sundials_vector.hpp"
+#include "ctrforce/cosserat/nvector.hpp"
 
 using namespace ctrforce::detail;
 

@@ -16,10 +16,10 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "ctrforce/config.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 
 namespace ctrforce {
 

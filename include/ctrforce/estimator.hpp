@@ -15,6 +15,7 @@
 
 // The concept is split along its parts:
 //   estimator/types.hpp          ObserverOptions, ObserverMode, Estimate
+//   estimator/lyapunov.hpp       the Lyapunov solve for the observer gain
 //   estimator/pcs_tracker.hpp    the PCS model along a stream (warm starts, continuation)
 //   estimator/method.hpp         the interface of an estimation method
 //   estimator/kpcs_mode.hpp      one mode: eq. 16 linearisation and its Lyapunov gain

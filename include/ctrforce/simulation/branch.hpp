@@ -11,11 +11,11 @@
 #include <sstream>
 #include <vector>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
 
 namespace ctrforce {
 

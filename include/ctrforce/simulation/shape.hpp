@@ -10,12 +10,12 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat/solver.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/loads.hpp"
 #include "ctrforce/pcs/model.hpp"
-#include "ctrforce/robot.hpp"
 
 namespace ctrforce {
 

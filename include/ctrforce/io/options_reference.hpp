@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
 #include "ctrforce/cosserat/types.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/pcs/types.hpp"

@@ -9,12 +9,12 @@
 
 #include <Eigen/Core>
 
-#include "ctrforce/config.hpp"
+#include "ctrforce/core/config.hpp"
+#include "ctrforce/core/errors.hpp"
+#include "ctrforce/core/loads.hpp"
+#include "ctrforce/core/robot.hpp"
 #include "ctrforce/cosserat/types.hpp"
-#include "ctrforce/errors.hpp"
-#include "ctrforce/loads.hpp"
-#include "ctrforce/robot.hpp"
-#include "ctrforce/scenario_loads.hpp"
+#include "ctrforce/simulation/load_kinds.hpp"
 
 namespace ctrforce {
 

@@ -1,0 +1,94 @@
+"""The source layout (docs/reference/layout.md): the C++ headers in layered folders with one
+umbrella each, and the Python modules in layers, no include or import running back up."""
+
+import ast
+import re
+
+# The C++ layers in order: a header includes only its own folder and the folders before it.
+CPP_LAYERS = ["core", "schema", "solver", "pcs", "cosserat", "estimator", "simulation", "io"]
+# The Python layers: a module imports only its own layer and the layers before it. The package
+# root re-exports the bound core and the calibration (layer 1).
+PY_LAYERS = [
+    {"_core", "_csv", "engine", "igtl", "plot", "testing"},
+    {"__init__", "calibration", "tracking", "sweep"},
+    {"live", "replay", "view", "report", "study"},
+    {"cli", "__main__"},
+]
+INCLUDE_RE = re.compile(r'^#include "ctrforce/([^"]+)"', re.M)
+
+
+def _cpp_layer(rel):
+    """The layer of a header given by its path under include/ctrforce ('pcs/model.hpp' or the
+    umbrella 'pcs.hpp')."""
+    folder = rel.split("/")[0].removesuffix(".hpp")
+    return CPP_LAYERS.index(folder)
+
+
+def test_at_most_eight_headers_at_the_top_each_an_umbrella_named_after_its_folder(root):
+    include = root / "include" / "ctrforce"
+    top = sorted(p.name for p in include.glob("*.hpp"))
+    assert len(top) <= 8, top
+    folders = {p.name for p in include.iterdir() if p.is_dir()}
+    assert set(CPP_LAYERS) == folders, folders
+    for name in top:
+        if name == "ctrforce.hpp":
+            continue
+        folder = name.removesuffix(".hpp")
+        assert folder in folders, f"{name}: an umbrella without a folder"
+        for inc in INCLUDE_RE.findall((include / name).read_text()):
+            assert inc.startswith(folder + "/"), f"{name} includes {inc}, outside its folder"
+    umbrella = INCLUDE_RE.findall((include / "ctrforce.hpp").read_text())
+    for folder in folders:
+        assert f"{folder}.hpp" in umbrella or any(u.startswith(folder + "/") for u in umbrella), folder
+
+
+def test_no_header_includes_a_later_layer(root):
+    include = root / "include" / "ctrforce"
+    offenders = []
+    for path in sorted(include.rglob("*.hpp")):
+        rel = path.relative_to(include).as_posix()
+        if rel == "ctrforce.hpp":
+            continue
+        for inc in INCLUDE_RE.findall(path.read_text()):
+            if _cpp_layer(inc) > _cpp_layer(rel):
+                offenders.append(f"{rel} -> {inc}")
+    assert not offenders, offenders
+
+
+def _py_layer(module):
+    return next(i for i, layer in enumerate(PY_LAYERS) if module in layer)
+
+
+def _imports(path, package_dir):
+    """The package modules a Python file imports (top-level names under ctrforce)."""
+    tree = ast.parse(path.read_text())
+    depth = len(path.relative_to(package_dir).parts) - 1  # 1 inside study/
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                if node.module and node.module.split(".")[0] == "ctrforce":
+                    parts = node.module.split(".")
+                    names.add(parts[1] if len(parts) > 1 else "__init__")
+            elif node.level > depth:
+                # `from . import x` at the top, `from .. import x` in study/: names of the package
+                names.update([node.module.split(".")[0]] if node.module else [a.name.split(".")[0] for a in node.names])
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                parts = a.name.split(".")
+                if parts[0] == "ctrforce":
+                    names.add(parts[1] if len(parts) > 1 else "__init__")
+    return names
+
+
+def test_no_python_module_imports_a_later_layer(root):
+    package_dir = root / "python" / "ctrforce"
+    offenders = []
+    for path in sorted(package_dir.rglob("*.py")):
+        rel = path.relative_to(package_dir)
+        module = rel.parts[0].removesuffix(".py")
+        own = _py_layer(module)
+        for name in _imports(path, package_dir):
+            if name in {p for layer in PY_LAYERS for p in layer} and _py_layer(name) > own:
+                offenders.append(f"{rel} -> {name}")
+    assert not offenders, offenders
