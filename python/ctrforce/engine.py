@@ -125,17 +125,29 @@ class Engine:
     def _map_dask(self, fn, items, bar):
         from distributed import as_completed
 
-        futures = self.client.map(guarded, [fn] * len(items), items, pure=False)
-        index = {f.key: k for k, f in enumerate(futures)}
         out = [None] * len(items)
-        for f in as_completed(futures):
-            k = index[f.key]
-            try:
-                out[k] = f.result()
-            except Exception as e:  # noqa: BLE001 -- the worker died under this task (KilledWorker, ...)
-                out[k] = Outcome(error=f"{type(e).__name__}: {' '.join(str(e).split())}")
-            f.release()
-            bar.update(1)
+        pending = list(range(len(items)))
+        # A worker that dies takes the tasks queued on it along: those lost with it get a second
+        # run once the rest is done, so only the task that kills its worker is an error.
+        for last in (False, True):
+            futures = self.client.map(guarded, [fn] * len(pending), [items[k] for k in pending], pure=False)
+            index = {f.key: k for k, f in zip(pending, futures)}
+            lost = []
+            for f in as_completed(futures):
+                k = index[f.key]
+                try:
+                    out[k] = f.result()
+                except Exception as e:  # noqa: BLE001 -- the worker died under this task (KilledWorker, ...)
+                    if not last:
+                        lost.append(k)
+                        f.release()
+                        continue
+                    out[k] = Outcome(error=f"{type(e).__name__}: {' '.join(str(e).split())}")
+                f.release()
+                bar.update(1)
+            if not lost:
+                break
+            pending = sorted(lost)
         return out
 
 
