@@ -4,6 +4,7 @@
 
 namespace ctrforce::python {
 void bind_robot(pybind11::module_& m);
+void bind_io(pybind11::module_& m);  // after bind_robot
 void bind_cosserat(pybind11::module_& m);
 void bind_pcs(pybind11::module_& m);
 void bind_observer(pybind11::module_& m);

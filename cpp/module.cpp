@@ -15,6 +15,7 @@ PYBIND11_MODULE(_core, m) {
   py::register_exception<ctrforce::ConvergenceError>(m, "ConvergenceError", PyExc_RuntimeError).attr("__doc__") =
       "A solver found no equilibrium; the message gives the sample or actuation and the residual.";
   ctrforce::python::bind_robot(m);
+  ctrforce::python::bind_io(m);
   ctrforce::python::bind_cosserat(m);
   ctrforce::python::bind_pcs(m);
   ctrforce::python::bind_observer(m);

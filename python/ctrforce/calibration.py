@@ -23,7 +23,6 @@ Parameters (``fit`` keys; a kind selects every identifiable member, ``kind_i`` o
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 import time
@@ -31,7 +30,6 @@ import time
 import numpy as np
 
 from . import _core
-from ._csv import read_rows
 
 KINDS = ("precurvature", "stiffness", "torsion", "alpha_offset", "beta_offset", "registration", "sensor_offset")
 DEFAULT_FIT = ("precurvature", "stiffness", "torsion", "registration", "sensor_offset")
@@ -64,67 +62,34 @@ class SweepLog:
     @staticmethod
     def from_csv_text(text, source, tubes, sensors):
         """A log from CSV text (e.g. ``sweep.simulate``'s); `source` names it in errors."""
-        return _parse_rows(list(csv.reader(text.splitlines())), source, tubes, sensors)
+        return _sweep_log(lambda: _core.TrackerLog.parse(text, source, tubes, sensors))
 
 
 def read_log(path, tubes, sensors):
     """A tracker log (the columns of ``ctrforce estimate``'s logs; ``load_fx, load_fy, load_fz``
     mark known tip loads). Rows with a missing position (a dropout) are left out and counted."""
-    path = str(path)
-    return _parse_rows(read_rows(path, CalibrationError), path, tubes, sensors)
+    return _sweep_log(lambda: _core.TrackerLog.read(str(path), tubes, sensors))
 
 
-def _parse_rows(rows, path, tubes, sensors):
-    if not rows:
-        raise CalibrationError(f"{path}: empty log (a header row is required)")
-    header = [h.strip().lstrip("\ufeff") for h in rows[0]]
-    index = {h: i for i, h in enumerate(header)}
-    want = ["t"] + [f"alpha_{i}" for i in range(1, tubes + 1)] + [f"beta_{i}" for i in range(1, tubes + 1)]
-    want += [f"{c}_{k}" for k in range(1, sensors + 1) for c in "xyz"]
-    for w in want:
-        if w not in index:
-            raise CalibrationError(
-                f"{path}:1: missing column '{w}' (need t, alpha_1..alpha_{tubes}, beta_1..beta_{tubes} and "
-                f"x_k,y_k,z_k for {sensors} sensor(s))"
-            )
-    load_cols = [c for c in ("load_fx", "load_fy", "load_fz") if c in index]
-    if load_cols and len(load_cols) != 3:
-        raise CalibrationError(f"{path}:1: known loads need all of load_fx, load_fy, load_fz")
-    cols = want + load_cols
-    values, lines, dropped = [], [], 0
-    for ln, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(header):
-            raise CalibrationError(f"{path}:{ln}: expected {len(header)} fields, got {len(row)}")
-        v = []
-        for c in cols:
-            text = row[index[c]].strip()
-            try:
-                x = float(text) if text else math.nan
-            except ValueError:
-                raise CalibrationError(f"{path}:{ln}: column '{c}': '{text}' is not a number") from None
-            if math.isinf(x) or (math.isnan(x) and not (c[0] in "xyz" and c[1] == "_")):
-                raise CalibrationError(f"{path}:{ln}: column '{c}' is not a finite number")
-            v.append(x)
-        if any(math.isnan(x) for x in v):
-            dropped += 1
-            continue
-        values.append(v)
-        lines.append(ln)
-    if not values:
-        raise CalibrationError(f"{path}: no configurations (no complete rows)")
-    a = np.asarray(values, dtype=float)
-    n2 = 2 * tubes
-    log = SweepLog(
-        source=path,
-        q=a[:, 1 : 1 + n2],
-        positions=a[:, 1 + n2 : 1 + n2 + 3 * sensors].reshape(-1, sensors, 3),
-        tip_force=a[:, -3:] if load_cols else None,
-        lines=np.asarray(lines),
-        dropped=dropped,
+def _sweep_log(read):
+    """The configurations of the log that `read` returns (the C++ reader, its errors as
+    CalibrationError): rows with a missing position (a dropout) left out and counted."""
+    try:
+        log = read()
+    except _core.InputError as e:
+        raise CalibrationError(str(e)) from None
+    positions = log.positions
+    keep = np.all(np.isfinite(positions), axis=(1, 2))
+    if not keep.any():
+        raise CalibrationError(f"{log.source}: no configurations (no complete rows)")
+    return SweepLog(
+        source=log.source,
+        q=log.q[keep],
+        positions=positions[keep],
+        tip_force=None if log.loads is None else log.loads[keep],
+        lines=np.asarray(log.lines)[keep],
+        dropped=int(np.count_nonzero(~keep)),
     )
-    return log
 
 
 # --- parameters ------------------------------------------------------------------------------

@@ -10,14 +10,12 @@ A missing position is sent as PLUS sends a sensor out of the field: identity, me
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 
 import numpy as np
 
-from . import igtl
-from ._csv import read_rows
+from . import _core, igtl
 
 
 class ReplayError(ValueError):
@@ -25,41 +23,15 @@ class ReplayError(ValueError):
 
 
 def read_log(path):
-    """(t (N,), q (N, 2n), positions (N, NS, 3), quaternions (N, NS, 4) or None) of a tracker log."""
-    rows = read_rows(path, ReplayError)
-    head = [h.strip().lstrip("\ufeff") for h in rows[0]]
-    idx = {h: i for i, h in enumerate(head)}
-    n = 0
-    while f"alpha_{n + 1}" in idx and f"beta_{n + 1}" in idx:
-        n += 1
-    ns = 0
-    while all(f"{c}_{ns + 1}" in idx for c in "xyz"):
-        ns += 1
-    if "t" not in idx or n == 0 or ns == 0:
-        raise ReplayError(f"{path}:1: need t, alpha_k, beta_k and x_k,y_k,z_k columns")
-    quat = all(f"q{c}_{k}" in idx for k in range(1, ns + 1) for c in "wxyz")
-    cols = ["t"] + [f"alpha_{i}" for i in range(1, n + 1)] + [f"beta_{i}" for i in range(1, n + 1)]
-    cols += [f"{c}_{k}" for k in range(1, ns + 1) for c in "xyz"]
-    if quat:
-        cols += [f"q{c}_{k}" for k in range(1, ns + 1) for c in "wxyz"]
-    data = []
-    for ln, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(head):
-            raise ReplayError(f"{path}:{ln}: expected {len(head)} fields, got {len(row)}")
-        try:
-            data.append([float(row[idx[c]]) if row[idx[c]].strip() else math.nan for c in cols])
-        except ValueError:
-            raise ReplayError(f"{path}:{ln}: a field is not a number") from None
-    if not data:
+    """(t (N,), q (N, 2n), positions (N, NS, 3), quaternions (N, NS, 4) or None) of a tracker log,
+    as written (the C++ reader: its errors as ReplayError)."""
+    try:
+        log = _core.TrackerLog.read(str(path))
+    except _core.InputError as e:
+        raise ReplayError(str(e)) from None
+    if log.rows == 0:
         raise ReplayError(f"{path}: no samples")
-    a = np.array(data)
-    if not np.all(np.isfinite(a[:, : 1 + 2 * n])):
-        raise ReplayError(f"{path}: t, alpha and beta must be finite on every row")
-    pos = a[:, 1 + 2 * n : 1 + 2 * n + 3 * ns].reshape(-1, ns, 3)
-    q = a[:, 1 + 2 * n + 3 * ns :].reshape(-1, ns, 4) if quat else None
-    return a[:, 0], a[:, 1 : 1 + 2 * n], pos, q
+    return log.t, log.q, log.positions, log.orientations
 
 
 def replay(

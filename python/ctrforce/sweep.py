@@ -10,8 +10,6 @@ parts are exercised, the straight parts stay behind the base.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 
 import numpy as np
@@ -96,15 +94,9 @@ def simulate(robot, q, sensors=None, tracker=None, noise=0.0, seed=0, tip_force=
     from .calibration import _points
 
     f = None if tip_force is None else np.asarray(tip_force, float).reshape(3)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    head = ["t"] + [f"alpha_{i}" for i in range(1, n + 1)] + [f"beta_{i}" for i in range(1, n + 1)]
-    head += [f"{c}_{k}" for k in range(1, ns + 1) for c in "xyz"]
-    if f is not None:
-        head += ["load_fx", "load_fy", "load_fz"]
-    head += [f"true_{c}_{k}" for k in range(1, ns + 1) for c in "xyz"]
-    w.writerow(head)
-    for j, qj in enumerate(np.asarray(q, float)):
+    q = np.asarray(q, float)
+    encoders, measured, truth = np.empty_like(q), np.empty((len(q), ns, 3)), np.empty((len(q), ns, 3))
+    for j, qj in enumerate(q):
         a = _core.Actuation(qj[:n], qj[n:])
         a.validate(robot, f"configuration {j + 1}")
         loads = _core.Loads.tip(f, a) if f is not None else _core.Loads()
@@ -112,14 +104,11 @@ def simulate(robot, q, sensors=None, tracker=None, noise=0.0, seed=0, tip_force=
         if not res.converged():
             raise _core.ConvergenceError(f"configuration {j + 1}: no stable equilibrium ({res.message})")
         P, R = _points(res, a.beta[0], fractions)
-        true_base = P + np.einsum("kij,kj->ki", R, off)
-        true_log = np.asarray(frame.positions_to_log(true_base))
-        meas = true_log + rng.normal(0.0, noise, true_log.shape) / frame.metres_per_unit
+        truth[j] = np.asarray(frame.positions_to_log(P + np.einsum("kij,kj->ki", R, off)))
+        measured[j] = truth[j] + rng.normal(0.0, noise, (ns, 3)) / frame.metres_per_unit
         enc = frame.actuation_to_log(a)
-        row = [f"{j * dt:.6g}"] + [repr(float(v)) for v in np.concatenate([enc.alpha, enc.beta])]
-        row += [repr(float(v)) for v in meas.ravel()]
-        if f is not None:
-            row += [repr(float(v)) for v in f]
-        row += [repr(float(v)) for v in true_log.ravel()]
-        w.writerow(row)
-    return buf.getvalue()
+        encoders[j] = np.concatenate([enc.alpha, enc.beta])
+    extra = {f"true_{c}_{k + 1}": truth[:, k, i] for k in range(ns) for i, c in enumerate("xyz")}
+    loads = None if f is None else np.tile(f, (len(q), 1))
+    log = _core.TrackerLog(dt * np.arange(len(q)), encoders, measured, loads=loads, extra=extra, source="sweep")
+    return log.to_csv()

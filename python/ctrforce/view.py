@@ -93,13 +93,10 @@ def from_files(log, estimates, shapes=None, tracker=None, forces=None, save=None
     tip error), the estimates CSV, and optionally the --shape-out backbones, with the force
     locations `forces` (fractions of beta_1; default: the tip). Returns the samples logged."""
     rr = start(save, spawn)
-    lrows, erows = _read_csv(log), _read_csv(estimates)
-    if len(lrows) != len(erows):
-        raise ValueError(f"{log} has {len(lrows)} rows, {estimates} {len(erows)}: not the same run")
+    tracked, erows = _core.TrackerLog.read(str(log)), _read_csv(estimates)
+    if tracked.rows != len(erows):
+        raise ValueError(f"{log} has {tracked.rows} rows, {estimates} {len(erows)}: not the same run")
     frame = _core.load_tracker(tracker) if tracker else _core.TrackerFrame()
-    ns = 0
-    while f"x_{ns + 1}" in lrows[0]:
-        ns += 1
     nf = 0
     while f"fx_{nf + 1}" in erows[0]:
         nf += 1
@@ -111,16 +108,15 @@ def from_files(log, estimates, shapes=None, tracker=None, forces=None, save=None
     if shapes:
         for r in _read_csv(shapes):
             backbones.setdefault(r["t"], []).append([float(r[c]) for c in ("s", "x", "y", "z")])
-    for lr, er in zip(lrows, erows):
+    true_tip = [tracked.extra.get(f"true_tip_{c}") for c in "xyz"]
+    true_tip = np.column_stack(true_tip) if all(c is not None for c in true_tip) else None
+    for i, er in enumerate(erows):
         t = _num(er, "t")
-        meas = np.array([[_num(lr, f"{c}_{k}") for c in "xyz"] for k in range(1, ns + 1)])
-        meas = np.asarray(frame.positions_to_base(meas))
+        meas = np.asarray(frame.positions_to_base(tracked.positions[i]))
         F = np.array([[_num(er, f"f{c}_{k}") for c in "xyz"] for k in range(1, nf + 1)])
         S = np.array([[_num(er, f"sf{c}_{k}") for c in "xyz"] for k in range(1, nf + 1)]) if has_std else None
         tip = np.array([_num(er, f"tip_{c}") for c in "xyz"])
-        err = None
-        if "true_tip_x" in lr:
-            err = 1e3 * float(np.linalg.norm(tip - np.array([_num(lr, f"true_tip_{c}") for c in "xyz"])))
+        err = None if true_tip is None else 1e3 * float(np.linalg.norm(tip - true_tip[i]))
         bb = np.array(backbones[er["t"]]) if er["t"] in backbones else None
         if bb is not None:
             at = [[np.interp(f * bb[-1, 0], bb[:, 0], bb[:, 1 + c]) for c in range(3)] for f in fractions]

@@ -1,6 +1,7 @@
 // Robot TOML parsing and errors (docs/reference/file-formats.md), number lists, the shipped robot files.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <sstream>
 
 #include "ctrforce/io.hpp"
@@ -336,4 +337,85 @@ TEST(Locations, TipCountOrFractions) {
   EXPECT_EQ(parse_locations("0.5,1", "--sensors"), (std::vector<double>{0.5, 1.0}));
   EXPECT_THROW(parse_locations("0", "--forces"), InputError);
   EXPECT_THROW(parse_locations("0.5,1.5", "--sensors"), InputError);
+}
+
+TEST(TrackerLog, WholeLogsCountTheirColumnsKeepTheRestAndRoundTripExactly) {
+  std::istringstream in(
+      "t,alpha_1,alpha_2,beta_1,beta_2,x_1,y_1,z_1,x_2,y_2,z_2,qw_1,qx_1,qy_1,qz_1,load_fx,load_fy,load_fz,"
+      "true_tip_x,note\n"
+      "0,0.1,0.2,0.19,0.1,0.001,0.002,0.18,,,,1,0,0,0,0,-0.05,0,0.01,ok\n"
+      "0.1,0.30000000000000004,0.2,0.19,0.1,1e-3,2e-3,0.18,0,0,0.1,,,,,0,-0.05,0,0.02,3\n");
+  const TrackerLog log = read_tracker_log(in, "log.csv", {0, 0, true});
+  EXPECT_EQ(log.rows(), 2);
+  EXPECT_EQ(log.tubes(), 2);
+  EXPECT_EQ(log.sensors(), 2);
+  EXPECT_EQ(log.lines, (std::vector<long>{2, 3}));
+  EXPECT_EQ(log.q(1, 0), 0.30000000000000004);
+  EXPECT_TRUE(std::isnan(log.positions(0, 3)));  // sensor 2 dropped out on the first row
+  EXPECT_EQ(log.positions(1, 5), 0.1);
+  ASSERT_EQ(log.orientations.cols(), 8);
+  EXPECT_EQ(log.orientations(0, 0), 1.0);
+  EXPECT_TRUE(std::isnan(log.orientations(0, 4)) && std::isnan(log.orientations(1, 0)));
+  ASSERT_EQ(log.loads.cols(), 3);
+  EXPECT_EQ(log.loads(1, 1), -0.05);
+  EXPECT_EQ(log.extra_names, (std::vector<std::string>{"true_tip_x", "note"}));
+  EXPECT_EQ(log.extra(1, 0), 0.02);
+  EXPECT_TRUE(std::isnan(log.extra(0, 1)));  // not a number: NaN, never an error
+  EXPECT_EQ(log.extra(1, 1), 3.0);
+  // Written and read back: the same doubles, NaN as "nan".
+  std::ostringstream out;
+  write_tracker_log(out, log);
+  EXPECT_NE(out.str().find(",0.30000000000000004,"), std::string::npos);
+  EXPECT_NE(out.str().find(",nan,"), std::string::npos);
+  std::istringstream again(out.str());
+  const TrackerLog back = read_tracker_log(again, "again.csv", {0, 0, true});
+  EXPECT_TRUE(back.q == log.q && back.t == log.t && back.loads == log.loads);
+  for (Eigen::Index i = 0; i < log.positions.size(); ++i)
+    EXPECT_TRUE(back.positions(i) == log.positions(i) ||
+                (std::isnan(back.positions(i)) && std::isnan(log.positions(i))));
+  EXPECT_EQ(back.extra_names, log.extra_names);
+}
+
+TEST(TrackerLog, WholeLogErrorsNameTheFileLineOrArray) {
+  const auto error = [](const std::string& text, TrackerLogLayout layout = {}) {
+    std::istringstream in(text);
+    try {
+      read_tracker_log(in, "log.csv", layout);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no error>");
+  };
+  EXPECT_EQ(error("t,alpha_1,beta_1,x_1,y_1\n"),
+            "log.csv:1: need columns t, alpha_k and beta_k per tube, x_k, y_k and z_k per sensor");
+  EXPECT_EQ(error("t,alpha_1,beta_1,x_1,y_1,z_1,load_fx\n"),
+            "log.csv:1: known loads need all of load_fx, load_fy, load_fz");
+  EXPECT_EQ(error("t,alpha_1,beta_1,x_1,y_1,z_1,load_fx,load_fy,load_fz\n0,0,0.1,0,0,0.1,0,,0\n"),
+            "log.csv:2: column 'load_fy': '' is not a number");
+  EXPECT_EQ(error("t,alpha_1,beta_1,x_1,y_1,z_1\n0,0,0.1,0,0,0.1\n", {2, 1, false}).substr(0, 33),
+            "log.csv:1: missing column 'alpha_");
+  EXPECT_EQ(error("t,alpha_1,beta_1,x_1,y_1,z_1\n"), "<no error>");  // no rows: the caller decides
+  TrackerLog made;
+  made.source = "made";
+  made.t = Eigen::Vector2d(0, 1);
+  made.q = Eigen::MatrixXd::Zero(2, 2);
+  made.positions = Eigen::MatrixXd::Zero(2, 3);
+  made.extra_names = {"x_1"};
+  made.extra = Eigen::MatrixXd::Zero(2, 1);
+  const auto invalid = [](const TrackerLog& l) {
+    try {
+      l.validate();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no error>");
+  };
+  EXPECT_EQ(invalid(made), "made: extra column 'x_1': the name of a column the log has or may have");
+  made.extra_names = {"true_x_1"};
+  EXPECT_EQ(invalid(made), "<no error>");
+  made.t(1) = -1;
+  EXPECT_EQ(invalid(made), "made: row 2: time -1 goes backwards");
+  made.t(1) = 1;
+  made.positions = Eigen::MatrixXd::Zero(3, 3);
+  EXPECT_EQ(invalid(made), "made: positions has 3 rows and 3 columns for 2 samples");
 }

@@ -342,7 +342,7 @@ def test_cli_calibrate_errors_are_one_line_and_non_zero(cli, tmp_path, table1_pa
     r = run(cli, "calibrate", "--help")
     assert r.returncode == 0 and "--registration-out" in r.stdout
     r = run(cli, "calibrate", "--robot", table1_path, "--log", tmp_path / "missing.csv", "--out", tmp_path / "x.toml")
-    assert r.returncode == 1 and "missing.csv: cannot read" in r.stderr
+    assert r.returncode == 1 and "missing.csv: cannot open file (No such file or directory)" in r.stderr
     r = run(cli, "sweep", "--robot", table1_path, "--count", "0")
     assert r.returncode == 1 and "--count 0: need at least one configuration" in r.stderr
 

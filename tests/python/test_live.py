@@ -334,7 +334,10 @@ def test_live_and_replay_errors_are_one_line(cli, table2_path, tmp_path):
     r = subprocess.run(
         [cli, "replay", "--log", tmp_path / "bad.csv", "--igtl-port", "0"], capture_output=True, text=True, timeout=30
     )
-    assert r.returncode == 1 and "bad.csv:1: need t, alpha_k, beta_k and x_k,y_k,z_k columns" in r.stderr
+    assert (
+        r.returncode == 1
+        and "bad.csv:1: need columns t, alpha_k and beta_k per tube, x_k, y_k and z_k per sensor" in r.stderr
+    )
 
 
 def actuation_lines(log):
@@ -623,7 +626,10 @@ def test_view_errors_are_one_line(cli, logs, coils, table2_path, tmp_path):
         (["--log", logs / "log.csv", "--estimates", coils / "ref.csv"], "has 60 rows"),
         (["--log", coils / "base.csv", "--estimates", coils / "ref.csv", "--forces", "1"], "has 2 forces, --forces"),
         (["--log", coils / "base.csv", "--estimates", coils / "ref.csv", "--forces", "0.5,x"], "--forces: 'x' is not"),
-        (["--log", tmp_path / "none.csv", "--estimates", coils / "ref.csv"], "none.csv: cannot read"),
+        (
+            ["--log", tmp_path / "none.csv", "--estimates", coils / "ref.csv"],
+            "none.csv: cannot open file (No such file or directory)",
+        ),
         (["--igtl", f"127.0.0.1:{port}"], f"--igtl 127.0.0.1:{port}: cannot connect"),
         (["--igtl", "localhost"], "--igtl 'localhost': expected host:port"),
     ]

@@ -2,6 +2,8 @@
 // every row are written, so a new output column is one line where its schema is built.
 #pragma once
 
+#include <charconv>
+#include <cmath>
 #include <functional>
 #include <iomanip>
 #include <ostream>
@@ -42,16 +44,28 @@ class CsvColumns {
     for (std::size_t j = 0; j < columns_.size(); ++j) os << (j ? "," : "") << columns_[j].name;
     os << '\n';
   }
+  /// `precision` significant digits; 0: the shortest text that reads back to the same double.
   void write_row(std::ostream& os, const Row& row, int precision) const {
-    os << std::setprecision(precision);
+    if (precision > 0) os << std::setprecision(precision);
     for (std::size_t j = 0; j < columns_.size(); ++j) {
       os << (j ? "," : "");
       if (columns_[j].text)
         os << columns_[j].text(row);
-      else
+      else if (precision > 0)
         os << columns_[j].value(row);
+      else
+        write_shortest(os, columns_[j].value(row));
     }
     os << '\n';
+  }
+  static void write_shortest(std::ostream& os, double v) {
+    if (std::isnan(v)) {
+      os << "nan";  // never "-nan": readers take nan as a missing value
+      return;
+    }
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    os.write(buf, r.ptr - buf);
   }
 
  private:
