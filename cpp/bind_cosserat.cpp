@@ -1,9 +1,14 @@
+#include <cmath>
+#include <optional>
+
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
+#include "ctrforce/core/backbone.hpp"
 #include "ctrforce/cosserat.hpp"
 
 namespace py = pybind11;
@@ -118,6 +123,32 @@ void bind_cosserat(py::module_& m) {
       .def("__repr__", [](const CosseratSolver& s) {
         return "CosseratSolver(tubes=" + std::to_string(s.robot().tube_count()) + ")";
       });
+
+  m.def(
+      "tracked_points",
+      [](const CosseratResult& r, double length, const std::vector<double>& fractions,
+         const std::optional<Array>& offsets) {
+        if (r.s.size() < 2 || r.rotation.size() != static_cast<std::size_t>(r.s.size()) || r.twist.rows() < 1)
+          throw InputError("tracked_points: the result has no backbone (did it converge?)");
+        if (!(length > 0) || !std::isfinite(length))
+          throw InputError("tracked_points: length = " + Robot::num(length) + " must be positive (beta_1, m)");
+        for (double f : fractions)
+          if (!(f > 0 && f <= 1)) throw InputError("tracked_points: fraction " + Robot::num(f) + " must be in (0, 1]");
+        const auto k = static_cast<long>(fractions.size());
+        const Eigen::Matrix3Xd off = offsets ? points_from_rows(*offsets, "offsets", k) : Eigen::Matrix3Xd();
+        const TrackedPoints t =
+            tracked_points(r.s, r.position, r.rotation, r.twist.row(0).transpose(), length, fractions, off);
+        py::array_t<double> frames({k, 3L, 3L});
+        auto f = frames.mutable_unchecked<3>();
+        for (long j = 0; j < k; ++j)
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) f(j, a, b) = t.frames[static_cast<std::size_t>(j)](a, b);
+        return py::make_tuple(Eigen::MatrixXd(t.positions.transpose()), frames);
+      },
+      "result"_a, "length"_a, "fractions"_a, "offsets"_a = py::none(),
+      "(positions (K, 3) m, frames (K, 3, 3)) of K tracked points on a Cosserat backbone: the backbone point at "
+      "each fraction of `length` (beta_1, m) plus offsets[k] (m, in the innermost tube's material frame), and that "
+      "frame. The one sensing model of the simulator, the sweep and the calibration.");
 }
 
 }  // namespace ctrforce::python

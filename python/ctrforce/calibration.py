@@ -326,34 +326,8 @@ class _Model:
             if not res.converged():
                 raise _core.ConvergenceError(f"configuration {j + 1}: no equilibrium ({res.message})")
             self.warm[j] = np.array(res.unknowns)
-            P[r], R[r] = _points(res, q.beta[0], self.sensors)
+            P[r], R[r] = _core.tracked_points(res, q.beta[0], self.sensors)
         return P, R
-
-
-def _points(res, length, fractions):
-    """Backbone points and material frames at the sensor fractions of a Cosserat result."""
-    s = np.asarray(res.s)
-    pos = np.asarray(res.positions)
-    twist = np.asarray(res.twist)[:, 0]
-    P = np.empty((len(fractions), 3))
-    R = np.empty((len(fractions), 3, 3))
-    for k, f in enumerate(fractions):
-        sk = f * length
-        if f >= 1.0:
-            P[k], R[k] = res.tip_position, res.tip_rotation
-            continue
-        j = int(np.clip(np.searchsorted(s, sk) - 1, 0, len(s) - 2))
-        h = s[j + 1] - s[j]
-        u = (sk - s[j]) / h
-        Ra, Rb = np.asarray(res.rotations[j]), np.asarray(res.rotations[j + 1])
-        # Cubic Hermite with the tangents: O(h^4), as the dense output it comes from.
-        h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-        P[k] = h00 * pos[j] + h10 * h * Ra[:, 2] + h01 * pos[j + 1] + h11 * h * Rb[:, 2]
-        w = _log_rotation(Ra.T @ Rb)
-        th = twist[j] + u * (twist[j + 1] - twist[j])
-        c, sn = math.cos(th), math.sin(th)
-        R[k] = Ra @ _rotvec_matrix(u * w) @ np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
-    return P, R
 
 
 def _log_rotation(R):

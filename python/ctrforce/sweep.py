@@ -91,8 +91,6 @@ def simulate(robot, q, sensors=None, tracker=None, noise=0.0, seed=0, tip_force=
     opt.relative_tolerance, opt.absolute_tolerance, opt.residual_tolerance = 1e-10, 1e-12, 1e-9
     solver = _core.CosseratSolver(robot, opt)
     rng = np.random.default_rng(seed)
-    from .calibration import _points
-
     f = None if tip_force is None else np.asarray(tip_force, float).reshape(3)
     q = np.asarray(q, float)
     encoders, measured, truth = np.empty_like(q), np.empty((len(q), ns, 3)), np.empty((len(q), ns, 3))
@@ -103,8 +101,8 @@ def simulate(robot, q, sensors=None, tracker=None, noise=0.0, seed=0, tip_force=
         res = solver.try_solve(a, loads)
         if not res.converged():
             raise _core.ConvergenceError(f"configuration {j + 1}: no stable equilibrium ({res.message})")
-        P, R = _points(res, a.beta[0], fractions)
-        truth[j] = np.asarray(frame.positions_to_log(P + np.einsum("kij,kj->ki", R, off)))
+        P, _ = _core.tracked_points(res, a.beta[0], fractions, off)
+        truth[j] = np.asarray(frame.positions_to_log(P))
         measured[j] = truth[j] + rng.normal(0.0, noise, (ns, 3)) / frame.metres_per_unit
         enc = frame.actuation_to_log(a)
         encoders[j] = np.concatenate([enc.alpha, enc.beta])

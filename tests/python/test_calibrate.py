@@ -377,20 +377,25 @@ def test_pcs_sensor_offsets_turn_with_the_innermost_tube_as_in_cosserat(nominal)
 
 
 def test_interior_sensor_points_and_frames_match_the_pcs_model(nominal):
-    """Calibration reads sensors inside the backbone off the Cosserat samples (Hermite positions,
-    interpolated frames and twist); the PCS model puts its corners there exactly."""
-    from ctrforce.calibration import _points
-
+    """The sensing model (tracked_points: Hermite positions, interpolated frames and twist off the
+    Cosserat samples, the offset in the material frame) against the PCS model's exact corners."""
     off = np.array([[1.5e-3, 0.5e-3, -1e-3], [0.0, 0.0, 2e-3]])
     opt = ctrforce.PcsOptions()
     opt.pieces_per_section = 100
     q = ctrforce.Actuation(np.array([0.7, -1.1]), np.array([0.16, 0.055]))
     exact = ctrforce.CosseratSolver(nominal).solve(q)
     fractions = [0.37, 0.81]
-    P, R = _points(exact, q.beta[0], fractions)
+    got, R = ctrforce.tracked_points(exact, q.beta[0], fractions, off)
+    P, R0 = ctrforce.tracked_points(exact, q.beta[0], fractions)
     st, _ = ctrforce.PcsModel(nominal, [1.0], fractions, opt, off).solve(q, np.zeros((1, 3)), np.zeros(2))
-    got = P + np.einsum("kij,kj->ki", R, off)
     assert np.abs(got - np.asarray(st.sensor_points)).max() < 5e-6
+    assert np.allclose(R, R0) and np.allclose(got, P + np.einsum("kij,kj->ki", R, off), atol=1e-15)
+    tip, tip_frame = ctrforce.tracked_points(exact, q.beta[0], [1.0])
+    assert np.array_equal(tip[0], exact.tip) and np.allclose(tip_frame[0], exact.tip_rotation, atol=1e-14)
+    with pytest.raises(ctrforce.InputError, match=r"offsets: expected an array of shape \(2, 3\)"):
+        ctrforce.tracked_points(exact, q.beta[0], fractions, off[:1])
+    with pytest.raises(ctrforce.InputError, match=r"fraction 1.5 must be in \(0, 1\]"):
+        ctrforce.tracked_points(exact, q.beta[0], [1.5])
     for k in range(2):  # as orthonormal as the integration keeps the solver's frames
         assert np.allclose(R[k].T @ R[k], np.eye(3), atol=1e-6)
 

@@ -56,7 +56,9 @@ CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
                              e.residual(), e.iterations());
     }
     s.true_tip = s.truth.tip_position();
-    s.true_sensors = points_at(s.truth.s, s.truth.position, s.q.robot_length(), sc.sensors);
+    const TrackedPoints tracked = tracked_points(s.truth.s, s.truth.position, s.truth.rotation,
+                                                 s.truth.twist.row(0).transpose(), s.q.robot_length(), sc.sensors);
+    s.true_sensors = tracked.positions;
     const auto ns = s.true_sensors.cols();
     s.measured = s.true_sensors;
     if (sc.noise_rms > 0)
@@ -65,11 +67,8 @@ CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
     if (sc.orientations) {
       s.measured_orientations.resize(4, ns);
       for (Eigen::Index j = 0; j < ns; ++j) {
-        const double x = sc.sensors[static_cast<std::size_t>(j)] * s.q.robot_length();
         // The inner tube's material frame: the Bishop frame turned by its twist theta_1.
-        const double th = at_arc_length(s.truth.s, s.truth.twist.topRows(1), x)(0);
-        Eigen::Quaterniond r = rotation_at(s.truth.s, s.truth.rotation, x) *
-                               Eigen::Quaterniond(Eigen::AngleAxisd(th, Eigen::Vector3d::UnitZ()));
+        Eigen::Quaterniond r(tracked.frames[static_cast<std::size_t>(j)]);
         if (sc.orientation_noise_rms > 0) {
           Eigen::Vector3d v;
           for (int c = 0; c < 3; ++c) v(c) = sc.orientation_noise_rms / std::sqrt(3.0) * gauss(noise_rng);

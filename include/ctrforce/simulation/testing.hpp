@@ -86,7 +86,9 @@ CTRFORCE_INLINE std::vector<TruthSample> truth_along(const Robot& robot, const s
     const Loads l = loads(s.q, s.t);
     const Actuation next = path(samples > 1 ? std::min(1.0, double(k + 1) / (samples - 1)) : 0.0);
     s.truth = follower.advance(s.q, l, &next).truth;
-    s.measured = points_at(s.truth.s, s.truth.position, s.q.robot_length(), sensors);
+    s.measured = tracked_points(s.truth.s, s.truth.position, s.truth.rotation, s.truth.twist.row(0).transpose(),
+                                s.q.robot_length(), sensors)
+                     .positions;
     if (noise_rms > 0)
       for (Eigen::Index j = 0; j < s.measured.cols(); ++j)
         for (int c = 0; c < 3; ++c) s.measured(c, j) += gauss(rng);
