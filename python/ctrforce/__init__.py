@@ -44,7 +44,6 @@ from ._core import (  # noqa: F401
     load_robot,
     load_scenario,
     load_tracker,
-    tracked_points,
     observer_gain,
     parse_robot_toml,
     parse_scenario_toml,
@@ -54,6 +53,7 @@ from ._core import (  # noqa: F401
     shape,
     simulate,
     solve_lyapunov,
+    tracked_points,
     transition_points,
 )
 from .calibration import CalibrationError, CalibrationResult, calibrate  # noqa: E402, F401
