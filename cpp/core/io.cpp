@@ -17,6 +17,7 @@
 #include "ctrforce/io/csv_columns.hpp"
 #include "ctrforce/io/estimates_csv.hpp"
 #include "ctrforce/io/lists.hpp"
+#include "ctrforce/io/options_reference.hpp"
 #include "ctrforce/io/options_toml.hpp"
 #include "ctrforce/io/robot_toml.hpp"
 #include "ctrforce/io/scenario_toml.hpp"
@@ -26,4 +27,3 @@
 #include "ctrforce/io/tracker_log.hpp"
 #include "ctrforce/io/tracker_toml.hpp"
 #include "ctrforce/schema/options.hpp"
-#include "ctrforce/io/options_reference.hpp"

@@ -4,8 +4,8 @@
 
 #include <gtest/gtest.h>
 
-#include "ctrforce/io/options_toml.hpp"
 #include "ctrforce/io/options_reference.hpp"
+#include "ctrforce/io/options_toml.hpp"
 
 using namespace ctrforce;
 
