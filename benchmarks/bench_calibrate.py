@@ -48,7 +48,11 @@ def test_calibrate_200_configurations(benchmark, tmp_path, robot_file):
     log = tmp_path / "sweep.csv"
     log.write_text(
         sweep.simulate(
-            truth_of(nominal), sweep.configurations(nominal, 200, seed=3), tracker=frame, noise=0.3e-3, seed=4
+            truth_of(nominal),
+            sweep.configurations(nominal, 200, seed=3),
+            tracker=frame,
+            noise_rms_3d=0.3e-3 * 3**0.5,
+            seed=4,
         )
     )
     result = benchmark.pedantic(lambda: ctrforce.calibrate(nominal, [log], units="mm"), rounds=3, iterations=1)

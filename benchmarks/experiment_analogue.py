@@ -45,7 +45,7 @@ def main():
     rows = []
     for p, m in runs:
         sc = report.experiment_scenario(ROOT, p, m, False)
-        sc.noise_rms = 1e-3 * args.noise
+        sc.noise_rms_3d = 1e-3 * args.noise
         r = report.run_experiment(robot, sc, truth, iekf_options=iekf)
         learned = 1e3 * r["methods"]["iekf"]["position_noise"][-1]
         known = 100 * float(np.nanmean(r["je_known"]))

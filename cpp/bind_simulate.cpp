@@ -20,10 +20,10 @@ void bind_simulate(py::module_& m) {
       .def_readwrite("samples", &Scenario::samples, "number of samples (with waypoints; a step path sets its own)")
       .def_readwrite("dt", &Scenario::dt, "sample period, s")
       .def_readwrite("sensors", &Scenario::sensors, "tracked points as fractions of beta_1")
-      .def_readwrite("noise_rms", &Scenario::noise_rms, "RMS of the 3-D position error per sensor, m")
+      .def_readwrite("noise_rms_3d", &Scenario::noise_rms_3d, "RMS of the 3-D position error per sensor, m")
       .def_readwrite("noise_seed", &Scenario::noise_seed, "seed of the tracker noise")
       .def_readwrite("orientations", &Scenario::orientations, "write sensor orientations (qw_k..qz_k)")
-      .def_readwrite("orientation_noise_rms", &Scenario::orientation_noise_rms,
+      .def_readwrite("orientation_noise_rms_3d", &Scenario::orientation_noise_rms_3d,
                      "RMS angle of the orientation error, rad")
       .def_readwrite("waypoints", &Scenario::waypoints, "actuator path: list of q = [alpha; beta] (2n,)")
       .def("path", &Scenario::path, "The actuations q (2n,) of every sample, in order.")

@@ -24,9 +24,9 @@ void bind_testing(py::module_& m) {
           "(NS, 3) sensor positions with noise, m")
       .def_readonly("truth", &testing::TruthSample::truth, "the Cosserat solution (CosseratResult)");
   t.def("truth_along", &testing::truth_along, "robot"_a, "path"_a, "samples"_a, "dt"_a, "loads"_a, "sensors"_a,
-        "noise_rms"_a = 0.0, "seed"_a = 1u, "options"_a = CosseratOptions{},
+        "noise_rms_3d"_a = 0.0, "seed"_a = 1u, "options"_a = CosseratOptions{},
         "Cosserat truth along path(u), u = k / (samples - 1): loads(q, t) -> Loads per sample, sensors at fractions of "
-        "beta_1, Gaussian noise of noise_rms (m, RMS of the 3-D error), warm-started along the path.");
+        "beta_1, Gaussian noise of noise_rms_3d (m, RMS of the 3-D error), warm-started along the path.");
   t.def("circular_arc", &testing::circular_arc, "kappa"_a, "alpha"_a, "s"_a,
         "Unloaded one-tube shape at arc length s (bends toward +x at alpha = 0).");
   t.def("elastica_tip", &testing::elastica_tip, "alpha"_a,

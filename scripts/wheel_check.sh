@@ -98,7 +98,7 @@ run ctrforce shape --robot "$robot" --alpha 0,0,0 --beta 0.2,0.12,0.06 --tip-for
 run ctrforce simulate --robot "$robot" --scenario "$data/scenarios/paper_constant_tip.toml" --out log.csv 2>/dev/null
 run ctrforce estimate --robot "$robot" --log log.csv --out est.csv --shape-out shapes.csv 2>/dev/null
 [ "$(wc -l <est.csv)" -eq 401 ] || fail "ctrforce estimate: expected a header and 400 rows"
-run ctrforce sweep --robot "$data/robots/paper_table1.toml" --count 12 --simulate --noise 0.0002 --out sweep.csv 2>/dev/null
+run ctrforce sweep --robot "$data/robots/paper_table1.toml" --count 12 --simulate --noise-rms-3d 0.00035 --out sweep.csv 2>/dev/null
 run ctrforce calibrate --robot "$data/robots/paper_table1.toml" --log sweep.csv --fit precurvature \
   --max-iterations 3 --out calibrated.toml --quiet 2>/dev/null
 grep -q '^\[\[tube\]\]' calibrated.toml || fail "ctrforce calibrate wrote no robot"

@@ -161,7 +161,14 @@ def cmd_sweep(args):
     if args.tip_force:
         force = _core._parse_number_list(args.tip_force, "--tip-force (fx,fy,fz N)", 3)
     text = sweep.simulate(
-        truth, q, sensors=sensors, tracker=tracker, noise=args.noise, seed=args.seed + 1, tip_force=force, dt=args.dt
+        truth,
+        q,
+        sensors=sensors,
+        tracker=tracker,
+        noise_rms_3d=args.noise_rms_3d,
+        seed=args.seed + 1,
+        tip_force=force,
+        dt=args.dt,
     )
     _write(args.out, text)
     print(f"ctrforce sweep: {len(q)} configurations simulated on {args.truth_robot or args.robot}", file=sys.stderr)
@@ -227,7 +234,7 @@ def parser():
     s.add_argument("--truth-robot", help="robot TOML of the truth (default --robot)")
     s.add_argument("--tracker", help="tracker file of the truth: frame, units, sensor offsets, encoder zeros")
     s.add_argument("--sensors", help="sensor fractions f1,f2,.. (default: the robot file's)")
-    s.add_argument("--noise", type=float, default=0.0, help="tracker noise, m RMS per coordinate (default 0)")
+    s.add_argument("--noise-rms-3d", type=float, default=0.0, help="tracker noise, m, 3-D RMS per sensor (default 0)")
     s.add_argument("--tip-force", help="known tip load fx,fy,fz N (base frame), written as load_f* columns")
     s.set_defaults(run=cmd_sweep, extra="calibrate")
 

@@ -190,7 +190,7 @@ def experiment_scenario(data, path, mass, quick):
     """Table 3 path `path` with `mass` g, 0.5 mm tracker noise (seed 100 path + mass); quick: the
     first 120 samples."""
     sc = ctrforce.load_scenario(str(pathlib.Path(data) / "scenarios" / f"experiment_path{path}_{mass}g.toml"))
-    sc.noise_rms, sc.noise_seed = 0.5e-3, 100 * path + mass
+    sc.noise_rms_3d, sc.noise_seed = 0.5e-3, 100 * path + mass
     if quick:
         sc.waypoints = [sc.waypoints[0], sc.path()[119].q]
     return sc
@@ -518,7 +518,7 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False, eng=N
 
     count = 60 if quick else 200
     q = sweep.configurations(nominal, count, seed=12)
-    log = sweep.simulate(truth_robot, q, noise=0.5e-3, seed=13)
+    log = sweep.simulate(truth_robot, q, noise_rms_3d=0.5e-3, seed=13)
     logs = [ctrforce.calibration.SweepLog.from_csv_text(log, "simulated sweep", nominal.tube_count, 1)]
     fit = ctrforce.calibrate(nominal, logs, fit=["precurvature", "stiffness", "torsion"], holdout=0.25, seed=14)
     again = run_experiments(

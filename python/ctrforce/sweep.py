@@ -71,10 +71,10 @@ def configurations(robot, count, grid=False, seed=0, alpha_limits=None, beta_lim
     return out
 
 
-def simulate(robot, q, sensors=None, tracker=None, noise=0.0, seed=0, tip_force=None, dt=0.1):
+def simulate(robot, q, sensors=None, tracker=None, noise_rms_3d=0.0, seed=0, tip_force=None, dt=0.1):
     """What a tracker records at the configurations q (N, 2n, model conventions) of the "true"
     robot: Cosserat on its stable branch, the tracked points (sensor offsets of `tracker`) in the
-    tracker frame and units, Gaussian noise of `noise` m per coordinate, the encoders' readings
+    tracker frame and units, Gaussian noise of 3-D RMS `noise_rms_3d` m per sensor, the encoders' readings
     (model actuation minus the tracker's encoder zeros). Returns the log as CSV text with the
     columns of a tracker log plus ``load_f*`` (with tip_force) and ``true_x_k..`` (noise-free,
     same frame and units). Raises ConvergenceError naming the configuration with no stable
@@ -103,7 +103,7 @@ def simulate(robot, q, sensors=None, tracker=None, noise=0.0, seed=0, tip_force=
             raise _core.ConvergenceError(f"configuration {j + 1}: no stable equilibrium ({res.message})")
         P, _ = _core.tracked_points(res, a.beta[0], fractions, off)
         truth[j] = np.asarray(frame.positions_to_log(P))
-        measured[j] = truth[j] + rng.normal(0.0, noise, (ns, 3)) / frame.metres_per_unit
+        measured[j] = truth[j] + rng.normal(0.0, noise_rms_3d / math.sqrt(3.0), (ns, 3)) / frame.metres_per_unit
         enc = frame.actuation_to_log(a)
         encoders[j] = np.concatenate([enc.alpha, enc.beta])
     extra = {f"true_{c}_{k + 1}": truth[:, k, i] for k in range(ns) for i, c in enumerate("xyz")}

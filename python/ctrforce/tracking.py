@@ -162,9 +162,9 @@ HEADER = [
 def iekf_noise(scenario):
     """The iekf's noise options for a simulated log: its noise per coordinate / direction
     (position_noise 1e-5 m for a noise-free log)."""
-    out = {"position_noise": scenario.noise_rms / np.sqrt(3) if scenario.noise_rms > 0 else 1e-5}
+    out = {"position_noise": scenario.noise_rms_3d / np.sqrt(3) if scenario.noise_rms_3d > 0 else 1e-5}
     if scenario.orientations:
-        out["orientation_noise"] = max(scenario.orientation_noise_rms, 1e-5) / np.sqrt(3)
+        out["orientation_noise"] = max(scenario.orientation_noise_rms_3d, 1e-5) / np.sqrt(3)
     return out
 
 

@@ -243,7 +243,7 @@ TEST(Iekf, ALargeForceTheSensorsSeeComesBackUnbiased) {
   const std::string root = CTRFORCE_SOURCE_DIR;
   const Robot robot = load_robot(root + "/robots/paper_table1.toml");
   Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_40g.toml"), "path 1");
-  sc.noise_rms = 0.5e-3;
+  sc.noise_rms_3d = 0.5e-3;
   sc.noise_seed = 140;
   sc.waypoints = {sc.waypoints.front(), sc.path()[119].q()};
   std::vector<SimulatedSample> sim;

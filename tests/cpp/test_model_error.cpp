@@ -28,7 +28,7 @@ Eigen::Vector3d coverage_with_mismatch(double scale, const ObserverOptions& opti
   Robot truth = robot;
   for (Tube& t : truth.tubes) t.precurvature *= scale;
   Scenario sc = parse_scenario_toml(read_text_file(kRoot + "/scenarios/experiment_path1_20g.toml"), "path 1");
-  sc.noise_rms = 0.5e-3;
+  sc.noise_rms_3d = 0.5e-3;
   sc.noise_seed = 125;
   std::vector<SimulatedSample> sim;
   simulate(truth, sc, [&](const SimulatedSample& s) { sim.push_back(s); });

@@ -83,7 +83,7 @@ TEST(NoiseLearner, TheIekfLearnsTheLogsNoiseLevel) {
   const Robot robot = load_robot(root + "/robots/paper_table2.toml");
   for (const double rms : {0.5e-3, 0.2e-3}) {
     Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/tracking_contact_noisy.toml"), "contact");
-    sc.noise_rms = rms;
+    sc.noise_rms_3d = rms;
     ObserverOptions given;
     given.position_noise = 0.3e-3;
     Estimator est(robot, {1.0}, {1.0}, ObserverOptions{}), told(robot, {1.0}, {1.0}, given);

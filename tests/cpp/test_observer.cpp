@@ -185,7 +185,7 @@ TEST(Observer, KpcsOnATwoTubeLogWithModelError) {
   Robot truth = robot;
   for (Tube& t : truth.tubes) t.precurvature *= 1.05;
   Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/experiment_path1_20g.toml"), "path 1");
-  sc.noise_rms = 0.5e-3;
+  sc.noise_rms_3d = 0.5e-3;
   sc.noise_seed = 120;
   std::vector<SimulatedSample> sim;
   simulate(truth, sc, [&](const SimulatedSample& s) { sim.push_back(s); });

@@ -39,11 +39,11 @@ double median(std::vector<double> v) {
 // Paper sec. 5.4 analogue: the two-tube prototype carrying a hung weight on Table 3's path 1
 // (first 200 samples). The estimator has the nominal robot and starts force-free (20 g: 0.2 N,
 // a 6 cm tip deflection, away from the truth); statistics after the load transient (sample 100).
-HeavyRun heavy_run(const std::string& scenario, double precurvature_factor, double noise_rms) {
+HeavyRun heavy_run(const std::string& scenario, double precurvature_factor, double noise_rms_3d) {
   const std::string root = CTRFORCE_SOURCE_DIR;
   const Robot nominal = load_robot(root + "/robots/paper_table1.toml");
   Scenario sc = parse_scenario_toml(read_text_file(root + "/scenarios/" + scenario), scenario);
-  sc.noise_rms = noise_rms;
+  sc.noise_rms_3d = noise_rms_3d;
   sc.noise_seed = 120;
   sc.waypoints = {sc.waypoints[0], sc.path()[199].q()};
   std::vector<SimulatedSample> sim;

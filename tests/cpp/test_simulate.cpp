@@ -48,7 +48,9 @@ TEST(Scenario, ParsesAndReportsErrors) {
 
 TEST(Scenario, RangesAreCheckedBeforeAnythingIsAllocated) {
   const std::string p = kPath;
-  EXPECT_EQ(scenario_error("noise_rms = 1e308\n" + p), "s.toml: noise_rms = 1e+308 m must be in [0, 1]");
+  EXPECT_EQ(scenario_error("noise_rms_3d = 1e308\n" + p), "s.toml: noise_rms_3d = 1e+308 m must be in [0, 1]");
+  EXPECT_EQ(scenario_error("noise_rms = 1e-3\n" + p),
+            "s.toml:1: key 'noise_rms' is now 'noise_rms_3d' (the 3-D RMS of the error per sensor)");
   EXPECT_EQ(scenario_error("dt = 1e308\n" + p), "s.toml: dt = 1e+308 s must be in (0, 3600]");
   EXPECT_EQ(scenario_error(p + "step = [1e-300, 0, 0, 0, 0, 0]\n"),
             "s.toml: step gives 1e+299 samples from the first waypoint to the second (at most 10000000)");
@@ -69,12 +71,12 @@ TEST(Scenario, PerSampleStepsLikeThePapersTable3) {
   EXPECT_NEAR(path.back().beta(0), 0.12, 1e-12);
 }
 
-// noise_rms is the 3-D RMS error per sensor (the scenario format), not a per-coordinate sigma:
+// noise_rms_3d is the 3-D RMS error per sensor (the scenario format), not a per-coordinate sigma:
 // over 600 samples of two sensors the 3-D RMS comes back within 5 % of it (its sampling error
 // is about 1.2 %), where the per-coordinate reading would give sqrt(3) times as much.
 TEST(Simulate, NoiseRmsIsTheThreeDimensionalRmsPerSensor) {
   const Scenario sc = parse_scenario_toml(
-      std::string("samples = 600\nnoise_rms = 0.5e-3\nnoise_seed = 11\nsensors = [0.5, 1.0]\n") + kPath, "s.toml");
+      std::string("samples = 600\nnoise_rms_3d = 0.5e-3\nnoise_seed = 11\nsensors = [0.5, 1.0]\n") + kPath, "s.toml");
   double squares = 0.0;
   long count = 0;
   simulate(ctrforce::test::table2_robot(), sc, [&](const SimulatedSample& s) {
@@ -87,7 +89,7 @@ TEST(Simulate, NoiseRmsIsTheThreeDimensionalRmsPerSensor) {
 
 TEST(Simulate, GroundTruthAndSeededNoise) {
   Scenario sc = parse_scenario_toml(
-      std::string("samples = 5\nnoise_rms = 0.5e-3\nnoise_seed = 3\nsensors = [0.5, 1.0]\n") + kPath +
+      std::string("samples = 5\nnoise_rms_3d = 0.5e-3\nnoise_seed = 3\nsensors = [0.5, 1.0]\n") + kPath +
           "[[load]]\ntype = \"wiener\"\nforce = [0, 0.01, 0]\nsigma = 0.01\nseed = 9\n"
           "[[load]]\ntype = \"distributed\"\nper_length = [0, 0, -0.1]\n",
       "s.toml");
@@ -142,7 +144,7 @@ TEST(Simulate, OrientationsAreTheInnerTubesFrameAtTheSensor) {
   EXPECT_EQ(head.str(), os.str());
   EXPECT_EQ(fields(head.str()), fields(row.str())) << head.str() << row.str();
   // Noise: RMS rotation angle as asked (many draws on one sample's two sensors).
-  sc.orientation_noise_rms = 0.01;
+  sc.orientation_noise_rms_3d = 0.01;
   sc.samples = 40;
   double sum2 = 0.0;
   int count = 0;
@@ -153,8 +155,8 @@ TEST(Simulate, OrientationsAreTheInnerTubesFrameAtTheSensor) {
     ++count;
   });
   EXPECT_NEAR(std::sqrt(sum2 / count), 0.01, 0.004);
-  EXPECT_EQ(scenario_error("orientation_noise_rms = 0.01\n" + std::string(kPath)),
-            "s.toml: orientation_noise_rms needs orientations = true");
+  EXPECT_EQ(scenario_error("orientation_noise_rms_3d = 0.01\n" + std::string(kPath)),
+            "s.toml: orientation_noise_rms_3d needs orientations = true");
 }
 
 TEST(Simulate, MovingDistributedLoadSlidesAlongTheBackbone) {

@@ -78,8 +78,9 @@ using SimSample = testing::TruthSample;
 /// Cosserat truth along the paper path (the test kit's truth_along).
 inline std::vector<SimSample> simulate(const Robot& robot, int samples, double dt,
                                        const std::function<Loads(const Actuation&, double)>& loads,
-                                       const std::vector<double>& sensors, double noise_rms = 0.0, unsigned seed = 1) {
-  return testing::truth_along(robot, paper_path, samples, dt, loads, sensors, noise_rms, seed);
+                                       const std::vector<double>& sensors, double noise_rms_3d = 0.0,
+                                       unsigned seed = 1) {
+  return testing::truth_along(robot, paper_path, samples, dt, loads, sensors, noise_rms_3d, seed);
 }
 
 }  // namespace ctrforce::test

@@ -15,6 +15,7 @@ from ctrforce import sweep
 from ctrforce.calibration import modified_robot
 
 NOISE = 0.3e-3  # m per coordinate
+NOISE_3D = NOISE * math.sqrt(3.0)  # the same, as the 3-D RMS per sensor
 ROTATION = (5.0, np.array([3.0, -2.0, 1.0]) / math.sqrt(14.0))  # deg, axis
 TRANSLATION_MM = np.array([20.0, -8.0, 12.0])  # mm, |t| = 24.7 mm
 OFFSET_M = np.array([0.0, 1.0e-3, 2.828e-3])  # 3 mm, mostly along the tangent
@@ -57,7 +58,7 @@ def nominal(table1_path):
 def sweep_log(tmp_path_factory, nominal):
     q = sweep.configurations(nominal, 200, seed=3)
     path = tmp_path_factory.mktemp("cal") / "sweep.csv"
-    path.write_text(sweep.simulate(perturbed_truth(nominal), q, tracker=truth_frame(), noise=NOISE, seed=4))
+    path.write_text(sweep.simulate(perturbed_truth(nominal), q, tracker=truth_frame(), noise_rms_3d=NOISE_3D, seed=4))
     return path
 
 
@@ -143,8 +144,8 @@ def test_a_known_load_makes_absolute_stiffness_identifiable(tmp_path, nominal):
     q = sweep.configurations(nominal, 40, seed=5)
     free = tmp_path / "free.csv"
     loaded = tmp_path / "loaded.csv"
-    free.write_text(sweep.simulate(stiffer, q, noise=NOISE, seed=6))
-    loaded.write_text(sweep.simulate(stiffer, q, noise=NOISE, seed=7, tip_force=[0.0, -0.05, 0.0]))
+    free.write_text(sweep.simulate(stiffer, q, noise_rms_3d=NOISE_3D, seed=6))
+    loaded.write_text(sweep.simulate(stiffer, q, noise_rms_3d=NOISE_3D, seed=7, tip_force=[0.0, -0.05, 0.0]))
     r = ctrforce.calibrate(nominal, [free, loaded], fit=["precurvature", "stiffness", "torsion"])
     assert r.unobservable == []
     for name, want in (("stiffness_1", 1.08), ("stiffness_2", 1.08 * 1.10)):
@@ -199,8 +200,8 @@ def test_cli_sweep_calibrate_then_estimate_in_the_trackers_frame(cli, tmp_path, 
         truth,
         "--tracker",
         frame,
-        "--noise",
-        NOISE,
+        "--noise-rms-3d",
+        NOISE_3D,
         "--out",
         tmp_path / "sweep.csv",
     )
@@ -238,7 +239,9 @@ def test_cli_sweep_calibrate_then_estimate_in_the_trackers_frame(cli, tmp_path, 
     force = np.array([0.0, -0.03, 0.0])
     q = np.tile([0.4, 1.0, 0.15, 0.05], (40, 1)) + np.linspace(0, 1, 40)[:, None] * [0.3, 0.0, 0.0, 0.0]
     log = tmp_path / "loaded.csv"
-    log.write_text(sweep.simulate(perturbed_truth(nominal), q, tracker=truth_frame(), noise=0.0, tip_force=force))
+    log.write_text(
+        sweep.simulate(perturbed_truth(nominal), q, tracker=truth_frame(), noise_rms_3d=0.0, tip_force=force)
+    )
     est = run(
         cli,
         "estimate",
@@ -274,7 +277,7 @@ def test_estimate_through_a_front_end_equals_estimate_in_the_base_frame(cli, tmp
         beta_offset_m=np.array([0.001, 0.0]),
     )
     (tmp_path / "frame.toml").write_text(ctrforce.format_tracker_toml(frame))
-    base = sweep.simulate(nominal, q, noise=2e-4, seed=2, tip_force=[0.02, 0.0, 0.0])
+    base = sweep.simulate(nominal, q, noise_rms_3d=2e-4 * 3**0.5, seed=2, tip_force=[0.02, 0.0, 0.0])
     (tmp_path / "base.csv").write_text(base)
     # The same log as the tracker and the encoders would have written it.
     rows = list(csv.DictReader(base.splitlines()))
@@ -477,7 +480,7 @@ def test_cli_sweep_grid_ranges_and_calibrate_two_coils_on_a_holdout_log(cli, tmp
     start = tmp_path / "start.toml"
     start.write_text('units = "mm"\n')
     logs = {}
-    truth_args = ["--truth-robot", truth, "--tracker", frame, "--sensors", "0.5,1", "--noise", NOISE]
+    truth_args = ["--truth-robot", truth, "--tracker", frame, "--sensors", "0.5,1", "--noise-rms-3d", NOISE_3D]
     for name, count, seed in (("fit", 40, 1), ("holdout", 20, 2)):
         logs[name] = tmp_path / f"{name}.csv"
         r = run(cli, "sweep", "--robot", table1_path, "--count", count, "--seed", seed, "--simulate", *truth_args)

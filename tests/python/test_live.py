@@ -23,7 +23,7 @@ SCENARIO = """name = "live test: a tip force on a moving robot"
 samples = 60
 dt = 0.025
 sensors = [1.0]
-noise_rms = 0.0005
+noise_rms_3d = 0.0005
 [path]
 waypoints = [[0.785, 0, 0, 0.2, 0.12, 0.06], [1.047, 0.628, -1.047, 0.21, 0.14, 0.07]]
 [[load]]
@@ -470,7 +470,7 @@ def coils(tmp_path_factory, cli, table2_path):
     d = tmp_path_factory.mktemp("coils")
     scenario = SCENARIO.replace("samples = 60", "samples = 40").replace("sensors = [1.0]", "sensors = [0.5, 1.0]")
     (d / "scenario.toml").write_text(
-        scenario.replace("noise_rms = 0.0005\n", "noise_rms = 0.0005\norientations = true\n")
+        scenario.replace("noise_rms_3d = 0.0005\n", "noise_rms_3d = 0.0005\norientations = true\n")
     )
     subprocess.run(
         [cli, "simulate", "--robot", table2_path, "--scenario", d / "scenario.toml", "--out", d / "base.csv"],

@@ -22,7 +22,7 @@ def spec_text(robot, **over):
         "load": '[load]\ntype = "tip"\nmagnitude = { distribution = "uniform", low = 0.01, high = 0.03 }\n'
         'direction = "lateral"\n',
         "sensors": "[sensors]\nlayouts = [[1.0], [0.5, 1.0]]\n",
-        "noise": "[noise]\nlevels = [0.0, 0.5e-3]\nseeds = 1\n",
+        "noise": "[noise]\nlevels_rms_3d = [0.0, 0.5e-3]\nseeds = 1\n",
         "method": '[[method]]\nname = "iekf"\n[[method]]\nname = "kpcs"\n',
     }
     parts.update(over)
@@ -78,7 +78,7 @@ def test_spec_expands_every_combination(small, serial):
 def test_noise_free_round_trip_is_accurate(serial):
     """The study's figures against the truth it simulated: noise-free, the iekf with two sensors
     recovers the tip force to a few percent and the shape to a fraction of a percent of beta_1."""
-    ok = [r for r in serial.runs if r["method"] == "iekf" and r["layout"] == "0.5,1" and r["noise_m"] == 0]
+    ok = [r for r in serial.runs if r["method"] == "iekf" and r["layout"] == "0.5,1" and r["noise_rms_3d_m"] == 0]
     assert len(ok) == 3
     assert np.median([r["force_error_pct"] for r in ok]) < 5.0
     assert max(r["shape_error_pct"] for r in ok) < 0.5
@@ -160,7 +160,7 @@ def test_failed_task_is_recorded_not_lost(table2_path):
         configurations='[configurations]\nsource = "random"\ncount = 2\n',
         load='[load]\ntype = "tip"\nmagnitude = { distribution = "choice", values = [0.02, 5.0] }\ndraws = 2\n',
         sensors="[sensors]\nlayouts = [[1.0]]\n",
-        noise="[noise]\nlevels = [0.0]\n",
+        noise="[noise]\nlevels_rms_3d = [0.0]\n",
         method='[[method]]\nname = "iekf"\n',
     )
     spec = study.parse_spec(text, "fail.toml")
@@ -194,7 +194,7 @@ def test_placement_ranks_layouts_and_writes_the_winner(table2_path, tmp_path):
             table2_path,
             head=f'kind = "placement"\nname = "place"\nrobot = "{table2_path}"\nseed = 3\nsamples = 30\nskip = 10\n',
             sensors="",
-            noise="[noise]\nlevels = [0.5e-3]\n",
+            noise="[noise]\nlevels_rms_3d = [0.5e-3]\n",
             method='[[method]]\nname = "iekf"\n',
         )
         + "[placement]\ncandidates = [0.3, 0.6, 1.0]\nsizes = [1, 2]\n"
@@ -228,7 +228,7 @@ def pathlib_text(path):
     "over, message",
     [
         ({"head": 'robot = "{robot}"\ncolour = "red"\n'}, "unknown key 'colour' in the top level"),
-        ({"noise": "[noise]\nlevels = [0.0]\nseed = 3\n"}, "unknown key 'seed' in [noise]"),
+        ({"noise": "[noise]\nlevels_rms_3d = [0.0]\nseed = 3\n"}, "unknown key 'seed' in [noise]"),
         (
             {"load": '[load]\nmagnitude = { distribution = "gamma", shape = 2 }\n'},
             "load.magnitude.distribution = 'gamma'",
@@ -253,7 +253,7 @@ def pathlib_text(path):
         ({"configurations": '[configurations]\nsource = "sobol"\ncount = 4\n'}, "configurations.source = 'sobol'"),
         ({"sensors": "[sensors]\nlayouts = [[0.5, 1.5]]\n"}, "sensors.layouts[0] = [0.5, 1.5]"),
         ({"sensors": "[sensors]\nlayouts = []\n"}, "sensors.layouts = []"),
-        ({"noise": "[noise]\nlevels = []\n"}, "noise.levels = []"),
+        ({"noise": "[noise]\nlevels_rms_3d = []\n"}, "noise.levels_rms_3d = []"),
         ({"method": '[[method]]\nname = "ukf"\n'}, "method[0]: name = 'ukf'"),
         ({"method": '[[method]]\nname = "iekf"\nposition_nose = 1e-3\n'}, "position_nose"),
         (
@@ -298,7 +298,7 @@ def test_configuration_file_errors_name_the_line(table2_path, tmp_path):
 
 def test_cli_errors_are_one_line(cli, tmp_path, table2_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text(spec_text(table2_path, noise="[noise]\nlevels = [0.0]\nseed = 3\n"))
+    bad.write_text(spec_text(table2_path, noise="[noise]\nlevels_rms_3d = [0.0]\nseed = 3\n"))
     p = subprocess.run([cli, "study", "--spec", str(bad), "--out", str(tmp_path / "o")], capture_output=True, text=True)
     assert p.returncode == 1 and p.stderr.count("\n") == 1 and "unknown key 'seed' in [noise]" in p.stderr
     good = tmp_path / "good.toml"
@@ -338,7 +338,7 @@ def test_method_options_reach_the_estimator(table2_path):
         table2_path,
         configurations='[configurations]\nsource = "random"\ncount = 1\n',
         sensors="[sensors]\nlayouts = [[1.0]]\n",
-        noise="[noise]\nlevels = [0.5e-3]\n",
+        noise="[noise]\nlevels_rms_3d = [0.5e-3]\n",
         method='[[method]]\nname = "iekf"\n[[method]]\nname = "iekf"\nlabel = "iekf, 5 mm"\nposition_noise = 5e-3\nforce_prior_std = 1e-3\n'
         '[[method]]\nname = "kpcs"\nlabel = "kpcs, dwell"\nswitching = "dwell"\npieces_per_section = 3\n',
     )
@@ -377,7 +377,7 @@ def test_profiles_mismatch_and_nothing_told(table2_path):
         load='[load]\ntype = "tip"\nmagnitude = { distribution = "loguniform", low = 0.02, high = 0.03 }\n'
         'direction = "oblique"\nprofiles = ["constant", "contact"]\n',
         sensors="[sensors]\nlayouts = [[1.0]]\n",
-        noise="[noise]\nlevels = [0.5e-3]\n",
+        noise="[noise]\nlevels_rms_3d = [0.5e-3]\n",
         method='[mismatch]\nlevels = [0.1]\nparameters = ["stiffness"]\n[[method]]\nname = "iekf"\n',
     )
     text = f"tell_noise = false\n{text}"  # a top-level key: before the first table

@@ -26,7 +26,7 @@ def simulated(name, samples, seed=None):
 
 def test_iekf_follows_a_contact_the_observer_lags():
     robot, scenario, samples = simulated("tracking_contact_noisy", 300, 4242)
-    noise = scenario.noise_rms / np.sqrt(3)
+    noise = scenario.noise_rms_3d / np.sqrt(3)
     # Told the noise and that the model is exact (the log is of the estimator's robot): the
     # filter's own bands, without the 5 % model-error allowance of the defaults.
     iekf = tracking.run(robot, scenario, "iekf", samples=samples, position_noise=noise, model_uncertainty=0.0)
@@ -119,7 +119,7 @@ def test_iekf_starting_in_contact_finds_the_force():
     robot = ctrforce.load_robot(str(ROOT / "robots" / "paper_table2.toml"))
     for q, force in IN_CONTACT_FROM_THE_START:
         scenario = ctrforce.parse_scenario_toml(
-            f'name = "hold"\nsamples = 40\ndt = 0.01\nsensors = [1.0]\nnoise_rms = 0.0\n'
+            f'name = "hold"\nsamples = 40\ndt = 0.01\nsensors = [1.0]\nnoise_rms_3d = 0.0\n'
             f'[path]\nwaypoints = [{q}, {q}]\n[[load]]\ntype = "tip"\nforce = {force}\n',
             "hold in contact",
         )

@@ -79,13 +79,15 @@ CTRFORCE_INLINE Scenario parse_scenario_toml(const std::string& text, const std:
       sc.samples = static_cast<int>(detail::toml_integer(node, where, k, 2, kMaxScenarioSamples));
     } else if (k == "sensors") {
       sc.sensors = detail::toml_array(node, where, k);
-    } else if (k == "noise_rms") {
-      sc.noise_rms = detail::toml_number(root, k, source);
+    } else if (k == "noise_rms_3d") {
+      sc.noise_rms_3d = detail::toml_number(root, k, source);
     } else if (k == "orientations") {
       if (!node.is_boolean()) throw InputError(where + ": key 'orientations' must be true or false");
       sc.orientations = *node.value<bool>();
-    } else if (k == "orientation_noise_rms") {
-      sc.orientation_noise_rms = detail::toml_number(root, k, source);
+    } else if (k == "orientation_noise_rms_3d") {
+      sc.orientation_noise_rms_3d = detail::toml_number(root, k, source);
+    } else if (k == "noise_rms" || k == "orientation_noise_rms") {
+      throw InputError(where + ": key '" + k + "' is now '" + k + "_3d' (the 3-D RMS of the error per sensor)");
     } else if (k == "noise_seed") {
       sc.noise_seed = static_cast<unsigned>(detail::toml_integer(node, where, k, 0, 4294967295LL));
     } else if (k == "path") {

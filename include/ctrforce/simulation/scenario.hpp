@@ -30,12 +30,12 @@ struct Scenario {
   double dt = 0.01;  ///< s
   std::vector<LoadSpec> loads;
   std::vector<double> sensors{1.0};
-  double noise_rms = 0.0;  ///< m, RMS of the 3-D position error per sensor
+  double noise_rms_3d = 0.0;  ///< m, RMS of the 3-D position error per sensor
   unsigned noise_seed = 1;
   /// Write sensor orientations (qw_k..qz_k: the inner tube's material frame at the sensor, a
-  /// coil fixed in it) with a random rotation error of RMS angle orientation_noise_rms (rad).
+  /// coil fixed in it) with a random rotation error of RMS angle orientation_noise_rms_3d (rad).
   bool orientations = false;
-  double orientation_noise_rms = 0.0;
+  double orientation_noise_rms_3d = 0.0;
 
   void validate(const Robot& robot, const std::string& source = "scenario") const;
 
@@ -64,13 +64,13 @@ CTRFORCE_INLINE void Scenario::validate(const Robot& robot, const std::string& s
   if (!step.size() && samples < 2)
     throw InputError(source + ": samples = " + std::to_string(samples) + " must be >= 2");
   if (!(dt > 0) || !(dt <= 3600)) throw InputError(source + ": dt = " + Robot::num(dt) + " s must be in (0, 3600]");
-  if (!(noise_rms >= 0) || !(noise_rms <= 1))
-    throw InputError(source + ": noise_rms = " + Robot::num(noise_rms) + " m must be in [0, 1]");
-  if (!(orientation_noise_rms >= 0) || !(orientation_noise_rms <= 1))
-    throw InputError(source + ": orientation_noise_rms = " + Robot::num(orientation_noise_rms) +
+  if (!(noise_rms_3d >= 0) || !(noise_rms_3d <= 1))
+    throw InputError(source + ": noise_rms_3d = " + Robot::num(noise_rms_3d) + " m must be in [0, 1]");
+  if (!(orientation_noise_rms_3d >= 0) || !(orientation_noise_rms_3d <= 1))
+    throw InputError(source + ": orientation_noise_rms_3d = " + Robot::num(orientation_noise_rms_3d) +
                      " rad must be in [0, 1]");
-  if (orientation_noise_rms > 0 && !orientations)
-    throw InputError(source + ": orientation_noise_rms needs orientations = true");
+  if (orientation_noise_rms_3d > 0 && !orientations)
+    throw InputError(source + ": orientation_noise_rms_3d needs orientations = true");
   if (step.size()) {
     const double count = step_count();
     if (!(count <= kMaxSamples))

@@ -61,17 +61,17 @@ CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
     s.true_sensors = tracked.positions;
     const auto ns = s.true_sensors.cols();
     s.measured = s.true_sensors;
-    if (sc.noise_rms > 0)
+    if (sc.noise_rms_3d > 0)
       for (Eigen::Index j = 0; j < ns; ++j)
-        for (int c = 0; c < 3; ++c) s.measured(c, j) += sc.noise_rms / std::sqrt(3.0) * gauss(noise_rng);
+        for (int c = 0; c < 3; ++c) s.measured(c, j) += sc.noise_rms_3d / std::sqrt(3.0) * gauss(noise_rng);
     if (sc.orientations) {
       s.measured_orientations.resize(4, ns);
       for (Eigen::Index j = 0; j < ns; ++j) {
         // The inner tube's material frame: the Bishop frame turned by its twist theta_1.
         Eigen::Quaterniond r(tracked.frames[static_cast<std::size_t>(j)]);
-        if (sc.orientation_noise_rms > 0) {
+        if (sc.orientation_noise_rms_3d > 0) {
           Eigen::Vector3d v;
-          for (int c = 0; c < 3; ++c) v(c) = sc.orientation_noise_rms / std::sqrt(3.0) * gauss(noise_rng);
+          for (int c = 0; c < 3; ++c) v(c) = sc.orientation_noise_rms_3d / std::sqrt(3.0) * gauss(noise_rng);
           if (v.norm() > 0) r = Eigen::Quaterniond(Eigen::AngleAxisd(v.norm(), v.normalized())) * r;
         }
         if (r.w() < 0) r.coeffs() *= -1.0;  // one sign convention: qw >= 0

@@ -62,22 +62,22 @@ struct TruthSample {
 };
 
 /// Cosserat truth along `path(u)`, u = k / (samples - 1): loads(q, t) per sample, sensors at
-/// fractions of beta_1, Gaussian noise of `noise_rms` (RMS of the 3-D error per sensor),
+/// fractions of beta_1, Gaussian noise of `noise_rms_3d` (RMS of the 3-D error per sensor),
 /// seeded; warm-started along the path (the first sample cold).
 CTRFORCE_INLINE std::vector<TruthSample> truth_along(const Robot& robot, const std::function<Actuation(double)>& path,
                                                      int samples, double dt,
                                                      const std::function<Loads(const Actuation&, double)>& loads,
-                                                     const std::vector<double>& sensors, double noise_rms = 0.0,
+                                                     const std::vector<double>& sensors, double noise_rms_3d = 0.0,
                                                      unsigned seed = 1, CosseratOptions options = {});
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_TESTING)
 CTRFORCE_INLINE std::vector<TruthSample> truth_along(const Robot& robot, const std::function<Actuation(double)>& path,
                                                      int samples, double dt,
                                                      const std::function<Loads(const Actuation&, double)>& loads,
-                                                     const std::vector<double>& sensors, double noise_rms,
+                                                     const std::vector<double>& sensors, double noise_rms_3d,
                                                      unsigned seed, CosseratOptions options) {
   StableBranchFollower follower(robot, options);  // the simulator's physics: stable branches only
   std::mt19937 rng(seed);
-  std::normal_distribution<double> gauss(0.0, noise_rms / std::sqrt(3.0));
+  std::normal_distribution<double> gauss(0.0, noise_rms_3d / std::sqrt(3.0));
   std::vector<TruthSample> out;
   for (int k = 0; k < samples; ++k) {
     TruthSample s;
@@ -89,7 +89,7 @@ CTRFORCE_INLINE std::vector<TruthSample> truth_along(const Robot& robot, const s
     s.measured = tracked_points(s.truth.s, s.truth.position, s.truth.rotation, s.truth.twist.row(0).transpose(),
                                 s.q.robot_length(), sensors)
                      .positions;
-    if (noise_rms > 0)
+    if (noise_rms_3d > 0)
       for (Eigen::Index j = 0; j < s.measured.cols(); ++j)
         for (int c = 0; c < 3; ++c) s.measured(c, j) += gauss(rng);
     out.push_back(std::move(s));

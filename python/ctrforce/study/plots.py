@@ -45,7 +45,7 @@ def plots(result, out):
                         [
                             r["force_error_pct"]
                             for r in ok
-                            if r["method"] == label and r["layout"] == key and r["noise_m"] == n
+                            if r["method"] == label and r["layout"] == key and r["noise_rms_3d_m"] == n
                         ]
                         or [np.nan],
                         [25, 50, 75],

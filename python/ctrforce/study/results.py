@@ -108,7 +108,7 @@ RUN_COLUMNS = [
     "draw",
     "layout",
     "sensors",
-    "noise_m",
+    "noise_rms_3d_m",
     "noise_seed",
     "q",
     "load_type",
@@ -230,7 +230,7 @@ def summary(result, plots=()):
         ]
         for r in result.failed[:20]:
             md.append(
-                f"| {r['run']} | {r['configuration']} | {r['layout']} | {1e3 * r['noise_m']:g} | {r['method']} | {r['error']} |"
+                f"| {r['run']} | {r['configuration']} | {r['layout']} | {1e3 * r['noise_rms_3d_m']:g} | {r['method']} | {r['error']} |"
             )
         if len(result.failed) > 20:
             md.append(f"| ... | {len(result.failed) - 20} more in runs.parquet (status = failed) | | | | |")
@@ -247,7 +247,9 @@ def summary(result, plots=()):
             key = ",".join(f"{f:g}" for f in layout)
             for noise in s.noise_levels:
                 group = [
-                    r for r in result.runs if r["method"] == label and r["layout"] == key and r["noise_m"] == noise
+                    r
+                    for r in result.runs
+                    if r["method"] == label and r["layout"] == key and r["noise_rms_3d_m"] == noise
                 ]
                 g = [r for r in group if r["status"] == "ok"]
 
@@ -344,7 +346,7 @@ def _by_mismatch(result):
                     r
                     for r in ok
                     if r["method"] == label
-                    and r["noise_m"] == noise
+                    and r["noise_rms_3d_m"] == noise
                     and (r["mismatch_parameter"], r["mismatch_level"]) == (parameter, level)
                 ]
                 n, err, cov = stats(g)
@@ -360,7 +362,7 @@ def _by_mismatch(result):
     ]
     for label, _, _ in s.methods:
         mine = [r for r in ok if r["method"] == label]
-        target = [r for r in mine if r["noise_m"] <= 1e-3 + 1e-12 and r["mismatch_level"] <= 0.05 + 1e-12]
+        target = [r for r in mine if r["noise_rms_3d_m"] <= 1e-3 + 1e-12 and r["mismatch_level"] <= 0.05 + 1e-12]
         n, err, _ = stats(target)
         _, _, cov = stats(mine)
         per = [stats([r for r in target if r["profile"] == p])[1] for p in s.profiles]

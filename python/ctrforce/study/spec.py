@@ -52,7 +52,7 @@ KEYS = {
     "load": {"type", "magnitude", "direction", "draws", "s_begin", "s_end", "profiles"},
     "mismatch": {"levels", "parameters"},
     "sensors": {"layouts"},
-    "noise": {"levels", "seeds"},
+    "noise": {"levels_rms_3d", "seeds"},
     "placement": {"candidates", "sizes", "rank_by"},
     "load.magnitude": {"distribution", "low", "high", "mean", "std", "values"},
 }
@@ -180,9 +180,11 @@ def parse_spec(text, source="<spec>", base=None):
         raise StudyError(f'{source}: load.s_begin / s_end: only for type = "distributed"')
 
     layouts, rank_by = _layouts(doc, kind, robot, source)
-    levels = get("noise", "levels", list, [0.0])
+    levels = get("noise", "levels_rms_3d", list, [0.0])
     if not levels or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1 for v in levels):
-        raise StudyError(f"{source}: noise.levels = {levels!r}: expected a non-empty list of RMS errors in [0, 1] m")
+        raise StudyError(
+            f"{source}: noise.levels_rms_3d = {levels!r}: expected a non-empty list of RMS errors in [0, 1] m"
+        )
     seeds = get("noise", "seeds", int, 1)
     if seeds < 1:
         raise StudyError(f"{source}: noise.seeds = {seeds}: need at least 1")
