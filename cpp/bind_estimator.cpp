@@ -82,8 +82,8 @@ void bind_estimator(py::module_& m) {
                 tips.row(k) = est.tip.transpose();
                 residual(k) = est.residual;
                 status[static_cast<std::size_t>(k)] = status_name(est.status);
-                for (Eigen::Index i = 0; i < est.force_covariance.rows() && i < 3 * nf; ++i)
-                  force_std(k, i) = std::sqrt(std::max(0.0, est.force_covariance(i, i)));
+                const Eigen::Matrix3Xd sd = est.force_std();
+                force_std.row(k) = Eigen::Map<const Eigen::RowVectorXd>(sd.data(), 3 * nf);
               }
             }
             py::dict out;

@@ -89,14 +89,11 @@ void bind_observer(py::module_& m) {
                     "(3 NF, 3 NF) covariance of the stacked forces, N^2, with the allowance for model error "
                     "(ObserverOptions.model_uncertainty; iekf; empty for kpcs)")
       .def_property_readonly(
-          "force_std",
-          [](const Estimate& e) {
-            Eigen::MatrixXd s = Eigen::MatrixXd::Zero(e.forces.cols(), 3);
-            for (Eigen::Index k = 0; k < s.rows() && 3 * k + 2 < e.force_covariance.rows(); ++k)
-              for (int a = 0; a < 3; ++a) s(k, a) = std::sqrt(std::max(0.0, e.force_covariance(3 * k + a, 3 * k + a)));
-            return s;
-          },
+          "force_std", [](const Estimate& e) { return Eigen::MatrixXd(e.force_std().transpose()); },
           "(NF, 3) standard deviations of the forces, N (iekf; zeros for kpcs)")
+      .def_property_readonly("resultant_force_std", &Estimate::resultant_force_std,
+                             "(3,) standard deviation of the resultant force (the sum of the forces), N (iekf; zeros "
+                             "for kpcs)")
       .def_readonly("normalized_innovation", &Estimate::normalized_innovation,
                     "nu^T S^-1 nu / (3 NS) at the prior: ~1 when position_noise and omega_F fit the data")
       .def_readonly("position_noise", &Estimate::position_noise,

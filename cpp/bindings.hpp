@@ -12,4 +12,5 @@ void bind_estimator(pybind11::module_& m);  // after bind_observer: uses its typ
 void bind_simulate(pybind11::module_& m);
 void bind_shape(pybind11::module_& m);
 void bind_testing(pybind11::module_& m);
+void bind_metrics(pybind11::module_& m);
 }  // namespace ctrforce::python

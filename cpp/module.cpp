@@ -23,4 +23,5 @@ PYBIND11_MODULE(_core, m) {
   ctrforce::python::bind_simulate(m);
   ctrforce::python::bind_shape(m);
   ctrforce::python::bind_testing(m);
+  ctrforce::python::bind_metrics(m);
 }

@@ -15,6 +15,7 @@
 #include "ctrforce/estimator.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/pcs.hpp"
+#include "ctrforce/simulation/metrics.hpp"
 #include "ctrforce/simulation/paper.hpp"
 #include "ctrforce/simulation/simulate.hpp"
 
@@ -57,25 +58,33 @@ DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, 
   const PcsModel pcc(robot, {}, sc.sensors);
   const long total = static_cast<long>(sc.path().size());
   std::vector<double> times;
-  std::vector<Eigen::Vector3d> forces;
+  metrics::Rows tip(total, 3), pcc_tip(total, 3), true_tip(total, 3), force(total, 3), true_force(total, 3);
+  Eigen::VectorXd beta1(total);
   simulate(robot, sc, [&](const SimulatedSample& s) {
     log_columns.write_row(log, s, 15);
     const auto t0 = std::chrono::steady_clock::now();
     const Estimate e = estimator.update(s.t, s.q, s.measured);
     times.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     estimate_cols.write_row(est_out, e, 12);
-    const double L = s.q.robot_length();
-    d.pcc_tip_error_pct += 100 * (pcc.pcc(s.q, false).tip - s.true_tip).norm() / L / total;
-    if (d.samples >= total / 2) d.estimate_tip_error_pct += 100 * (e.tip - s.true_tip).norm() / L / (total - total / 2);
-    if (d.samples >= total - total / 4) forces.push_back(e.forces.col(0));
-    d.true_force = s.true_force;
-    ++d.samples;
+    const long k = d.samples++;
+    tip.row(k) = e.tip.transpose();
+    pcc_tip.row(k) = pcc.pcc(s.q, false).tip.transpose();
+    true_tip.row(k) = s.true_tip.transpose();
+    force.row(k) = e.forces.col(0).transpose();
+    true_force.row(k) = s.true_force.transpose();
+    beta1(k) = s.q.robot_length();
     if (progress) progress(d.samples, total);
   });
-  for (const auto& f : forces) d.estimated_force += f / static_cast<double>(forces.size());
-  d.force_error_pct = 100 * std::abs(d.estimated_force.norm() - d.true_force.norm()) / d.true_force.norm();
-  d.force_angle_deg =
-      std::acos(std::clamp(d.estimated_force.normalized().dot(d.true_force.normalized()), -1.0, 1.0)) * 180 / kPi;
+  // The unloaded model over the path, the estimate over its second half, the force over the last quarter.
+  d.pcc_tip_error_pct = 100 * metrics::tip_error(pcc_tip, true_tip, beta1).mean();
+  d.estimate_tip_error_pct = 100 * metrics::tip_error(tip, true_tip, beta1).tail(total - total / 2).mean();
+  metrics::Mask last_quarter = metrics::Mask::Constant(total, false);
+  last_quarter.tail(total / 4) = true;
+  const metrics::MeanForceError fe = metrics::mean_force_error(force, true_force, last_quarter);
+  d.force_error_pct = 100 * fe.magnitude;
+  d.force_angle_deg = fe.angle_deg;
+  d.estimated_force = force.bottomRows(total / 4).colwise().mean().transpose();
+  d.true_force = true_force.row(total - 1).transpose();
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
   d.us_per_sample_median = times[times.size() / 2];
   if (!log || !est_out) throw InputError(out_dir + ": write failed");

@@ -7,10 +7,12 @@
 //   simulation/shape.hpp       one shape from any model (PCC, PCS, Cosserat) with its equilibria
 //   simulation/paper.hpp       the paper's built-in robot and scenario
 //   simulation/testing.hpp     the test kit: truth along any path, shape errors, references
+//   simulation/metrics.hpp     scores of estimates against the truth (J_e, force errors, coverage)
 #pragma once
 
 #include "ctrforce/simulation/branch.hpp"
 #include "ctrforce/simulation/load_kinds.hpp"
+#include "ctrforce/simulation/metrics.hpp"
 #include "ctrforce/simulation/paper.hpp"
 #include "ctrforce/simulation/scenario.hpp"
 #include "ctrforce/simulation/shape.hpp"

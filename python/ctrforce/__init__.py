@@ -5,6 +5,7 @@ Units are SI; frames and actuation follow docs/how-to/units-frames.md (alpha at 
 length, tubes innermost first).
 """
 
+from . import metrics  # noqa: E402, F401
 from ._core import (  # noqa: F401
     Actuation,
     ConvergenceError,
@@ -118,6 +119,7 @@ __all__ = [
     "TrackerFrame",
     "TrackerLog",
     "load_tracker",
+    "metrics",
     "tracked_points",
     "parse_tracker_toml",
     "format_tracker_toml",

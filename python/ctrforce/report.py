@@ -56,9 +56,6 @@ def options_for(method, scenario=None):
     return opt
 
 
-resultant_std = tracking.resultant_std
-
-
 def run_simulation(robot, scenario, forces, method="kpcs", samples=None):
     """Estimate one simulated scenario with `method` and return the report's per-sample arrays.
 
@@ -93,7 +90,7 @@ def run_simulation(robot, scenario, forces, method="kpcs", samples=None):
         out["pcc_err"].append(_errors_along(pcc.s, pcc.positions, s.truth))
         out["est_err"].append(_errors_along(shape.s, shape.positions, s.truth))
         out["force"].append(e.forces.sum(axis=0))
-        out["force_std"].append(resultant_std(e))
+        out["force_std"].append(e.resultant_force_std)
         out["true_force"].append(s.true_force)
         out["pcc_tip"].append(np.linalg.norm(pcc.tip_position - s.true_tip) / beta1)
         out["est_tip"].append(np.linalg.norm(e.tip - s.true_tip) / beta1)
@@ -171,7 +168,7 @@ def run_experiment(robot, scenario, truth_robot, skip=15, iekf_options=None):
             je.append(np.linalg.norm(e.tip - s.true_tip) / s.q.beta[0])
             forces.append(e.forces[0])
             noise.append(e.position_noise[0] if len(e.position_noise) else np.nan)
-            std.append(resultant_std(e))
+            std.append(e.resultant_force_std)
             cov = np.asarray(e.force_covariance)
             sigma.append(np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) if cov.size else np.full(3, np.nan))
         out["methods"][method] = {
@@ -598,10 +595,9 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False, eng=N
 
 def force_error(run, method, skip=15):
     """Mean |estimated - true force| / |true force| in % over a run's samples after `skip`."""
-    f = np.asarray(run["methods"][method]["force"])
-    t = np.asarray(run["true_force"])[: len(f)]
-    d = np.linalg.norm(f - t, axis=1)[skip:] / np.maximum(np.linalg.norm(t, axis=1)[skip:], 1e-12)
-    return 100 * float(np.mean(d)) if len(d) else np.nan
+    f = np.asarray(run["methods"][method]["force"])[skip:]
+    t = np.asarray(run["true_force"])[skip : skip + len(f)]
+    return 100 * ctrforce.metrics.mean_relative_force_error(f, t) if len(f) else np.nan
 
 
 if __name__ == "__main__":

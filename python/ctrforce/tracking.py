@@ -69,48 +69,25 @@ def score(samples, estimates, skip=SKIP):
     mask[skip:] = True
     for k in onsets + releases:
         mask[k : k + GUARD] = False
+    m = ctrforce.metrics
     beta1 = np.array([s.q.beta[0] for s in samples])
-    tip_err = np.array([np.linalg.norm(e.tip - s.true_tip) for e, s in zip(estimates, samples)]) / beta1
+    tip_err = m.tip_error(np.array([e.tip for e in estimates]), np.array([s.true_tip for s in samples]), beta1)
     F = np.array([e.forces.sum(axis=0) for e in estimates])
     Ft = np.array([s.true_force for s in samples])
     tangent = np.array([s.truth.tip_rotation[:, 2] for s in samples])
-    err = F - Ft
-    lateral = err - (err * tangent).sum(axis=1, keepdims=True) * tangent
-    lateral_true = Ft - (Ft * tangent).sum(axis=1, keepdims=True) * tangent
-    f_ref = np.sqrt(np.mean(np.sum(Ft[mask] ** 2, axis=1))) if mask.any() else np.nan
-    lat_ref = np.sqrt(np.mean(np.sum(lateral_true[mask] ** 2, axis=1))) if mask.any() else np.nan
+    lateral = m.lateral_force_error(F, Ft, tangent, mask)
     out = {
         "tip_error_pct": 100 * float(np.mean(tip_err[mask])),
-        "force_error_pct": 100 * float(np.mean(np.linalg.norm(err[mask], axis=1)) / f_ref),
-        "lateral_error_of_force_pct": 100 * float(np.mean(np.linalg.norm(lateral[mask], axis=1)) / f_ref),
-        "lateral_error_pct": 100 * float(np.mean(np.linalg.norm(lateral[mask], axis=1)) / lat_ref),
-        "settle_samples": [],
-        "left_after_release_pct": [],
+        "force_error_pct": 100 * m.force_error_of_rms_force(F, Ft, mask),
+        "lateral_error_of_force_pct": 100 * lateral[0],
+        "lateral_error_pct": 100 * lateral[1],
+        "settle_samples": [m.settle_samples(F, Ft, k) for k in onsets],
+        "left_after_release_pct": [100 * m.left_after_release(F, Ft, k) for k in releases],
         "status": {str(st): sum(1 for e in estimates if str(e.status) == str(st)) for st in _statuses()},
     }
-    for k in onsets:
-        contact = np.linalg.norm(Ft[k])
-        e = np.linalg.norm(err[k:], axis=1) <= 0.3 * contact
-        settle = next((j for j in range(len(e)) if e[j : j + 10].all()), len(e))
-        out["settle_samples"].append(int(settle))
-    for k in releases:
-        contact = np.linalg.norm(Ft[k - 1])
-        window = F[min(k + 20, n - 1) : min(k + 30, n)]
-        out["left_after_release_pct"].append(100 * float(np.mean(np.linalg.norm(window, axis=1)) / contact))
     if estimates and estimates[0].force_covariance.size:
-        sd = np.array([resultant_std(e) for e in estimates])
-        held = np.abs(err) <= sd
-        out["coverage"] = [float(np.mean(held[mask, c])) for c in range(3)]
+        out["coverage"] = list(m.coverage(F, Ft, np.array([e.resultant_force_std for e in estimates]), mask))
     return out
-
-
-def resultant_std(e):
-    """1-sigma of the resultant force (3,) from an estimate's covariance (zeros without one)."""
-    nf = e.forces.shape[0]
-    if not e.force_covariance.size:
-        return np.zeros(3)
-    S = e.force_covariance.reshape(nf, 3, nf, 3).sum(axis=(0, 2))
-    return np.sqrt(np.maximum(np.diag(S), 0.0))
 
 
 def errors_along(shape_s, shape_p, truth, grid):

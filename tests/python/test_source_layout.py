@@ -9,7 +9,7 @@ CPP_LAYERS = ["core", "schema", "solver", "pcs", "cosserat", "estimator", "simul
 # The Python layers: a module imports only its own layer and the layers before it. The package
 # root re-exports the bound core and the calibration (layer 1).
 PY_LAYERS = [
-    {"_core", "_csv", "engine", "igtl", "plot", "testing"},
+    {"_core", "_csv", "engine", "igtl", "metrics", "plot", "testing"},
     {"__init__", "calibration", "tracking", "sweep"},
     {"live", "replay", "view", "report", "study"},
     {"cli", "__main__"},

@@ -1,6 +1,7 @@
 // ctrforce — estimator options, the observer's modes and one sample's estimate (plain values).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -213,6 +214,32 @@ struct Estimate {
   double omega_F = 0.0;
   int linearisations = 0;  ///< Gauss-Newton linearisations (PCS tangents) this sample (iekf)
   int evaluations = 0;     ///< PCS evaluations this sample (iekf)
+
+  /// 1-sigma of component `axis` of force k, N: the root of force_covariance's diagonal (0
+  /// without error bars).
+  double force_std(Eigen::Index k, int axis) const {
+    const Eigen::Index i = 3 * k + axis;
+    return i < force_covariance.rows() ? std::sqrt(std::max(0.0, force_covariance(i, i))) : 0.0;
+  }
+  /// (3, NF) 1-sigma of each force component, N (zeros without error bars).
+  Eigen::Matrix3Xd force_std() const {
+    Eigen::Matrix3Xd s(3, forces.cols());
+    for (Eigen::Index k = 0; k < forces.cols(); ++k)
+      for (int a = 0; a < 3; ++a) s(a, k) = force_std(k, a);
+    return s;
+  }
+  /// (3) 1-sigma of the resultant force (the sum of the forces), N (zeros without error bars).
+  Eigen::Vector3d resultant_force_std() const {
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    if (force_covariance.rows() != 3 * forces.cols()) return s;
+    for (int a = 0; a < 3; ++a) {
+      double v = 0;
+      for (Eigen::Index k = 0; k < forces.cols(); ++k)
+        for (Eigen::Index j = 0; j < forces.cols(); ++j) v += force_covariance(3 * k + a, 3 * j + a);
+      s(a) = std::sqrt(std::max(0.0, v));
+    }
+    return s;
+  }
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_TYPES)

@@ -40,10 +40,7 @@ CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertain
     c.add_xyz("f", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) { return e.forces(a, k); });
   if (uncertainty)
     for (int k = 0; k < forces; ++k)
-      c.add_xyz("sf", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) {
-        const Eigen::Index i = 3 * k + a;
-        return i < e.force_covariance.rows() ? std::sqrt(std::max(0.0, e.force_covariance(i, i))) : 0.0;
-      });
+      c.add_xyz("sf", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) { return e.force_std(k, a); });
   c.add_xyz("tip_", "", [](const Estimate& e, int a) { return e.tip(a); });
   c.add("residual", [](const Estimate& e) { return e.residual; });
   c.add_text("status", [](const Estimate& e) { return status_name(e.status); });

@@ -267,7 +267,7 @@ def _estimate_run(robot, scenario, sim, task, method, toml):
     }
     for j, (s, e) in enumerate(zip(sim, estimates)):
         F = e.forces.sum(axis=0)
-        sd = [float(v) for v in tracking.resultant_std(e)] if e.force_covariance.size else [math.nan] * 3
+        sd = [float(v) for v in e.resultant_force_std] if e.force_covariance.size else [math.nan] * 3
         rows.append(
             {
                 "sample": j,
