@@ -35,7 +35,7 @@ direction = "lateral"
 [sensors]
 layouts = [[1.0], [0.5, 1.0]]
 [noise]
-levels = [0.25e-3, 0.5e-3]
+levels_rms_3d = [0.25e-3, 0.5e-3]
 [[method]]
 name = "iekf"
 [[method]]

@@ -132,7 +132,7 @@ direction = "lateral"
 [sensors]
 layouts = [[1.0]]
 [noise]
-levels = [0.0]
+levels_rms_3d = [0.0]
 [[method]]
 name = "iekf"
 TOML
