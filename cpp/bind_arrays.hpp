@@ -55,4 +55,15 @@ inline Eigen::Matrix4Xd quaternions_from_rows(const Array& a, const char* name, 
   return out;
 }
 
+/// (N, K * width) row blocks (x_1, y_1, z_1, x_2, ..) as a numpy (N, K, width) array.
+inline pybind11::array_t<double> row_blocks(const Eigen::MatrixXd& m, long width) {
+  const long n = static_cast<long>(m.rows()), k = static_cast<long>(m.cols()) / width;
+  pybind11::array_t<double> out({n, k, width});
+  auto o = out.mutable_unchecked<3>();
+  for (long i = 0; i < n; ++i)
+    for (long j = 0; j < k; ++j)
+      for (long c = 0; c < width; ++c) o(i, j, c) = m(i, j * width + c);
+  return out;
+}
+
 }  // namespace ctrforce::python

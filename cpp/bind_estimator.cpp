@@ -1,4 +1,7 @@
-// The streaming Estimator and the estimates CSV (bind_observer.cpp: its options, modes and estimates).
+// The streaming Estimator, its run over a log, its session and the estimates CSV (bind_observer.cpp: its options, modes
+// and estimates).
+#include <algorithm>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <tuple>
@@ -11,6 +14,7 @@
 #include "bind_arrays.hpp"
 #include "bind_options.hpp"
 #include "bindings.hpp"
+#include "ctrforce/core/tracker_frame.hpp"
 #include "ctrforce/estimator.hpp"
 #include "ctrforce/io.hpp"
 
@@ -50,55 +54,28 @@ void bind_estimator(py::module_& m) {
           "options.orientation_noise.")
       .def(
           "run",
-          [](Estimator& e, const Eigen::VectorXd& t, const Eigen::MatrixXd& q, const Eigen::MatrixXd& measured,
-             const std::optional<Eigen::MatrixXd>& orientations) {
-            const Eigen::Index N = t.size(), nf = e.model().force_count(), ns = e.model().sensor_count();
-            if (q.rows() != N || measured.rows() != N || measured.cols() != 3 * ns)
-              throw InputError("Estimator.run: expected t (N,), q (N, 2n) and measured (N, 3*NS) with NS = " +
-                               std::to_string(ns));
-            if (orientations && (orientations->rows() != N || orientations->cols() != 4 * ns))
-              throw InputError("Estimator.run: expected orientations (N, 4*NS) with NS = " + std::to_string(ns) +
-                               ", got (" + std::to_string(orientations->rows()) + ", " +
-                               std::to_string(orientations->cols()) + ")");
-            if (orientations && (orientations->array().isInf()).any())
-              throw InputError("Estimator.run: non-finite orientation (NaN marks a missing one; inf is an error)");
-            if ((measured.array().isInf()).any() || !t.allFinite() || !q.allFinite())
-              throw InputError("Estimator.run: non-finite value (NaN positions are dropouts; inf is an error)");
-            Eigen::MatrixXd forces(N, 3 * nf), tips(N, 3), force_std = Eigen::MatrixXd::Zero(N, 3 * nf);
-            Eigen::VectorXd residual(N);
-            std::vector<std::string> status(static_cast<std::size_t>(N));
-            {
-              py::gil_scoped_release release;
-              for (Eigen::Index k = 0; k < N; ++k) {
-                const Eigen::VectorXd row = measured.row(k).transpose();
-                Eigen::Matrix4Xd quat(4, orientations ? ns : 0);
-                if (orientations) {
-                  const Eigen::VectorXd qrow = orientations->row(k).transpose();
-                  quat = Eigen::Map<const Eigen::Matrix4Xd>(qrow.data(), 4, ns);
-                }
-                const Estimate est = e.update(t(k), Actuation::from_q(q.row(k).transpose()),
-                                              Eigen::Map<const Eigen::Matrix3Xd>(row.data(), 3, ns), quat);
-                forces.row(k) = Eigen::Map<const Eigen::RowVectorXd>(est.forces.data(), 3 * nf);
-                tips.row(k) = est.tip.transpose();
-                residual(k) = est.residual;
-                status[static_cast<std::size_t>(k)] = status_name(est.status);
-                const Eigen::Matrix3Xd sd = est.force_std();
-                force_std.row(k) = Eigen::Map<const Eigen::RowVectorXd>(sd.data(), 3 * nf);
-              }
-            }
-            py::dict out;
-            out["forces"] = forces;
-            out["tip"] = tips;
-            out["residual"] = residual;
-            out["force_std"] = force_std;
-            out["status"] = status;
-            return out;
+          [](Estimator& e, const TrackerLog& log, const std::optional<TrackerFrame>& tracker, long shapes,
+             double warn_distance, double warn_jump) {
+            if (!(warn_distance >= 0) || !(warn_jump >= 0))
+              throw InputError("Estimator.run: warn_distance and warn_jump must be >= 0 (0: off)");
+            if (tracker)
+              tracker->check_sizes(static_cast<int>(e.model().sensor_count()), e.model().robot().tube_count(),
+                                   "Estimator.run: tracker");
+            RunOptions o;
+            o.source = log.source;
+            o.plausibility = {warn_distance, warn_jump};
+            o.shapes_from = shapes == 0 ? -1 : shapes < 0 ? 0 : std::max(0L, log.rows() - shapes);
+            const TrackerLogRows rows(log, tracker ? &*tracker : nullptr);  // validates the log
+            py::gil_scoped_release release;
+            return run_estimator(e, rows, o);
           },
-          "t"_a, "q"_a, "measured"_a, "orientations"_a = py::none(),
-          "All samples in C++: t (N,), q (N, 2n), measured (N, 3*NS) as x_1,y_1,z_1,x_2,..., optionally "
-          "orientations (N, 4*NS) as qw_1,qx_1,qy_1,qz_1,qw_2,...; returns a dict "
-          "with forces (N, 3*NF), force_std (N, 3*NF; zeros for kpcs), tip (N, 3), residual (N,) and status (N "
-          "strings).")
+          "log"_a, "tracker"_a = py::none(), "shapes"_a = 0, "warn_distance"_a = PlausibilityOptions{}.max_distance,
+          "warn_jump"_a = PlausibilityOptions{}.max_jump,
+          "Every row of a TrackerLog in C++ (the driver behind ctrforce estimate): a Trajectory. The log is in "
+          "the base frame and in m unless `tracker` (TrackerFrame) says otherwise; shapes: keep the estimated "
+          "backbones of the last `shapes` samples (-1: all, 0: none); warn_distance / warn_jump: the "
+          "implausible-measurement checks (robot lengths; 0: off), reported in Trajectory.warnings. Goes on "
+          "from the estimator's state (reset() for a new run). Errors name the log and line.")
       .def("shape", &Estimator::shape, "Dense estimated backbone at the last sample.")
       .def("reset", &Estimator::reset, "Forget every sample: the next update starts a new run.")
       .def_property_readonly("mode", &Estimator::mode, "the current kpcs ObserverMode (kpcs only)")
@@ -109,31 +86,43 @@ void bind_estimator(py::module_& m) {
                ")";
       });
 
-  // The checks behind `ctrforce estimate`'s implausible-measurement warnings, for ctrforce live.
-  py::class_<PlausibilityCheck>(m, "PlausibilityCheck",
-                                "Warnings for implausible tracker measurements: a sensor far from the estimated robot "
-                                "or one that jumped between samples (the wrong frame, units or sensor order, a coil "
-                                "out of its field), as ctrforce estimate prints them.")
-      .def(py::init([](double max_distance, double max_jump) {
-             if (!(max_distance >= 0) || !(max_jump >= 0))
-               throw InputError("PlausibilityCheck: max_distance and max_jump must be >= 0 (0: off)");
-             return PlausibilityCheck(PlausibilityOptions{max_distance, max_jump});
+  // The stepping behind Estimator.run, for a per-sample loop (ctrforce live).
+  py::class_<EstimatorSession>(m, "EstimatorSession",
+                               "An Estimator stepped sample by sample with ctrforce estimate's checks: the "
+                               "implausible-measurement warnings (a sensor far from the estimated robot, or one that "
+                               "jumped: the wrong frame, units or sensor order, a coil out of its field) and errors "
+                               "that name the source.")
+      .def(py::init([](Estimator& e, std::string source, double warn_distance, double warn_jump) {
+             if (!(warn_distance >= 0) || !(warn_jump >= 0))
+               throw InputError("EstimatorSession: warn_distance and warn_jump must be >= 0 (0: off)");
+             return std::make_unique<EstimatorSession>(e, std::move(source),
+                                                       PlausibilityOptions{warn_distance, warn_jump});
            }),
-           "max_distance"_a = PlausibilityOptions{}.max_distance, "max_jump"_a = PlausibilityOptions{}.max_jump,
-           "max_distance: measured to estimated sensor, max_jump: a sensor's motion between two samples, both in "
+           py::keep_alive<1, 2>(), "estimator"_a, "source"_a = "<samples>",
+           "warn_distance"_a = PlausibilityOptions{}.max_distance, "warn_jump"_a = PlausibilityOptions{}.max_jump,
+           "warn_distance: measured to estimated sensor, warn_jump: a sensor's motion between two samples, both in "
            "robot lengths (beta_1); 0 turns a check off.")
       .def(
-          "check",
-          [](PlausibilityCheck& c, const Array& measured, const Array& estimated, double robot_length) {
-            const Eigen::Matrix3Xd m = points_from_rows(measured, "measured", -1, true);
-            const Eigen::Matrix3Xd e = points_from_rows(estimated, "estimated", m.cols());
-            if (!(robot_length > 0)) throw InputError("PlausibilityCheck.check: robot_length must be > 0");
-            return c.check(m, e, robot_length);
+          "step",
+          [](EstimatorSession& s, double t, const Actuation& q, const Array& measured,
+             const std::optional<Array>& orientations, long line) {
+            const long ns = s.estimator().model().sensor_count();
+            TrackerSample sample;
+            sample.t = t;
+            sample.q = q;
+            sample.positions = points_from_rows(measured, "measured", ns, true);
+            if (orientations) sample.orientations = quaternions_from_rows(*orientations, "orientations", ns);
+            sample.line = line;
+            py::gil_scoped_release release;
+            return s.step(sample);
           },
-          "measured"_a, "estimated"_a, "robot_length"_a,
-          "One message per implausible sensor at this sample (empty: none). measured (NS, 3) m, NaN rows are "
-          "dropouts; estimated (NS, 3) m (Estimate.sensors); robot_length: beta_1, m. Remembers the last "
-          "measurement of each sensor for the jump check.");
+          "t"_a, "actuation"_a, "measured"_a, "orientations"_a = py::none(), "line"_a = 0,
+          "One sample, as Estimator.update takes it (base frame, m); then `warnings` holds its warnings. line: "
+          "where it came from, for the messages (0: none).")
+      .def_property_readonly("warnings", &EstimatorSession::warnings, "SampleWarning list of the last step")
+      .def_property_readonly(
+          "estimator", [](EstimatorSession& s) -> Estimator& { return s.estimator(); },
+          py::return_value_policy::reference_internal, "the Estimator it steps");
 
   // The estimates CSV as `ctrforce estimate` writes it, for writers in Python (ctrforce live).
   m.def(

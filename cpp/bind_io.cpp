@@ -21,17 +21,6 @@ namespace ctrforce::python {
 
 namespace {
 
-/// (N, K * width) row blocks as a numpy (N, K, width) array.
-py::array_t<double> blocks(const Eigen::MatrixXd& m, long width) {
-  const long n = static_cast<long>(m.rows()), k = static_cast<long>(m.cols()) / width;
-  py::array_t<double> out({n, k, width});
-  auto o = out.mutable_unchecked<3>();
-  for (long i = 0; i < n; ++i)
-    for (long j = 0; j < k; ++j)
-      for (long c = 0; c < width; ++c) o(i, j, c) = m(i, j * width + c);
-  return out;
-}
-
 /// A numpy (N, K, width) array to (N, K * width) rows; `k` < 0 takes the array's K.
 Eigen::MatrixXd from_blocks(const Array& a, const char* name, long n, long k, long width, const char* what) {
   if (a.ndim() != 3 || a.shape(0) != n || a.shape(2) != width || (k >= 0 && a.shape(1) != k))
@@ -130,13 +119,13 @@ void bind_io(py::module_& m) {
       .def_readonly("t", &TrackerLog::t, "(N,) s")
       .def_readonly("q", &TrackerLog::q, "(N, 2n) alpha_1..alpha_n (rad), beta_1..beta_n (m), as logged")
       .def_property_readonly(
-          "positions", [](const TrackerLog& l) { return blocks(l.positions, 3); },
+          "positions", [](const TrackerLog& l) { return row_blocks(l.positions, 3); },
           "(N, NS, 3) sensor positions in the log's frame and units; NaN: a dropout")
       .def_property_readonly(
           "orientations",
           [](const TrackerLog& l) -> py::object {
             if (l.orientations.cols() == 0) return py::none();
-            return blocks(l.orientations, 4);
+            return row_blocks(l.orientations, 4);
           },
           "(N, NS, 4) qw, qx, qy, qz sensor to tracker, or None (no quaternion columns)")
       .def_property_readonly(

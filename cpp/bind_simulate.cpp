@@ -83,6 +83,15 @@ void bind_simulate(py::module_& m) {
       },
       "truth_robot"_a, "scenario"_a, "options"_a = CosseratOptions{},
       "Cosserat ground truth for every sample of the scenario (list of SimulatedSample).");
+  m.def(
+      "simulated_tracker_log",
+      [](const std::vector<SimulatedSample>& samples, bool orientations, const std::string& source) {
+        return simulated_tracker_log(samples, orientations, source);
+      },
+      "samples"_a, "orientations"_a = true, "source"_a = "<simulation>",
+      "What the tracker saw of simulated samples (ctrforce.simulate), as a TrackerLog in the base frame and in m: "
+      "the estimator's input (Estimator.run). orientations: the measured sensor orientations, where the scenario "
+      "writes them.");
 }
 
 }  // namespace ctrforce::python

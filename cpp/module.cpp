@@ -19,6 +19,7 @@ PYBIND11_MODULE(_core, m) {
   ctrforce::python::bind_cosserat(m);
   ctrforce::python::bind_pcs(m);
   ctrforce::python::bind_observer(m);
+  ctrforce::python::bind_run(m);
   ctrforce::python::bind_estimator(m);
   ctrforce::python::bind_simulate(m);
   ctrforce::python::bind_shape(m);

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -55,26 +54,31 @@ DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, 
   const CsvColumns<Estimate> estimate_cols =
       estimate_columns(1, estimator.method() == EstimatorMethod::Iekf, static_cast<int>(sc.sensors.size()));
   estimate_cols.write_header(est_out);
-  const PcsModel pcc(robot, {}, sc.sensors);
   const long total = static_cast<long>(sc.path().size());
-  std::vector<double> times;
-  metrics::Rows tip(total, 3), pcc_tip(total, 3), true_tip(total, 3), force(total, 3), true_force(total, 3);
-  Eigen::VectorXd beta1(total);
+  std::vector<SimulatedSample> samples;
   simulate(robot, sc, [&](const SimulatedSample& s) {
     log_columns.write_row(log, s, 15);
-    const auto t0 = std::chrono::steady_clock::now();
-    const Estimate e = estimator.update(s.t, s.q, s.measured);
-    times.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    estimate_cols.write_row(est_out, e, 12);
-    const long k = d.samples++;
-    tip.row(k) = e.tip.transpose();
+    samples.push_back(s);
+    if (progress) progress(static_cast<long>(samples.size()), total);
+  });
+  RunOptions run;
+  run.source = d.log_path;
+  const TrackerLog seen = simulated_tracker_log(samples);  // what the tracker saw, as log.csv has it
+  const Trajectory tr = run_estimator(estimator, TrackerLogRows(seen), run, [&](const RunStep& step) {
+    estimate_cols.write_row(est_out, step.estimate, 12);
+  });
+  d.samples = tr.samples;
+  const PcsModel pcc(robot, {}, sc.sensors);
+  metrics::Rows pcc_tip(total, 3), true_tip(total, 3), true_force(total, 3);
+  Eigen::VectorXd beta1(total);
+  for (long k = 0; k < total; ++k) {
+    const SimulatedSample& s = samples[static_cast<std::size_t>(k)];
     pcc_tip.row(k) = pcc.pcc(s.q, false).tip.transpose();
     true_tip.row(k) = s.true_tip.transpose();
-    force.row(k) = e.forces.col(0).transpose();
     true_force.row(k) = s.true_force.transpose();
     beta1(k) = s.q.robot_length();
-    if (progress) progress(d.samples, total);
-  });
+  }
+  const metrics::Rows force = tr.resultant_force(), tip = tr.tip;
   // The unloaded model over the path, the estimate over its second half, the force over the last quarter.
   d.pcc_tip_error_pct = 100 * metrics::tip_error(pcc_tip, true_tip, beta1).mean();
   d.estimate_tip_error_pct = 100 * metrics::tip_error(tip, true_tip, beta1).tail(total - total / 2).mean();
@@ -85,8 +89,9 @@ DemoSummary run_demo(const std::string& out_dir, const std::function<void(long, 
   d.force_angle_deg = fe.angle_deg;
   d.estimated_force = force.bottomRows(total / 4).colwise().mean().transpose();
   d.true_force = true_force.row(total - 1).transpose();
+  std::vector<double> times(tr.update_seconds.data(), tr.update_seconds.data() + tr.update_seconds.size());
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
-  d.us_per_sample_median = times[times.size() / 2];
+  d.us_per_sample_median = 1e6 * times[times.size() / 2];
   if (!log || !est_out) throw InputError(out_dir + ": write failed");
   return d;
 }

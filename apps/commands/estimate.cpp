@@ -5,7 +5,6 @@
 
 #include "command.hpp"
 #include "ctrforce/estimator.hpp"
-#include "ctrforce/estimator/plausibility.hpp"
 #include "ctrforce/io.hpp"
 
 namespace ctrforce::cli {
@@ -60,33 +59,31 @@ int run(const EstimateArgs& a) {
       estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf, estimator.model().sensor_count());
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
-  TrackerSample sample;
   long count = 0, warnings = 0;
   constexpr long kMaxWarnings = 10;  // then one line saying the rest are not shown
-  PlausibilityCheck plausible(a.plausibility);
   StopOnSignal stop;
-  while (!StopOnSignal::received() && reader.next(sample)) {
-    Estimate e;
-    try {
-      e = estimator.update(sample.t, sample.q, sample.positions, sample.orientations);
-    } catch (const std::exception& ex) {
-      throw std::runtime_error(reader.where() + ": " + ex.what());
-    }
-    for (const std::string& w : plausible.check(sample.positions, e.sensors, sample.q.robot_length())) {
+  RunOptions run_options;
+  run_options.source = live ? "<stdin>" : a.log;
+  run_options.plausibility = a.plausibility;
+  run_options.record = false;  // rows go to the CSV as they come (a live log never ends)
+  const SampleSource next = [&](TrackerSample& s) { return !StopOnSignal::received() && reader.next(s); };
+  run_estimator(estimator, next, run_options, [&](const RunStep& step) {
+    for (const SampleWarning& w : step.session.warnings()) {
       if (++warnings <= kMaxWarnings)
-        std::cerr << "warning: " << reader.where() << ": sample " << e.sample << ": " << w << "\n";
+        std::cerr << "warning: " << step.session.where(step.sample) << ": sample " << w.sample << ": " << w.message
+                  << "\n";
       else if (warnings == kMaxWarnings + 1)
         std::cerr << "warning: more implausible measurements follow; not shown (--warn-distance, --warn-jump)\n";
     }
-    columns.write_row(out.stream(), e, 12);
+    columns.write_row(out.stream(), step.estimate, 12);
     if (shapes) {
-      const PcsState backbone = estimator.shape();
-      write_shape_rows(shapes->stream(), e.t, backbone.s, backbone.position);
+      const PcsState backbone = step.session.estimator().shape();
+      write_shape_rows(shapes->stream(), step.estimate.t, backbone.s, backbone.position);
     }
     if (live) out.check();  // behind a tracker: every estimate as soon as it exists
     ++count;
     if (progress && count % 100 == 0) std::cerr << "\rsample " << count << std::flush;
-  }
+  });
   if (progress) std::cerr << "\rsamples: " << count << "\n";
   out.check();
   if (shapes) shapes->check();

@@ -5,6 +5,7 @@
 //   core/loads.hpp          external loads: point forces, uniform distributed forces
 //   core/backbone.hpp       a sampled backbone read at arc lengths
 //   core/tracker_frame.hpp  the tracker's frame, units, encoder zeros and sensor offsets
+//   core/tracker_sample.hpp one tracker sample: time, actuation, measured sensors
 //   core/version.hpp        the library version
 #pragma once
 
@@ -14,4 +15,5 @@
 #include "ctrforce/core/loads.hpp"
 #include "ctrforce/core/robot.hpp"
 #include "ctrforce/core/tracker_frame.hpp"
+#include "ctrforce/core/tracker_sample.hpp"
 #include "ctrforce/core/version.hpp"

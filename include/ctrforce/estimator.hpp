@@ -27,5 +27,9 @@
 //   estimator/iekf.hpp           the iterated extended Kalman estimator as an estimation method
 //   estimator/plausibility.hpp   warnings for implausible measurements (frame, units, jumps)
 //   estimator/estimator.hpp      the streaming Estimator facade
+//   estimator/session.hpp        an Estimator stepped through samples: plausibility, error context
+//   estimator/trajectory.hpp     run_estimator, the one driver, and its Trajectory of estimates
 #include "ctrforce/estimator/estimator.hpp"
 #include "ctrforce/estimator/plausibility.hpp"
+#include "ctrforce/estimator/session.hpp"
+#include "ctrforce/estimator/trajectory.hpp"

@@ -94,75 +94,39 @@ class LiveSettings:
     serve_port: int | None = None  # serve the estimates here (0: any free port; None: not at all)
     serve_host: str = "127.0.0.1"
     latency_every: float = 5.0  # print the latency every this many seconds
+    warn_distance: float = 5.0  # implausible: a sensor this far from the estimated robot, robot lengths (0: off)
+    warn_jump: float = 0.5  # implausible: a sensor moved this far between frames, robot lengths (0: off)
 
 
-class Live:
-    """The live loop; see the module doc. `tracker`: the front end (TrackerFrame); `options`,
-    `pcs_options`: the estimator's; `plausibility`: the implausible-measurement checks; `out`:
-    the estimates CSV (a text file); `say` takes status lines (stderr in the CLI)."""
+class Status:
+    """Status lines to `say`, with warnings of one kind at most once per `every` seconds."""
 
-    def __init__(
-        self,
-        robot,
-        tracker_address,
-        settings=None,
-        *,
-        tracker=None,
-        options=None,
-        pcs_options=None,
-        plausibility=None,
-        out=None,
-        say=print,
-    ):
-        st = settings or LiveSettings()
-        sensors, forces, sensor_names = st.sensors, st.forces, st.sensor_names
-        self.robot = robot
-        self.frame = tracker or _core.TrackerFrame()
-        self.sensors = list(sensors) if sensors is not None else list(robot.sensor_fractions)
-        if not self.sensors:
-            raise LiveError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in the robot file")
-        ns = len(self.sensors)
-        self.names = list(sensor_names) if sensor_names else [f"Sensor{k}ToTracker" for k in range(1, ns + 1)]
-        if len(self.names) != ns:
-            raise LiveError(f"--sensor-names: {len(self.names)} names for {ns} sensor(s)")
-        off = np.asarray(self.frame.sensor_offsets_m)
-        if len(off) not in (0, ns):
-            raise LiveError(f"tracker file: {len(off)} [[sensor]] offsets for {ns} sensor(s)")
-        options = options or _core.ObserverOptions()
-        pcs_options = pcs_options or _core.PcsOptions()
-        self.estimator = _core.Estimator(
-            robot, list(forces), self.sensors, options, pcs_options, off if len(off) else None
-        )
-        self.forces = list(forces)
-        self.uncertainty = options.method == _core.EstimatorMethod.Iekf
-        self.tracker_address = tracker_address
-        self.actuation_name = st.actuation_name
-        self.actuation_address = st.actuation_address
-        self.actuation_stdin = st.actuation_stdin
-        self.stale = st.stale
-        self.orientations = st.orientations
-        self.actuations = Actuations()
+    def __init__(self, say):
         self.say = say
-        self.plausibility = plausibility or _core.PlausibilityCheck()  # ctrforce estimate's warnings
-        self.out = out
-        self.latency_every = st.latency_every
-        self.server = igtl.Server(st.serve_port, st.serve_host) if st.serve_port is not None else None
-        self.estimates = 0
-        self.frames = 0
-        self.not_estimated = 0
-        self.latencies = []
-        self._pending = None
-        self._stop = threading.Event()
-        self._threads = []
         self._warned = {}
 
-    # --- input ---------------------------------------------------------------------------
+    def __call__(self, line):
+        self.say(line)
 
-    def _warn(self, key, line, every=5.0):
+    def warn(self, key, line, every=5.0):
         now = time.monotonic()
         if now - self._warned.get(key, -1e9) >= every:
             self._warned[key] = now
             self.say(line)
+
+
+class TrackerSource:
+    """The input side: the tracker server's messages paired into frames (one timestamp, every
+    sensor), the actuation from a STRING message, a second server or stdin. Calls `on_frame`
+    with each finished Frame (on the tracker thread)."""
+
+    def __init__(self, robot, tracker_address, names, st, status, stop, on_frame):
+        self.robot, self.tracker_address, self.names = robot, tracker_address, names
+        self.actuation_name, self.actuation_address = st.actuation_name, st.actuation_address
+        self.actuation_stdin = st.actuation_stdin
+        self.status, self._stop, self.on_frame = status, stop, on_frame
+        self.actuations = Actuations()
+        self._pending = None
 
     def _connect(self, address, what):
         """A connected socket, retrying with back-off until it works or the run stops."""
@@ -171,10 +135,10 @@ class Live:
             try:
                 s = socket.create_connection(address, timeout=2.0)
                 s.settimeout(0.2)
-                self.say(f"ctrforce live: connected to the {what} at {address[0]}:{address[1]}")
+                self.status(f"ctrforce live: connected to the {what} at {address[0]}:{address[1]}")
                 return s
             except OSError as e:
-                self._warn(
+                self.status.warn(
                     ("connect", what),
                     f"ctrforce live: {what} {address[0]}:{address[1]}: {e.strerror or e}; "
                     f"retrying (back-off up to 2 s)",
@@ -183,7 +147,7 @@ class Live:
                 delay = min(2.0, 2 * delay)
         raise _Stop()
 
-    def _stream(self, address, what, handle, idle=lambda: None, closed=lambda: None):
+    def stream(self, address, what, handle, idle=lambda: None, closed=lambda: None):
         """Read messages from one server until the run stops, reconnecting when it goes away.
         `idle` runs when nothing arrived for 0.2 s, `closed` after each connection ends."""
         while not self._stop.is_set():
@@ -192,70 +156,78 @@ class Live:
             except _Stop:
                 return
             try:
-                while not self._stop.is_set():
-                    try:
-                        msg = igtl.read_message(sock, self._stop.is_set)
-                    except socket.timeout:
-                        idle()
-                        continue
-                    except igtl.Stopped:
-                        break  # Ctrl-C while a peer stalled mid-message
-                    except igtl.MalformedMessage as e:
-                        self.say(f"warning: {what}: malformed message skipped: {e}")
-                        continue
-                    if msg is None:
-                        self.say(
-                            f"ctrforce live: the {what} at {address[0]}:{address[1]} closed the connection; "
-                            "reconnecting"
-                        )
-                        break
-                    handle(msg)
+                self._read(sock, address, what, handle, idle)
             except (ConnectionError, OSError) as e:
                 if not self._stop.is_set():
-                    self.say(f"ctrforce live: {what} at {address[0]}:{address[1]}: {e}; reconnecting")
+                    self.status(f"ctrforce live: {what} at {address[0]}:{address[1]}: {e}; reconnecting")
             finally:
                 sock.close()
             closed()
 
-    def _on_actuation(self, msg):
+    def _read(self, sock, address, what, handle, idle):
+        while not self._stop.is_set():
+            try:
+                msg = igtl.read_message(sock, self._stop.is_set)
+            except socket.timeout:
+                idle()
+                continue
+            except igtl.Stopped:
+                return  # Ctrl-C while a peer stalled mid-message
+            except igtl.MalformedMessage as e:
+                self.status(f"warning: {what}: malformed message skipped: {e}")
+                continue
+            if msg is None:
+                self.status(
+                    f"ctrforce live: the {what} at {address[0]}:{address[1]} closed the connection; reconnecting"
+                )
+                return
+            handle(msg)
+
+    def on_actuation(self, msg):
         if msg.message_type != "STRING" or msg.device_name != self.actuation_name:
             return
         try:
             q = igtl.parse_actuation(msg.string, self.robot.tube_count)
         except ValueError as e:
-            self.say(f"warning: actuation message '{msg.device_name}' skipped: {e}")
+            self.status(f"warning: actuation message '{msg.device_name}' skipped: {e}")
             return
         self.actuations.add(msg.timestamp, q)
 
-    def _on_message(self, msg):
+    def on_message(self, msg):
         if msg.message_type == "STRING":
             if self.actuation_address is None and not self.actuation_stdin:
-                self._on_actuation(msg)
+                self.on_actuation(msg)
             return
         if msg.message_type not in ("TRANSFORM", "POSITION") or msg.device_name not in self.names:
             return
         k = self.names.index(msg.device_name)
         if self._pending is not None and abs(msg.timestamp - self._pending.t) > 1e-9:
-            self._finish_pending()
+            self.finish()
         if self._pending is None:
             self._pending = Frame(msg.timestamp, len(self.names))
         f = self._pending
         try:
             f.positions[k], f.quaternions[k] = igtl.reading(msg)
         except (ValueError, TypeError, IndexError) as e:
-            self.say(f"warning: tracker message '{msg.device_name}' skipped: {e}")
+            self.status(f"warning: tracker message '{msg.device_name}' skipped: {e}")
             return
         f.seen[k] = True
         f.received = time.perf_counter()
         if f.seen.all():
-            self._finish_pending()
+            self.finish()
 
-    def _idle(self):
+    def idle(self):
         # A frame whose other sensors never came (a dropped message) is not held forever.
         if self._pending is not None and time.perf_counter() - self._pending.received > 0.25:
-            self._finish_pending()
+            self.finish()
 
-    def _stdin_actuations(self):
+    def finish(self):
+        """Hand on the frame being paired, if any."""
+        f, self._pending = self._pending, None
+        if f is not None:
+            self.on_frame(f)
+
+    def stdin_actuations(self):
         header, count = None, 0
         for line in sys.stdin:
             if self._stop.is_set():
@@ -273,58 +245,82 @@ class Live:
                 self.actuations.add(v[0], np.array(v[1:]))
                 count += 1
             except ValueError as e:
-                self.say(f"warning: stdin actuation line skipped: {e}")
+                self.status(f"warning: stdin actuation line skipped: {e}")
         # Said once stdin ends (the controller or the file behind it is done): the estimates go
         # on with the actuations read, which go stale after --stale.
-        self.say(f"ctrforce live: actuation stdin ended after {count} samples")
+        self.status(f"ctrforce live: actuation stdin ended after {count} samples")
 
-    # --- estimation ------------------------------------------------------------------------
 
-    def _finish_pending(self):
-        f, self._pending = self._pending, None
-        if f is None:
-            return
+class EstimatorStage:
+    """A tracker frame and its actuation in, an estimate out: the tracker front end, the stale
+    check and the EstimatorSession (ctrforce estimate's checks and warnings)."""
+
+    def __init__(self, robot, frame, sensors, forces, options, pcs_options, st, status):
+        self.robot, self.frame, self.status = robot, frame, status
+        off = np.asarray(frame.sensor_offsets_m)
+        if len(off) not in (0, len(sensors)):
+            raise LiveError(f"tracker file: {len(off)} [[sensor]] offsets for {len(sensors)} sensor(s)")
+        self.estimator = _core.Estimator(robot, list(forces), sensors, options, pcs_options, off if len(off) else None)
+        self.session = _core.EstimatorSession(self.estimator, "tracker", st.warn_distance, st.warn_jump)
+        self.stale, self.orientations = st.stale, st.orientations
+        self.frames = 0
+        self.not_estimated = 0
+
+    def estimate(self, f, actuation):
+        """The estimate of frame `f` with the (timestamp, q) `actuation` (or None), or None with
+        the reason said."""
         self.frames += 1
-        a = self.actuations.at(f.t)
+        a = actuation
         if a is None or f.t - a[0] > self.stale:
             self.not_estimated += 1
             why = "no actuation yet" if a is None else f"latest actuation {f.t - a[0]:.3f} s old (--stale {self.stale})"
-            self._warn(
+            self.status.warn(
                 "stale", f"warning: tracker frame at t = {f.t:.6f}: {why}: not estimated ({self.not_estimated} so far)"
             )
-            return
+            return None
         n = self.robot.tube_count
         q = self.frame.actuation_to_model(_core.Actuation(a[1][:n], a[1][n:]))
         positions = np.asarray(self.frame.positions_to_base(f.positions))
         try:
             q.validate(self.robot, f"actuation at t = {a[0]:.6f}")
-            if self.orientations:
-                e = self.estimator.update(f.t, q, positions, np.asarray(self.frame.orientations_to_base(f.quaternions)))
-            else:
-                e = self.estimator.update(f.t, q, positions)
+            quats = np.asarray(self.frame.orientations_to_base(f.quaternions)) if self.orientations else None
+            e = self.session.step(f.t, q, positions, quats)
         except (_core.InputError, _core.ConvergenceError) as err:
             self.not_estimated += 1
-            self.say(f"warning: tracker frame at t = {f.t:.6f}: {err}: not estimated")
-            return
-        for w in self.plausibility.check(positions, np.asarray(e.sensors), float(q.beta[0])):
-            self._warn(tuple(w.split()[:3]), f"warning: tracker frame at t = {f.t:.6f}: {w}")  # per sensor, kind
-        self._emit(e)
-        self.latencies.append(time.perf_counter() - f.received)
-        self.estimates += 1
+            self.status(f"warning: tracker frame at t = {f.t:.6f}: {err}: not estimated")
+            return None
+        for w in self.session.warnings:  # once per sensor and kind
+            self.status.warn(tuple(w.message.split()[:3]), f"warning: tracker frame at t = {f.t:.6f}: {w.message}")
+        return e
 
-    def _emit(self, e):
-        if self.out is not None:
-            try:
-                if self.estimates == 0:
-                    self.out.write(_core.estimate_csv_header(len(self.forces), self.uncertainty, len(self.sensors)))
-                self.out.write(_core.estimate_csv_row(e))
-                self.out.flush()
-            except OSError as err:  # a full disk, a closed pipe: the run stops, it is not a tracker problem
-                name = getattr(self.out, "name", "the estimates output")
-                raise LiveError(f"{name}: write failed ({err.strerror or err})") from None
-        if self.server is None:
-            return
-        shape = self.estimator.shape()
+
+class CsvSink:
+    """The estimates CSV as ``ctrforce estimate`` writes it, flushed per estimate."""
+
+    def __init__(self, out, forces, uncertainty, sensors):
+        self.out, self.header = out, _core.estimate_csv_header(forces, uncertainty, sensors)
+
+    def write(self, e, estimator):
+        try:
+            if self.header:
+                self.out.write(self.header)
+                self.header = None
+            self.out.write(_core.estimate_csv_row(e))
+            self.out.flush()
+        except OSError as err:  # a full disk, a closed pipe: the run stops, it is not a tracker problem
+            name = getattr(self.out, "name", "the estimates output")
+            raise LiveError(f"{name}: write failed ({err.strerror or err})") from None
+
+
+class IgtlSink:
+    """The estimates served to OpenIGTLink clients (module doc): CtrTip, CtrForce<k>,
+    CtrBackbone and CtrBaseToTracker, in mm and the base frame."""
+
+    def __init__(self, server, frame, forces, uncertainty):
+        self.server, self.frame, self.forces, self.uncertainty = server, frame, list(forces), uncertainty
+
+    def write(self, e, estimator):
+        shape = estimator.shape()
         mm = 1e3
         pts = np.asarray(shape.positions) * mm
         tip = np.eye(4)
@@ -335,10 +331,9 @@ class Live:
         forces = np.asarray(e.forces)
         std = np.asarray(e.force_std) if self.uncertainty else np.zeros_like(forces)
         for k, frac in enumerate(self.forces):
-            at = np.array([np.interp(frac * s[-1], s, pts[:, c]) for c in range(3)])
             m = np.eye(4)
             m[:3, :3] = _frame_along(forces[k])
-            m[:3, 3] = at
+            m[:3, 3] = [np.interp(frac * s[-1], s, pts[:, c]) for c in range(3)]
             fm = pyigtl.TransformMessage(m, timestamp=e.t, device_name=f"CtrForce{k + 1}")
             fm.header_version = 2
             fm.metadata = {
@@ -357,29 +352,83 @@ class Live:
         msgs.append(pyigtl.TransformMessage(reg, timestamp=e.t, device_name="CtrBaseToTracker"))
         self.server.send(*msgs)
 
-    # --- the run ----------------------------------------------------------------------------
+
+class Live:
+    """The live loop (module doc): a TrackerSource feeds an EstimatorStage, whose estimates go to
+    the sinks (the estimates CSV `out`, a text file; the OpenIGTLink server of
+    settings.serve_port). `tracker`: the front end (TrackerFrame); `options`, `pcs_options`: the
+    estimator's; `say` takes status lines (stderr in the CLI)."""
+
+    def __init__(
+        self,
+        robot,
+        tracker_address,
+        settings=None,
+        *,
+        tracker=None,
+        options=None,
+        pcs_options=None,
+        out=None,
+        say=print,
+    ):
+        st = settings or LiveSettings()
+        self.frame = tracker or _core.TrackerFrame()
+        self.sensors = list(st.sensors) if st.sensors is not None else list(robot.sensor_fractions)
+        if not self.sensors:
+            raise LiveError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in the robot file")
+        ns = len(self.sensors)
+        names = list(st.sensor_names) if st.sensor_names else [f"Sensor{k}ToTracker" for k in range(1, ns + 1)]
+        if len(names) != ns:
+            raise LiveError(f"--sensor-names: {len(names)} names for {ns} sensor(s)")
+        options = options or _core.ObserverOptions()
+        self.status = Status(say)
+        self._stop = threading.Event()
+        self.stage = EstimatorStage(
+            robot, self.frame, self.sensors, st.forces, options, pcs_options or _core.PcsOptions(), st, self.status
+        )
+        self.source = TrackerSource(robot, tracker_address, names, st, self.status, self._stop, self._on_frame)
+        uncertainty = options.method == _core.EstimatorMethod.Iekf
+        self.server = igtl.Server(st.serve_port, st.serve_host) if st.serve_port is not None else None
+        self.sinks = [CsvSink(out, len(st.forces), uncertainty, ns)] if out is not None else []
+        if self.server is not None:
+            self.sinks.append(IgtlSink(self.server, self.frame, st.forces, uncertainty))
+        self.latency_every = st.latency_every
+        self.estimates = 0
+        self.latencies = []
+
+    @property
+    def frames(self):
+        return self.stage.frames
+
+    @property
+    def not_estimated(self):
+        return self.stage.not_estimated
+
+    def _on_frame(self, f):
+        e = self.stage.estimate(f, self.source.actuations.at(f.t))
+        if e is None:
+            return
+        for sink in self.sinks:
+            sink.write(e, self.stage.estimator)
+        self.latencies.append(time.perf_counter() - f.received)
+        self.estimates += 1
 
     def run(self):
         """Until stop() (or Ctrl-C in the CLI); returns the number of estimates."""
-        self._threads = []
-        if self.actuation_address is not None:
-            self._threads.append(
-                threading.Thread(
-                    target=self._stream,
-                    args=(self.actuation_address, "actuation server", self._on_actuation),
-                    daemon=True,
-                )
-            )
-        if self.actuation_stdin:
-            self._threads.append(threading.Thread(target=self._stdin_actuations, daemon=True))
-        for th in self._threads:
+        src = self.source
+        threads = []
+        if src.actuation_address is not None:
+            args = (src.actuation_address, "actuation server", src.on_actuation)
+            threads.append(threading.Thread(target=src.stream, args=args, daemon=True))
+        if src.actuation_stdin:
+            threads.append(threading.Thread(target=src.stdin_actuations, daemon=True))
+        threads.append(threading.Thread(target=self._report_latency, daemon=True))
+        for th in threads:
             th.start()
-        reporter = threading.Thread(target=self._report_latency, daemon=True)
-        reporter.start()
         try:
-            self._stream(self.tracker_address, "tracker server", self._on_message, self._idle, self._finish_pending)
+            src.stream(self.source.tracker_address, "tracker server", src.on_message, src.idle, src.finish)
         finally:
-            self._finish_pending()
+            src.finish()
             self._stop.set()
             if self.server is not None:
                 self.server.close()
@@ -402,7 +451,7 @@ class Live:
             if len(self.latencies) > shown:
                 recent = 1e3 * np.asarray(self.latencies[shown:])
                 shown = len(self.latencies)
-                self.say(
+                self.status(
                     f"ctrforce live: {self.estimates} estimates; latency (message in -> estimate out) median "
                     f"{np.median(recent):.2f} ms, p99 {np.percentile(recent, 99):.2f} ms over the last "
                     f"{len(recent)}"
@@ -431,16 +480,12 @@ def main(args):
             options, pcs = _core.parse_observer_toml(f.read(), args.config)
     if args.method:
         options.method = {"iekf": _core.EstimatorMethod.Iekf, "kpcs": _core.EstimatorMethod.Kpcs}[args.method]
-    for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
-        if not value >= 0:
-            raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")
     tracker_address, settings = _settings(args)
     out = open(args.out, "w") if args.out not in (None, "-") else sys.stdout
 
     def say(line):
         print(line, file=sys.stderr, flush=True)
 
-    plausibility = _core.PlausibilityCheck(args.warn_distance, args.warn_jump)
     live = Live(
         robot,
         tracker_address,
@@ -448,7 +493,6 @@ def main(args):
         tracker=frame,
         options=options,
         pcs_options=pcs,
-        plausibility=plausibility,
         out=out,
         say=say,
     )
@@ -487,6 +531,9 @@ def _settings(args):
     """(tracker address, LiveSettings) from the command line, errors naming the option."""
     sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
     forces = _core._parse_locations(args.forces or "tip", "--forces")
+    for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
+        if not value >= 0:
+            raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")
     try:
         tracker_address = igtl.parse_address(args.igtl, "--igtl")
         actuation_address = igtl.parse_address(args.actuation_igtl, "--actuation-igtl") if args.actuation_igtl else None
@@ -504,5 +551,7 @@ def _settings(args):
         serve_port=args.serve_port,
         serve_host=args.serve_host,
         latency_every=args.latency_every,
+        warn_distance=args.warn_distance,
+        warn_jump=args.warn_jump,
     )
     return tracker_address, settings

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import time
 
 import numpy as np
 
@@ -62,55 +61,32 @@ def run_simulation(robot, scenario, forces, method="kpcs", samples=None):
     forces: force locations as fractions of beta_1 (default: the scenario's sensors); samples:
     precomputed ``ctrforce.simulate`` output. The dict holds t (s), pcc_err / est_err (shape errors,
     m), force / force_std / true_force (N), pcc_tip / est_tip (tip error / beta_1), beta1 (m),
-    us_per_sample (C++ loop time here), shapes, point_forces and samples.
+    us_per_sample (median update time here), shapes, point_forces and samples.
     """
     samples = samples if samples is not None else ctrforce.simulate(robot, scenario)
     forces = forces or list(scenario.sensors)
-    opt = options_for(method, scenario)
-    est = ctrforce.Estimator(robot, forces, list(scenario.sensors), opt)
+    est = ctrforce.Estimator(robot, forces, list(scenario.sensors), options_for(method, scenario))
+    tr = est.run(ctrforce.simulated_tracker_log(samples, orientations=False), shapes=-1)
     pcc_model = ctrforce.PcsModel(robot, [], [1.0])
-    out = {
-        "t": [],
-        "pcc_err": [],
-        "est_err": [],
-        "force": [],
-        "force_std": [],
-        "true_force": [],
-        "pcc_tip": [],
-        "est_tip": [],
-        "shapes": [],
-        "point_forces": [],
+    pcc = [pcc_model.pcc(s.q) for s in samples]
+    beta1 = np.array([s.q.beta[0] for s in samples])
+    true_tip = np.array([s.true_tip for s in samples])
+    return {
+        "t": tr.t,
+        "pcc_err": np.array([_errors_along(p.s, p.positions, s.truth) for p, s in zip(pcc, samples)]),
+        "est_err": np.array([_errors_along(sh.s, sh.positions, s.truth) for sh, s in zip(tr.shapes, samples)]),
+        "force": tr.resultant_force,
+        "force_std": tr.resultant_force_std,
+        "true_force": np.array([s.true_force for s in samples]),
+        "pcc_tip": np.linalg.norm(np.array([p.tip_position for p in pcc]) - true_tip, axis=1) / beta1,
+        "est_tip": np.linalg.norm(tr.tip - true_tip, axis=1) / beta1,
+        "beta1": beta1,
+        "shapes": [sh.positions for sh in tr.shapes],
+        "point_forces": [(np.asarray(sh.positions)[-1:], f[None, :]) for sh, f in zip(tr.shapes, tr.resultant_force)],
+        "us_per_sample": 1e6 * float(np.median(tr.update_seconds)),  # this machine, this run
+        "samples": samples,
+        "estimator_forces": forces,
     }
-    for s in samples:
-        e = est.update(s.t, s.q, s.measured)
-        shape = est.shape()
-        pcc = pcc_model.pcc(s.q)
-        beta1 = s.q.beta[0]
-        out["t"].append(s.t)
-        out["pcc_err"].append(_errors_along(pcc.s, pcc.positions, s.truth))
-        out["est_err"].append(_errors_along(shape.s, shape.positions, s.truth))
-        out["force"].append(e.forces.sum(axis=0))
-        out["force_std"].append(e.resultant_force_std)
-        out["true_force"].append(s.true_force)
-        out["pcc_tip"].append(np.linalg.norm(pcc.tip_position - s.true_tip) / beta1)
-        out["est_tip"].append(np.linalg.norm(e.tip - s.true_tip) / beta1)
-        out["shapes"].append(shape.positions)
-        out["point_forces"].append((np.asarray(shape.positions)[-1:], e.forces.sum(axis=0)[None, :]))
-    shapes, point_forces = out.pop("shapes"), out.pop("point_forces")
-    out = {k: np.asarray(v) for k, v in out.items()}
-    out["shapes"], out["point_forces"] = shapes, point_forces
-    out["beta1"] = np.array([s.q.beta[0] for s in samples])
-    # Per-sample time of the C++ loop (Estimator.run), this machine, this run.
-    t = np.array([s.t for s in samples])
-    q = np.array([s.q.q for s in samples])
-    meas = np.array([s.measured.reshape(-1) for s in samples])
-    runner = ctrforce.Estimator(robot, forces, list(scenario.sensors), opt)
-    t0 = time.perf_counter()
-    runner.run(t, q, meas)
-    out["us_per_sample"] = 1e6 * (time.perf_counter() - t0) / len(t)
-    out["samples"] = samples
-    out["estimator_forces"] = forces
-    return out
 
 
 def _percent(stat, a):
@@ -155,32 +131,40 @@ def run_experiment(robot, scenario, truth_robot, skip=15, iekf_options=None):
     runs = {m: options_for(m) for m in METHODS} | {TRACKER_NOISE_ONLY: options_for("iekf", scenario)}
     if iekf_options is not None:
         runs["iekf"] = iekf_options
+    log = ctrforce.simulated_tracker_log(samples, orientations=False)
     for method, options in runs.items():
-        est = ctrforce.Estimator(robot, [1.0], [1.0], options)
-        je, forces, std, sigma, noise, no_equilibrium, stopped = [], [], [], [], [], 0, ""
-        for k, s in enumerate(samples):
-            try:
-                e = est.update(s.t, s.q, s.measured)
-            except ctrforce.ConvergenceError as err:  # only a run that cannot start throws
-                stopped = f"stopped at sample {k + 1}: {err}"
-                break
-            no_equilibrium += str(e.status) == str(ctrforce.SampleStatus.NoEquilibrium)
-            je.append(np.linalg.norm(e.tip - s.true_tip) / s.q.beta[0])
-            forces.append(e.forces[0])
-            noise.append(e.position_noise[0] if len(e.position_noise) else np.nan)
-            std.append(e.resultant_force_std)
-            cov = np.asarray(e.force_covariance)
-            sigma.append(np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) if cov.size else np.full(3, np.nan))
-        out["methods"][method] = {
-            "je": np.array(je[skip:]),
-            "force": np.array(forces),
-            "force_std": np.array(std),
-            "force_sigma": np.array(sigma),  # per component of the first force (NaN: no error bars)
-            "position_noise": np.array(noise),  # the first sensor's, as the iekf weighed it (NaN: kpcs)
-            "no_equilibrium": no_equilibrium,
-            "stopped": stopped,
-        }
+        out["methods"][method] = _experiment_method(
+            ctrforce.Estimator(robot, [1.0], [1.0], options), log, samples, skip
+        )
     return out
+
+
+def _experiment_method(est, log, samples, skip):
+    """One method's figures of an experiment-analogue run (run_experiment)."""
+    try:
+        tr = est.run(log)
+    except ctrforce.ConvergenceError as err:  # only a run that cannot start throws
+        return {
+            "je": np.array([]),
+            "force": np.zeros((0, 3)),
+            "force_std": np.zeros((0, 3)),
+            "force_sigma": np.zeros((0, 3)),
+            "position_noise": np.array([]),
+            "no_equilibrium": 0,
+            "stopped": f"stopped: {err}",
+        }
+    beta1 = np.array([s.q.beta[0] for s in samples])
+    je = np.linalg.norm(tr.tip - np.array([s.true_tip for s in samples]), axis=1) / beta1
+    nan = np.full((len(samples), 3), np.nan)
+    return {
+        "je": je[skip:],
+        "force": tr.forces[:, 0, :],
+        "force_std": tr.resultant_force_std,
+        "force_sigma": tr.force_std[:, 0, :] if tr.error_bars else nan,  # the first force's (NaN: no error bars)
+        "position_noise": tr.position_noise[:, 0] if tr.position_noise.shape[1] else nan[:, 0],  # as weighed
+        "no_equilibrium": sum(str(st) == str(ctrforce.SampleStatus.NoEquilibrium) for st in tr.status),
+        "stopped": "",
+    }
 
 
 def experiment_scenario(data, path, mass, quick):
@@ -194,10 +178,9 @@ def experiment_scenario(data, path, mass, quick):
 
 
 def experiment_task(item):
-    """One experiment-analogue run as an engine task (plain data in and out: robots as TOML)."""
-    robot = ctrforce.parse_robot_toml(item["robot"], "report: estimator robot")
-    truth = ctrforce.parse_robot_toml(item["truth"], "report: truth robot")
-    return run_experiment(robot, experiment_scenario(item["data"], item["path"], item["mass"], item["quick"]), truth)
+    """One experiment-analogue run as an engine task (the robots travel pickled)."""
+    scenario = experiment_scenario(item["data"], item["path"], item["mass"], item["quick"])
+    return run_experiment(item["robot"], scenario, item["truth"])
 
 
 def run_experiments(eng, robot, truth_robot, runs, data, quick):
@@ -205,8 +188,8 @@ def run_experiments(eng, robot, truth_robot, runs, data, quick):
     stops the report with its error (the report needs every run)."""
     items = [
         {
-            "robot": ctrforce.format_robot_toml(robot),
-            "truth": ctrforce.format_robot_toml(truth_robot),
+            "robot": robot,
+            "truth": truth_robot,
             "data": str(data),
             "path": p,
             "mass": m,
@@ -241,12 +224,9 @@ def main(argv=None):
 
 
 def _main(args, eng):
-
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     data = ctrforce.data_dir()
@@ -257,70 +237,92 @@ def _main(args, eng):
         f"Generated by `python -m ctrforce.report{' --quick' if args.quick else ''}` (ctrforce {ctrforce.__version__}).",
         "",
     ]
+    md += simulations_section(out, data, table2)
+    md += tracking_section(data, args.quick, eng)
+    truth_robot = perturbed(table1, 1.05)
+    lines, exp_rows = experiment_section(out, data, table1, truth_robot, args.quick, eng)
+    md += lines
+    md += calibration_section(table1, truth_robot, exp_rows, data, quick=args.quick, eng=eng)
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    print(f"report written to {out / 'report.md'}")
+    return 0
 
-    # --- Simulations (paper sec. 5.2, Table 2 robot) ----------------------------------------
-    rows = []
-    sims = {}
+
+def simulations_section(out, data, robot):
+    """Paper sec. 5.2 (Table 2 robot): Figs. 4-9 and 11 into `out`; returns the report.md lines."""
+    rows, sims = [], {}
     for key, title, file, forces in SIMULATIONS:
         # Full size even with --quick: the observer's convergence depends on the sampling density.
         sc = ctrforce.load_scenario(str(data / "scenarios" / file))
-        samples = ctrforce.simulate(table2, sc)
-        res = {m: run_simulation(table2, sc, forces, m, samples) for m in METHODS}
-        sims[key] = res
-        r0 = res[METHODS[0]]
-        half = len(r0["t"]) // 2
-        fig = plot.error_along_backbone(GRID, r0["pcc_err"], title=f"Fig. 4: unloaded PCC vs Cosserat, {title}")
-        fig.savefig(out / f"fig4_{key}.png", dpi=110)
-        plt.close(fig)
-        fignum = "9" if key.startswith("distributed") else "7"
-        fig = None
-        for m in METHODS:
-            fig = plot.error_along_backbone(
-                GRID,
-                res[m]["est_err"][half:],
-                ax=fig.axes[0] if fig else None,
-                color=COLORS[m],
-                label=m,
-                title=f"Fig. {fignum}: estimated shape vs Cosserat, 2nd half, {title}",
-            )
-        fig.savefig(out / f"fig{fignum}_{key}.png", dpi=110)
-        plt.close(fig)
-        fignum = {"constant_tip": "5", "variable_tip": "6"}.get(key, "8")
-        fig, axes = plt.subplots(1, len(METHODS), figsize=(11, 4.2), sharey=True)
-        for ax, m in zip(axes, METHODS):
-            r = res[m]
-            plot.forces_vs_time(
-                r["t"],
-                r["force"],
-                r["true_force"],
-                ax=ax,
-                std=r["force_std"] if r["force_std"].any() else None,
-                title=f"{m}: {'resultant ' if fignum == '8' else ''}force",
-            )
-        fig.suptitle(f"Fig. {fignum}: {title}")
-        fig.tight_layout()
-        fig.savefig(out / f"fig{fignum}_{key}.png", dpi=110)
-        plt.close(fig)
-        for m in METHODS:
-            r = res[m]
-            ferr = np.linalg.norm(r["force"][half:] - r["true_force"][half:], axis=1) / np.linalg.norm(
-                r["true_force"][half:], axis=1
-            )
-            rows.append(
-                (
-                    title,
-                    m,
-                    100 * r["pcc_tip"].mean(),
-                    100 * (r["est_err"][half:].mean(axis=1) / r["beta1"][half:]).mean(),
-                    100 * r["est_tip"][half:].mean(),
-                    100 * ferr.mean(),
-                    len(r["estimator_forces"]),
-                    len(r["samples"][0].measured),
-                    r["us_per_sample"],
-                )
-            )
+        samples = ctrforce.simulate(robot, sc)
+        sims[key] = {m: run_simulation(robot, sc, forces, m, samples) for m in METHODS}
+        _simulation_figures(out, key, title, sims[key])
+        rows += [_simulation_row(title, m, sims[key][m]) for m in METHODS]
+    _shapes_figure(out, sims["constant_tip"]["iekf"])
+    return _simulation_md(rows)
 
-    r = sims["constant_tip"]["iekf"]
+
+def _save(fig, path):
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _simulation_figures(out, key, title, res):
+    """Figs. 4 (the unloaded model), 7 / 9 (the estimated shapes) and 5 / 6 / 8 (the forces)."""
+    import matplotlib.pyplot as plt
+
+    half = len(res[METHODS[0]]["t"]) // 2
+    title4 = f"Fig. 4: unloaded PCC vs Cosserat, {title}"
+    _save(plot.error_along_backbone(GRID, res[METHODS[0]]["pcc_err"], title=title4), out / f"fig4_{key}.png")
+    fignum = "9" if key.startswith("distributed") else "7"
+    fig = None
+    for m in METHODS:
+        fig = plot.error_along_backbone(
+            GRID,
+            res[m]["est_err"][half:],
+            ax=fig.axes[0] if fig else None,
+            color=COLORS[m],
+            label=m,
+            title=f"Fig. {fignum}: estimated shape vs Cosserat, 2nd half, {title}",
+        )
+    _save(fig, out / f"fig{fignum}_{key}.png")
+    fignum = {"constant_tip": "5", "variable_tip": "6"}.get(key, "8")
+    fig, axes = plt.subplots(1, len(METHODS), figsize=(11, 4.2), sharey=True)
+    for ax, m in zip(axes, METHODS):
+        r = res[m]
+        plot.forces_vs_time(
+            r["t"],
+            r["force"],
+            r["true_force"],
+            ax=ax,
+            std=r["force_std"] if r["force_std"].any() else None,
+            title=f"{m}: {'resultant ' if fignum == '8' else ''}force",
+        )
+    fig.suptitle(f"Fig. {fignum}: {title}")
+    fig.tight_layout()
+    _save(fig, out / f"fig{fignum}_{key}.png")
+
+
+def _simulation_row(title, method, r):
+    """One row of the simulations table: errors over the second half of the run."""
+    half = len(r["t"]) // 2
+    return (
+        title,
+        method,
+        100 * r["pcc_tip"].mean(),
+        100 * (r["est_err"][half:].mean(axis=1) / r["beta1"][half:]).mean(),
+        100 * r["est_tip"][half:].mean(),
+        100 * ctrforce.metrics.mean_relative_force_error(r["force"][half:], r["true_force"][half:]),
+        len(r["estimator_forces"]),
+        len(r["samples"][0].measured),
+        r["us_per_sample"],
+    )
+
+
+def _shapes_figure(out, r):
+    """Fig. 11 analogue: four Cosserat shapes along the path and the iekf's estimates."""
     s = r["samples"]
     idx = np.linspace(0, len(s) - 1, 4).astype(int)
     fig = plot.shapes_3d(
@@ -331,10 +333,12 @@ def _main(args, eng):
         estimated_forces=[r["point_forces"][i] for i in idx],
         title="Fig. 11 analogue: Cosserat shapes and the iekf estimate, tip force (1 m/N)",
     )
-    fig.savefig(out / "fig11_shapes.png", dpi=110)
-    plt.close(fig)
+    _save(fig, out / "fig11_shapes.png")
 
-    md += ["## Simulations (paper sec. 5.2, Table 2 robot)", ""]
+
+def _simulation_md(rows):
+    """The simulations section of report.md: the table of `rows` and the figures."""
+    md = ["## Simulations (paper sec. 5.2, Table 2 robot)", ""]
     md += [
         "Both methods on the same logs: `kpcs` (the paper's switched observer, at its defaults) and "
         "`iekf` (the iterated Kalman estimator, the default, told the logs are noise-free: "
@@ -371,48 +375,59 @@ def _main(args, eng):
         "![Fig. 11](fig11_shapes.png)",
         "",
     ]
+    return md
 
-    # --- Tracking benchmark (changing forces) -----------------------------------------------
-    quick_tracking = [("tracking_contact_noisy", None)] if args.quick else None
-    md += [
+
+def tracking_section(data, quick, eng):
+    """The tracking benchmark's tables (forces that change); returns the report.md lines."""
+    quick_tracking = [("tracking_contact_noisy", None)] if quick else None
+    return [
         "## Tracking: forces that change (contact onset and release, sliding, wandering)",
         "",
         "Scored from sample 20 and outside the 10 samples after each onset or release "
         "(`python -m ctrforce.tracking`; the definitions are in its docstring)"
-        + (", reduced to one scenario with `--quick`." if args.quick else "."),
+        + (", reduced to one scenario with `--quick`." if quick else "."),
         "",
         tracking.table(data, scenarios=quick_tracking, engine=eng),
         "",
         "What a 6-DOF tip coil's axis adds (0.5 mm / 0.5 deg noise):",
         "",
-        tracking.orientation_table(data, samples=150 if args.quick else None),
+        tracking.orientation_table(data, samples=150 if quick else None),
         "",
     ]
 
-    # --- Experiment analogue (paper sec. 5.4, Table 1 robot) --------------------------------
-    truth_robot = perturbed(table1, 1.05)
-    paths = [1] if args.quick else [1, 2, 3, 4]
-    masses = [20] if args.quick else [10, 20, 40]
-    groups, exp_rows, first = {}, [], None
+
+def experiment_section(out, data, robot, truth_robot, quick, eng):
+    """Paper sec. 5.4 analogue (Table 1 robot): Figs. 12, 14 and 15 into `out`; returns the
+    report.md lines and the runs as (path, mass, run_experiment's dict)."""
+    paths = [1] if quick else [1, 2, 3, 4]
+    masses = [20] if quick else [10, 20, 40]
     runs = [(p, m) for p in paths for m in masses]
-    for (p, m), r in zip(runs, run_experiments(eng, table1, truth_robot, runs, data, args.quick)):
-        groups[f"path {p}, {m} g"] = {"known weight": r["je_known"]} | {
-            f"estimated ({meth})": r["methods"][meth]["je"] for meth in METHODS
-        }
-        exp_rows.append((p, m, r))
-        if first is None and m == 20:  # the paper's Figs. 12 and 14: path 1, 20 g
-            first = (p, m, r)
-    fig = plot.je_boxes(groups, title="Fig. 15: J_e with the known weight vs with the estimated force")
-    fig.savefig(out / "fig15_je.png", dpi=110)
-    plt.close(fig)
-    p, m, r = first
+    exp_rows = [(p, m, r) for (p, m), r in zip(runs, run_experiments(eng, robot, truth_robot, runs, data, quick))]
+    _experiment_figures(out, exp_rows)
+    return _experiment_table(exp_rows) + _experiment_verdicts(exp_rows, masses, paths) + EXPERIMENT_NOTES, exp_rows
+
+
+def _experiment_figures(out, exp_rows):
+    """Fig. 15 (J_e of every run), and Figs. 12 and 14 of the paper's run (path 1, 20 g)."""
+    import matplotlib.pyplot as plt
+
+    groups = {
+        f"path {p}, {m} g": {"known weight": r["je_known"]}
+        | {f"estimated ({k})": r["methods"][k]["je"] for k in METHODS}
+        for p, m, r in exp_rows
+    }
+    _save(
+        plot.je_boxes(groups, title="Fig. 15: J_e with the known weight vs with the estimated force"),
+        out / "fig15_je.png",
+    )
+    p, m, r = next(row for row in exp_rows if row[1] == 20)
     fig = plot.tip_error_vs_sample(
         {"known weight": r["je_known"]} | {f"estimated ({meth})": r["methods"][meth]["je"] for meth in METHODS},
         relative=True,
         title=f"Fig. 12 analogue: J_e along path {p}, {m} g (first 15 samples skipped)",
     )
-    fig.savefig(out / "fig12_tip_error.png", dpi=110)
-    plt.close(fig)
+    _save(fig, out / "fig12_tip_error.png")
     fig, axes = plt.subplots(1, len(METHODS), figsize=(11, 4.2), sharey=True)
     for ax, meth in zip(axes, METHODS):
         rm = r["methods"][meth]
@@ -427,10 +442,12 @@ def _main(args, eng):
         )
     fig.suptitle(f"Fig. 14: estimated tip force, path {p}, {m} g")
     fig.tight_layout()
-    fig.savefig(out / "fig14_force.png", dpi=110)
-    plt.close(fig)
+    _save(fig, out / "fig14_force.png")
 
-    md += [
+
+def _experiment_table(exp_rows):
+    """The experiment-analogue table of report.md, one row per (path, mass)."""
+    md = [
         "## Experiment analogue (paper sec. 5.4, Table 1 robot)",
         "",
         "The truth is Cosserat on the two-tube robot with precurvatures +5 % and 0.5 mm tracker "
@@ -465,6 +482,11 @@ def _main(args, eng):
             if r["methods"][meth]["stopped"]:
                 notes.append(f"- path {p}, {m} g, {meth}: {r['methods'][meth]['stopped']}")
     md += notes
+    return md
+
+
+def _experiment_verdicts(exp_rows, masses, paths):
+    """Per mass and method: does estimation halve J_e (the paper's Fig. 15 claim)?"""
     lines = []
     for m in masses:
         runs = [r for p, mm, r in exp_rows if mm == m]
@@ -482,29 +504,30 @@ def _main(args, eng):
                 f"- {m} g, {meth} ({len(done)} of {len(paths)} paths ran to the end): known weight {k:.2f} %, "
                 f"estimated force {e:.2f} % (mean of the path means): estimation {verdict}."
             )
-    md += ["", "Does estimation halve J_e (the paper's Fig. 15 claim: below half, about 1.5 % of the length)?", ""]
-    md += lines
-    md += [
+    return [
         "",
-        "The means include each run's load transient after the 15 skipped samples: the estimators "
-        "start force-free, 0.1-0.4 N (3-12 cm of tip deflection) away from the truth. A sample where "
-        "no update step reached a PCS equilibrium holds the previous estimate and is counted in the "
-        "no-equilibrium column; no run stops. The known-weight model is the nominal PCS "
-        "with the true weight, its torsion tracked along the path; at 40 g it often sits on another "
-        "equilibrium branch than the truth, or has none.",
-        "The truth is on stable equilibria only: the simulator tests the elastic stability of every "
-        "sample (the Jacobi test of the energy's second variation; margin 1 at the tip, <= 0 unstable), "
-        "starts on the stable equilibrium of lowest energy (of two mirror images, the one the path's "
-        "first step favours) and reports a snap only where the stable branch it is on loses stability "
-        "or folds (column 'truth snaps'; the energy released is in the log).",
+        "Does estimation halve J_e (the paper's Fig. 15 claim: below half, about 1.5 % of the length)?",
         "",
-        "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)",
-        "",
-    ]
-    md += calibration_section(table1, truth_robot, exp_rows, data, quick=args.quick, eng=eng)
-    (out / "report.md").write_text("\n".join(md) + "\n")
-    print(f"report written to {out / 'report.md'}")
-    return 0
+    ] + lines
+
+
+EXPERIMENT_NOTES = [
+    "",
+    "The means include each run's load transient after the 15 skipped samples: the estimators "
+    "start force-free, 0.1-0.4 N (3-12 cm of tip deflection) away from the truth. A sample where "
+    "no update step reached a PCS equilibrium holds the previous estimate and is counted in the "
+    "no-equilibrium column; no run stops. The known-weight model is the nominal PCS "
+    "with the true weight, its torsion tracked along the path; at 40 g it often sits on another "
+    "equilibrium branch than the truth, or has none.",
+    "The truth is on stable equilibria only: the simulator tests the elastic stability of every "
+    "sample (the Jacobi test of the energy's second variation; margin 1 at the tip, <= 0 unstable), "
+    "starts on the stable equilibrium of lowest energy (of two mirror images, the one the path's "
+    "first step favours) and reports a snap only where the stable branch it is on loses stability "
+    "or folds (column 'truth snaps'; the energy released is in the log).",
+    "",
+    "![Fig. 12](fig12_tip_error.png) ![Fig. 14](fig14_force.png) ![Fig. 15](fig15_je.png)",
+    "",
+]
 
 
 def calibration_section(nominal, truth_robot, exp_rows, data, quick=False, eng=None):
@@ -532,19 +555,7 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False, eng=N
         f"registration): {fit.configurations} configurations fitted, {len(q) - fit.configurations} held out, "
         f"{fit.seconds:.1f} s.",
         "",
-        "| parameter | truth | nominal | calibrated (+- 1 standard error) |",
-        "|---|---|---|---|",
-    ]
-    for i, t in enumerate(truth_robot.tubes):
-        v, se = fit.parameter(f"precurvature_{i + 1}")
-        md.append(
-            f"| precurvature_{i + 1} (1/m) | {t.precurvature:.4f} | {nominal.tubes[i].precurvature:.4f} "
-            f"| {v:.4f} +- {se:.4f} |"
-        )
-    for name in fit.names:
-        if not name.startswith("precurvature"):
-            v, se = fit.parameter(name)
-            md.append(f"| {name} | 1 | 1 | {v:.4f} +- {se:.4f} |")
+    ] + _calibrated_parameters(fit, nominal, truth_robot)
     h = fit.holdout
     md += [
         "",
@@ -556,7 +567,30 @@ def calibration_section(nominal, truth_robot, exp_rows, data, quick=False, eng=N
         "| J_e kpcs, nominal / calibrated (%) | iekf force error, nominal / calibrated (% of the weight) |",
         "|---|---|---|---|---|---|",
     ]
-    summary = {"known": [], "iekf": [], "force": []}
+    md += _calibrated_runs(rows)
+    return md
+
+
+def _calibrated_parameters(fit, nominal, truth_robot):
+    """Table rows: each fitted parameter's truth, nominal and calibrated value."""
+    md = []
+    for i, t in enumerate(truth_robot.tubes):
+        v, se = fit.parameter(f"precurvature_{i + 1}")
+        md.append(
+            f"| precurvature_{i + 1} (1/m) | {t.precurvature:.4f} | {nominal.tubes[i].precurvature:.4f} "
+            f"| {v:.4f} +- {se:.4f} |"
+        )
+    for name in fit.names:
+        if not name.startswith("precurvature"):
+            v, se = fit.parameter(name)
+            md.append(f"| {name} | 1 | 1 | {v:.4f} +- {se:.4f} |")
+    return ["| parameter | truth | nominal | calibrated (+- 1 standard error) |", "|---|---|---|---|"] + md
+
+
+def _calibrated_runs(rows):
+    """Table rows and summary of the experiment analogue, nominal against calibrated robot;
+    rows: (path, mass, nominal run, calibrated run)."""
+    md, summary = [], {"known": [], "iekf": [], "force": []}
     for p, m, r, rc in rows:
         cells = [f"{_percent(np.mean, r['je_known']):.2f} / {_percent(np.mean, rc['je_known']):.2f}"]
         for meth in ("iekf", "kpcs"):

@@ -19,8 +19,6 @@ Scores (counted from sample 20 and outside the 10 samples after each onset or re
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 import ctrforce
@@ -38,30 +36,25 @@ def _load_events(samples):
     return onsets, releases
 
 
-def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=True, **options):
-    """Run the estimator over simulated samples; returns (estimates, seconds of Estimator.update).
-    ``orientations``: pass the sensor orientations when the scenario writes them."""
+def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=True, shapes=0, **options):
+    """Run the estimator over simulated samples (``Estimator.run``): a ``ctrforce.Trajectory``.
+    ``orientations``: pass the sensor orientations when the scenario writes them; ``shapes``: keep
+    the estimated backbones of the last ``shapes`` samples (-1: all)."""
     opt = ctrforce.ObserverOptions()
     opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     for k, v in options.items():
         opt.set(k, v)  # the option table's rule, InputError naming the key
     est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
-    use = orientations and scenario.orientations
-    out = []
-    t0 = time.perf_counter()
-    for s in samples:
-        if use:
-            out.append(est.update(s.t, s.q, s.measured, s.measured_orientations))
-        else:
-            out.append(est.update(s.t, s.q, s.measured))
-    return out, time.perf_counter() - t0
+    log = ctrforce.simulated_tracker_log(samples, orientations=bool(orientations and scenario.orientations))
+    return est.run(log, shapes=shapes)
 
 
-def score(samples, estimates, skip=SKIP):
+def score(samples, trajectory, skip=SKIP):
     """Tracking figures of one run (issue targets, counted from sample SKIP and outside GUARD samples
     after each onset or release): tip_error_pct (% of beta_1), force_error_pct,
-    lateral_error_of_force_pct (% of the RMS force), lateral_error_pct (% of the RMS lateral force), settle_samples per onset, left_after_release_pct per release, status counts and,
-    for methods with error bars, coverage (fraction of samples whose 1-sigma bound holds the truth, x/y/z).
+    lateral_error_of_force_pct (% of the RMS force), lateral_error_pct (% of the RMS lateral force),
+    settle_samples per onset, left_after_release_pct per release, status counts and, for methods
+    with error bars, coverage (fraction of samples whose 1-sigma bound holds the truth, x/y/z).
     """
     n = len(samples)
     onsets, releases = _load_events(samples)
@@ -71,11 +64,12 @@ def score(samples, estimates, skip=SKIP):
         mask[k : k + GUARD] = False
     m = ctrforce.metrics
     beta1 = np.array([s.q.beta[0] for s in samples])
-    tip_err = m.tip_error(np.array([e.tip for e in estimates]), np.array([s.true_tip for s in samples]), beta1)
-    F = np.array([e.forces.sum(axis=0) for e in estimates])
+    tip_err = m.tip_error(trajectory.tip, np.array([s.true_tip for s in samples]), beta1)
+    F = trajectory.resultant_force
     Ft = np.array([s.true_force for s in samples])
     tangent = np.array([s.truth.tip_rotation[:, 2] for s in samples])
     lateral = m.lateral_force_error(F, Ft, tangent, mask)
+    status = [str(st) for st in trajectory.status]
     out = {
         "tip_error_pct": 100 * float(np.mean(tip_err[mask])),
         "force_error_pct": 100 * m.force_error_of_rms_force(F, Ft, mask),
@@ -83,10 +77,10 @@ def score(samples, estimates, skip=SKIP):
         "lateral_error_pct": 100 * lateral[1],
         "settle_samples": [m.settle_samples(F, Ft, k) for k in onsets],
         "left_after_release_pct": [100 * m.left_after_release(F, Ft, k) for k in releases],
-        "status": {str(st): sum(1 for e in estimates if str(e.status) == str(st)) for st in _statuses()},
+        "status": {str(st): status.count(str(st)) for st in _statuses()},
     }
-    if estimates and estimates[0].force_covariance.size:
-        out["coverage"] = list(m.coverage(F, Ft, np.array([e.resultant_force_std for e in estimates]), mask))
+    if trajectory.error_bars:
+        out["coverage"] = list(m.coverage(F, Ft, trajectory.resultant_force_std, mask))
     return out
 
 
@@ -107,11 +101,12 @@ def _statuses():
 
 
 def run(robot, scenario, method="iekf", forces=None, samples=None, orientations=True, **options):
-    """Simulate (unless samples are given), estimate and score; adds us_per_sample."""
+    """Simulate (unless samples are given), estimate and score; adds us_per_sample (the median
+    update time)."""
     samples = samples if samples is not None else ctrforce.simulate(robot, scenario)
-    est, seconds = estimate(robot, scenario, samples, method, forces, orientations, **options)
-    out = score(samples, est)
-    out["us_per_sample"] = 1e6 * seconds / len(samples)
+    trajectory = estimate(robot, scenario, samples, method, forces, orientations, **options)
+    out = score(samples, trajectory)
+    out["us_per_sample"] = 1e6 * float(np.median(trajectory.update_seconds))
     return out
 
 
@@ -131,7 +126,7 @@ ORIENTATION_SCENARIO = "tracking_turning_6dof_noisy"
 HEADER = [
     "| scenario | method | tip error (% beta_1) | force error (%) | lateral error (% of force / of lateral force) "
     "| settle (samples) "
-    "| left after release (%) | 1-sigma coverage x/y/z | us/sample (Python loop) |",
+    "| left after release (%) | 1-sigma coverage x/y/z | us/sample (median) |",
     "|---|---|---|---|---|---|---|---|---|",
 ]
 

@@ -143,11 +143,12 @@ def test_python_estimator_stream_and_batch(table2_path, tip_log):
     assert est.mode.max_real_eig_closed_loop < 0  # slower than theta: the damped directions
     shape = est.shape()
     assert shape.positions.shape[1] == 3
-    batch = ctrforce.Estimator(robot, [1.0], [1.0], kpcs).run(t, q, tips)
-    assert batch["forces"].shape == (len(t), 3)
-    assert np.allclose(batch["forces"][-1], streamed[-1].forces[0])
-    with pytest.raises(ctrforce.InputError):
-        ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, tips[:, :2])
+    batch = ctrforce.Estimator(robot, [1.0], [1.0], kpcs).run(ctrforce.TrackerLog(t, q, tips[:, None, :]))
+    assert batch.forces.shape == (len(t), 1, 3)
+    assert np.array_equal(batch.forces[:, 0], np.array([e.forces[0] for e in streamed]))  # the same loop
+    two = ctrforce.TrackerLog(t, q, np.repeat(tips[:, None, :], 2, axis=1), source="two.csv")
+    with pytest.raises(ctrforce.InputError, match="two.csv: sample 1: expected 1 sensor positions, got 2"):
+        ctrforce.Estimator(robot, [1.0], [1.0]).run(two)
 
 
 def test_sigterm_in_file_mode_keeps_every_processed_row(cli, table2_path, tip_log, tmp_path):
@@ -320,18 +321,30 @@ def test_several_forces_from_as_many_sensors(cli, table2_path, tmp_path):
     assert resultant == pytest.approx(true[-1, names.index("true_fy")], rel=0.3)
 
 
-def test_plausibility_check_from_python_says_what_estimate_says():
-    check = ctrforce.PlausibilityCheck(max_distance=5.0, max_jump=0.5)
-    est = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 0.2]])
-    assert check.check(est + 1e-3, est, 0.2) == []
-    far = check.check(est + [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]], est, 0.2)
-    assert len(far) == 2 and all(w.startswith("sensor 2 ") for w in far)  # 10 lengths off, moved 2 m
+def test_session_warns_as_estimate_does(table2_path, tip_log):
+    # The warnings of `ctrforce estimate` from a per-sample loop (ctrforce live's): a sensor far
+    # from the estimated robot and one that jumped, named with the sample; dropouts are not
+    # implausible; 0 turns a check off.
+    t, q, tips = tip_log
+    robot = ctrforce.load_robot(table2_path)
+    session = ctrforce.EstimatorSession(ctrforce.Estimator(robot, [1.0], [1.0]), "tracker", 5.0, 0.5)
+    for k in range(3):
+        session.step(t[k], ctrforce.Actuation.from_q(q[k]), tips[k][None, :])
+        assert session.warnings == []
+    session.step(t[3], ctrforce.Actuation.from_q(q[3]), tips[3][None, :] + [2.0, 0.0, 0.0])
+    far = [w.message for w in session.warnings]
+    assert [w.sample for w in session.warnings] == [4, 4]
+    assert len(far) == 2 and all(w.startswith("sensor 1 ") for w in far)
     assert "from the estimated robot (more than 5 robot lengths)" in far[0]
-    assert "moved 2 m since the previous sample (more than 0.5 robot lengths)" in far[1]
-    nan = np.full((2, 3), np.nan)
-    assert check.check(nan, est, 0.2) == []  # dropouts are not implausible
-    assert ctrforce.PlausibilityCheck(0.0, 0.0).check(est + 5.0, est, 0.2) == []  # both off
-    with pytest.raises(ctrforce.InputError, match=r"estimated: expected an array of shape \(2, 3\)"):
-        check.check(est, est[:1], 0.2)
+    assert "since the previous sample (more than 0.5 robot lengths)" in far[1]
+    session.step(t[4], ctrforce.Actuation.from_q(q[4]), np.full((1, 3), np.nan))
+    assert session.warnings == [] and session.estimator.samples == 5  # a dropout: predicted, no warning
+    off = ctrforce.EstimatorSession(ctrforce.Estimator(robot, [1.0], [1.0]), "tracker", 0.0, 0.0)
+    off.step(t[0], ctrforce.Actuation.from_q(q[0]), tips[0][None, :] + 5.0)
+    assert off.warnings == []
+    with pytest.raises(ctrforce.InputError, match=r"measured: expected an array of shape \(1, 3\)"):
+        session.step(t[5], ctrforce.Actuation.from_q(q[5]), np.zeros((2, 3)))
+    with pytest.raises(ctrforce.InputError, match="tracker:12: sample 6: time"):
+        session.step(0.0, ctrforce.Actuation.from_q(q[5]), tips[5][None, :], line=12)
     with pytest.raises(ctrforce.InputError, match="must be >= 0"):
-        ctrforce.PlausibilityCheck(max_jump=-1.0)
+        ctrforce.EstimatorSession(ctrforce.Estimator(robot, [1.0], [1.0]), warn_jump=-1.0)

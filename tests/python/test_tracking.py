@@ -86,22 +86,16 @@ def test_orientations_reach_the_estimator_and_are_checked():
 
 def test_run_takes_orientations_like_update():
     robot, scenario, samples = simulated("tracking_turning_6dof_noisy", 25)
-    t = np.array([s.t for s in samples])
-    q = np.array([s.q.q for s in samples])
-    meas = np.array([s.measured.reshape(-1) for s in samples])
-    quat = np.array([s.measured_orientations.reshape(-1) for s in samples])
-    run = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, meas, quat)
+    run = ctrforce.Estimator(robot, [1.0], [1.0]).run(ctrforce.simulated_tracker_log(samples))
     est = ctrforce.Estimator(robot, [1.0], [1.0])
     one = [est.update(s.t, s.q, s.measured, s.measured_orientations) for s in samples]
-    assert np.array_equal(run["forces"], np.array([e.forces.reshape(-1) for e in one]))
-    plain = ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, meas)
-    assert not np.array_equal(plain["forces"], run["forces"])  # the coil axis entered
-    try:
-        ctrforce.Estimator(robot, [1.0], [1.0]).run(t, q, meas, quat[:, :3])
-    except ctrforce.InputError as err:
-        assert "orientations (N, 4*NS)" in str(err)
-    else:
-        raise AssertionError("accepted orientations of the wrong width")
+    assert np.array_equal(run.forces, np.array([e.forces for e in one]))
+    assert np.array_equal(run.resultant_force_std, np.array([e.resultant_force_std for e in one]))
+    plain = ctrforce.Estimator(robot, [1.0], [1.0]).run(ctrforce.simulated_tracker_log(samples, orientations=False))
+    assert not np.array_equal(plain.forces, run.forces)  # the coil axis entered
+    log = ctrforce.simulated_tracker_log(samples)
+    with pytest.raises(ctrforce.InputError, match=r"orientations: expected an array of shape \(25, 1, 4\)"):
+        ctrforce.TrackerLog(log.t, log.q, log.positions, log.orientations[:, :, :3])
 
 
 # Configurations of the Table 2 robot (q = [alpha; beta]) and lateral tip loads at which the

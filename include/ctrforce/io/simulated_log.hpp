@@ -4,9 +4,12 @@
 #pragma once
 
 #include <ostream>
+#include <string>
+#include <vector>
 
 #include "ctrforce/core/config.hpp"
 #include "ctrforce/io/csv_columns.hpp"
+#include "ctrforce/io/tracker_log.hpp"
 #include "ctrforce/simulation/scenario.hpp"
 
 namespace ctrforce {
@@ -56,6 +59,37 @@ CTRFORCE_INLINE void write_simulated_row(std::ostream& os, const SimulatedSample
   simulated_columns(static_cast<int>(s.q.alpha.size()), static_cast<int>(s.measured.cols()),
                     s.measured_orientations.cols() > 0)
       .write_row(os, s, 15);
+}
+#endif
+
+/// What the tracker saw of simulated samples, as a tracker log (no truth): the estimator's
+/// input. `orientations`: the sensors' measured orientations, where the samples have them.
+CTRFORCE_INLINE TrackerLog simulated_tracker_log(const std::vector<SimulatedSample>& samples, bool orientations = true,
+                                                 const std::string& source = "<simulation>");
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SIMULATED_LOG)
+CTRFORCE_INLINE TrackerLog simulated_tracker_log(const std::vector<SimulatedSample>& samples, bool orientations,
+                                                 const std::string& source) {
+  TrackerLog log;
+  log.source = source;
+  const auto n = static_cast<Eigen::Index>(samples.size());
+  const Eigen::Index tubes = n ? samples[0].q.alpha.size() : 0, ns = n ? samples[0].measured.cols() : 0;
+  const bool quat = orientations && n && samples[0].measured_orientations.cols() > 0;
+  log.t.resize(n);
+  log.q.resize(n, 2 * tubes);
+  log.positions.resize(n, 3 * ns);
+  log.orientations.resize(n, quat ? 4 * ns : 0);
+  log.loads.resize(n, 0);
+  log.extra.resize(n, 0);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const SimulatedSample& s = samples[static_cast<std::size_t>(i)];
+    if (s.measured.cols() != ns || s.q.alpha.size() != tubes || (quat && s.measured_orientations.cols() != ns))
+      throw InputError(source + ": sample " + std::to_string(i + 1) + " has other tubes or sensors than the first");
+    log.t(i) = s.t;
+    log.q.row(i) << s.q.alpha.transpose(), s.q.beta.transpose();
+    log.positions.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.measured.data(), 3 * ns);
+    if (quat) log.orientations.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.measured_orientations.data(), 4 * ns);
+  }
+  return log;
 }
 #endif
 

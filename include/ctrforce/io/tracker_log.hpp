@@ -22,27 +22,11 @@
 #include "ctrforce/core/errors.hpp"
 #include "ctrforce/core/robot.hpp"
 #include "ctrforce/core/tracker_frame.hpp"
+#include "ctrforce/core/tracker_sample.hpp"
 #include "ctrforce/io/csv_columns.hpp"
 #include "ctrforce/io/toml.hpp"
 
 namespace ctrforce {
-
-/// One row of a tracker log (docs/reference/file-formats.md, Tracker log).
-struct TrackerSample {
-  double t = 0.0;
-  Actuation q;
-  Eigen::Matrix3Xd positions;  ///< (3, NS) measured sensor positions, base frame, m (NaN: dropout)
-  /// (4, NS) sensor orientations qw, qx, qy, qz (sensor to base) where the log has the columns
-  /// qw_k..qz_k (NaN for a sensor without them, or a dropout); empty if it has none.
-  Eigen::Matrix4Xd orientations;
-  /// (3) the known load load_fx, load_fy, load_fz (N, base frame, at the tip) where the log has
-  /// those columns; empty otherwise.
-  Eigen::VectorXd load;
-  /// The log's other columns (TrackerLogReader::extra_names()) when asked for, NaN where a
-  /// field is not a number; empty otherwise.
-  Eigen::VectorXd extra;
-  long line = 0;  ///< 1-based line number in the log
-};
 
 /// What a reader expects of a log without a robot: tubes and sensors (0: as many as the header
 /// has, alpha_k and beta_k, x_k, y_k and z_k), and whether the other columns are kept.
@@ -306,6 +290,20 @@ struct TrackerLog {
   void validate() const;
 };
 
+/// The rows of a TrackerLog as a stream of samples (run_estimator's SampleSource), in the
+/// model's conventions through `frame` (kept by reference; null: the log is in the base frame,
+/// in m). The log is validated first; kept by reference.
+class TrackerLogRows {
+ public:
+  explicit TrackerLogRows(const TrackerLog& log, const TrackerFrame* frame = nullptr);
+  bool operator()(TrackerSample& out);
+
+ private:
+  const TrackerLog* log_;
+  const TrackerFrame* frame_;
+  Eigen::Index next_ = 0;
+};
+
 /// Every row of the log in `in` (header first), as written: columns by name, the tubes and
 /// sensors of `layout` (0: the header's), errors naming `source` and the line.
 CTRFORCE_INLINE TrackerLog read_tracker_log(std::istream& in, const std::string& source, TrackerLogLayout layout = {});
@@ -354,6 +352,36 @@ CTRFORCE_INLINE void TrackerLog::validate() const {
     if (positions.row(i).array().isInf().any()) fail(row + ": a position is infinite");
     if (loads.size() > 0 && !loads.row(i).allFinite()) fail(row + ": a load is not finite");
   }
+}
+
+CTRFORCE_INLINE TrackerLogRows::TrackerLogRows(const TrackerLog& log, const TrackerFrame* frame)
+    : log_(&log), frame_(frame) {
+  log.validate();
+}
+
+CTRFORCE_INLINE bool TrackerLogRows::operator()(TrackerSample& out) {
+  const TrackerLog& g = *log_;
+  if (next_ >= g.rows()) return false;
+  const Eigen::Index i = next_++;
+  const int ns = g.sensors();
+  out.t = g.t(i);
+  out.q = Actuation::from_q(g.q.row(i).transpose());
+  const Eigen::RowVectorXd p = g.positions.row(i);  // x_1, y_1, z_1, x_2, ..: the columns of (3, NS)
+  out.positions = Eigen::Map<const Eigen::Matrix3Xd>(p.data(), 3, ns);
+  out.orientations.resize(4, g.orientations.cols() > 0 ? ns : 0);
+  if (g.orientations.cols() > 0) {
+    const Eigen::RowVectorXd o = g.orientations.row(i);
+    out.orientations = Eigen::Map<const Eigen::Matrix4Xd>(o.data(), 4, ns);
+  }
+  if (frame_) {
+    out.q = frame_->actuation_to_model(out.q);
+    out.positions = frame_->positions_to_base(out.positions);
+    if (out.orientations.cols() > 0) out.orientations = frame_->orientations_to_base(out.orientations);
+  }
+  out.load = g.loads.cols() > 0 ? Eigen::VectorXd(g.loads.row(i).transpose()) : Eigen::VectorXd();
+  out.extra = g.extra.cols() > 0 ? Eigen::VectorXd(g.extra.row(i).transpose()) : Eigen::VectorXd();
+  out.line = g.lines.empty() ? 0 : g.lines[static_cast<std::size_t>(i)];
+  return true;
 }
 
 CTRFORCE_INLINE TrackerLog read_tracker_log(std::istream& in, const std::string& source, TrackerLogLayout layout) {

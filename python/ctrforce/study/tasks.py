@@ -243,47 +243,48 @@ def _estimate_run(robot, scenario, sim, task, method, toml):
             opt.set(key, v)
     forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
     est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt, pcs)
-    estimates, shape_err, rows = [], [], []
-    n = len(sim)
-    for j, s in enumerate(sim):
-        e = est.update(s.t, s.q, s.measured)
-        estimates.append(e)
-        if j >= n - SHAPE_SAMPLES:
-            sh = est.shape()
-            shape_err.append(np.mean(tracking.errors_along(sh.s, sh.positions, s.truth, BACKBONE)) / s.q.beta[0])
-    score = tracking.score(sim, estimates, skip=task["skip"])
-    ident = [e.weakest_singular_value for e in estimates[task["skip"] :] if e.weakest_singular_value > 0]
+    tr = est.run(ctrforce.simulated_tracker_log(sim, orientations=False), shapes=SHAPE_SAMPLES)
+    shape_err = [
+        np.mean(tracking.errors_along(sh.s, sh.positions, sim[j].truth, BACKBONE)) / sim[j].q.beta[0]
+        for j, sh in zip(tr.shape_rows, tr.shapes)
+    ]
+    score = tracking.score(sim, tr, skip=task["skip"])
+    ident = tr.weakest_singular_value[task["skip"] :]
+    ident = ident[ident > 0]
     cov = score.get("coverage", [math.nan] * 3)
     out = {
         "tip_error_pct": score["tip_error_pct"],
         "force_error_pct": score["force_error_pct"],
         "lateral_error_pct": score["lateral_error_of_force_pct"],
         "shape_error_pct": 100 * float(np.mean(shape_err)),
-        "identifiability": float(np.median(ident)) if ident else math.nan,
+        "identifiability": float(np.median(ident)) if len(ident) else math.nan,
         "coverage_x": cov[0],
         "coverage_y": cov[1],
         "coverage_z": cov[2],
         "no_equilibrium": int(score["status"].get(str(ctrforce.SampleStatus.NoEquilibrium), 0)),
     }
-    for j, (s, e) in enumerate(zip(sim, estimates)):
-        F = e.forces.sum(axis=0)
-        sd = [float(v) for v in e.resultant_force_std] if e.force_covariance.size else [math.nan] * 3
+    F = tr.resultant_force
+    sd = tr.resultant_force_std if tr.error_bars else np.full((len(sim), 3), math.nan)
+    tip_error = np.linalg.norm(tr.tip - np.array([s.true_tip for s in sim]), axis=1)
+    rows = []
+    for j, s in enumerate(sim):
+        w = tr.weakest_singular_value[j]
         rows.append(
             {
                 "sample": j,
                 "t": float(s.t),
-                "status": str(e.status).split(".")[-1],
-                "fx": float(F[0]),
-                "fy": float(F[1]),
-                "fz": float(F[2]),
-                "std_fx": sd[0],
-                "std_fy": sd[1],
-                "std_fz": sd[2],
+                "status": str(tr.status[j]).split(".")[-1],
+                "fx": float(F[j, 0]),
+                "fy": float(F[j, 1]),
+                "fz": float(F[j, 2]),
+                "std_fx": float(sd[j, 0]),
+                "std_fy": float(sd[j, 1]),
+                "std_fz": float(sd[j, 2]),
                 "true_fx": float(s.true_force[0]),
                 "true_fy": float(s.true_force[1]),
                 "true_fz": float(s.true_force[2]),
-                "tip_error_m": float(np.linalg.norm(e.tip - s.true_tip)),
-                "identifiability": float(e.weakest_singular_value) if e.weakest_singular_value > 0 else math.nan,
+                "tip_error_m": float(tip_error[j]),
+                "identifiability": float(w) if w > 0 else math.nan,
             }
         )
     return out, rows
