@@ -409,6 +409,280 @@ def _finite_or_none(v):
     return float(v) if np.isfinite(v) else None
 
 
+@dataclasses.dataclass
+class Configurations:
+    """Configurations of a fit or a hold-out: the log's actuation (N, 2n), the measured points
+    (N, NS, 3) in the log's frame and units, and the known tip forces (N entries, (3,) N or None)."""
+
+    q: np.ndarray
+    y: np.ndarray
+    loads: list
+
+    def __len__(self):
+        return len(self.q)
+
+    @staticmethod
+    def of(logs, tubes, sensors):
+        """The configurations of SweepLogs, in order (an all-zero known force is none)."""
+        q = np.concatenate([lg.q for lg in logs]) if logs else np.zeros((0, 2 * tubes))
+        y = np.concatenate([lg.positions for lg in logs]) if logs else np.zeros((0, sensors, 3))
+        loads = []
+        for lg in logs:
+            for j in range(lg.count):
+                f = None if lg.tip_force is None else lg.tip_force[j]
+                loads.append(f if f is not None and np.any(f != 0) else None)
+        return Configurations(q, y, loads)
+
+    def rows(self, index):
+        return Configurations(self.q[index], self.y[index], [self.loads[i] for i in index])
+
+
+@dataclasses.dataclass
+class Uncertainty:
+    """The fitted parameters' covariance (over their names, in their units), from the SVD of the
+    column-scaled Jacobian: weak directions are reported, the rest stays finite."""
+
+    covariance: np.ndarray
+    standard_errors: np.ndarray
+    correlation: np.ndarray
+    correlated: list  # (name, name, correlation) with |correlation| > CORRELATION_FLAG
+    weak: list  # (direction, relative singular value)
+    residual_variance: float  # per coordinate, m^2
+
+    @staticmethod
+    def of(J, r, names):
+        dof = max(1, len(r) - len(names))
+        s2 = float(r @ r) / dof
+        cn = np.linalg.norm(J, axis=0)
+        cn[cn == 0] = 1.0
+        _, sv, Vt = np.linalg.svd(J / cn, full_matrices=False)
+        tiny = sv < 1e-6 * sv[0]
+        weak = []
+        for i in np.where(tiny)[0]:
+            v = Vt[i]
+            top = np.argsort(-np.abs(v))[:3]
+            weak.append((" + ".join(f"{v[j]:+.2f} {names[j]}" for j in top), float(sv[i] / sv[0])))
+        inv = np.where(tiny, 0.0, 1.0 / np.where(tiny, 1.0, sv) ** 2)
+        cov = (Vt.T * inv) @ Vt * s2 / np.outer(cn, cn)
+        se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        for i in np.where(tiny)[0]:
+            se[np.abs(Vt[i]) > 0.1] = np.inf
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = cov / np.outer(se, se)
+        correlated = [
+            (names[a], names[b], float(corr[a, b]))
+            for a in range(len(names))
+            for b in range(a + 1, len(names))
+            if np.isfinite(corr[a, b]) and abs(corr[a, b]) > CORRELATION_FLAG
+        ]
+        return Uncertainty(cov, se, corr, correlated, weak, s2)
+
+
+class CalibrationProblem:
+    """The least-squares problem of a calibration. ``residual(x)``: the measured points in the
+    base frame (through the registration at x, m) minus the Cosserat predictions plus the sensor
+    offsets, (N * NS * 3,); ``jacobian(x)`` its derivative (registration and offset columns
+    analytic, mechanical ones by forward differences of warm-started solves); ``uncertainty(x)``
+    the covariance; ``calibrated(x)`` the robot and the tracker front end."""
+
+    def __init__(self, robot, params, frame, fractions, data, say=None, t_start=None):
+        self.robot, self.params, self.frame, self.fractions, self.data = robot, params, frame, list(fractions), data
+        self.say = say or (lambda line: None)
+        self.t_start = time.perf_counter() if t_start is None else t_start
+        self.model = _Model(robot, params, frame, fractions, data.q, data.loads)
+        self.mpu = frame.metres_per_unit
+        ns = len(self.fractions)
+        self.rot0 = np.asarray(frame.rotation, float)
+        self.t0 = np.asarray(frame.translation, float)
+        off = frame.sensor_offsets_m
+        self.off0 = np.asarray(off, float).reshape(-1, 3) if len(off) else np.zeros((ns, 3))
+        self.iterations = 0  # trust-region iterations (one Jacobian each)
+        self.fitting = True
+        self._cache = {}
+
+    @property
+    def residual_count(self):
+        return 3 * len(self.fractions) * len(self.data)
+
+    def start(self):
+        return np.array([p.start for p in self.params])
+
+    def bounds(self):
+        return np.array([p.lower for p in self.params]), np.array([p.upper for p in self.params])
+
+    def scale(self):
+        return np.array([p.scale for p in self.params])
+
+    def start_registration(self):
+        """The point-based (Kabsch) fit of the nominal model to the data as the registration's
+        start (what a lab does before any model calibration); solves the nominal model."""
+        P, R = self.model.frames(self.start())
+        if not any(p.kind == "registration" for p in self.params):
+            return
+        pred = P + np.einsum("nkij,kj->nki", R, self.off0)
+        R_k, t_k = _kabsch(self.data.y.reshape(-1, 3) * self.mpu, pred.reshape(-1, 3))
+        # The fitted rotation is Exp(w), w the rotation vector (base from tracker), from Kabsch's.
+        self.rot0, self.t0, w0 = np.eye(3), t_k / self.mpu, _log_rotation(R_k)
+        for p in self.params:
+            if p.kind == "registration":
+                p.start = float(w0[p.index]) if p.index < 3 else float(self.t0[p.index - 3])
+                if p.index < 3:
+                    p.lower, p.upper = p.start - math.pi, p.start + math.pi
+
+    def unpack(self, x):
+        """(rotation, translation, sensor offsets (NS, 3), rotation vector) at x."""
+        rot, t, off = self.rot0, self.t0.copy(), self.off0.copy()
+        w = np.zeros(3)  # with a fitted registration rot0 = I and Exp(w) is the rotation
+        for p, v in zip(self.params, x):
+            if p.kind == "registration":
+                if p.index < 3:
+                    w[p.index] = v
+                else:
+                    t[p.index - 3] = v
+            elif p.kind == "sensor_offset":
+                off[p.index // 3, p.index % 3] = v
+        return _rotvec_matrix(w) @ rot, t, off, w
+
+    def predict(self, x, P, R):
+        return P + np.einsum("nkij,kj->nki", R, self.unpack(x)[2])
+
+    def measured(self, x, y):
+        rot, t, _, _ = self.unpack(x)
+        return self.mpu * (y @ rot.T + t)
+
+    def _frames(self, x):
+        key = x.tobytes()
+        if key not in self._cache:
+            self._cache.clear()
+            self._cache[key] = self.model.frames(x)
+        return self._cache[key]
+
+    def residual(self, x):
+        P, R = self._frames(x)
+        return (self.measured(x, self.data.y) - self.predict(x, P, R)).ravel()
+
+    def jacobian(self, x):
+        P, R = self._frames(x)
+        rot, _, _, w = self.unpack(x)
+        if self.fitting:  # one Jacobian per trust-region iteration; not the covariance's after the fit
+            self.iterations += 1
+            r0 = self.residual(x)
+            self.say(
+                f"iteration {self.iterations}: RMS {1e3 * math.sqrt(np.mean(r0**2) * 3):.3f} mm per point, "
+                f"{self.model.solves} solves, {time.perf_counter() - self.t_start:.1f} s"
+            )
+        N, ns = len(self.data), len(self.fractions)
+        J = np.zeros((self.residual_count, len(self.params)))
+        ymeas = self.data.y @ rot.T  # R y, rows
+        Jl = _left_jacobian(w)
+        for c, p in enumerate(self.params):
+            if p.mechanical:
+                h = p.scale * 1e-3 if x[c] + p.scale * 1e-3 <= p.upper else -p.scale * 1e-3
+                xh = x.copy()
+                xh[c] += h
+                J[:, c] = -(self.predict(x, *self.model.frames(xh)) - self.predict(x, P, R)).ravel() / h
+            elif p.kind == "registration" and p.index < 3:  # d(mpu Exp(w) R0 y)/dw = -mpu [R y]x J_l(w)
+                J[:, c] = (self.mpu * np.cross(Jl[:, p.index], ymeas)).ravel()
+            elif p.kind == "registration":
+                e = np.zeros(3)
+                e[p.index - 3] = self.mpu
+                J[:, c] = np.broadcast_to(e, (N, ns, 3)).ravel()
+            elif p.kind == "sensor_offset":
+                k, a = divmod(p.index, 3)
+                blk = np.zeros((N, ns, 3))
+                blk[:, k, :] = -R[:, k, :, a]
+                J[:, c] = blk.ravel()
+        self.model.frames(x)  # the forward differences moved the warm starts: put them back at x
+        return J
+
+    def uncertainty(self, x):
+        self.fitting = False
+        return Uncertainty.of(self.jacobian(x), self.residual(x), [p.name for p in self.params])
+
+    def tip_errors(self, x, data=None):
+        """|measured - predicted| of the tip (last) sensor per configuration, m, at x; `data`:
+        other configurations (the hold-out), solved afresh."""
+        tip = int(np.argmax(self.fractions))
+        if data is None:
+            d = self.residual(x).reshape(len(self.data), len(self.fractions), 3)
+        else:
+            if len(data) == 0:
+                return None
+            P, R = _Model(self.robot, self.params, self.frame, self.fractions, data.q, data.loads).frames(x)
+            d = self.measured(x, data.y) - self.predict(x, P, R)
+        return np.linalg.norm(d[:, tip, :], axis=1)
+
+    def calibrated(self, x):
+        """(Robot, TrackerFrame) at x."""
+        robot, da, db = self.model.mechanical(x)
+        rot, t, off, _ = self.unpack(x)
+        fit_alpha = any(p.kind == "alpha_offset" for p in self.params) or len(self.frame.alpha_offset_rad)
+        fit_beta = any(p.kind == "beta_offset" for p in self.params) or len(self.frame.beta_offset_m)
+        zero = np.zeros(0)
+        frame = _core.TrackerFrame(rot, t, self.frame.units, off, da if fit_alpha else zero, db if fit_beta else zero)
+        return robot, frame
+
+
+def _front_end(robot, tracker, units, sensors):
+    """(Robot, start TrackerFrame, sensor fractions) from calibrate's arguments."""
+    if isinstance(robot, str) or hasattr(robot, "__fspath__"):
+        robot = _core.load_robot(str(robot))
+    frame = tracker
+    if isinstance(frame, str) or hasattr(frame, "__fspath__"):
+        frame = _core.load_tracker(str(frame))
+    if frame is None:
+        frame = _core.TrackerFrame()
+    if units is not None and units != frame.units:
+        frame = _core.TrackerFrame(
+            frame.rotation,
+            frame.translation,
+            units,
+            _offsets_or_none(frame),
+            frame.alpha_offset_rad,
+            frame.beta_offset_m,
+        )
+    fractions = list(sensors) if sensors is not None else list(robot.sensor_fractions)
+    if not fractions:
+        raise CalibrationError(
+            "no sensors: give sensors= (fractions of beta_1) or [[sensor]] entries in the robot file"
+        )
+    if len(frame.sensor_offsets_m) not in (0, len(fractions)):
+        raise CalibrationError(
+            f"tracker: {len(frame.sensor_offsets_m)} [[sensor]] offsets for {len(fractions)} sensor(s)"
+        )
+    return robot, frame, fractions
+
+
+def _load_logs(items, tubes, sensors, say):
+    out = []
+    for item in items:
+        lg = item if isinstance(item, SweepLog) else read_log(item, tubes, sensors)
+        if lg.dropped:
+            say(f"{lg.source}: {lg.dropped} row(s) with a missing position left out")
+        out.append(lg)
+    return out
+
+
+def _split(train_logs, test_logs, holdout, seed, tubes, sensors):
+    """(fit, hold-out) Configurations: the hold-out logs, or a random `holdout` fraction."""
+    data = Configurations.of(train_logs, tubes, sensors)
+    if test_logs:
+        return data, Configurations.of(test_logs, tubes, sensors)
+    if not 0.0 <= holdout < 1.0:
+        raise CalibrationError(f"--holdout {holdout}: expected a fraction in [0, 1)")
+    perm = np.random.default_rng(seed).permutation(len(data))
+    k = int(round(holdout * len(data)))
+    return data.rows(np.sort(perm[k:])), data.rows(np.sort(perm[:k]))
+
+
+def _least_squares():
+    try:
+        from scipy.optimize import least_squares
+    except ImportError:
+        raise CalibrationError("ctrforce calibrate needs SciPy: pip install 'ctrforce[calibrate]' (or scipy)") from None
+    return least_squares
+
+
 def calibrate(
     robot,
     logs,
@@ -434,49 +708,14 @@ def calibrate(
     most this many trust-region iterations (the result's ``iterations``, one Jacobian each).
     """
     t_start = time.perf_counter()
-    try:
-        from scipy.optimize import least_squares
-    except ImportError:
-        raise CalibrationError("ctrforce calibrate needs SciPy: pip install 'ctrforce[calibrate]' (or scipy)") from None
-    if isinstance(robot, str) or hasattr(robot, "__fspath__"):
-        robot = _core.load_robot(str(robot))
-    frame = tracker
-    if isinstance(frame, str) or hasattr(frame, "__fspath__"):
-        frame = _core.load_tracker(str(frame))
-    if frame is None:
-        frame = _core.TrackerFrame()
-    if units is not None and units != frame.units:
-        frame = _core.TrackerFrame(
-            frame.rotation,
-            frame.translation,
-            units,
-            _offsets_or_none(frame),
-            frame.alpha_offset_rad,
-            frame.beta_offset_m,
-        )
-    fractions = list(sensors) if sensors is not None else list(robot.sensor_fractions)
-    if not fractions:
-        raise CalibrationError(
-            "no sensors: give sensors= (fractions of beta_1) or [[sensor]] entries in the robot file"
-        )
+    least_squares = _least_squares()
+    robot, frame, fractions = _front_end(robot, tracker, units, sensors)
     n, ns = robot.tube_count, len(fractions)
-    if len(frame.sensor_offsets_m) not in (0, ns):
-        raise CalibrationError(f"tracker: {len(frame.sensor_offsets_m)} [[sensor]] offsets for {ns} sensor(s)")
     say = progress or (lambda line: None)
-
-    def load(items):
-        out = []
-        for item in items:
-            lg = item if isinstance(item, SweepLog) else read_log(item, n, ns)
-            if lg.dropped:
-                say(f"{lg.source}: {lg.dropped} row(s) with a missing position left out")
-            out.append(lg)
-        return out
-
-    train_logs = load(logs)
+    train_logs = _load_logs(logs, n, ns, say)
     if not train_logs:
         raise CalibrationError("no logs: give at least one sweep log")
-    test_logs = load(holdout_logs)
+    test_logs = _load_logs(holdout_logs, n, ns, say)
     loaded = any(lg.tip_force is not None and np.any(lg.tip_force != 0) for lg in train_logs)
     names, unobservable = _parse_fit(list(fit) if fit is not None else list(DEFAULT_FIT), n, ns, loaded)
     for name, why in unobservable:
@@ -484,247 +723,70 @@ def calibrate(
     if not names:
         raise CalibrationError("--fit selects no identifiable parameter")
     params = _make_parameters(robot, names, frame, ns, bounds)
-
-    def stack(lgs):
-        q = np.concatenate([lg.q for lg in lgs]) if lgs else np.zeros((0, 2 * n))
-        y = np.concatenate([lg.positions for lg in lgs]) if lgs else np.zeros((0, ns, 3))
-        loads = []  # known tip force (3,) N per configuration, or None
-        for lg in lgs:
-            for j in range(lg.count):
-                f = None if lg.tip_force is None else lg.tip_force[j]
-                loads.append(f if f is not None and np.any(f != 0) else None)
-        return q, y, loads
-
-    q_all, y_all, loads_all = stack(train_logs)
-    N = len(q_all)
-    rng = np.random.default_rng(seed)
-    if test_logs:
-        train_rows = np.arange(N)
-        q_test, y_test, loads_test = stack(test_logs)
-    else:
-        if not 0.0 <= holdout < 1.0:
-            raise CalibrationError(f"--holdout {holdout}: expected a fraction in [0, 1)")
-        perm = rng.permutation(N)
-        k = int(round(holdout * N))
-        test_rows, train_rows = np.sort(perm[:k]), np.sort(perm[k:])
-        q_test, y_test, loads_test = q_all[test_rows], y_all[test_rows], [loads_all[i] for i in test_rows]
-        q_all, y_all, loads_all = q_all[train_rows], y_all[train_rows], [loads_all[i] for i in train_rows]
-    N = len(q_all)
-    if N == 0:
+    train, test = _split(train_logs, test_logs, holdout, seed, n, ns)
+    if len(train) == 0:
         raise CalibrationError("no configurations left to fit")
-    m_res = 3 * ns * N
+    m_res = 3 * ns * len(train)
     if m_res <= len(params):
-        raise CalibrationError(f"{N} configuration(s) give {m_res} residuals for {len(params)} parameters: too few")
-    say(f"calibrating {len(params)} parameters on {N} configurations ({ns} sensor(s)); {len(q_test)} held out")
-
-    model = _Model(robot, params, frame, fractions, q_all, loads_all)
-    mpu = frame.metres_per_unit
-    x0 = np.array([p.start for p in params])
-    lower = np.array([p.lower for p in params])
-    upper = np.array([p.upper for p in params])
-    scale = np.array([p.scale for p in params])
-    fit_reg = any(p.kind == "registration" for p in params)
-    rot0 = np.asarray(frame.rotation, float)
-    t0 = np.asarray(frame.translation, float)
-    off0 = (
-        np.asarray(frame.sensor_offsets_m, float).reshape(-1, 3) if len(frame.sensor_offsets_m) else np.zeros((ns, 3))
-    )
-
-    # The start registration: the point-based (Kabsch) fit of the nominal model to the data,
-    # which is what a lab does before any model calibration.
-    P_nom, R_nom = model.frames(x0)
-    if fit_reg:
-        pred = P_nom + np.einsum("nkij,kj->nki", R_nom, off0)
-        R_k, t_k = _kabsch(y_all.reshape(-1, 3) * mpu, pred.reshape(-1, 3))
-        # The fitted rotation is Exp(w), w the rotation vector (base from tracker), from Kabsch's.
-        rot0, t0, w0 = np.eye(3), t_k / mpu, _log_rotation(R_k)
-        for p in params:
-            if p.kind == "registration":
-                p.start = float(w0[p.index]) if p.index < 3 else float(t0[p.index - 3])
-                if p.index < 3:
-                    p.lower, p.upper = p.start - math.pi, p.start + math.pi
-        x0 = np.array([p.start for p in params])
+        raise CalibrationError(
+            f"{len(train)} configuration(s) give {m_res} residuals for {len(params)} parameters: too few"
+        )
+    say(f"calibrating {len(params)} parameters on {len(train)} configurations ({ns} sensor(s)); {len(test)} held out")
+    problem = CalibrationProblem(robot, params, frame, fractions, train, say, t_start)
+    problem.start_registration()
     say(
-        f"start: {len(params)} parameters, {model.solves} stable-branch solves in {time.perf_counter() - t_start:.1f} s"
+        f"start: {len(params)} parameters, {problem.model.solves} stable-branch solves in {time.perf_counter() - t_start:.1f} s"
     )
-
-    def unpack(x):
-        rot, t, off = rot0, t0.copy(), off0.copy()
-        w = np.zeros(3)  # with a fitted registration rot0 = I and Exp(w) is the rotation
-        for p, v in zip(params, x):
-            if p.kind == "registration":
-                if p.index < 3:
-                    w[p.index] = v
-                else:
-                    t[p.index - 3] = v
-            elif p.kind == "sensor_offset":
-                off[p.index // 3, p.index % 3] = v
-        return _rotvec_matrix(w) @ rot, t, off, w
-
-    def predict(x, P, R):
-        _, _, off, _ = unpack(x)
-        return P + np.einsum("nkij,kj->nki", R, off)
-
-    def measured(x, y):
-        rot, t, _, _ = unpack(x)
-        return mpu * (y @ rot.T + t)
-
-    cache = {}
-
-    def evaluate(x):
-        key = x.tobytes()
-        if key not in cache:
-            cache.clear()
-            P, R = model.frames(x)
-            cache[key] = (P, R)
-        return cache[key]
-
-    def residual(x):
-        P, R = evaluate(x)
-        return (measured(x, y_all) - predict(x, P, R)).ravel()
-
-    iteration, fitting = [0], [True]
-
-    def jacobian(x):
-        P, R = evaluate(x)
-        rot, _, off, w = unpack(x)
-        J = np.zeros((m_res, len(params)))
-        r0 = residual(x)
-        if fitting[0]:  # one Jacobian per trust-region iteration; not the covariance's after the fit
-            iteration[0] += 1
-            say(
-                f"iteration {iteration[0]}: RMS {1e3 * math.sqrt(np.mean(r0**2) * 3):.3f} mm per point, "
-                f"{model.solves} solves, {time.perf_counter() - t_start:.1f} s"
-            )
-        ymeas = y_all @ rot.T  # R y, rows
-        Jl = _left_jacobian(w)
-        for c, p in enumerate(params):
-            if p.mechanical:
-                h = p.scale * 1e-3
-                if x[c] + h > p.upper:
-                    h = -h
-                xh = x.copy()
-                xh[c] += h
-                Ph, Rh = model.frames(xh)
-                J[:, c] = -(predict(x, Ph, Rh) - predict(x, P, R)).ravel() / h
-            elif p.kind == "registration" and p.index < 3:
-                # d(mpu Exp(w) R0 y)/dw = -mpu [R y]x J_l(w)
-                col = Jl[:, p.index]
-                J[:, c] = (mpu * np.cross(col, ymeas)).ravel()
-            elif p.kind == "registration":
-                e = np.zeros(3)
-                e[p.index - 3] = mpu
-                J[:, c] = np.broadcast_to(e, (N, ns, 3)).ravel()
-            elif p.kind == "sensor_offset":
-                k, a = divmod(p.index, 3)
-                blk = np.zeros((N, ns, 3))
-                blk[:, k, :] = -R[:, k, :, a]
-                J[:, c] = blk.ravel()
-        # the forward differences moved the warm starts: put them back at x
-        model.frames(x)
-        return J
-
-    r_start = residual(x0)
+    x0 = problem.start()
+    tip_start = problem.tip_errors(x0)
     sol = least_squares(
-        residual,
+        problem.residual,
         x0,
-        jac=jacobian,
-        bounds=(lower, upper),
+        jac=problem.jacobian,
+        bounds=problem.bounds(),
         method="trf",
-        x_scale=scale,
+        x_scale=problem.scale(),
         max_nfev=max_iterations,
         xtol=1e-8,
         ftol=1e-8,
         gtol=1e-8,
     )
+    return _result(problem, sol, x0, tip_start, test, unobservable, [lg.source for lg in train_logs + test_logs])
+
+
+def _result(problem, sol, x0, tip_start, test, unobservable, sources):
+    """The CalibrationResult of a finished fit."""
     x = sol.x
-    fitting[0] = False
-    J = jacobian(x)
-    r = residual(x)
-    dof = max(1, m_res - len(params))
-    s2 = float(r @ r) / dof
-    # Covariance by the SVD of the column-scaled Jacobian: the weak directions are reported, and
-    # the pseudo-inverse keeps the rest of the covariance finite if one is singular.
-    cn = np.linalg.norm(J, axis=0)
-    cn[cn == 0] = 1.0
-    U, sv, Vt = np.linalg.svd(J / cn, full_matrices=False)
-    weak = []
-    tiny = sv < 1e-6 * sv[0]
-    for i in np.where(tiny)[0]:
-        v = Vt[i]
-        top = np.argsort(-np.abs(v))[:3]
-        weak.append((" + ".join(f"{v[j]:+.2f} {params[j].name}" for j in top), float(sv[i] / sv[0])))
-    inv = np.where(tiny, 0.0, 1.0 / np.where(tiny, 1.0, sv) ** 2)
-    cov = (Vt.T * inv) @ Vt * s2 / np.outer(cn, cn)
-    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    for i in np.where(tiny)[0]:
-        for j in np.where(np.abs(Vt[i]) > 0.1)[0]:
-            se[j] = np.inf
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    correlated = []
-    for a in range(len(params)):
-        for b in range(a + 1, len(params)):
-            if np.isfinite(corr[a, b]) and abs(corr[a, b]) > CORRELATION_FLAG:
-                correlated.append((params[a].name, params[b].name, float(corr[a, b])))
-
-    # Tip (last sensor) errors before (nominal + start registration) and after, train and hold-out.
-    tip = int(np.argmax(fractions))
-
-    def tip_errors(xv, q, y, loads):
-        if len(q) == 0:
-            return None
-        m = _Model(robot, params, frame, fractions, q, loads)
-        P, R = m.frames(xv)
-        d = measured(xv, y) - predict(xv, P, R)
-        return np.linalg.norm(d[:, tip, :], axis=1)
-
-    train = {
-        "before": _stats_mm(np.linalg.norm(r_start.reshape(N, ns, 3)[:, tip, :], axis=1)),
-        "after": _stats_mm(np.linalg.norm(r.reshape(N, ns, 3)[:, tip, :], axis=1)),
-    }
-    holdout_stats = {}
-    if len(q_test):
-        holdout_stats = {
-            "before": _stats_mm(tip_errors(x0, q_test, y_test, loads_test)),
-            "after": _stats_mm(tip_errors(x, q_test, y_test, loads_test)),
-        }
-
-    fitted_robot, da, db = model.mechanical(x)
-    rot, t, off, _ = unpack(x)
-    fit_alpha = any(p.kind == "alpha_offset" for p in params) or len(frame.alpha_offset_rad)
-    fit_beta = any(p.kind == "beta_offset" for p in params) or len(frame.beta_offset_m)
-    out_frame = _core.TrackerFrame(
-        rot,
-        t,
-        frame.units,
-        off,
-        da if fit_alpha else np.zeros(0),
-        db if fit_beta else np.zeros(0),
-    )
+    u = problem.uncertainty(x)
+    holdout = {}
+    if len(test):
+        holdout = {"before": _stats_mm(problem.tip_errors(x0, test)), "after": _stats_mm(problem.tip_errors(x, test))}
+    robot, frame = problem.calibrated(x)
     result = CalibrationResult(
-        robot=fitted_robot,
-        tracker=out_frame,
-        names=[p.name for p in params],
+        robot=robot,
+        tracker=frame,
+        names=[p.name for p in problem.params],
         values=x,
         start=x0,
-        standard_errors=se,
-        covariance=cov,
-        correlation=corr,
-        units=[p.unit for p in params],
-        correlated=correlated,
+        standard_errors=u.standard_errors,
+        covariance=u.covariance,
+        correlation=u.correlation,
+        units=[p.unit for p in problem.params],
+        correlated=u.correlated,
         unobservable=unobservable,
-        weak=weak,
-        train=train,
-        holdout=holdout_stats,
-        configurations=N,
-        noise_rms_mm=1e3 * math.sqrt(s2),
-        iterations=iteration[0],
-        solves=model.solves,
-        seconds=time.perf_counter() - t_start,
-        sources=[lg.source for lg in train_logs + test_logs],
+        weak=u.weak,
+        train={"before": _stats_mm(tip_start), "after": _stats_mm(problem.tip_errors(x))},
+        holdout=holdout,
+        configurations=len(problem.data),
+        noise_rms_mm=1e3 * math.sqrt(u.residual_variance),
+        iterations=problem.iterations,
+        solves=problem.model.solves,
+        seconds=time.perf_counter() - problem.t_start,
+        sources=sources,
     )
-    say(f"done: {iteration[0]} iterations, {model.solves} solves, {result.seconds:.1f} s ({sol.message})")
+    problem.say(
+        f"done: {problem.iterations} iterations, {problem.model.solves} solves, {result.seconds:.1f} s ({sol.message})"
+    )
     return result
 
 

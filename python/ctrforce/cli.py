@@ -179,6 +179,13 @@ def parser():
     """The argparse parser of the Python commands."""
     ap = argparse.ArgumentParser(prog="ctrforce", description="ctrforce Python commands")
     sub = ap.add_subparsers(dest="command", required=True)
+    for add in (_add_calibrate, _add_sweep, _add_live, _add_replay, _add_study, _add_view):
+        add(sub)
+    return ap
+
+
+def _add_calibrate(sub):
+    """The `calibrate` command's parser."""
     c = sub.add_parser(
         "calibrate",
         help="fit tube parameters, tracker registration and sensor offsets to tracker logs",
@@ -214,6 +221,9 @@ def parser():
     c.add_argument("--quiet", action="store_true", help="no progress lines (the report is still printed)")
     c.set_defaults(run=cmd_calibrate, extra="calibrate")
 
+
+def _add_sweep(sub):
+    """The `sweep` command's parser."""
     s = sub.add_parser(
         "sweep",
         help="write an unloaded workspace sweep (a plan, or its simulated tracker log)",
@@ -238,6 +248,9 @@ def parser():
     s.add_argument("--tip-force", help="known tip load fx,fy,fz N (base frame), written as load_f* columns")
     s.set_defaults(run=cmd_sweep, extra="calibrate")
 
+
+def _add_live(sub):
+    """The `live` command's parser."""
     lv = sub.add_parser(
         "live",
         help="estimate live from an OpenIGTLink tracker (PLUS), serve the estimates to OpenIGTLink clients (Slicer)",
@@ -279,6 +292,9 @@ def parser():
     )
     lv.set_defaults(run=lambda a: _live().main(a), extra="live")
 
+
+def _add_replay(sub):
+    """The `replay` command's parser."""
     rp = sub.add_parser(
         "replay",
         help="serve a tracker log as a PLUS-like OpenIGTLink server (try live without hardware)",
@@ -297,6 +313,9 @@ def parser():
     rp.add_argument("--loop", action="store_true", help="start over at the end (time keeps increasing)")
     rp.set_defaults(run=lambda a: _replay().main(a), extra="live")
 
+
+def _add_study(sub):
+    """The `study` command's parser."""
     st = sub.add_parser(
         "study",
         help="Monte Carlo accuracy and sensor-placement studies: simulate with Cosserat, estimate, score, on Dask",
@@ -318,6 +337,9 @@ def parser():
     st.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     st.set_defaults(run=lambda a: _study().main(a), extra="study")
 
+
+def _add_view(sub):
+    """The `view` command's parser."""
     vw = sub.add_parser(
         "view",
         help="3-D view of the estimated backbone, sensor points and force arrows, with force and tip-error plots",
@@ -335,7 +357,6 @@ def parser():
     vw.add_argument("--save", help="write a Rerun recording (.rrd) instead of opening the viewer")
     vw.add_argument("--force-scale", type=float, default=0.5, help="arrow length per force, m/N (default 0.5)")
     vw.set_defaults(run=lambda a: _view().main(a), extra="view")
-    return ap
 
 
 def _study():

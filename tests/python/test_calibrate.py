@@ -532,3 +532,35 @@ def test_cli_sweep_with_a_known_tip_load_writes_it_and_the_loaded_shapes(cli, ta
         np.testing.assert_allclose([float(row[f"true_{c}_1"]) for c in "xyz"], tip, atol=1e-6)
     r = run(cli, "sweep", "--robot", table1_path, "--count", "3", "--simulate", "--tip-force", "0,1")
     assert r.returncode == 1 and "--tip-force (fx,fy,fz N): expected 3 values, got 2" in r.stderr
+
+
+def test_calibration_problem_jacobian_matches_finite_differences(nominal, sweep_log):
+    # CalibrationProblem: every Jacobian column against central differences of its residual (the
+    # registration and offset columns are analytic, the mechanical one a forward difference of
+    # warm-started solves), and the fit's rotation bounds centred on the Kabsch start.
+    from ctrforce import calibration as cal
+
+    n, ns = nominal.tube_count, 1
+    frame = ctrforce.TrackerFrame(units="mm")
+    names, _ = cal._parse_fit(["precurvature_1", "registration", "sensor_offset"], n, ns, False)
+    params = cal._make_parameters(nominal, names, frame, ns, None)
+    data = cal.Configurations.of([cal.read_log(sweep_log, n, ns)], n, ns).rows(np.arange(8))
+    problem = cal.CalibrationProblem(nominal, params, frame, [1.0], data)
+    problem.start_registration()
+    x = problem.start()
+    lower, upper = problem.bounds()
+    rot = [i for i, p in enumerate(params) if p.kind == "registration" and p.index < 3]
+    assert np.allclose(upper[rot] - x[rot], math.pi) and np.allclose(x[rot] - lower[rot], math.pi)
+    assert np.any(np.abs(x[rot]) > 0.01)  # the start is Kabsch's, not zero
+    problem.fitting = False
+    J = problem.jacobian(x)
+    assert J.shape == (problem.residual_count, len(params)) == (24, len(params))
+    for c, p in enumerate(params):
+        h = 1e-4 * p.scale
+        e = np.zeros_like(x)
+        e[c] = h
+        fd = (problem.residual(x + e) - problem.residual(x - e)) / (2 * h)
+        tol = 2e-2 if p.mechanical else 1e-6
+        assert np.linalg.norm(J[:, c] - fd) <= tol * np.linalg.norm(fd) + 1e-12, p.name
+    u = problem.uncertainty(x)
+    assert u.covariance.shape == (len(params), len(params)) and np.all(u.standard_errors > 0)

@@ -92,3 +92,17 @@ def test_no_python_module_imports_a_later_layer(root):
             if name in {p for layer in PY_LAYERS for p in layer} and _py_layer(name) > own:
                 offenders.append(f"{rel} -> {name}")
     assert not offenders, offenders
+
+
+def test_python_functions_and_classes_a_reader_can_hold(root):
+    # STYLE: no Python function over 80 lines, no class over 250 (a new method or output is one
+    # more small type behind an existing interface).
+    long = []
+    for path in sorted((root / "python" / "ctrforce").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            limit = 250 if isinstance(node, ast.ClassDef) else 80
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > limit:
+                    long.append(f"{path.relative_to(root)}: {node.name} has {lines} lines (at most {limit})")
+    assert not long, "\n".join(long)

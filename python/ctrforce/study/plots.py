@@ -18,7 +18,6 @@ def plots(result, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    s = result.spec
     ok = [r for r in result.runs if r["status"] == "ok"]
     written = []
 
@@ -34,6 +33,20 @@ def plots(result, out):
 
     if not ok:
         return written
+    save(_error_vs_noise(plt, result.spec, ok), "error_vs_noise.png")
+    # The maps show one layout (the best ranked when there are several): pooling layouts would
+    # mix a good one's errors with a bad one's.
+    s = result.spec
+    layout = ",".join(f"{f:g}" for f in (result.ranking()[0]["layout"] if len(s.layouts) > 1 else s.layouts[0]))
+    for name, fig in _maps(plt, s, ok, layout):
+        save(fig, name)
+    if len(s.layouts) > 1:
+        save(_layouts(plt, s, result.ranking()), "layouts.png")
+    return written
+
+
+def _error_vs_noise(plt, s, ok):
+    """The force error's median and IQR against the noise, per method and (up to 4) layouts."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     x = 1e3 * np.array(s.noise_levels)
     for k, (label, _, _) in enumerate(s.methods):
@@ -63,13 +76,15 @@ def plots(result, out):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    save(fig, "error_vs_noise.png")
+    return fig
 
-    # The maps show one layout (the best ranked when there are several): pooling layouts would
-    # mix a good one's errors with a bad one's.
-    first = s.methods[0][0]
-    layout = ",".join(f"{f:g}" for f in (result.ranking()[0]["layout"] if len(s.layouts) > 1 else s.layouts[0]))
+
+def _maps(plt, s, ok, layout):
+    """(file name, figure): the force error over the workspace (the first method) and the
+    observability map (the first iekf method), for `layout`, median per configuration."""
     where = f"sensors at {layout}, median per configuration"
+    first = s.methods[0][0]
+    out = []
     per_cfg = {}
     for r in ok:
         if r["method"] == first and r["layout"] == layout:
@@ -77,44 +92,37 @@ def plots(result, out):
     if per_cfg:
         tips = np.array([[g[0]["true_tip_x"], g[0]["true_tip_y"], g[0]["true_tip_z"]] for g in per_cfg.values()])
         ferr = np.array([median_finite([r["force_error_pct"] for r in g]) for g in per_cfg.values()])
-        fig = _workspace(
-            plt, tips, ferr, f"{s.name}\nforce error over the workspace ({first}, {where})", "force error, %", log=False
-        )
-        save(fig, "workspace.png")
-
+        title = f"{s.name}\nforce error over the workspace ({first}, {where})"
+        out.append(("workspace.png", _workspace(plt, tips, ferr, title, "force error, %", log=False)))
     iekf = [label for label, m, _ in s.methods if m == "iekf"]
-    if iekf:
-        per = {}
-        for r in ok:
-            if r["method"] == iekf[0] and r["layout"] == layout and math.isfinite(r["identifiability"]):
-                per.setdefault(r["configuration"], []).append(r)
-        if per:
-            tips = np.array([[g[0]["true_tip_x"], g[0]["true_tip_y"], g[0]["true_tip_z"]] for g in per.values()])
-            ident = np.array([median_finite([r["identifiability"] for r in g]) for g in per.values()])
-            fig = _workspace(
-                plt,
-                tips,
-                ident,
-                f"{s.name}\nobservability map ({iekf[0]}, {where})",
-                "identifiability, 1/N (smallest singular value)",
-                log=True,
+    per = {}
+    for r in ok:
+        if iekf and r["method"] == iekf[0] and r["layout"] == layout and math.isfinite(r["identifiability"]):
+            per.setdefault(r["configuration"], []).append(r)
+    if per:
+        tips = np.array([[g[0]["true_tip_x"], g[0]["true_tip_y"], g[0]["true_tip_z"]] for g in per.values()])
+        ident = np.array([median_finite([r["identifiability"] for r in g]) for g in per.values()])
+        title = f"{s.name}\nobservability map ({iekf[0]}, {where})"
+        out.append(
+            (
+                "observability.png",
+                _workspace(plt, tips, ident, title, "identifiability, 1/N (smallest singular value)", log=True),
             )
-            save(fig, "observability.png")
-
-    if len(s.layouts) > 1:
-        rank = result.ranking()
-        col, what, _ = RANK_BY[s.rank_by]
-        fig, ax = plt.subplots(figsize=(6.4, 0.8 + 0.32 * min(len(rank), 30)))
-        shown = rank[:30]
-        ax.barh(
-            [", ".join(f"{f:g}" for f in r["layout"]) for r in shown][::-1], [r[col] for r in shown][::-1], color="C0"
         )
-        ax.set_xlabel(what)
-        ax.set_ylabel("layout (fractions of beta_1)")
-        ax.set_title(f"{s.name}: sensor layouts, best at the top")
-        fig.tight_layout()
-        save(fig, "layouts.png")
-    return written
+    return out
+
+
+def _layouts(plt, s, rank):
+    """The sensor layouts ranked, best at the top (the first 30)."""
+    col, what, _ = RANK_BY[s.rank_by]
+    fig, ax = plt.subplots(figsize=(6.4, 0.8 + 0.32 * min(len(rank), 30)))
+    shown = rank[:30]
+    ax.barh([", ".join(f"{f:g}" for f in r["layout"]) for r in shown][::-1], [r[col] for r in shown][::-1], color="C0")
+    ax.set_xlabel(what)
+    ax.set_ylabel("layout (fractions of beta_1)")
+    ax.set_title(f"{s.name}: sensor layouts, best at the top")
+    fig.tight_layout()
+    return fig
 
 
 def _workspace(plt, tips, values, title, label, log):

@@ -221,6 +221,16 @@ def summary(result, plots=()):
         "true force (x/y/z). Tables: medians over runs, 90th percentile in brackets.",
         "",
     ]
+    md += _failed_table(result) + _accuracy_table(result) + _ranking_table(result)
+    if len(s.mismatch) > 1 or len(s.profiles) > 1:
+        md += _by_mismatch(result)
+    md += [f"![{p}]({p})" for p in plots]
+    return "\n".join(md) + "\n"
+
+
+def _failed_table(result):
+    """The first 20 failed runs with their errors."""
+    md = []
     if result.failed:
         md += [
             "## Failed runs",
@@ -235,6 +245,13 @@ def summary(result, plots=()):
         if len(result.failed) > 20:
             md.append(f"| ... | {len(result.failed) - 20} more in runs.parquet (status = failed) | | | | |")
         md.append("")
+    return md
+
+
+def _accuracy_table(result):
+    """Medians (90th percentiles) per method, layout and noise level."""
+    s = result.spec
+    md = []
     md += [
         "## Accuracy",
         "",
@@ -267,6 +284,13 @@ def summary(result, plots=()):
                     f"| {mp('identifiability', '.3g')} | {cov} |"
                 )
     md.append("")
+    return md
+
+
+def _ranking_table(result):
+    """The layouts ranked (with several layouts), and the winner's robot-file block (placement)."""
+    s = result.spec
+    md = []
     if len(s.layouts) > 1:
         _, what, _ = RANK_BY[s.rank_by]
         md += [
@@ -294,10 +318,7 @@ def summary(result, plots=()):
                 "```",
                 "",
             ]
-    if len(s.mismatch) > 1 or len(s.profiles) > 1:
-        md += _by_mismatch(result)
-    md += [f"![{p}]({p})" for p in plots]
-    return "\n".join(md) + "\n"
+    return md
 
 
 # A run is identifiable when its iekf identifiability (1/N, median over the scored samples) times

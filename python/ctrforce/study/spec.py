@@ -119,87 +119,69 @@ def load_spec(path):
     return parse_spec(text, str(path), p.resolve().parent)
 
 
-def parse_spec(text, source="<spec>", base=None):
-    """Parse and check a study spec from TOML text. Errors name ``source`` and the key."""
+class _Keys:
+    """Typed reads of a spec's keys, errors naming the source and the key."""
+
+    def __init__(self, doc, source):
+        self.doc, self.source = doc, source
+
+    def get(self, table, key, kind, default=None, where=None):
+        d = self.doc.get(table, {}) if table else self.doc
+        v = d.get(key, default)
+        name = where or (f"{table}.{key}" if table else key)
+        if v is None:
+            raise StudyError(f"{self.source}: missing key '{name}'")
+        if kind is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        if kind is not None and not isinstance(v, kind) or isinstance(v, bool) and kind is not bool:
+            raise StudyError(f"{self.source}: '{name}' = {v!r}: expected {getattr(kind, '__name__', kind)}")
+        return v
+
+
+def _document(text, source):
+    """The spec's TOML, its tables and keys checked against the known ones."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise StudyError(f"{source}: {e}") from None
-    base = pathlib.Path(base or ".")
     _known(doc, "", source)
     for table in ("configurations", "load", "sensors", "noise", "placement", "mismatch"):
         if table in doc:
             if not isinstance(doc[table], dict):
                 raise StudyError(f"{source}: [{table}] must be a table")
             _known(doc[table], table, source)
+    return doc
 
-    def get(table, key, kind, default=None, where=None):
-        d = doc.get(table, {}) if table else doc
-        v = d.get(key, default)
-        name = where or (f"{table}.{key}" if table else key)
-        if v is None:
-            raise StudyError(f"{source}: missing key '{name}'")
-        if kind is float and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        if kind is not None and not isinstance(v, kind) or isinstance(v, bool) and kind is not bool:
-            raise StudyError(f"{source}: '{name}' = {v!r}: expected {getattr(kind, '__name__', kind)}")
-        return v
 
-    kind = get("", "kind", str, "accuracy")
+def parse_spec(text, source="<spec>", base=None):
+    """Parse and check a study spec from TOML text. Errors name ``source`` and the key."""
+    doc = _document(text, source)
+    base = pathlib.Path(base or ".")
+    keys = _Keys(doc, source)
+    kind = keys.get("", "kind", str, "accuracy")
     if kind not in KINDS:
         raise StudyError(f"{source}: kind = '{kind}': expected one of {', '.join(KINDS)}")
-    robot_path = base / get("", "robot", str)
+    robot_path = base / keys.get("", "robot", str)
     try:
         robot = ctrforce.load_robot(str(robot_path))
     except (ctrforce.InputError, OSError) as e:
         raise StudyError(f"{source}: robot: {e}") from None
-    samples = get("", "samples", int, 60)
-    skip = get("", "skip", int, tracking.SKIP)
+    samples = keys.get("", "samples", int, 60)
+    skip = keys.get("", "skip", int, tracking.SKIP)
     if not 0 <= skip < samples or samples > 100000:
         raise StudyError(f"{source}: samples = {samples}, skip = {skip}: need 0 <= skip < samples <= 100000")
-    dt = get("", "dt", float, 0.01)
+    dt = keys.get("", "dt", float, 0.01)
     if not 0 < dt <= 3600:
         raise StudyError(f"{source}: dt = {dt}: expected a period in (0, 3600] s")
-    seed = get("", "seed", int, 0)
-
+    seed = keys.get("", "seed", int, 0)
     configurations = _configurations(doc.get("configurations"), robot, seed, base, source)
-    load_type = get("load", "type", str, "tip")
-    if load_type not in ("tip", "distributed"):
-        raise StudyError(f"{source}: load.type = '{load_type}': expected tip or distributed")
-    if "load" not in doc or "magnitude" not in doc["load"]:
-        raise StudyError(f"{source}: missing key 'load.magnitude' (N for a tip load, N/m for a distributed one)")
-    magnitude = _magnitude(doc["load"]["magnitude"], source)
-    direction = _direction(doc["load"].get("direction", "lateral"), source)
-    draws = get("load", "draws", int, 1)
-    if draws < 1:
-        raise StudyError(f"{source}: load.draws = {draws}: need at least 1")
-    s_range = (get("load", "s_begin", float, 0.0), get("load", "s_end", float, 1.0))
-    if not 0 <= s_range[0] < s_range[1] <= 1:
-        raise StudyError(f"{source}: load.s_begin, s_end = {s_range}: need 0 <= s_begin < s_end <= 1")
-    if load_type == "tip" and ("s_begin" in doc["load"] or "s_end" in doc["load"]):
-        raise StudyError(f'{source}: load.s_begin / s_end: only for type = "distributed"')
-
     layouts, rank_by = _layouts(doc, kind, robot, source)
-    levels = get("noise", "levels_rms_3d", list, [0.0])
-    if not levels or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1 for v in levels):
-        raise StudyError(
-            f"{source}: noise.levels_rms_3d = {levels!r}: expected a non-empty list of RMS errors in [0, 1] m"
-        )
-    seeds = get("noise", "seeds", int, 1)
-    if seeds < 1:
-        raise StudyError(f"{source}: noise.seeds = {seeds}: need at least 1")
-    methods = _methods(doc.get("method", [{"name": "iekf"}]), source)
-    profiles = get("load", "profiles", list, ["constant"])
-    if not profiles or any(p not in PROFILES for p in profiles) or load_type != "tip" and profiles != ["constant"]:
-        raise StudyError(
-            f"{source}: load.profiles = {profiles!r}: expected a non-empty list of {', '.join(PROFILES)} "
-            "(tip loads; a distributed load is constant)"
-        )
+    levels, seeds = _noise(keys)
     return Spec(
         source=source,
         text=text,
         kind=kind,
-        name=get("", "name", str, pathlib.Path(source).stem),
+        name=keys.get("", "name", str, pathlib.Path(source).stem),
         robot_path=str(robot_path),
         robot_toml=ctrforce.format_robot_toml(robot),
         seed=seed,
@@ -207,20 +189,60 @@ def parse_spec(text, source="<spec>", base=None):
         dt=dt,
         skip=skip,
         configurations=configurations,
-        load_type=load_type,
-        magnitude=magnitude,
-        direction=direction,
-        draws=draws,
-        s_range=s_range,
         layouts=layouts,
-        noise_levels=[float(v) for v in levels],
+        noise_levels=levels,
         noise_seeds=seeds,
-        methods=methods,
+        methods=_methods(doc.get("method", [{"name": "iekf"}]), source),
         rank_by=rank_by,
-        profiles=profiles,
         mismatch=_mismatch(doc.get("mismatch"), source),
-        tell_noise=get("", "tell_noise", bool, True),
+        tell_noise=keys.get("", "tell_noise", bool, True),
+        **_load(keys),
     )
+
+
+def _load(keys):
+    """The [load] table's fields of a Spec."""
+    doc, source = keys.doc, keys.source
+    load_type = keys.get("load", "type", str, "tip")
+    if load_type not in ("tip", "distributed"):
+        raise StudyError(f"{source}: load.type = '{load_type}': expected tip or distributed")
+    if "load" not in doc or "magnitude" not in doc["load"]:
+        raise StudyError(f"{source}: missing key 'load.magnitude' (N for a tip load, N/m for a distributed one)")
+    draws = keys.get("load", "draws", int, 1)
+    if draws < 1:
+        raise StudyError(f"{source}: load.draws = {draws}: need at least 1")
+    s_range = (keys.get("load", "s_begin", float, 0.0), keys.get("load", "s_end", float, 1.0))
+    if not 0 <= s_range[0] < s_range[1] <= 1:
+        raise StudyError(f"{source}: load.s_begin, s_end = {s_range}: need 0 <= s_begin < s_end <= 1")
+    if load_type == "tip" and ("s_begin" in doc["load"] or "s_end" in doc["load"]):
+        raise StudyError(f'{source}: load.s_begin / s_end: only for type = "distributed"')
+    profiles = keys.get("load", "profiles", list, ["constant"])
+    if not profiles or any(p not in PROFILES for p in profiles) or load_type != "tip" and profiles != ["constant"]:
+        raise StudyError(
+            f"{source}: load.profiles = {profiles!r}: expected a non-empty list of {', '.join(PROFILES)} "
+            "(tip loads; a distributed load is constant)"
+        )
+    return {
+        "load_type": load_type,
+        "magnitude": _magnitude(doc["load"]["magnitude"], source),
+        "direction": _direction(doc["load"].get("direction", "lateral"), source),
+        "draws": draws,
+        "s_range": s_range,
+        "profiles": profiles,
+    }
+
+
+def _noise(keys):
+    """(levels, seeds) of the [noise] table."""
+    levels = keys.get("noise", "levels_rms_3d", list, [0.0])
+    if not levels or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1 for v in levels):
+        raise StudyError(
+            f"{keys.source}: noise.levels_rms_3d = {levels!r}: expected a non-empty list of RMS errors in [0, 1] m"
+        )
+    seeds = keys.get("noise", "seeds", int, 1)
+    if seeds < 1:
+        raise StudyError(f"{keys.source}: noise.seeds = {seeds}: need at least 1")
+    return [float(v) for v in levels], seeds
 
 
 def _mismatch(m, source):
