@@ -24,6 +24,12 @@
 //   estimator/reduced_linearisation.hpp  the iekf's linear model with the torsion solve eliminated
 //   estimator/noise_learner.hpp  the iekf's tracker noise and force intensity, learned online
 //   estimator/model_error.hpp    the iekf error bars' allowance for model error (consider covariance)
+//   estimator/force_prior.hpp    the iekf's F = 0 prior, faded where the sensors see
+//   estimator/force_process.hpp  the iekf's process model (Wiener forces, optional rates)
+//   estimator/innovation_gate.hpp  the iekf's innovation statistics and the gate on jumps
+//   estimator/iekf_model.hpp     the PCS model as the iekf uses it (evaluations, linearisations)
+//   estimator/map_solve.hpp      one sample's MAP problem and its Gauss-Newton minimisation
+//   estimator/iekf_start_up.hpp  the first sample by continuation on the data
 //   estimator/iekf.hpp           the iterated extended Kalman estimator as an estimation method
 //   estimator/plausibility.hpp   warnings for implausible measurements (frame, units, jumps)
 //   estimator/estimator.hpp      the streaming Estimator facade

@@ -106,3 +106,33 @@ def test_python_functions_and_classes_a_reader_can_hold(root):
                 if lines > limit:
                     long.append(f"{path.relative_to(root)}: {node.name} has {lines} lines (at most {limit})")
     assert not long, "\n".join(long)
+
+
+def _braced_length(lines, i):
+    """Lines from `i` to the brace closing the first one opened there (0: a declaration)."""
+    depth, opened = 0, False
+    for j in range(i, len(lines)):
+        depth += lines[j].count("{") - lines[j].count("}")
+        opened = opened or "{" in lines[j]
+        if opened and depth <= 0:
+            return j - i + 1
+        if not opened and lines[j].rstrip().endswith(";"):
+            return 0
+    return 0
+
+
+def test_cpp_types_a_reader_can_hold(root):
+    # STYLE: no C++ type over 250 lines: its definition plus its members defined out of line.
+    size = {}
+    for path in sorted((root / "include" / "ctrforce").rglob("*.hpp")):
+        lines = path.read_text().splitlines()
+        for i, line in enumerate(lines):
+            m = re.match(r"^(?:class|struct) (\w+)\b[^;]*$", line) or re.match(
+                r"^(?:CTRFORCE_INLINE |inline )?[\w:<>,& *]*?\b(\w+)::~?\w+\(", line
+            )
+            if m:
+                key = f"{path.relative_to(root)}: {m.group(1)}"
+                size[key] = size.get(key, 0) + _braced_length(lines, i)
+    long = [f"{k} has {v} lines (at most 250)" for k, v in size.items() if v > 250]
+    assert not long, "\n".join(long)
+    assert any(k.endswith(": IteratedKalman") and v > 100 for k, v in size.items())  # the count sees the classes

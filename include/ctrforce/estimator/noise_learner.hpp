@@ -23,8 +23,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Core>
+#include <Eigen/Dense>
 
+#include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
 
 namespace ctrforce {
@@ -93,6 +94,46 @@ class NoiseLearner {
   int ns_ = 0;
   Eigen::VectorXd count_pos_, sum_pos_, sigma_;
   double count_q_ = 0.0, sum_q_ = 0.0, omega_ = 0.0;
+};
+
+/// What one iekf update saw of the noise levels (NoiseLearner's evidence), handed on once the
+/// sample's estimate is final.
+struct NoiseEvidence {
+  Eigen::VectorXd squared, coordinates;  // per sensor, NoiseLearner::observe_positions
+  double process = 0.0;                  // (|H dF|^2 + <H^T H, P+ - P+_before>) / tr H^T H, N^2
+  bool positions = false, walk = false;
+
+  /// Per sensor, sigma_k^2 |r_k|^2 (m^2) of the whitened position rows of r.
+  static Eigen::VectorXd per_sensor_squares(const Eigen::VectorXd& r, const Eigen::VectorXd& sigma) {
+    Eigen::VectorXd out(sigma.size());
+    for (Eigen::Index k = 0; k < sigma.size(); ++k) out(k) = sigma(k) * sigma(k) * r.segment<3>(3 * k).squaredNorm();
+    return out;
+  }
+  /// Per sensor, tr(H~_k P H~_k^T) (whitened) for the force covariance block P (3 NF).
+  static Eigen::VectorXd spread(const ReducedLinearisation& lin, int sensors, const Eigen::MatrixXd& P) {
+    const auto H = lin.H.topRows(3 * sensors);
+    const Eigen::MatrixXd HP = H * P;
+    Eigen::VectorXd out(sensors);
+    for (int k = 0; k < sensors; ++k) out(k) = HP.middleRows<3>(3 * k).cwiseProduct(H.middleRows<3>(3 * k)).sum();
+    return out;
+  }
+};
+
+/// NoiseEvidence::spread kept with the tangents it was made from, for at most max_age samples
+/// (a cubic product; between, P+ moves little).
+struct SensorSpread {
+  Eigen::VectorXd t;
+  long tangents = -1, sample = -1;
+
+  const Eigen::VectorXd& at(const ReducedLinearisation& lin, int sensors, const Eigen::MatrixXd& P, long at_sample,
+                            long max_age) {
+    if (tangents != lin.id || at_sample - sample >= max_age || t.size() != sensors) {
+      t = NoiseEvidence::spread(lin, sensors, P);
+      tangents = lin.id;
+      sample = at_sample;
+    }
+    return t;
+  }
 };
 
 }  // namespace ctrforce

@@ -42,6 +42,14 @@ struct ReducedLinearisation {
   static ReducedLinearisation from(const pcs::Tangents& t, const PcsState& st, const WhitenedResidual& residual,
                                    int forces);
 
+  /// Whether a sample starts from these tangents (which then also fix the tracker noise it
+  /// weighs by: a learned noise enters with the next tangents, at most max_age samples later,
+  /// so that H, H^T H and what is kept with them stay valid).
+  bool reusable(long at_sample, const WhitenedResidual& learned, long max_age) const {
+    return sample >= 0 && at_sample - sample < max_age && at_sample - whitened < max_age &&
+           axis_sensors == learned.axis_sensors() && row_noise.size() == learned.size();
+  }
+
   /// The same tangents at a new evaluation: only r~ and the torsion offset change.
   void refresh(const PcsState& st, const WhitenedResidual& residual) {
     torsion_offset = Jtt.solve(st.tau_L);

@@ -78,7 +78,7 @@ struct ObserverOptions {
   /// is a pseudo-measurement F = 0 of this standard deviation at every sample. Where they see,
   /// its weight fades to the one that only holds a stationary prior N(0, s^2) on the random
   /// walk and does not accumulate, so a force the data determine is not pulled toward zero
-  /// (IteratedKalman::force_prior). 0 disables it (the pure Wiener prior).
+  /// (ForcePrior, estimator/force_prior.hpp). 0 disables it (the pure Wiener prior).
   double force_prior_std = 0.05;
   /// IEKF: random-walk intensity of force-rate states (N/s/sqrt(s)); > 0 adds a constant-
   /// velocity model (for ramps), 0 keeps the paper's Wiener forces.
