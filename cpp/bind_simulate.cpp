@@ -4,10 +4,13 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <filesystem>
+#include <optional>
 
+#include "bind_arrays.hpp"
 #include "bindings.hpp"
 #include "ctrforce/io.hpp"
 #include "ctrforce/simulation/simulate.hpp"
+#include "ctrforce/simulation/workspace_sweep.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -83,6 +86,31 @@ void bind_simulate(py::module_& m) {
       },
       "truth_robot"_a, "scenario"_a, "options"_a = CosseratOptions{},
       "Cosserat ground truth for every sample of the scenario (list of SimulatedSample).");
+  m.def(
+      "simulate_sweep",
+      [](const Robot& truth_robot, const Eigen::MatrixXd& q, std::vector<double> sensors,
+         const std::optional<TrackerFrame>& tracker, double noise_rms_3d, unsigned seed,
+         const std::optional<Eigen::Vector3d>& tip_force, const CosseratOptions& options) {
+        WorkspaceSweepOptions o;
+        o.sensors = std::move(sensors);
+        if (tracker) o.frame = *tracker;
+        o.noise_rms_3d = noise_rms_3d;
+        o.seed = seed;
+        if (tip_force) o.tip_force = *tip_force;
+        WorkspaceSweep w;
+        {
+          py::gil_scoped_release release;
+          w = simulate_sweep(truth_robot, q, o, options);
+        }
+        return py::make_tuple(w.encoders, row_blocks(w.measured, 3), row_blocks(w.truth, 3));
+      },
+      "truth_robot"_a, "q"_a, "sensors"_a, "tracker"_a = py::none(), "noise_rms_3d"_a = 0.0, "seed"_a = 0,
+      "tip_force"_a = py::none(), "options"_a = CosseratOptions{},
+      "What a tracker records at independent configurations q (N, 2n, model conventions) of the true robot, each "
+      "solved afresh on its stable branch: (encoders (N, 2n), measured (N, NS, 3), truth (N, NS, 3)) in the "
+      "tracker's frame and units (`tracker`: its registration, units, sensor offsets, encoder zeros), noise of 3-D "
+      "RMS noise_rms_3d m per sensor, a known tip force (N, base frame). ConvergenceError names the configuration "
+      "without a stable equilibrium.");
   m.def(
       "simulated_tracker_log",
       [](const std::vector<SimulatedSample>& samples, bool orientations, const std::string& source) {

@@ -7,6 +7,7 @@
 #define CTRFORCE_DEFINE_SHAPE
 #define CTRFORCE_DEFINE_SIMULATE
 #define CTRFORCE_DEFINE_TRACKER_FRAME
+#define CTRFORCE_DEFINE_WORKSPACE_SWEEP
 #define CTRFORCE_DEFINE_SOLVER_CONTINUATION
 #define CTRFORCE_DEFINE_SOLVER_NEWTON
 
@@ -17,5 +18,6 @@
 #include "ctrforce/simulation/scenario.hpp"
 #include "ctrforce/simulation/shape.hpp"
 #include "ctrforce/simulation/simulate.hpp"
+#include "ctrforce/simulation/workspace_sweep.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"

@@ -4,6 +4,7 @@
 //   simulation/load_kinds.hpp  the scenario's load kinds (tip, mass, contact, distributed, ...)
 //   simulation/branch.hpp      following the stable equilibrium branch along a path
 //   simulation/simulate.hpp    simulate(robot, scenario): the truth and the tracker's readings
+//   simulation/workspace_sweep.hpp  simulate_sweep: independent configurations as a tracker saw them
 //   simulation/shape.hpp       one shape from any model (PCC, PCS, Cosserat) with its equilibria
 //   simulation/paper.hpp       the paper's built-in robot and scenario
 //   simulation/testing.hpp     the test kit: truth along any path, shape errors, references
@@ -17,3 +18,4 @@
 #include "ctrforce/simulation/scenario.hpp"
 #include "ctrforce/simulation/shape.hpp"
 #include "ctrforce/simulation/simulate.hpp"
+#include "ctrforce/simulation/workspace_sweep.hpp"

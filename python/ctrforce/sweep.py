@@ -75,7 +75,8 @@ def simulate(robot, q, sensors=None, tracker=None, noise_rms_3d=0.0, seed=0, tip
     """What a tracker records at the configurations q (N, 2n, model conventions) of the "true"
     robot: Cosserat on its stable branch, the tracked points (sensor offsets of `tracker`) in the
     tracker frame and units, Gaussian noise of 3-D RMS `noise_rms_3d` m per sensor, the encoders' readings
-    (model actuation minus the tracker's encoder zeros). Returns the log as CSV text with the
+    (model actuation minus the tracker's encoder zeros), all in C++ (``simulate_sweep``, the
+    simulator's noise and sensing model). Returns the log as CSV text with the
     columns of a tracker log plus ``load_f*`` (with tip_force) and ``true_x_k..`` (noise-free,
     same frame and units). Raises ConvergenceError naming the configuration with no stable
     equilibrium."""
@@ -83,29 +84,16 @@ def simulate(robot, q, sensors=None, tracker=None, noise_rms_3d=0.0, seed=0, tip
     fractions = list(sensors) if sensors is not None else list(robot.sensor_fractions)
     if not fractions:
         raise CalibrationError("no sensors: give sensors (fractions of beta_1) or [[sensor]] entries in the robot file")
-    n, ns = robot.tube_count, len(fractions)
-    off = np.asarray(frame.sensor_offsets_m) if len(frame.sensor_offsets_m) else np.zeros((ns, 3))
-    if len(off) != ns:
-        raise CalibrationError(f"tracker: {len(off)} [[sensor]] offsets for {ns} sensor(s)")
+    ns = len(fractions)
+    if len(frame.sensor_offsets_m) not in (0, ns):
+        raise CalibrationError(f"tracker: {len(frame.sensor_offsets_m)} [[sensor]] offsets for {ns} sensor(s)")
+    if not 0 <= seed < 2**32:
+        raise CalibrationError(f"seed {seed}: expected an integer in [0, 2^32)")
     opt = _core.CosseratOptions()
     opt.relative_tolerance, opt.absolute_tolerance, opt.residual_tolerance = 1e-10, 1e-12, 1e-9
-    solver = _core.CosseratSolver(robot, opt)
-    rng = np.random.default_rng(seed)
     f = None if tip_force is None else np.asarray(tip_force, float).reshape(3)
     q = np.asarray(q, float)
-    encoders, measured, truth = np.empty_like(q), np.empty((len(q), ns, 3)), np.empty((len(q), ns, 3))
-    for j, qj in enumerate(q):
-        a = _core.Actuation(qj[:n], qj[n:])
-        a.validate(robot, f"configuration {j + 1}")
-        loads = _core.Loads.tip(f, a) if f is not None else _core.Loads()
-        res = solver.try_solve(a, loads)
-        if not res.converged():
-            raise _core.ConvergenceError(f"configuration {j + 1}: no stable equilibrium ({res.message})")
-        P, _ = _core.tracked_points(res, a.beta[0], fractions, off)
-        truth[j] = np.asarray(frame.positions_to_log(P))
-        measured[j] = truth[j] + rng.normal(0.0, noise_rms_3d / math.sqrt(3.0), (ns, 3)) / frame.metres_per_unit
-        enc = frame.actuation_to_log(a)
-        encoders[j] = np.concatenate([enc.alpha, enc.beta])
+    encoders, measured, truth = _core.simulate_sweep(robot, q, fractions, frame, noise_rms_3d, seed, f, opt)
     extra = {f"true_{c}_{k + 1}": truth[:, k, i] for k in range(ns) for i, c in enumerate("xyz")}
     loads = None if f is None else np.tile(f, (len(q), 1))
     log = _core.TrackerLog(dt * np.arange(len(q)), encoders, measured, loads=loads, extra=extra, source="sweep")

@@ -9,6 +9,7 @@
 #include "ctrforce/io.hpp"
 #include "ctrforce/simulation/paper.hpp"
 #include "ctrforce/simulation/simulate.hpp"
+#include "ctrforce/simulation/workspace_sweep.hpp"
 #include "test_support.hpp"
 
 using namespace ctrforce;
@@ -353,4 +354,48 @@ TEST(Simulate, HeavyWeightIsSimulatedOnStableEquilibriaOnly) {
   const CosseratResult planar = CosseratSolver(r, any).solve(sim[0].q, sim[0].loads);
   EXPECT_NEAR(planar.tip_position().y(), 0.0, 1e-9);
   EXPECT_FALSE(planar.stability.stable);
+}
+
+// The workspace sweep (simulation/workspace_sweep.hpp): each configuration on its own, in the
+// tracker's frame and units, with the simulator's noise.
+TEST(WorkspaceSweep, TrackedPointsInTheTrackersFrameWithTheSimulatorsNoise) {
+  const Robot robot = ctrforce::testing::paper_table2_robot();
+  Eigen::MatrixXd q(2, 6);
+  q << 0.3, -0.5, 1.0, 0.2, 0.12, 0.06, -1.2, 0.4, 0.0, 0.205, 0.13, 0.065;
+  WorkspaceSweepOptions o;
+  o.sensors = {0.5, 1.0};
+  o.frame.rotation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  o.frame.translation = Eigen::Vector3d(10, -5, 2);  // mm
+  o.frame.units = "mm";
+  o.frame.metres_per_unit = 1e-3;
+  o.frame.alpha_offset_rad = Eigen::Vector3d(0.1, 0, 0);
+  const WorkspaceSweep w = simulate_sweep(robot, q, o, {});
+  CosseratSolver solver(robot);
+  for (int j = 0; j < 2; ++j) {
+    const Actuation a = Actuation::from_q(q.row(j).transpose(), 3);
+    const CosseratResult res = solver.solve(a, Loads{});
+    const Eigen::Matrix3Xd P =
+        tracked_points(res.s, res.position, res.rotation, res.twist.row(0).transpose(), a.robot_length(), o.sensors)
+            .positions;
+    const Eigen::Matrix3Xd log = o.frame.positions_to_log(P);
+    for (int k = 0; k < 2; ++k)
+      EXPECT_LT((w.truth.row(j).segment<3>(3 * k).transpose() - log.col(k)).norm(), 1e-6) << j << " " << k;  // mm
+    EXPECT_NEAR(w.encoders(j, 0), q(j, 0) - 0.1, 1e-15);  // the encoder reads the model minus its zero
+    EXPECT_EQ((w.measured - w.truth).norm(), 0.0);        // no noise asked for
+  }
+  // The noise: the 3-D RMS per sensor, in the log's units.
+  Eigen::MatrixXd many = q.replicate(100, 1);
+  o.noise_rms_3d = 1e-3;
+  o.seed = 5;
+  const WorkspaceSweep n = simulate_sweep(robot, many, o, {});
+  const double rms_mm = std::sqrt((n.measured - n.truth).squaredNorm() / (200 * 2));
+  EXPECT_NEAR(rms_mm, 1.0, 0.1);
+  EXPECT_EQ((simulate_sweep(robot, many, o, {}).measured - n.measured).norm(), 0.0);  // seeded
+  q(1, 3) = 5.0;                                                                      // beta_1 beyond the tube
+  try {
+    simulate_sweep(robot, q, o, {});
+    FAIL() << "accepted an infeasible configuration";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("configuration 2"), std::string::npos) << e.what();
+  }
 }

@@ -20,6 +20,27 @@
 
 namespace ctrforce {
 
+/// The simulated tracker's noise: Gaussian, `rms_3d` (m) the 3-D RMS per sensor, so rms_3d /
+/// sqrt(3) per coordinate, from one seeded generator (positions and orientations draw from it
+/// in sample order).
+class TrackerNoise {
+ public:
+  TrackerNoise(double rms_3d, unsigned seed) : sigma_(rms_3d / std::sqrt(3.0)), rng_(seed) {}
+  /// Noise on every coordinate of `points` (3, K), m.
+  void add(Eigen::Matrix3Xd& points) {
+    if (!(sigma_ > 0)) return;
+    for (Eigen::Index j = 0; j < points.cols(); ++j)
+      for (int c = 0; c < 3; ++c) points(c, j) += sigma_ * standard();
+  }
+  /// One standard normal draw of the same generator.
+  double standard() { return gauss_(rng_); }
+
+ private:
+  double sigma_;
+  std::mt19937 rng_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+};
+
 /// Cosserat ground truth along a scenario, sample by sample, on stable equilibria (a
 /// StableBranchFollower, see branch.hpp): snaps are where the followed stable branch ends; the
 /// sample says so (`snapped`, the tip jump, the energy released). `truth_robot` gives the physics (e.g. a perturbed
@@ -34,8 +55,7 @@ CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
   sc.validate(truth_robot);
   StableBranchFollower follower(truth_robot, options);
   const std::vector<Actuation> path = sc.path();
-  std::mt19937 noise_rng(sc.noise_seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
+  TrackerNoise noise(sc.noise_rms_3d, sc.noise_seed);
   std::vector<LoadState> load_state(sc.loads.size());
   for (std::size_t j = 0; j < sc.loads.size(); ++j) load_state[j].rng.seed(load_seed(sc.loads[j]));
   for (std::size_t k = 0; k < path.size(); ++k) {
@@ -61,9 +81,7 @@ CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
     s.true_sensors = tracked.positions;
     const auto ns = s.true_sensors.cols();
     s.measured = s.true_sensors;
-    if (sc.noise_rms_3d > 0)
-      for (Eigen::Index j = 0; j < ns; ++j)
-        for (int c = 0; c < 3; ++c) s.measured(c, j) += sc.noise_rms_3d / std::sqrt(3.0) * gauss(noise_rng);
+    noise.add(s.measured);
     if (sc.orientations) {
       s.measured_orientations.resize(4, ns);
       for (Eigen::Index j = 0; j < ns; ++j) {
@@ -71,7 +89,7 @@ CTRFORCE_INLINE void simulate(const Robot& truth_robot, const Scenario& sc,
         Eigen::Quaterniond r(tracked.frames[static_cast<std::size_t>(j)]);
         if (sc.orientation_noise_rms_3d > 0) {
           Eigen::Vector3d v;
-          for (int c = 0; c < 3; ++c) v(c) = sc.orientation_noise_rms_3d / std::sqrt(3.0) * gauss(noise_rng);
+          for (int c = 0; c < 3; ++c) v(c) = sc.orientation_noise_rms_3d / std::sqrt(3.0) * noise.standard();
           if (v.norm() > 0) r = Eigen::Quaterniond(Eigen::AngleAxisd(v.norm(), v.normalized())) * r;
         }
         if (r.w() < 0) r.coeffs() *= -1.0;  // one sign convention: qw >= 0

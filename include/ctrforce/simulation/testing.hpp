@@ -19,6 +19,7 @@
 #include "ctrforce/cosserat/solver.hpp"
 #include "ctrforce/simulation/branch.hpp"
 #include "ctrforce/simulation/paper.hpp"
+#include "ctrforce/simulation/simulate.hpp"
 
 namespace ctrforce::testing {
 
@@ -76,8 +77,7 @@ CTRFORCE_INLINE std::vector<TruthSample> truth_along(const Robot& robot, const s
                                                      const std::vector<double>& sensors, double noise_rms_3d,
                                                      unsigned seed, CosseratOptions options) {
   StableBranchFollower follower(robot, options);  // the simulator's physics: stable branches only
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> gauss(0.0, noise_rms_3d / std::sqrt(3.0));
+  TrackerNoise noise(noise_rms_3d, seed);
   std::vector<TruthSample> out;
   for (int k = 0; k < samples; ++k) {
     TruthSample s;
@@ -89,9 +89,7 @@ CTRFORCE_INLINE std::vector<TruthSample> truth_along(const Robot& robot, const s
     s.measured = tracked_points(s.truth.s, s.truth.position, s.truth.rotation, s.truth.twist.row(0).transpose(),
                                 s.q.robot_length(), sensors)
                      .positions;
-    if (noise_rms_3d > 0)
-      for (Eigen::Index j = 0; j < s.measured.cols(); ++j)
-        for (int c = 0; c < 3; ++c) s.measured(c, j) += gauss(rng);
+    noise.add(s.measured);
     out.push_back(std::move(s));
   }
   return out;
