@@ -29,6 +29,8 @@ void bind_simulate(py::module_& m) {
       .def_readwrite("orientation_noise_rms_3d", &Scenario::orientation_noise_rms_3d,
                      "RMS angle of the orientation error, rad")
       .def_readwrite("waypoints", &Scenario::waypoints, "actuator path: list of q = [alpha; beta] (2n,)")
+      .def(py::pickle([](const Scenario& sc) { return format_scenario_toml(sc); },
+                      [](const std::string& text) { return parse_scenario_toml(text, "<pickled scenario>"); }))
       .def("path", &Scenario::path, "The actuations q (2n,) of every sample, in order.")
       .def("validate", &Scenario::validate, "robot"_a, "source"_a = "scenario",
            "Raise InputError naming source and the key if the scenario does not fit the robot.")
@@ -36,6 +38,9 @@ void bind_simulate(py::module_& m) {
         return "Scenario(name=\"" + s.name + "\", samples=" + std::to_string(s.samples) + ", dt=" + Robot::num(s.dt) +
                ", loads=" + std::to_string(s.loads.size()) + ", sensors=" + std::to_string(s.sensors.size()) + ")";
       });
+  m.def("format_scenario_toml", &format_scenario_toml, "scenario"_a, "header"_a = "",
+        "The scenario file (TOML) of a Scenario: every key, reading back to the same scenario; header lines "
+        "become comments.");
   m.def("parse_scenario_toml", &parse_scenario_toml, "text"_a, "source"_a = "<string>",
         "Parse a scenario from TOML text; errors name source and the key.");
   m.def(

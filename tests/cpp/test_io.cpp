@@ -2,9 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "ctrforce/io.hpp"
+#include "ctrforce/simulation/load_kinds.hpp"
 
 using namespace ctrforce;
 
@@ -418,4 +422,100 @@ TEST(TrackerLog, WholeLogErrorsNameTheFileLineOrArray) {
   made.t(1) = 1;
   made.positions = Eigen::MatrixXd::Zero(3, 3);
   EXPECT_EQ(invalid(made), "made: positions has 3 rows and 3 columns for 2 samples");
+}
+
+// The scenario file written back (format_scenario_toml, Scenario's pickle): every shipped
+// scenario and one with every load kind at values other than their defaults read back to the
+// same path and the same loads, sample by sample.
+TEST(ScenarioToml, FormatRoundTripsEveryKeyAndLoadKind) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> texts;
+  for (const auto& entry : fs::directory_iterator(std::string(CTRFORCE_SOURCE_DIR) + "/scenarios"))
+    if (entry.path().extension() == ".toml") texts.push_back(read_text_file(entry.path().string()));
+  ASSERT_GT(texts.size(), 10u);
+  texts.push_back(R"(name = "every kind"
+samples = 7
+dt = 0.02
+sensors = [0.25, 0.5, 1]
+noise_rms_3d = 3e-4
+noise_seed = 9
+orientations = true
+orientation_noise_rms_3d = 0.01
+[path]
+waypoints = [[0.1, 0.2, 0.3, 0.2, 0.12, 0.06], [0.4, -0.2, 0.1, 0.21, 0.13, 0.07]]
+[[load]]
+type = "tip"
+force = [0.01, -0.02, 0.003]
+[[load]]
+type = "ramp"
+force = [0, 0.01, 0]
+force_end = [0.02, 0, 0]
+[[load]]
+type = "sinusoid"
+force = [0, 0, 0.01]
+amplitude = [0.01, 0, 0]
+period = 0.3
+[[load]]
+type = "wiener"
+force = [0.001, 0, 0]
+sigma = 0.02
+seed = 77
+[[load]]
+type = "mass"
+mass = 0.01
+gravity = [0, -9.81, 0]
+[[load]]
+type = "contact"
+force = [0, 0.02, 0]
+t_on = 0.02
+t_off = 0.1
+[[load]]
+type = "turning"
+force = [0.02, 0, 0]
+axis = [0, 1, 0]
+rate = 1.5
+ramp_amplitude = 0.3
+ramp_period = 0.7
+[[load]]
+type = "distributed"
+per_length = [0, 0.1, 0]
+s_begin = 0.2
+s_end = 0.8
+[[load]]
+type = "moving_distributed"
+per_length = [0.1, 0, 0]
+width = 0.3
+from = 0.1
+to = 0.7
+)");
+  for (const std::string& text : texts) {
+    const Scenario a = parse_scenario_toml(text, "a");
+    const std::string written = format_scenario_toml(a);
+    const Scenario b = parse_scenario_toml(written, "b");
+    EXPECT_EQ(format_scenario_toml(b), written);
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.samples, b.samples);
+    EXPECT_EQ(a.dt, b.dt);
+    EXPECT_EQ(a.sensors, b.sensors);
+    EXPECT_EQ(a.noise_rms_3d, b.noise_rms_3d);
+    EXPECT_EQ(a.noise_seed, b.noise_seed);
+    EXPECT_EQ(a.orientations, b.orientations);
+    EXPECT_EQ(a.orientation_noise_rms_3d, b.orientation_noise_rms_3d);
+    const std::vector<Actuation> pa = a.path(), pb = b.path();
+    ASSERT_EQ(pa.size(), pb.size()) << a.name;
+    for (std::size_t k = 0; k < pa.size(); ++k) EXPECT_EQ((pa[k].q() - pb[k].q()).norm(), 0.0) << a.name;
+    ASSERT_EQ(a.loads.size(), b.loads.size());
+    for (std::size_t j = 0; j < a.loads.size(); ++j) {
+      EXPECT_EQ(a.loads[j].index(), b.loads[j].index());
+      LoadState sa, sb;
+      sa.rng.seed(load_seed(a.loads[j]));
+      sb.rng.seed(load_seed(b.loads[j]));
+      for (long k = 0; k < 5; ++k) {
+        const LoadSample at{0.05 * k, k, 5, 0.05, 0.2};
+        Loads la, lb;
+        EXPECT_EQ((apply_load(a.loads[j], at, sa, la) - apply_load(b.loads[j], at, sb, lb)).norm(), 0.0) << a.name;
+        EXPECT_EQ(la.distributed_forces.size(), lb.distributed_forces.size());
+      }
+    }
+  }
 }

@@ -114,3 +114,26 @@ def test_demo_runs_without_files(cli, table2_path, tmp_path):
     assert demo_header == est.read_text().splitlines()[0] and "sfx_1" in demo_header.split(",")
     p = run(cli, "demo", cwd=tmp_path)  # default ./ctrforce-demo
     assert p.returncode == 0 and (tmp_path / "ctrforce-demo" / "estimates.csv").exists()
+
+
+def test_a_scenario_pickles_and_writes_its_file(root):
+    # Scenario travels pickled as its file (format_scenario_toml): what Python changed on it
+    # comes back, and the file reads back to the same path and loads.
+    import pickle
+
+    import ctrforce
+
+    sc = ctrforce.load_scenario(str(root / "scenarios" / "tracking_turning_6dof_noisy.toml"))
+    sc.samples, sc.noise_seed = 33, 5
+    back = pickle.loads(pickle.dumps(sc))
+    assert (back.samples, back.noise_seed, back.orientations) == (33, 5, True)
+    assert ctrforce.format_scenario_toml(back) == ctrforce.format_scenario_toml(sc)
+    assert np.array_equal([q.q for q in back.path()], [q.q for q in sc.path()])
+    text = ctrforce.format_scenario_toml(sc, "written by a test")
+    assert text.startswith("# written by a test\n")
+    again = ctrforce.parse_scenario_toml(text, "again")
+    assert again.name == sc.name and again.noise_rms_3d == sc.noise_rms_3d
+    robot = ctrforce.load_robot(str(root / "robots" / "paper_table2.toml"))
+    sc.samples = 3
+    a, b = ctrforce.simulate(robot, sc), ctrforce.simulate(robot, pickle.loads(pickle.dumps(sc)))
+    assert np.array_equal(a[-1].measured, b[-1].measured) and np.array_equal(a[-1].true_force, b[-1].true_force)

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <map>
+#include <ostream>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "ctrforce/core/config.hpp"
@@ -55,6 +57,20 @@ CTRFORCE_INLINE void TomlLoadKeys::reject_unused(const std::string& kind) const 
       throw InputError(where_ + ": key '" + std::string(key.str()) + "' does not apply to load type '" + kind + "'");
 }
 #endif  // CTRFORCE_DEFINE_IO_SCENARIO_TOML
+
+/// LoadWriter into one [[load]] table of a TOML stream.
+class TomlLoadWriter final : public LoadWriter {
+ public:
+  explicit TomlLoadWriter(std::ostream& os) : os_(os) {}
+  void vec3(const char* key, const Eigen::Vector3d& v) override {
+    os_ << key << " = [" << v.x() << ", " << v.y() << ", " << v.z() << "]\n";
+  }
+  void number(const char* key, double value) override { os_ << key << " = " << value << '\n'; }
+  void seed(const char* key, unsigned value) override { os_ << key << " = " << value << '\n'; }
+
+ private:
+  std::ostream& os_;
+};
 
 }  // namespace detail
 
@@ -127,6 +143,46 @@ CTRFORCE_INLINE Scenario parse_scenario_toml(const std::string& text, const std:
     }
   }
   return sc;
+}
+#endif
+
+/// The scenario file of `sc` (reads back to the same scenario; every key written).
+CTRFORCE_INLINE std::string format_scenario_toml(const Scenario& sc, const std::string& header = "");
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_SCENARIO_TOML)
+CTRFORCE_INLINE std::string format_scenario_toml(const Scenario& sc, const std::string& header) {
+  std::ostringstream os = detail::toml_writer(header);
+  const auto list = [&os](const auto& v) {
+    os << '[';
+    for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(v.size()); ++i) os << (i ? ", " : "") << v[i];
+    os << ']';
+  };
+  os << "name = \"";
+  for (char c : sc.name) os << (c == '"' || c == '\\' ? "\\" : "") << c;
+  os << "\"\n";
+  os << "samples = " << sc.samples << '\n';
+  os << "dt = " << sc.dt << "\nsensors = ";
+  list(sc.sensors);
+  os << "\nnoise_rms_3d = " << sc.noise_rms_3d << "\nnoise_seed = " << sc.noise_seed
+     << "\norientations = " << (sc.orientations ? "true" : "false")
+     << "\norientation_noise_rms_3d = " << sc.orientation_noise_rms_3d << "\n\n[path]\nwaypoints = [";
+  for (std::size_t k = 0; k < sc.waypoints.size(); ++k) {
+    os << (k ? ", " : "");
+    list(sc.waypoints[k]);
+  }
+  os << "]\n";
+  if (sc.step.size()) {
+    os << "step = ";
+    list(sc.step);
+    os << '\n';
+  }
+  for (const LoadSpec& load : sc.loads) {
+    std::ostringstream keys;
+    keys.precision(os.precision());
+    detail::TomlLoadWriter w(keys);
+    const std::string kind = write_load(load, w);
+    os << "\n[[load]]\ntype = \"" << kind << "\"\n" << keys.str();
+  }
+  return os.str();
 }
 #endif
 

@@ -49,11 +49,22 @@ class LoadKeys {
   virtual unsigned seed(const char* key, unsigned fallback) = 0;
 };
 
+/// The writing side of LoadKeys: each kind's write() names its keys as its read() does (the
+/// scenario file's round trip, format_scenario_toml).
+class LoadWriter {
+ public:
+  virtual ~LoadWriter() = default;
+  virtual void vec3(const char* key, const Eigen::Vector3d& value) = 0;
+  virtual void number(const char* key, double value) = 0;
+  virtual void seed(const char* key, unsigned value) = 0;
+};
+
 /// A constant tip force (N, base frame).
 struct TipLoad {
   static constexpr const char* name = "tip";
   Eigen::Vector3d force = Eigen::Vector3d::Zero();
   static TipLoad read(LoadKeys& k) { return {k.vec3("force", Eigen::Vector3d::Zero())}; }
+  void write(LoadWriter& w) const { w.vec3("force", force); }
   void validate(const std::string&) const {}
   Eigen::Vector3d tip_force(const LoadSample&, LoadState&) const { return force; }
 };
@@ -64,6 +75,10 @@ struct RampLoad {
   Eigen::Vector3d force = Eigen::Vector3d::Zero(), force_end = Eigen::Vector3d::Zero();
   static RampLoad read(LoadKeys& k) {
     return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("force_end", Eigen::Vector3d::Zero())};
+  }
+  void write(LoadWriter& w) const {
+    w.vec3("force", force);
+    w.vec3("force_end", force_end);
   }
   void validate(const std::string&) const {}
   Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const {
@@ -81,6 +96,11 @@ struct SinusoidLoad {
     return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("amplitude", Eigen::Vector3d::Zero()),
             k.number("period", 1.0)};
   }
+  void write(LoadWriter& w) const {
+    w.vec3("force", force);
+    w.vec3("amplitude", amplitude);
+    w.number("period", period);
+  }
   void validate(const std::string& where) const {
     if (!(period > 0)) throw InputError(where + ": period must be > 0");
   }
@@ -97,6 +117,11 @@ struct WienerLoad {
   unsigned seed = 1;
   static WienerLoad read(LoadKeys& k) {
     return {k.vec3("force", Eigen::Vector3d::Zero()), k.number("sigma", 0.0), k.seed("seed", 1)};
+  }
+  void write(LoadWriter& w) const {
+    w.vec3("force", force);
+    w.number("sigma", sigma);
+    w.seed("seed", seed);
   }
   void validate(const std::string& where) const {
     if (!(sigma >= 0)) throw InputError(where + ": sigma must be >= 0");
@@ -118,6 +143,10 @@ struct MassLoad {
   double mass = 0.0;
   Eigen::Vector3d gravity = Eigen::Vector3d(-9.81, 0, 0);
   static MassLoad read(LoadKeys& k) { return {k.number("mass", 0.0), k.vec3("gravity", Eigen::Vector3d(-9.81, 0, 0))}; }
+  void write(LoadWriter& w) const {
+    w.number("mass", mass);
+    w.vec3("gravity", gravity);
+  }
   void validate(const std::string& where) const {
     if (!(mass >= 0)) throw InputError(where + ": mass must be >= 0");
   }
@@ -131,6 +160,11 @@ struct ContactLoad {
   double t_on = 0.0, t_off = 1e300;
   static ContactLoad read(LoadKeys& k) {
     return {k.vec3("force", Eigen::Vector3d::Zero()), k.number("t_on", 0.0), k.number("t_off", 1e300)};
+  }
+  void write(LoadWriter& w) const {
+    w.vec3("force", force);
+    w.number("t_on", t_on);
+    w.number("t_off", t_off);
   }
   void validate(const std::string& where) const {
     if (!(t_on >= 0 && t_off > t_on)) throw InputError(where + ": need 0 <= t_on < t_off (s)");
@@ -149,6 +183,13 @@ struct TurningLoad {
   static TurningLoad read(LoadKeys& k) {
     return {k.vec3("force", Eigen::Vector3d::Zero()), k.vec3("axis", Eigen::Vector3d::UnitZ()), k.number("rate", 0.0),
             k.number("ramp_amplitude", 0.0), k.number("ramp_period", 1.0)};
+  }
+  void write(LoadWriter& w) const {
+    w.vec3("force", force);
+    w.vec3("axis", axis);
+    w.number("rate", rate);
+    w.number("ramp_amplitude", ramp_amplitude);
+    w.number("ramp_period", ramp_period);
   }
   void validate(const std::string& where) const;
   Eigen::Vector3d tip_force(const LoadSample& s, LoadState&) const;
@@ -176,6 +217,11 @@ struct DistributedLoad {
   static DistributedLoad read(LoadKeys& k) {
     return {k.vec3("per_length", Eigen::Vector3d::Zero()), k.number("s_begin", 0.0), k.number("s_end", 1.0)};
   }
+  void write(LoadWriter& w) const {
+    w.vec3("per_length", per_length);
+    w.number("s_begin", s_begin);
+    w.number("s_end", s_end);
+  }
   void validate(const std::string& where) const {
     if (!(0 <= s_begin && s_begin <= s_end && s_end <= 1))
       throw InputError(where + ": need 0 <= s_begin <= s_end <= 1 (fractions of beta_1)");
@@ -195,6 +241,12 @@ struct MovingDistributedLoad {
   static MovingDistributedLoad read(LoadKeys& k) {
     return {k.vec3("per_length", Eigen::Vector3d::Zero()), k.number("width", 0.2), k.number("from", 0.2),
             k.number("to", 0.9)};
+  }
+  void write(LoadWriter& w) const {
+    w.vec3("per_length", per_length);
+    w.number("width", width);
+    w.number("from", from);
+    w.number("to", to);
   }
   void validate(const std::string& where) const;
   DistributedForce distributed(const LoadSample& s) const;
@@ -243,6 +295,16 @@ CTRFORCE_INLINE std::string load_kind_names() {
 
 /// Read a load of the kind called `kind`; InputError if there is none.
 CTRFORCE_INLINE LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::string& where);
+
+/// The kind's name of `load`, its keys written to `w`.
+inline std::string write_load(const LoadSpec& load, LoadWriter& w) {
+  return std::visit(
+      [&w](const auto& l) {
+        l.write(w);
+        return std::string(std::decay_t<decltype(l)>::name);
+      },
+      load);
+}
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_SCENARIO_LOADS)
 CTRFORCE_INLINE LoadSpec read_load(const std::string& kind, LoadKeys& keys, const std::string& where) {
   std::optional<LoadSpec> out;
