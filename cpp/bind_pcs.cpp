@@ -39,6 +39,28 @@ void bind_pcs(py::module_& m) {
           "positions", [](const PcsState& s) { return Eigen::MatrixXd(s.position.transpose()); },
           "(N, 3) backbone samples (when recorded)")
       .def_readonly("rotations", &PcsState::rotation, "list of N (3, 3) Bishop frames R_base_bishop (when recorded)")
+      .def(py::pickle(
+          [](const PcsState& s) {
+            return py::make_tuple(s.tau_L, Eigen::MatrixXd(s.force_points), Eigen::MatrixXd(s.sensor_points),
+                                  Eigen::MatrixXd(s.sensor_frames), s.tip, s.fixed_point_iterations,
+                                  s.fixed_point_change, s.converged, s.s, Eigen::MatrixXd(s.position), s.rotation);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 11) throw InputError("PcsState: a pickled state has 11 values");
+            PcsState s;
+            s.tau_L = t[0].cast<Eigen::VectorXd>();
+            s.force_points = t[1].cast<Eigen::MatrixXd>();
+            s.sensor_points = t[2].cast<Eigen::MatrixXd>();
+            s.sensor_frames = t[3].cast<Eigen::MatrixXd>();
+            s.tip = t[4].cast<Eigen::Vector3d>();
+            s.fixed_point_iterations = t[5].cast<int>();
+            s.fixed_point_change = t[6].cast<double>();
+            s.converged = t[7].cast<bool>();
+            s.s = t[8].cast<Eigen::VectorXd>();
+            s.position = t[9].cast<Eigen::MatrixXd>();
+            s.rotation = t[10].cast<std::vector<Eigen::Matrix3d>>();
+            return s;
+          }))
       .def("__repr__", [](const PcsState& s) {
         return "PcsState(tip=" + detail::format_vector(s.tip) + ", tau_L=" + detail::format_vector(s.tau_L) +
                ", converged=" + (s.converged ? "True" : "False") + ")";

@@ -23,6 +23,11 @@ void bind_run(py::module_& m) {
       .def_readonly("sample", &SampleWarning::sample, "1-based sample of the run")
       .def_readonly("line", &SampleWarning::line, "1-based line in the log (0: not from a file)")
       .def_readonly("message", &SampleWarning::message, "what is implausible, and what to check")
+      .def(py::pickle([](const SampleWarning& w) { return py::make_tuple(w.sample, w.line, w.message); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 3) throw InputError("SampleWarning: a pickled warning has 3 values");
+                        return SampleWarning{t[0].cast<long>(), t[1].cast<long>(), t[2].cast<std::string>()};
+                      }))
       .def("__repr__", [](const SampleWarning& w) {
         return "SampleWarning(sample " + std::to_string(w.sample) + ": " + w.message + ")";
       });
@@ -59,6 +64,37 @@ void bind_run(py::module_& m) {
       .def_readonly("shape_rows", &T::shape_rows, "rows (0-based) whose estimated backbone is kept")
       .def_readonly("shapes", &T::shapes, "the estimated backbones (PcsState) of shape_rows")
       .def_readonly("warnings", &T::warnings, "SampleWarning for each implausible measurement, in order")
+      .def(py::pickle(
+          [](const T& r) {
+            return py::make_tuple(r.samples, r.error_bars, r.t, r.forces, r.force_std, r.resultant_force_std, r.tau0,
+                                  r.tip, r.sensors, r.residual, r.status, r.position_noise, r.omega_F,
+                                  r.normalized_innovation, r.weakest_singular_value, r.update_seconds, r.shape_rows,
+                                  r.shapes, r.warnings);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 19) throw InputError("Trajectory: a pickled trajectory has 19 values");
+            T r;
+            r.samples = t[0].cast<long>();
+            r.error_bars = t[1].cast<bool>();
+            r.t = t[2].cast<Eigen::VectorXd>();
+            r.forces = t[3].cast<Eigen::MatrixXd>();
+            r.force_std = t[4].cast<Eigen::MatrixXd>();
+            r.resultant_force_std = t[5].cast<Eigen::MatrixXd>();
+            r.tau0 = t[6].cast<Eigen::MatrixXd>();
+            r.tip = t[7].cast<Eigen::MatrixXd>();
+            r.sensors = t[8].cast<Eigen::MatrixXd>();
+            r.residual = t[9].cast<Eigen::VectorXd>();
+            r.status = t[10].cast<std::vector<SampleStatus>>();
+            r.position_noise = t[11].cast<Eigen::MatrixXd>();
+            r.omega_F = t[12].cast<Eigen::VectorXd>();
+            r.normalized_innovation = t[13].cast<Eigen::VectorXd>();
+            r.weakest_singular_value = t[14].cast<Eigen::VectorXd>();
+            r.update_seconds = t[15].cast<Eigen::VectorXd>();
+            r.shape_rows = t[16].cast<std::vector<long>>();
+            r.shapes = t[17].cast<std::vector<PcsState>>();
+            r.warnings = t[18].cast<std::vector<SampleWarning>>();
+            return r;
+          }))
       .def("__repr__", [](const T& r) {
         return "Trajectory(" + std::to_string(r.samples) + " samples, " + std::to_string(r.forces.cols() / 3) +
                " forces, " + std::to_string(r.warnings.size()) + " warnings)";

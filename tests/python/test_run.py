@@ -91,3 +91,22 @@ def test_estimate_cli_writes_what_run_returns(cli, three_sensor_run, tmp_path, t
     tr = ctrforce.Estimator(robot, [1.0], list(scenario.sensors)).run(ctrforce.TrackerLog.read(str(path)))
     for c, name in enumerate(("fx_1", "fy_1", "fz_1")):
         assert np.allclose(rows[:, header.index(name)], tr.forces[:, 0, c], rtol=1e-11, atol=1e-14)
+
+
+def test_a_trajectory_pickles_with_its_shapes_and_warnings(three_sensor_run):
+    import pickle
+
+    robot, scenario, samples = three_sensor_run
+    log = ctrforce.simulated_tracker_log(samples[:12])
+    positions = log.positions.copy()
+    positions[5, 0] += [2.0, 0.0, 0.0]
+    tr = ctrforce.Estimator(robot, [1.0], list(scenario.sensors)).run(
+        ctrforce.TrackerLog(log.t, log.q, positions), shapes=2
+    )
+    back = pickle.loads(pickle.dumps(tr))
+    for name in ("t", "forces", "force_std", "resultant_force_std", "tip", "sensors", "position_noise", "omega_F"):
+        assert np.array_equal(getattr(back, name), getattr(tr, name)), name
+    assert [str(s) for s in back.status] == [str(s) for s in tr.status] and back.error_bars
+    assert back.shape_rows == tr.shape_rows == [10, 11]
+    assert np.array_equal(back.shapes[1].positions, tr.shapes[1].positions)
+    assert [(w.sample, w.message) for w in back.warnings] == [(w.sample, w.message) for w in tr.warnings] != []
