@@ -431,11 +431,20 @@ def _methods(ms, source):
         # The observer-file parser checks every option (names, types, ranges) with its own messages.
         toml = "\n".join([f'method = "{m["name"]}"'] + [f"{key} = {_toml_value(v)}" for key, v in opts.items()])
         try:
-            ctrforce._core.parse_observer_toml(toml, f"{source}: method[{k}]")
+            observer, pcs = ctrforce._core.parse_observer_toml(toml, f"{source}: method[{k}]")
         except ctrforce.InputError as e:
             raise StudyError(str(e)) from None
-        out.append((label, m["name"], toml))
+        out.append((label, m["name"], MethodOptions(observer, pcs, "position_noise" in opts)))
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodOptions:
+    """A [[method]]'s estimator options, parsed and checked (they pickle to the workers)."""
+
+    observer: object  # ctrforce.ObserverOptions
+    pcs: object  # ctrforce.PcsOptions
+    fixes_noise: bool  # the method sets position_noise (the iekf is then not told the log's)
 
 
 def _toml_value(v):

@@ -3,11 +3,11 @@ score the runs. Plain data in and out (picklable), so tasks run anywhere."""
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 
 import numpy as np
-import tomllib
 
 import ctrforce
 
@@ -63,6 +63,8 @@ def tasks(spec):
                 "methods": spec.methods,
             }
         )
+        # The scenario travels as an object (it pickles as its file), made once here.
+        out[-1]["scenario"] = ctrforce.parse_scenario_toml(scenario_toml(out[-1]), f"study task {task}")
     return out
 
 
@@ -159,8 +161,7 @@ def _truth(robot, task):
 def run_task(task):
     """Simulate one task's log with Cosserat and estimate it with every method. Returns
     {"runs": [row per method], "samples": [rows]}; a simulation that fails gives failed rows."""
-    robot = task["robot"]
-    scenario = ctrforce.parse_scenario_toml(scenario_toml(task), f"study task {task['task']}")
+    robot, scenario = task["robot"], task["scenario"]
     base = _base_row(task)
     try:
         sim = ctrforce.simulate(_truth(robot, task), scenario)
@@ -178,9 +179,9 @@ def run_task(task):
         "snaps": int(sum(s.snapped for s in sim)),
     }
     runs, rows = [], []
-    for k, (label, method, toml) in enumerate(task["methods"]):
+    for k, (label, method, options) in enumerate(task["methods"]):
         try:
-            r, srows = _estimate_run(robot, scenario, sim, task, method, toml)
+            r, srows = _estimate_run(robot, scenario, sim, task, method, options)
         except Exception as e:  # noqa: BLE001 -- an estimator that cannot start: recorded
             runs.append(_failed(task, base, k, label, f"{type(e).__name__}: {' '.join(str(e).split())}"))
             continue
@@ -233,11 +234,11 @@ def _failed(task, base, k, label, error):
     return row | {s: (0 if s == "no_equilibrium" else math.nan) for s in SCORES}
 
 
-def _estimate_run(robot, scenario, sim, task, method, toml):
-    # The observer file's parser turns the spec's options into ObserverOptions / PcsOptions
-    # (choices such as switching = "dwell" included), as `ctrforce estimate --config` does.
-    opt, pcs = ctrforce._core.parse_observer_toml(toml, f"study method {method}")
-    told = task.get("tell_noise", True) and "position_noise" not in tomllib.loads(toml)
+def _estimate_run(robot, scenario, sim, task, method, options):
+    # The method's options as the spec parsed them (spec.MethodOptions); a copy, since the
+    # iekf may be told the log's noise and serial runs share the spec's objects.
+    opt, pcs = copy.deepcopy(options.observer), copy.deepcopy(options.pcs)
+    told = task.get("tell_noise", True) and not options.fixes_noise
     if method == "iekf" and told:  # the log's noise, as in tracking
         for key, v in tracking.iekf_noise(scenario).items():
             opt.set(key, v)
