@@ -120,6 +120,8 @@ SCENARIOS = [
     ("tracking_wiener_noisy", None),
     ("tracking_moving_distributed_3", 3),
     ("tracking_moving_distributed_15", 15),
+    ("tracking_point_contact", 3),
+    ("tracking_point_contact_sliding", 3),
 ]
 ORIENTATION_SCENARIO = "tracking_turning_6dof_noisy"
 

@@ -487,6 +487,13 @@ per_length = [0.1, 0, 0]
 width = 0.3
 from = 0.1
 to = 0.7
+[[load]]
+type = "point_contact"
+force = [0, 0.05, 0]
+at = 0.3
+to = 0.9
+t_on = 0.05
+t_off = 0.15
 )");
   for (const std::string& text : texts) {
     const Scenario a = parse_scenario_toml(text, "a");

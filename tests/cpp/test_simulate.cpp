@@ -33,7 +33,7 @@ TEST(Scenario, ParsesAndReportsErrors) {
   EXPECT_EQ(scenario_error("sample = 10\n" + p), "s.toml:1: unknown key 'sample'");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"push\"\n"),
             "s.toml: load 1: unknown type 'push' (tip, wiener, sinusoid, ramp, contact, turning, distributed, "
-            "moving_distributed, mass)");
+            "moving_distributed, mass, point_contact)");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nforce = [0, 1]\n"),
             "s.toml: load 1: key 'force' needs 3 values, got 2");
   EXPECT_EQ(scenario_error(p + "[[load]]\ntype = \"tip\"\nfroce = [0, 1, 0]\n"),
@@ -235,7 +235,7 @@ TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
     EXPECT_EQ(n, 3) << path;
     ++count;
   }
-  EXPECT_EQ(count, 25);
+  EXPECT_EQ(count, 27);
 }
 
 TEST(Paper, BuiltInScenarioMatchesTheShippedFile) {
@@ -397,5 +397,47 @@ TEST(WorkspaceSweep, TrackedPointsInTheTrackersFrameWithTheSimulatorsNoise) {
     FAIL() << "accepted an infeasible configuration";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("configuration 2"), std::string::npos) << e.what();
+  }
+}
+
+// A point contact at an arc length (issue 27's simulator side): on and off at its times, sliding
+// linearly, its force the sample's point force there, the truth bending at that point.
+TEST(Simulate, PointContactSitsWhereItIsSaidToAndSlides) {
+  const Scenario sc = parse_scenario_toml(R"(name = "point contact"
+samples = 5
+dt = 0.1
+sensors = [0.5, 1]
+[path]
+waypoints = [[0.7853981633974483, 0, 0, 0.2, 0.12, 0.06], [0.7853981633974483, 0, 0, 0.2, 0.12, 0.06]]
+[[load]]
+type = "point_contact"
+force = [0, 0.05, 0]
+at = 0.4
+to = 0.8
+t_on = 0.1
+t_off = 0.3
+)",
+                                          "pc");
+  std::vector<SimulatedSample> out;
+  simulate(ctrforce::testing::paper_table2_robot(), sc, [&](const SimulatedSample& s) { out.push_back(s); });
+  ASSERT_EQ(out.size(), 5u);
+  const double L = 0.2;
+  EXPECT_EQ(out[0].true_force.norm(), 0.0);  // t = 0: before t_on
+  ASSERT_EQ(out[1].loads.point_forces.size(), 1u);
+  EXPECT_NEAR(out[1].loads.point_forces[0].s, 0.4 * L, 1e-12);  // t = 0.1: on, at `at`
+  EXPECT_NEAR(out[2].loads.point_forces[0].s, 0.6 * L, 1e-12);  // halfway through the slide
+  EXPECT_NEAR(out[1].true_force.y(), 0.05, 1e-15);
+  EXPECT_EQ(out[3].true_force.norm(), 0.0);  // t = 0.3: released
+  // The contact bends the truth: the tip moves with it.
+  EXPECT_GT((out[1].true_tip - out[0].true_tip).norm(), 1e-3);
+  try {
+    parse_scenario_toml(
+        "name = \"x\"\nsamples = 2\n[path]\nwaypoints = [[0,0,0,0.2,0.12,0.06],[0,0,0,0.2,0.12,0.06]]\n"
+        "[[load]]\ntype = \"point_contact\"\nat = 0.2\nto = 0.4\n",
+        "slide.toml")
+        .validate(ctrforce::testing::paper_table2_robot(), "slide.toml");
+    FAIL() << "accepted a sliding contact without t_off";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("needs t_off"), std::string::npos) << e.what();
   }
 }

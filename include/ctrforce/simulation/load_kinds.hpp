@@ -174,6 +174,43 @@ struct ContactLoad {
   }
 };
 
+/// A contact force (N, base frame) at a point of the backbone: on over [t_on, t_off) (s), at
+/// arc length `at` (fraction of beta_1) and sliding linearly to `to` over that time (to = at,
+/// the default: it stays put; sliding needs a finite t_off).
+struct PointContactLoad {
+  static constexpr const char* name = "point_contact";
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  double at = 0.5, to = 0.5, t_on = 0.0, t_off = 1e300;
+  static PointContactLoad read(LoadKeys& k) {
+    PointContactLoad l;
+    l.force = k.vec3("force", Eigen::Vector3d::Zero());
+    l.at = k.number("at", 0.5);
+    l.to = k.number("to", l.at);
+    l.t_on = k.number("t_on", 0.0);
+    l.t_off = k.number("t_off", 1e300);
+    return l;
+  }
+  void write(LoadWriter& w) const {
+    w.vec3("force", force);
+    w.number("at", at);
+    w.number("to", to);
+    w.number("t_on", t_on);
+    w.number("t_off", t_off);
+  }
+  void validate(const std::string& where) const {
+    if (!(at > 0 && at <= 1 && to > 0 && to <= 1))
+      throw InputError(where + ": need at and to in (0, 1] (fractions of beta_1)");
+    if (!(t_on >= 0 && t_off > t_on)) throw InputError(where + ": need 0 <= t_on < t_off (s)");
+    if (to != at && !(t_off < 1e299)) throw InputError(where + ": a sliding contact (to != at) needs t_off");
+  }
+  /// Where the contact is at sample `s` (m from the base) and its force there (zero when off).
+  PointForce point(const LoadSample& s) const {
+    const double u = to == at ? 0.0 : std::clamp((s.t - t_on) / (t_off - t_on), 0.0, 1.0);
+    const bool on = s.t >= t_on && s.t < t_off;
+    return {(at + u * (to - at)) * s.robot_length, on ? force : Eigen::Vector3d::Zero()};
+  }
+};
+
 /// A tip force turning about `axis` at `rate` (rad/s) from `force`, its magnitude scaled by
 /// 1 + ramp_amplitude * triangle(t / ramp_period) (a +-ramp_amplitude magnitude ramp).
 struct TurningLoad {
@@ -269,7 +306,7 @@ CTRFORCE_INLINE DistributedForce MovingDistributedLoad::distributed(const LoadSa
 
 /// Every load kind, once: the registration list.
 using LoadKinds = std::tuple<TipLoad, WienerLoad, SinusoidLoad, RampLoad, ContactLoad, TurningLoad, DistributedLoad,
-                             MovingDistributedLoad, MassLoad>;
+                             MovingDistributedLoad, MassLoad, PointContactLoad>;
 
 namespace detail {
 template <typename Tuple>
@@ -330,6 +367,10 @@ CTRFORCE_INLINE Eigen::Vector3d apply_load(const LoadSpec& spec, const LoadSampl
           const DistributedForce d = l.distributed(s);
           loads.distributed_forces.push_back(d);
           return (d.s_end - d.s_begin) * d.force_per_length_world;
+        } else if constexpr (std::is_same_v<K, PointContactLoad>) {
+          const PointForce p = l.point(s);
+          loads.point_forces.push_back(p);
+          return p.force_world;
         } else {
           const Eigen::Vector3d f = l.tip_force(s, state);
           loads.point_forces.push_back({s.robot_length, f});
