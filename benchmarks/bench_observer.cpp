@@ -5,6 +5,9 @@
 // the others. The truth is made once; the timed loop is Estimator::update only, from the second
 // sample of a pass on (the steady state); BM_EstimatorStartUp times a pass's first sample (the
 // iekf solves it twice, directly and by continuation on the data: estimator/iekf.hpp).
+// BM_ContactUpdate: a 60 mN contact at 0.55 of the length, three sensors at k/3, 0.5 mm noise
+// (issue 27's setting), the iekf at its defaults with forces 0 = at the tip, 1 = at k/3,
+// 2 = one contact located (locate_forces).
 //   build/test/bench_observer --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <map>
 
@@ -50,17 +53,15 @@ const std::vector<Sample>& path_truth(int points) {
   return cache[points];
 }
 
-void BM_EstimatorUpdate(benchmark::State& state) {
-  const int points = static_cast<int>(state.range(0));
-  ObserverOptions options;
-  options.method = state.range(1) ? EstimatorMethod::Iekf : EstimatorMethod::Kpcs;
-  const auto& data = path_truth(points);
+/// The timed loop: Estimator::update over `data` (100 Hz), again from a force-free start at the
+/// end; each pass's first sample untimed. `seen` gets every timed estimate.
+template <typename Seen>
+void time_updates(benchmark::State& state, Estimator& est, const std::vector<Sample>& data, Seen&& seen) {
   const int samples = static_cast<int>(data.size());
-  Estimator est(bench::table2_robot(), fractions(points), fractions(points), options);
   int k = 0;
-  double t = 0.0, linearisations = 0, evaluations = 0;
+  double t = 0.0;
   for (auto _ : state) {
-    if (k == samples || k == 0) {  // (again) from a force-free start; its first sample untimed
+    if (k == samples || k == 0) {
       state.PauseTiming();
       est.reset();
       est.update(0.0, data[0].q, data[0].measured);
@@ -70,11 +71,22 @@ void BM_EstimatorUpdate(benchmark::State& state) {
     }
     const Estimate e = est.update(t, data[k].q, data[k].measured);
     benchmark::DoNotOptimize(e.tip.data());
-    linearisations += e.linearisations;
-    evaluations += e.evaluations;
+    seen(e);
     ++k;
     t += 0.01;
   }
+}
+
+void BM_EstimatorUpdate(benchmark::State& state) {
+  const int points = static_cast<int>(state.range(0));
+  ObserverOptions options;
+  options.method = state.range(1) ? EstimatorMethod::Iekf : EstimatorMethod::Kpcs;
+  Estimator est(bench::table2_robot(), fractions(points), fractions(points), options);
+  double linearisations = 0, evaluations = 0;
+  time_updates(state, est, path_truth(points), [&](const Estimate& e) {
+    linearisations += e.linearisations;
+    evaluations += e.evaluations;
+  });
   state.counters["modes"] = est.mode().index + 1;
   state.counters["tangents"] = linearisations / static_cast<double>(state.iterations());  // iekf, per sample
   state.counters["evals"] = evaluations / static_cast<double>(state.iterations());
@@ -93,8 +105,33 @@ void BM_EstimatorStartUp(benchmark::State& state) {
   }
 }
 
+const std::vector<Sample>& contact_truth() {
+  static const std::vector<Sample> out = [] {
+    auto loads = [](const Actuation& q, double) {
+      Loads l;
+      l.point_forces.push_back({0.55 * q.robot_length(), Eigen::Vector3d(0, 0.06, 0)});
+      return l;
+    };
+    std::vector<Sample> v;
+    for (const auto& s :
+         testing::truth_along(bench::table2_robot(), bench::paper_path, 400, 0.01, loads, fractions(3), 0.5e-3, 3))
+      v.push_back({s.q, s.measured});
+    return v;
+  }();
+  return out;
+}
+
+void BM_ContactUpdate(benchmark::State& state) {
+  const int layout = static_cast<int>(state.range(0));
+  ObserverOptions options;
+  options.locate_forces = layout == 2;
+  Estimator est(bench::table2_robot(), layout == 1 ? fractions(3) : fractions(1), fractions(3), options);
+  time_updates(state, est, contact_truth(), [](const Estimate&) {});
+}
+
 }  // namespace
 
+BENCHMARK(BM_ContactUpdate)->ArgNames({"forces"})->DenseRange(0, 2)->Unit(benchmark::kMicrosecond)->Iterations(2000);
 BENCHMARK(BM_EstimatorStartUp)
     ->ArgNames({"points", "iekf"})
     ->ArgsProduct({{1, 3, 15, 30, 50}, {0, 1}})

@@ -127,16 +127,16 @@ void bind_estimator(py::module_& m) {
   // The estimates CSV as `ctrforce estimate` writes it, for writers in Python (ctrforce live).
   m.def(
       "estimate_csv_header",
-      [](int forces, bool uncertainty, int sensors) {
+      [](int forces, bool uncertainty, int sensors, bool located) {
         if (forces < 1) throw InputError("estimate_csv_header: need at least one force");
         if (sensors < 0) throw InputError("estimate_csv_header: sensors must be >= 0");
         std::ostringstream os;
-        write_estimates_header(os, forces, uncertainty, sensors);
+        write_estimates_header(os, forces, uncertainty, sensors, located);
         return os.str();
       },
-      "force_count"_a, "uncertainty"_a, "sensors"_a = 0,
+      "force_count"_a, "uncertainty"_a, "sensors"_a = 0, "located"_a = false,
       "The header line (with newline) of the estimates CSV; uncertainty: the sf* and iekf columns, with the "
-      "noise_k column of each of `sensors` sensors.");
+      "noise_k column of each of `sensors` sensors; located: the s_k, ss_k columns of located forces.");
   m.def(
       "estimate_csv_row",
       [](const Estimate& e) {

@@ -91,6 +91,10 @@ void bind_observer(py::module_& m) {
       .def_property_readonly(
           "force_std", [](const Estimate& e) { return Eigen::MatrixXd(e.force_std().transpose()); },
           "(NF, 3) standard deviations of the forces, N (iekf; zeros for kpcs)")
+      .def_readonly("locations", &Estimate::locations,
+                    "(NF,) arc length of each located force from the base, m (ObserverOptions.locate_forces; empty "
+                    "otherwise)")
+      .def_readonly("location_std", &Estimate::location_std, "(NF,) 1-sigma of locations, m (empty without)")
       .def_property_readonly("resultant_force_std", &Estimate::resultant_force_std,
                              "(3,) standard deviation of the resultant force (the sum of the forces), N (iekf; zeros "
                              "for kpcs)")

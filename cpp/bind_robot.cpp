@@ -231,6 +231,15 @@ void bind_robot(py::module_& m) {
   // The command-line lists of the Python commands parse as the C++ commands' do.
   m.def("_parse_locations", &parse_locations, "spec"_a, "what"_a,
         "Locations as fractions of beta_1: 'tip', N (k/N) or 'f1,f2,..'; InputError naming `what`.");
+  m.def(
+      "_parse_force_locations",
+      [](const std::string& spec, const std::string& what) {
+        const ForceLocationSpec f = parse_force_locations(spec, what);
+        return py::make_tuple(f.fractions, f.located);
+      },
+      "spec"_a, "what"_a,
+      "--forces: (fractions, located): 'tip', N, 'f1,f2,..', or 'free' / 'free:K' (K contacts whose arc lengths "
+      "are estimated, located = True); InputError naming `what`.");
   m.def("_parse_number_list", &parse_number_list, "text"_a, "what"_a, "expected"_a = -1,
         "Comma-separated finite numbers; InputError naming `what` (and the count when expected >= 0).");
 }

@@ -47,6 +47,9 @@ void bind_run(py::module_& m) {
           "(N, NF, 3) 1-sigma of each force component, N (zeros without error bars)")
       .def_property_readonly("resultant_force", &T::resultant_force, "(N, 3) the sum of the forces, N")
       .def_readonly("resultant_force_std", &T::resultant_force_std, "(N, 3) 1-sigma of the resultant, N")
+      .def_readonly("locations", &T::locations,
+                    "(N, NF) arc length of each located force from the base, m (locate_forces; (N, 0) otherwise)")
+      .def_readonly("location_std", &T::location_std, "(N, NF) 1-sigma of locations, m ((N, 0) without)")
       .def_readonly("tau0", &T::tau0, "(N, n) estimated proximal torsions, 1/m")
       .def_readonly("tip", &T::tip, "(N, 3) estimated tip position, m")
       .def_property_readonly(
@@ -69,10 +72,10 @@ void bind_run(py::module_& m) {
             return py::make_tuple(r.samples, r.error_bars, r.t, r.forces, r.force_std, r.resultant_force_std, r.tau0,
                                   r.tip, r.sensors, r.residual, r.status, r.position_noise, r.omega_F,
                                   r.normalized_innovation, r.weakest_singular_value, r.update_seconds, r.shape_rows,
-                                  r.shapes, r.warnings);
+                                  r.shapes, r.warnings, r.locations, r.location_std);
           },
           [](const py::tuple& t) {
-            if (t.size() != 19) throw InputError("Trajectory: a pickled trajectory has 19 values");
+            if (t.size() != 21) throw InputError("Trajectory: a pickled trajectory has 21 values");
             T r;
             r.samples = t[0].cast<long>();
             r.error_bars = t[1].cast<bool>();
@@ -93,6 +96,8 @@ void bind_run(py::module_& m) {
             r.shape_rows = t[16].cast<std::vector<long>>();
             r.shapes = t[17].cast<std::vector<PcsState>>();
             r.warnings = t[18].cast<std::vector<SampleWarning>>();
+            r.locations = t[19].cast<Eigen::MatrixXd>();
+            r.location_std = t[20].cast<Eigen::MatrixXd>();
             return r;
           }))
       .def("__repr__", [](const T& r) {

@@ -33,10 +33,14 @@ int run(const EstimateArgs& a) {
   const std::vector<double> sensors =
       a.sensors.empty() ? robot.sensor_fractions : parse_locations(a.sensors, "--sensors");
   if (sensors.empty()) throw InputError("no sensors: give --sensors f1,f2,.. or [[sensor]] entries in " + a.robot);
-  const std::vector<double> forces = parse_locations(a.forces, "--forces");
+  const ForceLocationSpec forces = parse_force_locations(a.forces, "--forces");
+  if (forces.located) {
+    obs.locate_forces = true;
+    obs.validate("--forces " + a.forces);
+  }
   const TrackerFrame frame = a.tracker.empty() ? TrackerFrame{} : load_tracker(a.tracker);
   frame.check_sizes(static_cast<int>(sensors.size()), robot.tube_count(), a.tracker);
-  Estimator estimator(robot, forces, sensors, obs, pcs, frame.sensor_offsets_m);
+  Estimator estimator(robot, forces.fractions, sensors, obs, pcs, frame.sensor_offsets_m);
 
   std::ifstream file;
   const bool live = a.log == "-";
@@ -55,8 +59,9 @@ int run(const EstimateArgs& a) {
     shapes = std::make_unique<Output>(a.shape_out);
     shapes->stream() << "t,s,x,y,z\n";
   }
-  const CsvColumns<Estimate> columns = estimate_columns(
-      estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf, estimator.model().sensor_count());
+  const CsvColumns<Estimate> columns =
+      estimate_columns(estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf,
+                       estimator.model().sensor_count(), obs.locate_forces);
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
   long count = 0, warnings = 0;
@@ -102,7 +107,9 @@ Command add_estimate(CLI::App& c) {
   c.add_option("--robot", a->robot, "Robot TOML file");
   c.add_option("--log", a->log, "Tracker log CSV, or - for stdin (live: one estimate per line, flushed)");
   c.add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
-  c.add_option("--forces", a->forces, "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. (default tip)");
+  c.add_option("--forces", a->forces,
+               "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. | free | free:K (K contacts at unknown points, "
+               "located too: columns s_k, ss_k) (default tip)");
   c.add_option("--tracker", a->tracker,
                "Tracker file (TOML): registration, units, sensor offsets, encoder zeros (ctrforce calibrate "
                "--registration-out); default: the log is in the base frame, in m");

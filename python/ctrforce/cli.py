@@ -264,7 +264,9 @@ def _add_live(sub):
     lv.add_argument("--tracker", help="tracker file (registration, units, sensor offsets, encoder zeros)")
     lv.add_argument("--sensors", help="sensor fractions f1,f2,.. (default: the robot file's)")
     lv.add_argument("--sensor-names", help="message names per sensor (default Sensor1ToTracker,Sensor2ToTracker,..)")
-    lv.add_argument("--forces", default="tip", help="force locations: tip | N | f1,f2,.. (default tip)")
+    lv.add_argument(
+        "--forces", default="tip", help="force locations: tip | N | f1,f2,.. | free | free:K (located) (default tip)"
+    )
     lv.add_argument("--method", choices=("iekf", "kpcs"), help="estimator (default iekf; overrides --config)")
     lv.add_argument("--config", help="estimator TOML (keys: ctrforce estimate --print-config)")
     lv.add_argument(

@@ -19,6 +19,7 @@ Slicer shows): TRANSFORM ``CtrTip`` (estimated tip and its frame), TRANSFORM ``C
 from __future__ import annotations
 
 import bisect
+import copy
 import dataclasses
 import math
 import signal
@@ -84,7 +85,8 @@ class LiveSettings:
     """What the live loop reads and serves (the options of ``ctrforce live``)."""
 
     sensors: list | None = None  # fractions of beta_1; None: the robot file's [[sensor]] entries
-    forces: tuple = (1.0,)  # force locations, fractions of beta_1
+    forces: tuple = (1.0,)  # force locations, fractions of beta_1 (located: where they start)
+    located: bool = False  # estimate the forces' arc lengths too (--forces free[:K])
     sensor_names: list | None = None  # message names per sensor; None: Sensor1ToTracker, ..
     actuation_name: str = "Actuation"  # the actuation STRING message
     actuation_address: tuple | None = None  # (host, port) of a separate actuation server
@@ -297,8 +299,8 @@ class EstimatorStage:
 class CsvSink:
     """The estimates CSV as ``ctrforce estimate`` writes it, flushed per estimate."""
 
-    def __init__(self, out, forces, uncertainty, sensors):
-        self.out, self.header = out, _core.estimate_csv_header(forces, uncertainty, sensors)
+    def __init__(self, out, forces, uncertainty, sensors, located=False):
+        self.out, self.header = out, _core.estimate_csv_header(forces, uncertainty, sensors, located)
 
     def write(self, e, estimator):
         try:
@@ -333,7 +335,8 @@ class IgtlSink:
         for k, frac in enumerate(self.forces):
             m = np.eye(4)
             m[:3, :3] = _frame_along(forces[k])
-            m[:3, 3] = [np.interp(frac * s[-1], s, pts[:, c]) for c in range(3)]
+            at = e.locations[k] if len(e.locations) else frac * s[-1]  # located forces: where estimated
+            m[:3, 3] = [np.interp(at, s, pts[:, c]) for c in range(3)]
             fm = pyigtl.TransformMessage(m, timestamp=e.t, device_name=f"CtrForce{k + 1}")
             fm.header_version = 2
             fm.metadata = {
@@ -380,7 +383,9 @@ class Live:
         names = list(st.sensor_names) if st.sensor_names else [f"Sensor{k}ToTracker" for k in range(1, ns + 1)]
         if len(names) != ns:
             raise LiveError(f"--sensor-names: {len(names)} names for {ns} sensor(s)")
-        options = options or _core.ObserverOptions()
+        options = copy.deepcopy(options) if options is not None else _core.ObserverOptions()  # not the caller's
+        if st.located:
+            options.set("locate_forces", True)
         self.status = Status(say)
         self._stop = threading.Event()
         self.stage = EstimatorStage(
@@ -389,7 +394,7 @@ class Live:
         self.source = TrackerSource(robot, tracker_address, names, st, self.status, self._stop, self._on_frame)
         uncertainty = options.method == _core.EstimatorMethod.Iekf
         self.server = igtl.Server(st.serve_port, st.serve_host) if st.serve_port is not None else None
-        self.sinks = [CsvSink(out, len(st.forces), uncertainty, ns)] if out is not None else []
+        self.sinks = [CsvSink(out, len(st.forces), uncertainty, ns, st.located)] if out is not None else []
         if self.server is not None:
             self.sinks.append(IgtlSink(self.server, self.frame, st.forces, uncertainty))
         self.latency_every = st.latency_every
@@ -530,7 +535,7 @@ def main(args):
 def _settings(args):
     """(tracker address, LiveSettings) from the command line, errors naming the option."""
     sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
-    forces = _core._parse_locations(args.forces or "tip", "--forces")
+    forces, located = _core._parse_force_locations(args.forces or "tip", "--forces")
     for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
         if not value >= 0:
             raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")
@@ -542,6 +547,7 @@ def _settings(args):
     settings = LiveSettings(
         sensors=sensors,
         forces=forces,
+        located=located,
         sensor_names=[s.strip() for s in args.sensor_names.split(",")] if args.sensor_names else None,
         actuation_name=args.actuation_name,
         actuation_address=actuation_address,

@@ -394,6 +394,13 @@ def tracking_section(data, quick, eng):
         "",
         tracking.orientation_table(data, samples=150 if quick else None),
         "",
+        "Contacts at unknown points: one located contact (`--forces free`) against fixed locations, "
+        "the iekf at its defaults (told nothing):",
+        "",
+        tracking.located_table(
+            data, scenarios=[("tracking_point_contact", 3)] if quick else None, samples=150 if quick else None
+        ),
+        "",
     ]
 
 

@@ -81,7 +81,35 @@ def score(samples, trajectory, skip=SKIP):
     }
     if trajectory.error_bars:
         out["coverage"] = list(m.coverage(F, Ft, trajectory.resultant_force_std, mask))
+    if trajectory.locations.shape[1] == 1:
+        out.update(_location_scores(samples, trajectory, mask))
     return out
+
+
+def _true_location(sample):
+    """Arc length (m) of the loads' centroid at a sample (NaN without a load): a point contact's
+    location, a distributed load's middle, weighted by the force magnitudes."""
+    weights, where = [], []
+    for s, force in sample.loads.point_forces:
+        weights.append(np.linalg.norm(force))
+        where.append(s)
+    for s0, s1, w in sample.loads.distributed_forces:
+        weights.append(np.linalg.norm(w) * (s1 - s0))
+        where.append(0.5 * (s0 + s1))
+    total = float(np.sum(weights)) if weights else 0.0
+    return float(np.dot(weights, where) / total) if total > 0 else np.nan
+
+
+def _location_scores(samples, trajectory, mask):
+    """One located force: location_error_mm (median |s - s_true| over the scored samples with a
+    load) and location_coverage (the fraction whose 1-sigma band holds s_true)."""
+    s_true = np.array([_true_location(x) for x in samples])
+    use = mask & np.isfinite(s_true)
+    if not use.any():
+        return {}
+    err = np.abs(trajectory.locations[:, 0] - s_true)[use]
+    band = trajectory.location_std[:, 0][use] if trajectory.location_std.shape[1] else np.zeros_like(err)
+    return {"location_error_mm": 1e3 * float(np.median(err)), "location_coverage": float(np.mean(err <= band))}
 
 
 def errors_along(shape_s, shape_p, truth, grid):
@@ -189,6 +217,51 @@ def table_task(item):
     return rows
 
 
+# Contacts at unknown points: (scenario, the fixed-location baseline's force count or None for
+# the tip). The located estimator has one free contact (--forces free), at its defaults.
+LOCATED_SCENARIOS = [
+    ("tracking_point_contact", 3),
+    ("tracking_point_contact_sliding", 3),
+    ("tracking_moving_distributed_3", 3),
+    ("tracking_moving_distributed_15", 15),
+]
+
+LOCATED_HEADER = [
+    "| scenario | estimator | tip error (% beta_1) | resultant error (%) | location error (mm, median) "
+    "| location 1-sigma coverage | force 1-sigma coverage x/y/z | us/sample (median) |",
+    "|---|---|---|---|---|---|---|---|",
+]
+
+
+def located_table(root, scenarios=None, samples=None):
+    """Markdown table of the iekf at its defaults with one located contact (``--forces free``)
+    against fixed locations (k/N and the tip) on LOCATED_SCENARIOS."""
+    from pathlib import Path
+
+    robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
+    rows = list(LOCATED_HEADER)
+    for name, count in scenarios or LOCATED_SCENARIOS:
+        scenario = ctrforce.load_scenario(str(Path(root) / "scenarios" / f"{name}.toml"))
+        if samples:
+            scenario.samples = samples
+        sim = ctrforce.simulate(robot, scenario)
+        runs = [
+            ("free (located)", [1.0], {"locate_forces": True}),
+            (f"fixed at k/{count}", [k / count for k in range(1, count + 1)], {}),
+            ("fixed at the tip", [1.0], {}),
+        ]
+        for label, forces, extra in runs:
+            r = run(robot, scenario, "iekf", forces, samples=sim, **extra)
+            cov = "/".join(f"{100 * c:.0f}" for c in r["coverage"])
+            loc = f"{r['location_error_mm']:.1f}" if "location_error_mm" in r else "-"
+            lcov = f"{100 * r['location_coverage']:.0f} %" if "location_coverage" in r else "-"
+            rows.append(
+                f"| {name} | {label} | {r['tip_error_pct']:.3f} | {r['force_error_pct']:.1f} | {loc} | {lcov} "
+                f"| {cov} | {r['us_per_sample']:.0f} |"
+            )
+    return "\n".join(rows)
+
+
 def orientation_table(root, samples=None):
     """What a 6-DOF tip coil's axis adds: the iekf on ORIENTATION_SCENARIO with positions only
     and with positions + coil axis (kpcs uses positions only)."""
@@ -215,3 +288,5 @@ if __name__ == "__main__":
     print(table(root))
     print()
     print(orientation_table(root))
+    print()
+    print(located_table(root))

@@ -21,6 +21,14 @@ struct Case {
   double offset = 0.0;  // m, scale of the sensor offsets (tracked points off the backbone)
 };
 
+// The case's forces: load-scaled, a different direction each.
+Eigen::Matrix3Xd loads_of(const Case& c, int nf) {
+  Eigen::Matrix3Xd F(3, nf);
+  for (int k = 0; k < nf; ++k)
+    F.col(k) = c.load * Eigen::Vector3d(std::cos(1.3 * k), std::sin(0.7 * k + 1), 0.3 * k - 0.4);
+  return F;
+}
+
 // Stacked outputs [tau_L; sensors; force points; tip rotation vector against R_ref].
 Eigen::VectorXd outputs(const PcsModel& m, const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                         const Eigen::Matrix3d& R_ref) {
@@ -48,9 +56,7 @@ TEST_P(PcsTangents, MatchCentralDifferencesOfTheFullModel) {
   PcsModel m(ctrforce::test::table2_robot(), c.forces, c.sensors, o, offsets);
   const int n = 3, nf = m.force_count(), ns = m.sensor_count();
   const Actuation q = make_q({kPi / 4, 0.3, -0.2}, {0.2, 0.12, 0.06});
-  Eigen::Matrix3Xd F(3, nf);
-  for (int k = 0; k < nf; ++k)
-    F.col(k) = c.load * Eigen::Vector3d(std::cos(1.3 * k), std::sin(0.7 * k + 1), 0.3 * k - 0.4);
+  const Eigen::Matrix3Xd F = loads_of(c, nf);
   const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
   const PcsState base = m.evaluate(q, F, tau0, nullptr, true);
   ASSERT_TRUE(base.converged);
@@ -101,4 +107,70 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"no_sensor_at_the_tip", {0.4, 0.9}, {0.25, 0.8}, true, 0.02},
                       Case{"sensor_offsets", {0.5, 1.0}, {0.6, 1.0}, true, 0.02, 3e-3},
                       Case{"sensor_offsets_paper_scheme", {1.0}, {0.5, 1.0}, false, 0.02, 5e-3}),
+    [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });
+
+// d/ds_k (the force's arc length): the analytic columns against central differences of the
+// model with the force fraction moved (one-sided for a force at the tip). The columns are the
+// continuum's derivative; the discrete model's also moves its pieces with s_k, which changes
+// its discretisation error: the agreement grows with the pieces, at the scheme's order
+// (midpoint: second, x1/16 from 5 to 20 pieces; the paper's corner scheme: first, x1/4).
+class PcsLocationTangents : public ::testing::TestWithParam<Case> {};
+
+TEST_P(PcsLocationTangents, MatchDifferencesOfTheModelWithTheForceMoved) {
+  const Case& c = GetParam();
+  const Actuation q = make_q({kPi / 4, 0.3, -0.2}, {0.2, 0.12, 0.06});
+  const double L = q.robot_length();
+  double last_error = 0.0;
+  for (const int pieces : {5, 20}) {
+    PcsOptions o;
+    o.midpoint = c.midpoint;
+    o.fixed_point_tolerance = 1e-13;
+    o.pieces_per_section = pieces;
+    const PcsModel m(ctrforce::test::table2_robot(), c.forces, c.sensors, o);
+    const int n = 3, nf = m.force_count(), ns = m.sensor_count();
+    const Eigen::Matrix3Xd F = loads_of(c, nf);
+    const Eigen::Vector3d tau0(0.5, -0.3, 0.2);
+    const PcsState base = m.evaluate(q, F, tau0, nullptr, true);
+    ASSERT_TRUE(base.converged);
+    const pcs::Tangents t = m.tangents(q, F, tau0, base.force_points, false, true);
+    ASSERT_EQ(t.sensors.cols(), 4 * nf + 2 * n);
+    const pcs::Tangents plain = m.tangents(q, F, tau0, base.force_points);
+    EXPECT_EQ(t.sensors.leftCols(3 * nf + 2 * n), plain.sensors) << "the other columns do not change";
+    double worst = 0.0;
+    for (int k = 0; k < nf; ++k) {
+      auto at = [&](double ds) {
+        std::vector<double> fr = c.forces;
+        fr[k] += ds / L;
+        const PcsState s = m.with_force_fractions(fr).evaluate(q, F, tau0, nullptr, false);
+        Eigen::VectorXd y(n + 3 * ns + 3 * nf);
+        y << s.tau_L, Eigen::Map<const Eigen::VectorXd>(s.sensor_points.data(), 3 * ns),
+            Eigen::Map<const Eigen::VectorXd>(s.force_points.data(), 3 * nf);
+        return y;
+      };
+      const double h = 1e-5;
+      const bool tip = c.forces[k] == 1.0;
+      const Eigen::VectorXd d = tip ? Eigen::VectorXd((3 * at(0.0) - 4 * at(-h) + at(-2 * h)) / (2 * h))
+                                    : Eigen::VectorXd((at(h) - at(-h)) / (2 * h));
+      const int col = 3 * nf + 2 * n + k;
+      Eigen::VectorXd got(n + 3 * ns + 3 * nf);
+      got << t.tau_L.col(col), t.sensors.col(col), t.force_points.col(col);
+      const double e = (d - got).norm() / std::max(1e-3, d.norm());
+      EXPECT_LT(e, c.midpoint ? 2e-2 : 0.2) << c.name << " pieces " << pieces << " force " << k << "\nref "
+                                            << d.transpose() << "\ngot " << got.transpose();
+      worst = std::max(worst, e);
+    }
+    if (pieces == 20) {
+      EXPECT_LT(worst, std::max(1e-6, (c.midpoint ? 0.15 : 0.35) * last_error)) << c.name << ": not converging";
+    }
+    last_error = worst;
+    std::printf("%s pieces %d: relative error %.2e\n", c.name.c_str(), pieces, worst);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Loads, PcsLocationTangents,
+    ::testing::Values(Case{"tip_force", {1.0}, {0.5, 1.0}, true, 0.02},
+                      Case{"mid_force_three_sensors", {0.55}, {1.0 / 3, 2.0 / 3, 1.0}, true, 0.06},
+                      Case{"two_forces_paper_scheme", {0.4, 0.8}, {1.0 / 3, 2.0 / 3, 1.0}, false, 0.03},
+                      Case{"three_forces_heavy", {0.3, 0.62, 0.9}, {0.35, 0.7, 1.0}, true, 0.1}),
     [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });

@@ -705,3 +705,29 @@ def test_ctrl_c_stops_live_while_its_tracker_stalls_in_the_middle_of_a_message(c
     finally:
         live.kill()
         server.close()
+
+
+def test_live_locates_a_contact_as_estimate_does(cli, coils, table2_path, tmp_path):
+    """`--forces free` in live (its replay the coils' tracker frames): the rows, s_1 and ss_1 of
+    `ctrforce estimate --forces free` on the base-frame log."""
+    host, port = "127.0.0.1", free_port()
+    where = ["--igtl", f"{host}:{port}", "--serve-port", 0, "--out", tmp_path / "live.csv"]
+    names = ["--sensor-names", "CoilA,CoilB", "--actuation-name", "Encoders"]
+    estimator = ["--sensors", "0.5,1", "--forces", "free", "--config", coils / "no_orientations.toml"]
+    live = start(cli, "live", "--robot", table2_path, *where, "--tracker", coils / "tracker.toml", *names, *estimator)
+    line, _ = first_line_with(live, "serving estimates on")
+    collector = Collector(int(line.split(" on ")[1].split()[0].split(":")[1]), host)
+    replay = [cli, "replay", "--log", coils / "tracker.csv", "--igtl-port", port, "--host", host, "--rate", 100]
+    assert start(*replay, *names).wait(timeout=60) == 0
+    wait_rows(tmp_path / "live.csv", 40)
+    wait_for(lambda: sum(m.device_name == "CtrForce1" for m in collector.messages) >= 40, "the 40th CtrForce1")
+    rc, err = stop(live)
+    collector.done = True
+    assert rc == 130, err
+    ref = tmp_path / "ref.csv"
+    est = [cli, "estimate", "--robot", table2_path, "--log", coils / "base.csv", *estimator, "--out", ref]
+    subprocess.run(est, check=True, capture_output=True)
+    assert_same_rows(tmp_path / "live.csv", ref, 40, 1)
+    a, b = rows(tmp_path / "live.csv"), rows(ref)
+    assert "s_1" in a[0] and "ss_1" in a[0]
+    assert max(abs(float(x["s_1"]) - float(y["s_1"])) for x, y in zip(a, b)) < 1e-6

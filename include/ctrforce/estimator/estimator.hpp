@@ -2,6 +2,7 @@
 // estimation method on the tracked PCS model and returns the estimate.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <sstream>
@@ -55,10 +56,7 @@ class Estimator {
                   const Eigen::Matrix4Xd& orientations = Eigen::Matrix4Xd());
 
   /// Dense estimated backbone (s, positions, rotations) at the last sample.
-  PcsState shape() const {
-    if (!started_) throw InputError("Estimator::shape: no sample processed yet");
-    return tracker_.shape(last_q_, method_->forces(), method_->tau0());
-  }
+  PcsState shape() const;
 
  private:
   static std::vector<double> limited(std::vector<double> v, const char* what, std::size_t max);
@@ -100,6 +98,15 @@ CTRFORCE_INLINE Estimator::Estimator(Robot robot, std::vector<double> force_frac
   if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
   if (tracker_.model().sensor_count() < 1) throw InputError("Estimator: need at least one sensor location");
   reset();
+}
+
+CTRFORCE_INLINE PcsState Estimator::shape() const {
+  if (!started_) throw InputError("Estimator::shape: no sample processed yet");
+  const Eigen::VectorXd s = method_->locations();
+  if (!s.size()) return tracker_.shape(last_q_, method_->forces(), method_->tau0());
+  std::vector<double> fractions(static_cast<std::size_t>(s.size()));
+  for (Eigen::Index k = 0; k < s.size(); ++k) fractions[k] = std::clamp(s(k) / last_q_.robot_length(), 1e-9, 1.0);
+  return tracker_.shape(last_q_, method_->forces(), method_->tau0(), &fractions);
 }
 
 CTRFORCE_INLINE const ObserverMode& Estimator::mode() const {
@@ -169,8 +176,12 @@ CTRFORCE_INLINE Estimate Estimator::update(double t, const Actuation& q, const E
   e.distal_torsion = after.tau_L.lpNorm<Eigen::Infinity>();
   e.force_diffusion = method_->force_diffusion(after);
   e.mode = mode().index;
+  e.locations = method_->locations();
   if (const ForceUncertainty* u = method_->uncertainty()) {
-    e.force_covariance = u->covariance;
+    const Eigen::Index f = 3 * e.forces.cols(), nl = e.locations.size();
+    e.force_covariance = u->covariance.topLeftCorner(f, f);
+    if (nl && u->covariance.rows() == f + nl)
+      e.location_std = u->covariance.diagonal().tail(nl).cwiseMax(0.0).cwiseSqrt();
     e.normalized_innovation = status == SampleStatus::Ok ? u->normalized_innovation : 0.0;
     e.weakest_singular_value = u->weakest_singular_value;
     e.weakest_direction = u->weakest_direction;

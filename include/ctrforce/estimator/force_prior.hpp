@@ -30,7 +30,10 @@ class ForcePrior {
   /// The weight (3 NF, 3 NF), 1/N^2, of a sample of length dt (s) at force intensity omega_F
   /// (N/sqrt(s)) with prior std s (N; 0: none) and linearisation `lin`. The part from HtH is
   /// kept while the tangents are (it costs a factorisation of an f x f matrix).
-  Eigen::MatrixXd weight(double s, double omega_F, double dt, bool anchored, const ReducedLinearisation& lin);
+  /// With located forces (lin has their arc lengths' columns after the forces') the weight is
+  /// on the first `force_states` (3 NF) only, zero on the rest.
+  Eigen::MatrixXd weight(double s, double omega_F, double dt, bool anchored, const ReducedLinearisation& lin,
+                         Eigen::Index force_states = -1);
 
   void reset() { *this = ForcePrior{}; }
 
@@ -42,15 +45,16 @@ class ForcePrior {
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_FORCE_PRIOR)
 CTRFORCE_INLINE Eigen::MatrixXd ForcePrior::weight(double s, double omega_F, double dt, bool anchored,
-                                                   const ReducedLinearisation& lin) {
-  const Eigen::MatrixXd& HtH = lin.HtH;
-  const auto f = HtH.rows();
+                                                   const ReducedLinearisation& lin, Eigen::Index force_states) {
+  const auto all = lin.HtH.rows(), f = force_states < 0 ? all : force_states;
+  const auto HtH = lin.HtH.topLeftCorner(f, f);  // a view, no copy
   const double s2 = s * s, q = omega_F * omega_F * dt;
-  if (!(s2 > 0.0)) return Eigen::MatrixXd::Zero(f, f);
+  if (!(s2 > 0.0)) return Eigen::MatrixXd::Zero(all, all);
   const double held = anchored && q > 0.0 ? q / (s2 * (s2 + q)) : 0.0;
   auto with_held = [&] {
-    Eigen::MatrixXd out = weight_;
-    out.diagonal().array() += held;
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(all, all);
+    out.topLeftCorner(f, f) = weight_;
+    out.diagonal().head(f).array() += held;
     return out;
   };
   // Kept with the tangents (they also fix the noise H is whitened by).

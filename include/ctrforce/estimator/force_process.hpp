@@ -8,13 +8,14 @@
 
 namespace ctrforce {
 
-/// The prediction over dt (s) of the state x = [F (f); dF/dt (f) with rates] and its
+/// The prediction over dt (s) of the state x = [F (f); dF/dt (f) with rates, or anything
+/// without] and its
 /// covariance P, at force intensity omega_F (N/sqrt(s)) and rate noise (N/s^1.5; 0: no rates).
 inline void propagate_forces(Eigen::VectorXd& x, Eigen::MatrixXd& P, Eigen::Index f, double omega_F, double rate_noise,
                              double dt) {
   const double q = omega_F * omega_F * dt;
   if (!(rate_noise > 0.0)) {
-    P.diagonal().array() += q;
+    P.diagonal().head(f).array() += q;  // the rest (located forces' arc lengths) walks on its own
     return;
   }
   x.head(f) += dt * x.tail(f);

@@ -20,6 +20,7 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/core/config.hpp"
+#include "ctrforce/estimator/force_locations.hpp"
 #include "ctrforce/estimator/force_prior.hpp"
 #include "ctrforce/estimator/force_process.hpp"
 #include "ctrforce/estimator/iekf_model.hpp"
@@ -62,6 +63,9 @@ class IteratedKalman final : public EstimationMethod {
 
   Eigen::Matrix3Xd forces() const override { return Eigen::Map<const Eigen::Matrix3Xd>(s_.x.data(), 3, nf_); }
   Eigen::VectorXd tau0() const override { return s_.tau0; }
+  Eigen::VectorXd locations() const override {
+    return model_.locates() ? Eigen::VectorXd(s_.x.segment(3 * nf_, nf_)) : Eigen::VectorXd();
+  }
   double force_diffusion(const PcsState&) const override { return noise_.omega_F(); }
   const ForceUncertainty* uncertainty() const override { return &s_.u; }
 
@@ -86,16 +90,19 @@ class IteratedKalman final : public EstimationMethod {
                     const Linear& lin, const MapIterate& it, const Eigen::VectorXd& x_prior,
                     const Eigen::MatrixXd& ridge, double gate, bool regular);
 
-  int state_size() const { return (rates_ ? 6 : 3) * nf_; }
+  int state_size() const { return (rates_ ? 6 : 3) * nf_ + (model_.locates() ? nf_ : 0); }
 
-  void propagate(double dt) {
+  /// The prediction: the forces' random walk, and the located forces' arc lengths'.
+  void propagate(double dt, const Actuation& q) {
     propagate_forces(s_.x, s_.P, 3 * nf_, noise_.omega_F(), rates_ ? opt_.force_rate_noise : 0.0, dt);
+    locations_.propagate(s_.P, dt, q);
+    model_.bound(s_.x, q);
   }
 
   /// The reported force covariance: the filter's plus the model error's (kept for
   /// kModelErrorAge samples).
   Eigen::MatrixXd reported_covariance() const {
-    const int f = 3 * nf_;
+    const int f = model_.load_states();
     Eigen::MatrixXd out = s_.P.topLeftCorner(f, f);
     if (model_cache_.covariance.rows() == f) out += model_cache_.covariance;
     return out;
@@ -114,11 +121,9 @@ class IteratedKalman final : public EstimationMethod {
   ForcePrior force_prior_;
   SensorSpread spread_;  // the learned noise's evidence: the estimate's spread at the sensors
   IekfModel model_;
-  ModelError model_error_;  // the error bars' allowance for model error (model_uncertainty)
-  struct ModelErrorCache {  // its covariance and the sample it was made at
-    Eigen::MatrixXd covariance;
-    long sample = -1;
-  } model_cache_;
+  ModelError model_error_;    // the error bars' allowance for model error (model_uncertainty)
+  ForceLocations locations_;  // located forces: their arc lengths' prior, walk and evidence
+  ModelErrorCache model_cache_;
   NoiseLearner noise_;
   NoiseEvidence evidence_;
 };
@@ -130,7 +135,9 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
   s_.tau0 = Eigen::VectorXd::Zero(n_);
   tracker.model().solve(q, Eigen::Matrix3Xd::Zero(3, nf_), s_.tau0, false);
   s_.P = Eigen::MatrixXd::Identity(m, m) * (opt_.initial_force_std * opt_.initial_force_std);
-  s_.u.weakest_direction = Eigen::VectorXd::Unit(3 * nf_, 0);
+  locations_ = ForceLocations(opt_, nf_);
+  locations_.start(s_.x, s_.P, tracker.model().force_fractions(), q);
+  s_.u.weakest_direction = Eigen::VectorXd::Unit(model_.load_states(), 0);
   s_.last = Linear{};
   s_.points.clear();
   started_ = false;
@@ -146,8 +153,9 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
 CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const SampleId& where, double dt,
                                                  const Actuation& q) {
   s_.u.omega_F = noise_.omega_F();
-  propagate(dt);
+  propagate(dt, q);
   s_.u.covariance = reported_covariance();
+  locations_.report(s_.u.covariance, s_.last, q);
   s_.u.linearisations = 0;
   s_.u.evaluations = 1;
   return model_.evaluate(tracker, where, q, s_.x, s_.tau0);
@@ -187,7 +195,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   const Eigen::VectorXd x_before = s_.x;
   P_before_ = s_.P;  // storage kept between samples (150 x 150 with many points)
   s_.u.omega_F = noise_.omega_F();
-  propagate(dt);
+  propagate(dt, q);
   const Eigen::VectorXd x_prior = s_.x;
   const WhitenedResidual learned(measured, noise_.position_noise(), opt_.orientation_noise);
   const bool reuse = s_.last.reusable(where.sample, learned, kMaxTangentAge);
@@ -210,7 +218,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   }
   s_.u.linearisations = 0;
   s_.u.evaluations = 1;
-  IekfModel::refresh_chord(tracker, q, it.x, it.tau, it.st);
+  model_.refresh_chord(tracker, q, it.x, it.tau, it.st);
   // The forces and q move little per sample: the last sample's tangents predict this one's
   // step, and the step's check re-linearises when they no longer do.
   if (!reuse) {
@@ -222,10 +230,11 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   Linear& lin = s_.last;  // kept for the next sample
   if (!prior_.compute(s_.P)) throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
   prior_.take_inverse(P_inv_);
-  const int f = 3 * nf_;
+  const int f = model_.load_states();
   // The information matrix A = P^-1 + H^T H (+ the force prior's rows) of the current
   // linearisation and prior; the force prior is held for this sample's iterations.
-  const Eigen::MatrixXd ridge = force_prior_.weight(opt_.force_prior_std, noise_.omega_F(), dt, anchored_, lin);
+  const Eigen::MatrixXd ridge =
+      force_prior_.weight(opt_.force_prior_std, noise_.omega_F(), dt, anchored_, lin, 3 * nf_);
   const MapSolve map(opt_, model_, tracker, where, q, residual, x_prior, P_inv_, ridge);
   map.information(lin, A_, info_);
   const InnovationGate gate = InnovationGate::at(lin, P_inv_, ridge, info_, opt_.innovation_gate);
@@ -251,6 +260,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   s_.x = it.x;
   s_.tau0 = it.tau;
   s_.u.covariance = reported_covariance();
+  locations_.report(s_.u.covariance, lin, q);
   lin.identify(s_.u.weakest_direction);
   s_.u.weakest_singular_value = lin.weakest_singular_value;
   s_.u.weakest_direction = lin.weakest_direction;
@@ -262,29 +272,25 @@ CTRFORCE_INLINE void IteratedKalman::after_update(PcsTracker& tracker, const Sam
                                                   const WhitenedResidual& residual, const Linear& lin,
                                                   const MapIterate& it, const Eigen::VectorXd& x_prior,
                                                   const Eigen::MatrixXd& ridge, double gate, bool regular) {
-  const int f = 3 * nf_;
+  const int f = model_.load_states();
   if (regular && noise_.learns_positions() && !noise_.uses_innovations()) {
     evidence_.squared = NoiseEvidence::per_sensor_squares(residual.at(it.st), residual.position_noise());
     evidence_.coordinates = 3.0 - spread_.at(lin, ns_, s_.P.topLeftCorner(f, f), where.sample, kSpreadAge).array();
   }
   evidence_.positions = regular && evidence_.squared.size() == ns_;
-  // The walk seen through the sensors (H whitened; tr(H P H^T) = <H^T H, P>, no cubic product):
-  // the directions they barely see (equivalent force sets) wander with model error, and
-  // counted like the others they drove the learned intensity, and with it their wandering, up.
-  const double seen = lin.HtH.trace();
-  evidence_.walk = regular && gate == 1.0 && !rates_ && seen > 0.0;
-  if (evidence_.walk)
-    evidence_.process = ((lin.H * (it.x - x_prior).head(f)).squaredNorm() +
-                         lin.HtH.cwiseProduct(s_.P.topLeftCorner(f, f) - P_before_.topLeftCorner(f, f)).sum()) /
-                        seen;
+  // The walk seen through the sensors: the directions they barely see (equivalent force sets)
+  // wander with model error, and counted like the others they drove the learned intensity up.
+  evidence_.process = NoiseEvidence::walk_seen(lin, it.x - x_prior, s_.P, P_before_, 3 * nf_);
+  evidence_.walk = regular && gate == 1.0 && !rates_ && std::isfinite(evidence_.process);
   ModelErrorCache& mc = model_cache_;
   if (regular && model_error_.active() &&
       (where.sample - mc.sample >= kModelErrorAge || gate != 1.0 || mc.covariance.rows() != f)) {
     mc.sample = where.sample;
     try {
       const Eigen::Matrix3Xd F = Eigen::Map<const Eigen::Matrix3Xd>(it.x.data(), 3, nf_);
+      const std::vector<double> at = model_.locates() ? model_.fractions(q, it.x) : tracker.model().force_fractions();
       mc.covariance = model_error_.covariance(model_error_.sensitivity(
-          q, F, it.tau, it.st, residual, lin, ridge, tracker.chord(), model_.fixed_point_tolerance(tracker)));
+          q, F, it.tau, it.st, residual, lin, ridge, tracker.chord(), model_.fixed_point_tolerance(tracker), &at));
     } catch (const ConvergenceError&) {  // keep the last allowance until the next
     }
   }

@@ -1,9 +1,11 @@
 // ctrforce — the PCS model as the iekf uses it along a stream: evaluations at a fixed-point
 // tolerance far below the tracker noise, numbered linearisations with the torsion solve
-// eliminated (estimator/reduced_linearisation.hpp), and fresh fixed-point chords.
+// eliminated (estimator/reduced_linearisation.hpp), and fresh fixed-point chords. The load
+// states are x = [F (3 NF); s (NF, located forces only: each force's arc length, m)].
 #pragma once
 
 #include <algorithm>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -25,8 +27,34 @@ class IekfModel {
   /// would triple the cost of a sample; 0.1 um is far below any tracker).
   static constexpr double kFixedPointFraction = 1e-4;
 
+  /// Located forces stay this fraction of the length from the base at least (a force there
+  /// moves nothing the sensors see).
+  static constexpr double kMinFraction = 0.05;
+
   IekfModel(const ObserverOptions& options, int forces, int tubes)
-      : nf_(forces), n_(tubes), start_noise_(options.position_noise_or_start()) {}
+      : nf_(forces), n_(tubes), locate_(options.locate_forces), start_noise_(options.position_noise_or_start()) {}
+
+  /// The load states: 3 NF forces, and NF arc lengths where the forces are located.
+  int load_states() const { return (locate_ ? 4 : 3) * nf_; }
+  bool locates() const { return locate_; }
+
+  /// The force fractions of beta_1 at the arc lengths of x, each in [kMinFraction, 1].
+  std::vector<double> fractions(const Actuation& q, const Eigen::VectorXd& x) const {
+    const double L = q.robot_length();
+    std::vector<double> out(static_cast<std::size_t>(nf_));
+    for (int k = 0; k < nf_; ++k) out[k] = std::clamp(x(3 * nf_ + k) / L, kMinFraction, 1.0);
+    return out;
+  }
+  /// x with its arc lengths in the robot's length at q.
+  void bound(Eigen::VectorXd& x, const Actuation& q) const {
+    if (!locate_) return;
+    const double L = q.robot_length();
+    for (int k = 0; k < nf_; ++k) x(3 * nf_ + k) = std::clamp(x(3 * nf_ + k), kMinFraction * L, L);
+  }
+  /// The tracker's forces at the arc lengths of x (located forces; nothing otherwise).
+  void place(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x) const {
+    if (locate_) tracker.set_force_fractions(fractions(q, x));
+  }
 
   /// The fixed point's tolerance (m): far below the tracker noise, not at machine precision
   /// (sweeps are the cost).
@@ -37,6 +65,7 @@ class IekfModel {
   /// The model at forces x (the first 3 NF entries) and torsions tau.
   PcsState evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q, const Eigen::VectorXd& x,
                     const Eigen::VectorXd& tau, int max_sweeps = -1) const {
+    place(tracker, q, x);
     return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where,
                             fixed_point_tolerance(tracker), max_sweeps);
   }
@@ -48,11 +77,12 @@ class IekfModel {
                                  int& count);
 
   /// A fresh fixed-point chord when the last evaluation needed many iterations.
-  static void refresh_chord(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,
-                            const Eigen::VectorXd& tau, const PcsState& st);
+  void refresh_chord(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x, const Eigen::VectorXd& tau,
+                     const PcsState& st) const;
 
  private:
   int nf_ = 0, n_ = 0;
+  bool locate_ = false;
   double start_noise_ = 0.0;
   long made_ = 0;  // linearisations so far: their ids
 };
@@ -64,18 +94,20 @@ CTRFORCE_INLINE ReducedLinearisation IekfModel::linearise(PcsTracker& tracker, c
                                                           int& count) {
   ++count;
   const long id = ++made_;
-  const pcs::Tangents t =
-      tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
+  place(tracker, q, x);
+  const pcs::Tangents t = tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau,
+                                                   st.force_points, false, locate_);
   const int f = 3 * nf_;
-  tracker.set_prediction(t.force_points.leftCols(f), t.force_points.middleCols(f, n_));
+  tracker.set_prediction(ReducedLinearisation::load_columns(t.force_points, nf_, n_), t.force_points.middleCols(f, n_));
   ReducedLinearisation lin = ReducedLinearisation::from(t, st, residual, nf_);
   lin.id = id;
   return lin;
 }
 
 CTRFORCE_INLINE void IekfModel::refresh_chord(PcsTracker& tracker, const Actuation& q, const Eigen::VectorXd& x,
-                                              const Eigen::VectorXd& tau, const PcsState& st) {
+                                              const Eigen::VectorXd& tau, const PcsState& st) const {
   if (tracker.has_chord() && tracker.last_iterations() <= kChordIterations) return;
+  place(tracker, q, x);
   const int nf = static_cast<int>(st.force_points.cols());
   const Eigen::MatrixXd chord =
       tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf), tau, st.force_points);

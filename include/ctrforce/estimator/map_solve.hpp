@@ -118,7 +118,8 @@ CTRFORCE_INLINE void MapSolve::iterate(MapIterate& it, ReducedLinearisation& lin
     double lambda = 4.0;
     for (int shorten = 0; shorten <= kMaxShortenings && !accepted; ++shorten) {
       lambda *= 0.25;
-      const Eigen::VectorXd xt = x + lambda * dx;
+      Eigen::VectorXd xt = x + lambda * dx;
+      model_.bound(xt, q_);  // located forces stay on the robot
       const Eigen::VectorXd taut = tau - lambda * (lin.torsion_offset + lin.torsion_gain * dx.head(f));
       PcsState trial;
       const Eigen::Matrix3Xd guess = tracker_.force_point_guess();
@@ -130,7 +131,7 @@ CTRFORCE_INLINE void MapSolve::iterate(MapIterate& it, ReducedLinearisation& lin
         tracker_.set_force_point_guess(guess);
         continue;
       }
-      IekfModel::refresh_chord(tracker_, q_, xt, taut, trial);
+      model_.refresh_chord(tracker_, q_, xt, taut, trial);
       const Eigen::VectorXd rt = residual_.at(trial);
       const double Jt = cost(xt, rt, trial);
       if (!(Jt <= it.cost + kCostSlack)) continue;

@@ -17,7 +17,8 @@ namespace ctrforce {
 
 /// What a method knows about its forces' uncertainty (methods with error bars).
 struct ForceUncertainty {
-  Eigen::MatrixXd covariance;  ///< (3 NF, 3 NF), N^2
+  /// (3 NF, 3 NF), N^2; with located forces the load states' (4 NF: the arc lengths last, m^2).
+  Eigen::MatrixXd covariance;
   double normalized_innovation = 0.0;
   double weakest_singular_value = 0.0;
   Eigen::VectorXd weakest_direction;  ///< (3 NF), unit
@@ -39,6 +40,9 @@ class EstimationMethod {
                           const SensorReadings& measured) = 0;
   virtual Eigen::Matrix3Xd forces() const = 0;  ///< (3, NF), N, base frame
   virtual Eigen::VectorXd tau0() const = 0;     ///< (n), 1/m
+  /// (NF) each force's arc length, m, where the method locates its forces (empty: the forces
+  /// sit at the model's fixed locations).
+  virtual Eigen::VectorXd locations() const { return {}; }
   /// ||Omega_F|| of eq. 12 at a state.
   virtual double force_diffusion(const PcsState& state) const = 0;
   /// A sample without a usable measurement (or whose update found no equilibrium): carry the

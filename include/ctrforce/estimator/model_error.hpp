@@ -31,6 +31,12 @@
 
 namespace ctrforce {
 
+/// The allowance's covariance and the sample it was made at (kept between recomputations).
+struct ModelErrorCache {
+  Eigen::MatrixXd covariance;
+  long sample = -1;
+};
+
 class ModelError {
  public:
   /// Relative step of the finite differences (the response to a few per cent is linear to
@@ -53,10 +59,12 @@ class ModelError {
   /// parameter, at the converged evaluation `st` of (q, F, tau0), for the linearisation `lin`
   /// and the prior weight `W` of this sample; the fixed points from the nominal model's
   /// `chord` (or none) to `tolerance` (m). Throws ConvergenceError where a perturbed robot
-  /// has no equilibrium near this one.
+  /// has no equilibrium near this one. `force_fractions`: where the forces are (located
+  /// forces; null: the nominal model's locations), and G has a row per load state of `lin`.
   Eigen::MatrixXd sensitivity(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                               const PcsState& st, const WhitenedResidual& residual, const ReducedLinearisation& lin,
-                              const Eigen::MatrixXd& W, const Eigen::MatrixXd* chord, double tolerance) const;
+                              const Eigen::MatrixXd& W, const Eigen::MatrixXd* chord, double tolerance,
+                              const std::vector<double>* force_fractions = nullptr) const;
 
   /// G Sigma_theta G^T (3 NF, 3 NF), N^2.
   Eigen::MatrixXd covariance(const Eigen::MatrixXd& G) const { return G * sigma_ * G.transpose(); }
@@ -106,12 +114,16 @@ CTRFORCE_INLINE Eigen::MatrixXd ModelError::sensitivity(const Actuation& q, cons
                                                         const Eigen::VectorXd& tau0, const PcsState& st,
                                                         const WhitenedResidual& residual,
                                                         const ReducedLinearisation& lin, const Eigen::MatrixXd& W,
-                                                        const Eigen::MatrixXd* chord, double tolerance) const {
+                                                        const Eigen::MatrixXd* chord, double tolerance,
+                                                        const std::vector<double>* force_fractions) const {
   const int f = static_cast<int>(lin.H.cols()), p = static_cast<int>(models_.size());
   const Eigen::VectorXd r0 = reduced(st, residual, lin);
   Eigen::MatrixXd D(r0.size(), p);  // d r~ / d theta (relative) = -d h~ / d theta: H G = D
   for (int j = 0; j < p; ++j) {
-    const PcsState sj = models_[j].evaluate(q, F, tau0, &st.force_points, false, chord, tolerance);
+    const PcsState sj = force_fractions ? models_[j]
+                                              .with_force_fractions(*force_fractions)
+                                              .evaluate(q, F, tau0, &st.force_points, false, chord, tolerance)
+                                        : models_[j].evaluate(q, F, tau0, &st.force_points, false, chord, tolerance);
     if (!sj.converged) throw ConvergenceError("model error: no equilibrium of a perturbed robot", 0, 0);
     D.col(j) = (reduced(sj, residual, lin) - r0) / kStep;
   }

@@ -22,6 +22,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Dense>
 
@@ -108,6 +109,19 @@ struct NoiseEvidence {
     Eigen::VectorXd out(sigma.size());
     for (Eigen::Index k = 0; k < sigma.size(); ++k) out(k) = sigma(k) * sigma(k) * r.segment<3>(3 * k).squaredNorm();
     return out;
+  }
+  /// The force walk seen through the sensors at one update (H whitened; tr(H P H^T) =
+  /// <H^T H, P>, no cubic product): (|H dF|^2 + <H^T H, P+ - P+_before>) / tr H^T H over the
+  /// first `forces` load states (3 NF: not the located forces' arc lengths), N^2 (negative
+  /// where the update shrank P more than it moved); NaN where the sensors see none of them.
+  static double walk_seen(const ReducedLinearisation& lin, const Eigen::VectorXd& dx, const Eigen::MatrixXd& P,
+                          const Eigen::MatrixXd& P_before, Eigen::Index forces) {
+    const Eigen::Index f = forces;
+    const double seen = lin.HtH.topLeftCorner(f, f).trace();
+    if (!(seen > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+    return ((lin.H.leftCols(f) * dx.head(f)).squaredNorm() +
+            lin.HtH.topLeftCorner(f, f).cwiseProduct(P.topLeftCorner(f, f) - P_before.topLeftCorner(f, f)).sum()) /
+           seen;
   }
   /// Per sensor, tr(H~_k P H~_k^T) (whitened) for the force covariance block P (3 NF).
   static Eigen::VectorXd spread(const ReducedLinearisation& lin, int sensors, const Eigen::MatrixXd& P) {

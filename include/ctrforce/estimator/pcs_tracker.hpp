@@ -6,6 +6,7 @@
 
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -37,6 +38,12 @@ class PcsTracker {
   explicit PcsTracker(PcsModel model) : model_(std::move(model)) { reset(); }
 
   const PcsModel& model() const { return model_; }
+
+  /// Move the forces to other fractions of beta_1 (an estimator locating its contacts); the
+  /// warm starts stay (they are first-order guesses).
+  void set_force_fractions(const std::vector<double>& fractions) {
+    if (fractions != model_.force_fractions()) model_ = model_.with_force_fractions(fractions);
+  }
 
   void reset();
 
@@ -71,8 +78,11 @@ class PcsTracker {
   PcsState evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0, const SampleId& where,
                     double tolerance = -1.0, int max_sweeps = -1);
 
-  /// Dense backbone at (q, F, tau0) from the current guess.
-  PcsState shape(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const {
+  /// Dense backbone at (q, F, tau0) from the current guess (`fractions`: the forces there
+  /// instead of at the model's locations).
+  PcsState shape(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
+                 const std::vector<double>* fractions = nullptr) const {
+    if (fractions) return model_.with_force_fractions(*fractions).evaluate(q, F, tau0, &P_, true, &chord_);
     return model_.evaluate(q, F, tau0, &P_, true, &chord_);
   }
 

@@ -38,9 +38,20 @@ struct ReducedLinearisation {
   double weakest_singular_value = 0.0;
   Eigen::VectorXd weakest_direction;
 
-  /// From the tangents `t` at the evaluation `st`, for `forces` force locations.
+  /// From the tangents `t` at the evaluation `st`, for `forces` force locations (and their
+  /// arc lengths where `t` has their columns: H then has 4 NF columns, [F; s]).
   static ReducedLinearisation from(const pcs::Tangents& t, const PcsState& st, const WhitenedResidual& residual,
                                    int forces);
+
+  /// The load columns [F (3 NF); s (NF, where present)] of a tangent block M with columns
+  /// [F; tau0 (n); alpha (n); s].
+  static Eigen::MatrixXd load_columns(const Eigen::MatrixXd& M, int forces, int tubes) {
+    const Eigen::Index f = 3 * forces, nl = M.cols() - f - 2 * tubes;
+    if (nl == 0) return M.leftCols(f);
+    Eigen::MatrixXd out(M.rows(), f + nl);
+    out << M.leftCols(f), M.rightCols(nl);
+    return out;
+  }
 
   /// Whether a sample starts from these tangents (which then also fix the tracker noise it
   /// weighs by: a learned noise enters with the next tangents, at most max_age samples later,
@@ -71,9 +82,10 @@ CTRFORCE_INLINE ReducedLinearisation ReducedLinearisation::from(const pcs::Tange
   lin.row_noise = residual.row_noise();
   lin.Jtt.compute(t.tau_L.middleCols(f, n));
   lin.JYt = Hv.middleCols(f, n);
-  lin.torsion_gain = lin.Jtt.solve(t.tau_L.leftCols(f));
-  lin.H = Hv.leftCols(f) - lin.JYt * lin.torsion_gain;
-  lin.HtH.setZero(f, f);
+  lin.torsion_gain = lin.Jtt.solve(load_columns(t.tau_L, forces, n));
+  lin.H = load_columns(Hv, forces, n) - lin.JYt * lin.torsion_gain;
+  const auto loads = lin.H.cols();
+  lin.HtH.setZero(loads, loads);
   lin.HtH.selfadjointView<Eigen::Lower>().rankUpdate(lin.H.transpose());
   lin.HtH.triangularView<Eigen::StrictlyUpper>() = lin.HtH.transpose();
   lin.refresh(st, residual);

@@ -32,6 +32,8 @@ struct Trajectory {
   Eigen::MatrixXd forces;                  ///< (N, 3 NF) F_1x, F_1y, F_1z, F_2x, ..; base frame, N
   Eigen::MatrixXd force_std;               ///< (N, 3 NF) 1-sigma, N (zeros without error bars)
   Eigen::MatrixXd resultant_force_std;     ///< (N, 3) 1-sigma of the sum of the forces, N
+  Eigen::MatrixXd locations;               ///< (N, NF) arc length of each located force, m ((N, 0): fixed)
+  Eigen::MatrixXd location_std;            ///< (N, NF) its 1-sigma, m ((N, 0): fixed)
   Eigen::MatrixXd tau0;                    ///< (N, n) proximal torsions, 1/m
   Eigen::MatrixXd tip;                     ///< (N, 3) m
   Eigen::MatrixXd sensors;                 ///< (N, 3 NS) estimated sensor positions, m
@@ -86,7 +88,8 @@ CTRFORCE_INLINE void fill_trajectory(Trajectory& out, const std::vector<Estimate
   const auto n = static_cast<Eigen::Index>(e.size());
   if (n == 0) return;
   const Eigen::Index nf = e[0].forces.cols(), ns = e[0].sensors.cols(), nt = e[0].tau0.size();
-  const Eigen::Index nn = e[0].position_noise.size();
+  const Eigen::Index nn = e[0].position_noise.size(), nl = e[0].locations.size();
+  out.locations.resize(n, nl), out.location_std.resize(n, e[0].location_std.size() == nl ? nl : 0);
   out.t.resize(n), out.residual.resize(n), out.omega_F.resize(n), out.normalized_innovation.resize(n);
   out.weakest_singular_value.resize(n), out.update_seconds.resize(n);
   out.forces.resize(n, 3 * nf), out.force_std.resize(n, 3 * nf), out.resultant_force_std.resize(n, 3);
@@ -105,6 +108,8 @@ CTRFORCE_INLINE void fill_trajectory(Trajectory& out, const std::vector<Estimate
     out.tip.row(i) = s.tip.transpose();
     out.sensors.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.sensors.data(), 3 * ns);
     if (nn > 0) out.position_noise.row(i) = s.position_noise.transpose();
+    if (nl > 0) out.locations.row(i) = s.locations.transpose();
+    if (out.location_std.cols() > 0) out.location_std.row(i) = s.location_std.transpose();
     out.status[static_cast<std::size_t>(i)] = s.status;
   }
 }

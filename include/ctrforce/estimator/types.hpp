@@ -88,6 +88,17 @@ struct ObserverOptions {
   /// forces, which no averaging removes, is added to the reported covariance (not to the
   /// filter's). 0: the bars assume the robot model exact.
   double model_uncertainty = 0.05;
+  /// IEKF: contacts at unknown points (`--forces free`): each force's arc length s_k (m from
+  /// the base, along the backbone) is a state too, estimated with its force (the force
+  /// locations are where they start). A force the sensors cannot tell apart from zero cannot
+  /// be located: its s_k keeps its prior, at most kMaxLocationStd of the length wide.
+  bool locate_forces = false;
+  /// IEKF, located forces: random-walk intensity of each s_k (m/sqrt(s)), the rate a sliding
+  /// contact can be followed at: 0.02 lets s_k move 2 mm (1-sigma) per 10 ms sample.
+  double location_noise = 0.02;
+  /// Located forces: the widest prior of s_k, as a fraction of the robot's length (the
+  /// standard deviation of a location uniform over the robot is 0.29 of it).
+  static constexpr double kMaxLocationStd = 0.3;
   double gamma = 10.0;  ///< Theorem 1 gain, 1/s
   double pi = 1.0;      ///< Pi = pi I (positive definite)
   /// eq. 11-12: dF = Omega_F dW with Omega_F = omega_F I (N/sqrt(s)). The IEKF's process noise:
@@ -200,6 +211,9 @@ struct Estimate {
   /// [F_1; F_2; ...] (3 NF, 3 NF), N^2: the filter's, plus the allowance for a robot model
   /// model_uncertainty off (ObserverOptions::model_uncertainty).
   Eigen::MatrixXd force_covariance;
+  /// Located forces (ObserverOptions::locate_forces; empty otherwise): each force's arc
+  /// length from the base along the backbone and its 1-sigma, m (NF each).
+  Eigen::VectorXd locations, location_std;
   /// Normalised innovation squared per measurement, nu^T S^-1 nu / (3 NS): ~1 when the noise
   /// levels are right (iekf; 0 otherwise).
   double normalized_innovation = 0.0;
@@ -269,6 +283,13 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
        "iekf: > 0 adds force-rate states (constant-velocity model) with this intensity"},
       {"model_uncertainty", &O::model_uncertainty, Bound::non_negative().up_to(0.5), "",
        "iekf: relative 1-sigma of tube precurvature and stiffness in the error bars (0: exact model)"},
+      {"locate_forces",
+       &O::locate_forces,
+       {},
+       "",
+       "iekf: estimate each force's arc length too (contacts at unknown points)"},
+      {"location_noise", &O::location_noise, Bound::positive().up_to(1e3), "m/sqrt(s)",
+       "iekf, located forces: random-walk intensity of each contact's arc length"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
       {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
       {"omega_F", &O::omega_F, Bound::non_negative().up_to(1e6), "N/sqrt(s)",
@@ -329,6 +350,10 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_TYPES)
 CTRFORCE_INLINE void ObserverOptions::validate(const std::string& source) const {
   schema::validate_fields(*this, fields(), source);
+  if (locate_forces && method != EstimatorMethod::Iekf)
+    throw InputError(source + ": locate_forces (contacts at unknown points) needs method = \"iekf\"");
+  if (locate_forces && force_rate_noise > 0.0)
+    throw InputError(source + ": locate_forces does not combine with force_rate_noise (force-rate states)");
 }
 #endif
 

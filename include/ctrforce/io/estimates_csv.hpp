@@ -1,9 +1,11 @@
-// ctrforce — the estimates CSV: t, fx_k, fy_k, fz_k..., [sfx_k, sfy_k, sfz_k...], tip_x, tip_y,
-// tip_z, residual, status[, nis, weakest_sv, weakest_force, weakest_dx, weakest_dy, weakest_dz,
-// noise_1.., omega_F].
-// The bracketed columns are written by methods with error bars (iekf).
+// ctrforce — the estimates CSV: t, fx_k, fy_k, fz_k..., [sfx_k, sfy_k, sfz_k...], [s_k, ss_k...],
+// tip_x, tip_y, tip_z, residual, status[, nis, weakest_sv, weakest_force, weakest_dx,
+// weakest_dy, weakest_dz, noise_1.., omega_F].
+// The bracketed columns are written by methods with error bars (iekf); s_k, ss_k (m) where the
+// forces are located (ObserverOptions::locate_forces).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <ostream>
 
@@ -31,9 +33,11 @@ CTRFORCE_INLINE int dominant_force(const Eigen::VectorXd& v) {
 }  // namespace detail
 
 /// `sensors`: with `uncertainty`, the noise_k columns of the tracker noise per sensor.
-CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false, int sensors = 0);
+/// `located`: the forces' arc lengths s_k and their 1-sigma ss_k.
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false, int sensors = 0,
+                                                      bool located = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
-CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty, int sensors) {
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty, int sensors, bool located) {
   CsvColumns<Estimate> c;
   c.add("t", [](const Estimate& e) { return e.t; });
   for (int k = 0; k < forces; ++k)
@@ -41,15 +45,26 @@ CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertain
   if (uncertainty)
     for (int k = 0; k < forces; ++k)
       c.add_xyz("sf", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) { return e.force_std(k, a); });
+  if (located)
+    for (int k = 0; k < forces; ++k) {
+      c.add("s_" + std::to_string(k + 1),
+            [k](const Estimate& e) { return k < e.locations.size() ? e.locations(k) : 0.0; });
+      c.add("ss_" + std::to_string(k + 1),
+            [k](const Estimate& e) { return k < e.location_std.size() ? e.location_std(k) : 0.0; });
+    }
   c.add_xyz("tip_", "", [](const Estimate& e, int a) { return e.tip(a); });
   c.add("residual", [](const Estimate& e) { return e.residual; });
   c.add_text("status", [](const Estimate& e) { return status_name(e.status); });
   if (uncertainty) {
     c.add("nis", [](const Estimate& e) { return e.normalized_innovation; });
     c.add("weakest_sv", [](const Estimate& e) { return e.weakest_singular_value; });
-    c.add("weakest_force", [](const Estimate& e) { return detail::dominant_force(e.weakest_direction) + 1.0; });
-    c.add_xyz("weakest_d", "", [](const Estimate& e, int a) {
-      const int k = detail::dominant_force(e.weakest_direction);
+    // The forces' part of the direction (located forces: the arc lengths' entries follow).
+    auto force_part = [forces](const Estimate& e) {
+      return Eigen::VectorXd(e.weakest_direction.head(std::min<Eigen::Index>(e.weakest_direction.size(), 3 * forces)));
+    };
+    c.add("weakest_force", [force_part](const Estimate& e) { return detail::dominant_force(force_part(e)) + 1.0; });
+    c.add_xyz("weakest_d", "", [force_part](const Estimate& e, int a) {
+      const int k = detail::dominant_force(force_part(e));
       if (e.weakest_direction.size() < 3 * k + 3) return 0.0;
       const Eigen::Vector3d d = e.weakest_direction.segment<3>(3 * k);
       return d.norm() > 0 ? d(a) / d.norm() : 0.0;
@@ -63,10 +78,11 @@ CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertain
 }
 #endif
 
-CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false, int sensors = 0);
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false, int sensors = 0,
+                                            bool located = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
-CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty, int sensors) {
-  estimate_columns(forces, uncertainty, sensors).write_header(os);
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty, int sensors, bool located) {
+  estimate_columns(forces, uncertainty, sensors, located).write_header(os);
 }
 #endif
 
@@ -75,7 +91,7 @@ CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
 CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e) {
   estimate_columns(static_cast<int>(e.forces.cols()), e.force_covariance.size() > 0,
-                   static_cast<int>(e.position_noise.size()))
+                   static_cast<int>(e.position_noise.size()), e.locations.size() > 0)
       .write_row(os, e, 12);
 }
 #endif

@@ -72,4 +72,32 @@ CTRFORCE_INLINE std::vector<double> parse_locations(const std::string& spec, con
 }
 #endif
 
+/// `--forces`: fixed locations (parse_locations) or `free` / `free:K`: K contacts whose arc
+/// lengths are estimated (starting at k/K; ObserverOptions::locate_forces).
+struct ForceLocationSpec {
+  std::vector<double> fractions;
+  bool located = false;
+};
+
+CTRFORCE_INLINE ForceLocationSpec parse_force_locations(const std::string& spec, const std::string& what);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_LISTS)
+CTRFORCE_INLINE ForceLocationSpec parse_force_locations(const std::string& spec, const std::string& what) {
+  const std::string free = "free";
+  if (spec.rfind(free, 0) == 0) {
+    const std::string rest = spec.substr(free.size());
+    if (!rest.empty() && (rest[0] != ':' || rest.size() == 1))
+      throw InputError(what + ": '" + spec + "': expected free or free:K (K contacts)");
+    const std::string count = rest.empty() ? "1" : rest.substr(1);
+    if (count.find_first_not_of("0123456789") != std::string::npos)
+      throw InputError(what + ": '" + spec + "': K in free:K must be a whole number");
+    const long k = std::strtol(count.c_str(), nullptr, 10);
+    if (k < 1 || k > 16) throw InputError(what + ": free:" + count + " contacts: need 1..16");
+    return {parse_locations(count, what), true};
+  }
+  if (spec.rfind("line", 0) == 0)
+    throw InputError(what + ": '" + spec + "': line loads are not supported in this version (use free:K or N)");
+  return {parse_locations(spec, what), false};
+}
+#endif
+
 }  // namespace ctrforce

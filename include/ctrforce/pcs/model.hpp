@@ -67,9 +67,14 @@ class PcsModel {
 
   /// Analytic total derivatives (pcs/tangent.hpp) at (q, F, tau0) whose fixed point converged
   /// to the force points P (3, NF), e.g. PcsState::force_points of that evaluation.
-  /// `with_chord`: also Tangents::fixed_point_inverse (one more pass).
+  /// `with_chord`: also Tangents::fixed_point_inverse (one more pass). `with_locations`: NF
+  /// more columns, the derivatives w.r.t. each force's arc length s_k (m).
   pcs::Tangents tangents(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
-                         const Eigen::Matrix3Xd& P, bool with_chord = false) const;
+                         const Eigen::Matrix3Xd& P, bool with_chord = false, bool with_locations = false) const;
+
+  /// The same model with its forces at other fractions of beta_1 (as many, each in (0, 1]):
+  /// an estimator that locates its contacts moves them with every step.
+  PcsModel with_force_fractions(std::vector<double> fractions) const;
 
   /// (I - d xi/dP)^{-1} at a converged evaluation (P = its force points): a chord for the
   /// fixed point near it, from one explicit tangent pass.
@@ -177,16 +182,28 @@ CTRFORCE_INLINE PcsJacobians PcsModel::jacobians(const Actuation& q, const Eigen
 
 CTRFORCE_INLINE pcs::Tangents PcsModel::tangents(const Actuation& q, const Eigen::Matrix3Xd& F,
                                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P,
-                                                 bool with_chord) const {
+                                                 bool with_chord, bool with_locations) const {
   check_inputs(q, F, tau0);
   if (P.cols() != force_count())
     throw InputError("PCS tangents: expected " + std::to_string(force_count()) + " force points, got " +
                      std::to_string(P.cols()));
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-  pcs::Tangents t = pcs::tangents(d_, q, g, F, tau0, P);
+  pcs::Tangents t = pcs::tangents(d_, q, g, F, tau0, P, with_locations);
   if (with_chord && force_count() > 0) t.fixed_point_inverse = pcs::fixed_point_chord(d_, q, g, F, tau0, P);
   return t;
+}
+
+CTRFORCE_INLINE PcsModel PcsModel::with_force_fractions(std::vector<double> fractions) const {
+  if (fractions.size() != d_.force_fractions.size())
+    throw InputError("PcsModel: " + std::to_string(fractions.size()) + " force locations for " +
+                     std::to_string(d_.force_fractions.size()) + " forces");
+  PcsModel out = *this;
+  for (double f : fractions)
+    if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
+      throw InputError("PcsModel: location fraction " + Robot::num(f) + " must be in (0, 1]");
+  out.d_.force_fractions = std::move(fractions);
+  return out;
 }
 
 CTRFORCE_INLINE Eigen::MatrixXd PcsModel::fixed_point_chord(const Actuation& q, const Eigen::Matrix3Xd& F,

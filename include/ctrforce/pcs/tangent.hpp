@@ -26,7 +26,8 @@
 namespace ctrforce::pcs {
 
 /// Derivatives of one converged evaluation w.r.t. the stacked inputs v = [F (3 NF, stacked by
-/// force); tau0 (n); alpha (n)], through the fixed point.
+/// force); tau0 (n); alpha (n)] and, where asked for, [s (NF): each force's arc length, m],
+/// through the fixed point.
 struct Tangents {
   Eigen::MatrixXd tau_L;             ///< (n, m) distal torsions
   Eigen::MatrixXd sensors;           ///< (3 NS, m) sensor positions
@@ -93,9 +94,13 @@ inline AdvanceLinearisation linearise_advance(const Eigen::Matrix3d& R, const Ei
 /// NT tubes known at compile time (Eigen::Dynamic: any): the per-piece work is on small
 /// matrices, which fixed sizes make several times faster.
 /// `self_consistent = false`: the explicit sweep (P held), returning only the chord.
+/// `locations`: NF more columns, d/ds_k. Moving force k along the backbone by ds moves its
+/// point by t_k ds (t_k the tangent there); its moment about the pieces proximal to it changes
+/// by (t_k x F_k) ds and, to first order, nothing else does (the moment of a force vanishes at
+/// its own point): a constant moment on those pieces, the H0 response, like a force's.
 template <int NT>
 Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                      const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool self_consistent) {
+                      const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool self_consistent, bool locations) {
   constexpr int DR = NT == Eigen::Dynamic ? Eigen::Dynamic : 9 + 2 * NT;
   constexpr int CC = NT == Eigen::Dynamic ? Eigen::Dynamic : 15 + 2 * NT;
   using Block = Eigen::Matrix<double, DR, CC>;
@@ -291,7 +296,18 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
     if (!W[k].allFinite()) throw ConvergenceError("PCS tangents: singular transfer matrix at a force point", 0, 0);
     mu0_force[k] = -S_lu.solve(Phi_end.middleRows(MU, 3) * W[k]);
   }
-  const int m = 3 * nf + 2 * n;
+  // d/ds_k: the constant moment m_k = t_k x F_k on the pieces proximal to force k.
+  const int nl = locations ? nf : 0;
+  std::vector<Vector3d> moment_s(static_cast<std::size_t>(nl)), tangent_s(static_cast<std::size_t>(nl));
+  std::vector<MatrixXd> W_s(static_cast<std::size_t>(nl)), mu0_s(static_cast<std::size_t>(nl));
+  for (int k = 0; k < nl; ++k) {
+    const int sk = slot[g.force_corner[k]];
+    tangent_s[k] = stored_R[sk].col(2);
+    moment_s[k] = tangent_s[k].cross(F.col(k));
+    W_s[k] = stored[sk].leftCols(D).partialPivLu().solve(MatrixXd(stored[sk].middleCols(D, 3) * moment_s[k]));
+    mu0_s[k] = -S_lu.solve(Phi_end.middleRows(MU, 3) * W_s[k]);
+  }
+  const int m = 3 * nf + 2 * n + nl;
   // Rows `row0..row0+rows` of the state at corner c, per unit input.
   auto block = [&](int c, int row0, int rows, Eigen::Ref<MatrixXd> out) {
     const Block& Xc = stored[slot[c]];
@@ -304,7 +320,15 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
       else
         col.noalias() += CPhi * W[k];
     }
-    out.rightCols(2 * n).noalias() = CPhi * E + CPhi.middleCols(MU, 3) * mu0_base;
+    out.middleCols(3 * nf, 2 * n).noalias() = CPhi * E + CPhi.middleCols(MU, 3) * mu0_base;
+    for (int k = 0; k < nl; ++k) {
+      auto col = out.col(3 * nf + 2 * n + k);
+      col.noalias() = CPhi.middleCols(MU, 3) * mu0_s[k];
+      if (c <= g.force_corner[k])
+        col.noalias() += Xc.block(row0, D, rows, 3) * moment_s[k];
+      else
+        col.noalias() += CPhi * W_s[k];
+    }
   };
   Tangents t;
   t.tau_L = MatrixXd::Zero(n, m);
@@ -328,6 +352,7 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
     }
   }
   for (int k = 0; k < nf; ++k) block(g.force_corner[k], POS, 3, t.force_points.middleRows(3 * k, 3));
+  for (int k = 0; k < nl; ++k) t.force_points.block(3 * k, 3 * nf + 2 * n + k, 3, 1) += tangent_s[k];  // P_k = p(s_k)
   return t;
 }
 
@@ -336,7 +361,7 @@ Tangents tangents_for(const Definition& d, const Actuation& q, const Grid& g, co
 // one instantiation is most of a translation unit's time and memory.
 #define CTRFORCE_PCS_TANGENTS_FOR(prefix, NT)                                                                          \
   prefix template Tangents tangents_for<NT>(const Definition&, const Actuation&, const Grid&, const Eigen::Matrix3Xd&, \
-                                            const Eigen::VectorXd&, const Eigen::Matrix3Xd&, bool)
+                                            const Eigen::VectorXd&, const Eigen::Matrix3Xd&, bool, bool)
 CTRFORCE_PCS_TANGENTS_FOR(extern, 1);
 CTRFORCE_PCS_TANGENTS_FOR(extern, 2);
 CTRFORCE_PCS_TANGENTS_FOR(extern, 3);
@@ -355,14 +380,16 @@ Tangents dispatch_tubes(int tubes, Fn&& fn) {
   }
 }
 
-/// The tangents at (q, F, tau0) with the converged force points P (3, NF) of that evaluation.
+/// The tangents at (q, F, tau0) with the converged force points P (3, NF) of that evaluation;
+/// `locations`: with the columns d/ds_k.
 CTRFORCE_INLINE Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P);
+                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool locations = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_TANGENT)
 CTRFORCE_INLINE Tangents tangents(const Definition& d, const Actuation& q, const Grid& g, const Eigen::Matrix3Xd& F,
-                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P) {
-  return dispatch_tubes(d.robot.tube_count(),
-                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, true); });
+                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P, bool locations) {
+  return dispatch_tubes(d.robot.tube_count(), [&](auto nt) {
+    return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, true, locations);
+  });
 }
 #endif
 
@@ -375,7 +402,7 @@ CTRFORCE_INLINE Eigen::MatrixXd fixed_point_derivative(const Definition& d, cons
                                                        const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                                                        const Eigen::Matrix3Xd& P) {
   return dispatch_tubes(d.robot.tube_count(),
-                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, false); })
+                        [&](auto nt) { return tangents_for<decltype(nt)::value>(d, q, g, F, tau0, P, false, false); })
       .fixed_point_derivative;
 }
 #endif
