@@ -124,13 +124,14 @@ TEST(LocatedForces, AContactThatComesOnIsLocatedOnlyThen) {
 
 TEST(LocatedForces, OneTipSensorCannotLocateAContact) {
   // A force anywhere and a larger one nearer the base bend a tip the same way: the data leave
-  // the location as unknown as its prior, and the band says so (LocationEvidence) instead of
-  // the place the force prior prefers (small forces: near the tip).
+  // the location unknown, and the band says so (LocationEvidence: it reaches both ends of the
+  // robot) instead of the place the force prior prefers (small forces: near the tip).
   const ContactRun r = run_contact(0.55, {1.0}, 0.5e-3, 120);
-  std::printf("one tip sensor: location error %.1f mm, 1-sigma %.1f mm\n", 1e3 * median(r.location_error),
-              1e3 * median(r.location_std));
+  std::printf("one tip sensor: location error %.1f mm, 1-sigma %.1f mm, coverage %.2f\n",
+              1e3 * median(r.location_error), 1e3 * median(r.location_std), mean(r.covered));
   const double L = paper_path(1.0).robot_length();
-  EXPECT_GT(median(r.location_std), 0.8 * ObserverOptions::kMaxLocationStd * L);
+  EXPECT_GT(median(r.location_std), 0.3 * L);
+  EXPECT_GE(mean(r.covered), 0.95);  // the band reaches both ends of the robot: it holds the truth
   const ContactRun three = run_contact(0.55, kThirds, 0.5e-3, 120);
   EXPECT_LT(median(three.location_std), 0.05 * L);  // three sensors do locate it
 }
@@ -154,7 +155,7 @@ TEST(LocatedForces, TwoFreeContactsForOneFindItAndLeaveTheOtherUnlocated) {
     EXPECT_LT((e.forces.col(0) + e.forces.col(1) - kContact).norm(), 0.15 * kContact.norm()) << "sample " << i;
     const int located_one = e.forces.col(0).norm() > e.forces.col(1).norm() ? 0 : 1;
     EXPECT_LT(std::abs(e.locations(located_one) - 0.55 * L), 2e-3) << "sample " << i;
-    EXPECT_LE(e.location_std(1 - located_one), widest * (1 + 1e-9)) << "sample " << i;
+    EXPECT_LE(e.location_std(1 - located_one), L) << "sample " << i;  // bounded: the model-error allowance capped
     EXPECT_GT(e.location_std(1 - located_one), 0.5 * widest) << "sample " << i;
   }
 }

@@ -271,6 +271,15 @@ def pathlib_text(path):
             "load.profiles = ['sliding']",
         ),
         ({"load": '[load]\nmagnitude = 0.02\ndirection = ["lateral", "up"]\n'}, "load.direction"),
+        ({"load": "[load]\nmagnitude = 0.02\nat = [0.5]\n"}, 'load.at: only for type = "point"'),
+        ({"load": '[load]\ntype = "point"\nmagnitude = 0.02\nat = [0.5, 1.5]\n'}, "load.at = [0.5, 1.5]"),
+        ({"load": '[load]\ntype = "point"\nmagnitude = 0.02\ns_end = 0.5\n'}, 'only for type = "distributed"'),
+        (
+            {"load": '[load]\ntype = "distributed"\nmagnitude = 0.1\nextents = [[0.6, 0.4]]\n'},
+            "load.extents = [[0.6, 0.4]]",
+        ),
+        ({"method": '[[method]]\nname = "iekf"\nforces = "free:0"\n'}, "method[0]: forces: free:0 contacts"),
+        ({"method": '[[method]]\nname = "kpcs"\nforces = "free"\n'}, "locate_forces"),
     ],
 )
 def test_spec_errors_name_the_key(table2_path, over, message):
@@ -399,3 +408,37 @@ def test_profiles_mismatch_and_nothing_told(table2_path):
     assert stiff["force_error_pct"] > nominal["force_error_pct"]
     md = study.summary(result)
     assert "## By model mismatch and load profile" in md and "stiffness +10 %" in md
+
+
+def test_contact_location_and_extent_are_axes(table2_path):
+    """Issue 27: a point contact at several places (one grid axis), a method that locates it
+    (forces = "free") against one at fixed points; a distributed load over several extents."""
+    text = spec_text(
+        table2_path,
+        configurations='[configurations]\nsource = "random"\ncount = 1\n',
+        load='[load]\ntype = "point"\nat = [0.5, 0.9]\nmagnitude = 0.06\ndirection = "lateral"\n',
+        sensors="[sensors]\nlayouts = [[0.333333, 0.666667, 1.0]]\n",
+        noise="[noise]\nlevels_rms_3d = [0.0]\n",
+        method='[[method]]\nname = "iekf"\nlabel = "free"\nforces = "free"\n'
+        '[[method]]\nname = "iekf"\nlabel = "thirds"\nforces = 3\n',
+    )
+    text = "samples = 60\n" + text.replace("samples = 30\n", "")
+    spec = study.parse_spec(text, "contact.toml")
+    assert spec.placements == [(0.5, 0.5), (0.9, 0.9)] and spec.task_count == 2
+    result = study.run(spec, workers=0)
+    assert all(r["status"] == "ok" for r in result.runs)
+    runs = {(r["method"], r["load_s_begin"]): r for r in result.runs}
+    for at in (0.5, 0.9):
+        assert runs["free", at]["location_error_mm"] < 3.0
+        assert runs["free", at]["force_error_pct"] < runs["thirds", at]["force_error_pct"]
+        assert np.isnan(runs["thirds", at]["location_error_mm"])
+    md = study.summary(result)
+    assert "## By load placement" in md and "| free | 0.333333,0.666667,1 | 0.9 | 1 |" in md
+    extents = spec_text(
+        table2_path,
+        load='[load]\ntype = "distributed"\nmagnitude = 0.1\nextents = [[0.3, 0.6], [0.5, 1.0]]\n',
+    )
+    spec = study.parse_spec(extents, "extents.toml")
+    assert spec.placements == [(0.3, 0.6), (0.5, 1.0)]
+    scenarios = [t["scenario"] for t in study.tasks(spec)[:2]]
+    assert ctrforce.format_scenario_toml(scenarios[0]) != ctrforce.format_scenario_toml(scenarios[1])

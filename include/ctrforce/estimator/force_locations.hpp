@@ -39,8 +39,9 @@ struct LocationEvidence {
   static LocationEvidence of(const Eigen::MatrixXd& H, int forces);
 
   /// `covariance` (4 NF) widened along the directions of the arc lengths whose data alone
-  /// leave them wider than `widest_std` (m): their variance raised to widest_std^2 there.
-  void widen(Eigen::MatrixXd& covariance, double widest_std) const;
+  /// leave them wider than `prior_std` (m): the variance of s_k raised to unknown_std(k)^2
+  /// there (an unlocated force's band spans the robot).
+  void widen(Eigen::MatrixXd& covariance, double prior_std, const Eigen::VectorXd& unknown_std) const;
 };
 
 /// The located forces' part of the iekf's state and what it reports.
@@ -56,12 +57,13 @@ class ForceLocations {
   /// The random walk over dt (s), the variance held at the widest prior (a force too small to
   /// see does not locate itself, and its location stays as unknown as at the start).
   void propagate(Eigen::MatrixXd& P, double dt, const Actuation& q) const;
-  /// The reported covariance (load states) of the arc lengths: at most the widest prior (the
-  /// model-error allowance of a location the data barely see grows without bound; its rows
-  /// and columns are scaled down, which keeps the matrix a covariance), and widened to it where
-  /// the data alone leave a location unknown (LocationEvidence of the linearisation `lin`,
-  /// kept while its tangents are).
-  void report(Eigen::MatrixXd& covariance, const ReducedLinearisation& lin, const Actuation& q);
+  /// The reported covariance (load states) of the arc lengths s = x's: at most the widest prior
+  /// (the model-error allowance of a location the data barely see grows without bound; its rows
+  /// and columns are scaled down, which keeps the matrix a covariance), and where the data
+  /// alone leave a location unknown (LocationEvidence of the linearisation `lin`, kept while
+  /// its tangents are) widened until its band reaches both ends of the robot from s_k.
+  void report(Eigen::MatrixXd& covariance, const ReducedLinearisation& lin, const Actuation& q,
+              const Eigen::VectorXd& x);
 
  private:
   static double widest(const Actuation& q) { return ObserverOptions::kMaxLocationStd * q.robot_length(); }
@@ -86,7 +88,7 @@ CTRFORCE_INLINE void ForceLocations::propagate(Eigen::MatrixXd& P, double dt, co
 }
 
 CTRFORCE_INLINE void ForceLocations::report(Eigen::MatrixXd& covariance, const ReducedLinearisation& lin,
-                                            const Actuation& q) {
+                                            const Actuation& q, const Eigen::VectorXd& x) {
   if (!active() || lin.H.cols() != 4 * nf_) return;
   if (evidence_.tangents != lin.id) {
     evidence_ = LocationEvidence::of(lin.H, nf_);
@@ -99,7 +101,13 @@ CTRFORCE_INLINE void ForceLocations::report(Eigen::MatrixXd& covariance, const R
       covariance.row(k) *= scale;
       covariance.col(k) *= scale;
     }
-  evidence_.widen(covariance, w);
+  const double L = q.robot_length(), lo = ObserverOptions::kMinLocationFraction * L;
+  Eigen::VectorXd reach(nf_);
+  for (int k = 0; k < nf_; ++k) {
+    const double s = x(3 * nf_ + k);
+    reach(k) = std::max(s - lo, L - s);  // to the farther end
+  }
+  evidence_.widen(covariance, w, reach.cwiseMax(w));
 }
 
 CTRFORCE_INLINE LocationEvidence LocationEvidence::of(const Eigen::MatrixXd& H, int forces) {
@@ -123,14 +131,14 @@ CTRFORCE_INLINE LocationEvidence LocationEvidence::of(const Eigen::MatrixXd& H, 
   return out;
 }
 
-CTRFORCE_INLINE void LocationEvidence::widen(Eigen::MatrixXd& covariance, double widest_std) const {
+CTRFORCE_INLINE void LocationEvidence::widen(Eigen::MatrixXd& covariance, double prior_std,
+                                             const Eigen::VectorXd& unknown_std) const {
   const Eigen::Index nf = information.size();
   if (covariance.rows() != direction.rows()) return;
-  const double widest = widest_std * widest_std;
   for (Eigen::Index k = 0; k < nf; ++k) {
-    if (information(k) * widest > 1.0) continue;  // the data narrow it below the widest prior
+    if (information(k) * prior_std * prior_std > 1.0) continue;  // the data narrow it below the prior
     const Eigen::Index i = 3 * nf + k;
-    const double extra = widest - covariance(i, i);
+    const double extra = unknown_std(k) * unknown_std(k) - covariance(i, i);
     if (extra > 0.0) covariance.noalias() += extra * direction.col(k) * direction.col(k).transpose();
   }
 }

@@ -155,7 +155,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::predict(PcsTracker& tracker, const Samp
   s_.u.omega_F = noise_.omega_F();
   propagate(dt, q);
   s_.u.covariance = reported_covariance();
-  locations_.report(s_.u.covariance, s_.last, q);
+  locations_.report(s_.u.covariance, s_.last, q, s_.x);
   s_.u.linearisations = 0;
   s_.u.evaluations = 1;
   return model_.evaluate(tracker, where, q, s_.x, s_.tau0);
@@ -260,7 +260,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   s_.x = it.x;
   s_.tau0 = it.tau;
   s_.u.covariance = reported_covariance();
-  locations_.report(s_.u.covariance, lin, q);
+  locations_.report(s_.u.covariance, lin, q, s_.x);
   lin.identify(s_.u.weakest_direction);
   s_.u.weakest_singular_value = lin.weakest_singular_value;
   s_.u.weakest_direction = lin.weakest_direction;

@@ -27,9 +27,7 @@ class IekfModel {
   /// would triple the cost of a sample; 0.1 um is far below any tracker).
   static constexpr double kFixedPointFraction = 1e-4;
 
-  /// Located forces stay this fraction of the length from the base at least (a force there
-  /// moves nothing the sensors see).
-  static constexpr double kMinFraction = 0.05;
+  static constexpr double kMinFraction = ObserverOptions::kMinLocationFraction;
 
   IekfModel(const ObserverOptions& options, int forces, int tubes)
       : nf_(forces), n_(tubes), locate_(options.locate_forces), start_noise_(options.position_noise_or_start()) {}

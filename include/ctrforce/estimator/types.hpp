@@ -99,6 +99,9 @@ struct ObserverOptions {
   /// Located forces: the widest prior of s_k, as a fraction of the robot's length (the
   /// standard deviation of a location uniform over the robot is 0.29 of it).
   static constexpr double kMaxLocationStd = 0.3;
+  /// Located forces stay this fraction of the length from the base at least (a force there
+  /// moves nothing the sensors see).
+  static constexpr double kMinLocationFraction = 0.05;
   double gamma = 10.0;  ///< Theorem 1 gain, 1/s
   double pi = 1.0;      ///< Pi = pi I (positive definite)
   /// eq. 11-12: dF = Omega_F dW with Omega_F = omega_F I (N/sqrt(s)). The IEKF's process noise:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import pathlib
 import time
@@ -117,6 +118,8 @@ RUN_COLUMNS = [
     "load_z",
     "load_magnitude",
     "profile",
+    "load_s_begin",
+    "load_s_end",
     "mismatch_parameter",
     "mismatch_level",
     "true_tip_x",
@@ -224,6 +227,8 @@ def summary(result, plots=()):
     md += _failed_table(result) + _accuracy_table(result) + _ranking_table(result)
     if len(s.mismatch) > 1 or len(s.profiles) > 1:
         md += _by_mismatch(result)
+    if len(s.placements) > 1:
+        md += _by_placement(result)
     md += [f"![{p}]({p})" for p in plots]
     return "\n".join(md) + "\n"
 
@@ -335,6 +340,44 @@ def _identifiable(result):
         for r in result.runs
         if r["method"] == iekf and r["status"] == "ok" and r["identifiability"] * r["load_magnitude"] >= IDENTIFIABLE
     }
+
+
+def _by_placement(result):
+    """Per method and load placement: force error, and for located forces the location error and
+    its band's coverage (medians, 90th percentile in brackets)."""
+    s = result.spec
+
+    def mp(g, col, fmt, scale=1.0):
+        v = np.array([r[col] for r in g], float) * scale
+        v = v[np.isfinite(v)]
+        return f"{format(np.median(v), fmt)} ({format(np.percentile(v, 90), fmt)})" if len(v) else "-"
+
+    md = [
+        "## By load placement",
+        "",
+        "Where the load acts (fractions of beta_1). Location error: median |s - s_true| of a run's scored "
+        'samples (methods that locate their force: forces = "free").',
+        "",
+        "| method | layout | load at | runs ok | force error (%) | location error (mm) | location coverage (%) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (label, _, _), layout, (a, b) in itertools.product(s.methods, s.layouts, s.placements):
+        key = ",".join(f"{f:g}" for f in layout)
+        g = [
+            r
+            for r in result.runs
+            if r["method"] == label
+            and r["status"] == "ok"
+            and r["layout"] == key
+            and (r["load_s_begin"], r["load_s_end"]) == (a, b)
+        ]
+        where = f"{a:g}" if a == b else f"{a:g}-{b:g}"
+        md.append(
+            f"| {label} | {key} | {where} | {len(g)} | {mp(g, 'force_error_pct', '.1f')} | "
+            f"{mp(g, 'location_error_mm', '.1f')} | {mp(g, 'location_coverage', '.0f', 100.0)} |"
+        )
+    md.append("")
+    return md
 
 
 def _by_mismatch(result):

@@ -49,7 +49,7 @@ KEYS = {
         "mismatch",
     },
     "configurations": {"source", "count", "file", "alpha_limits", "beta_limits"},
-    "load": {"type", "magnitude", "direction", "draws", "s_begin", "s_end", "profiles"},
+    "load": {"type", "magnitude", "direction", "draws", "s_begin", "s_end", "profiles", "at", "extents"},
     "mismatch": {"levels", "parameters"},
     "sensors": {"layouts"},
     "noise": {"levels_rms_3d", "seeds"},
@@ -98,6 +98,9 @@ class Spec:
     # (parameter, relative error) of the simulated truth against the robot the methods are given
     mismatch: list = dataclasses.field(default_factory=lambda: [("none", 0.0)])
     tell_noise: bool = True  # the iekf is told the log's noise (False: nothing told, its defaults)
+    # where the load acts, one grid axis: (s_begin, s_end) fractions of beta_1; a point load's
+    # (at, at); a tip load's (1, 1)
+    placements: list = dataclasses.field(default_factory=lambda: [(1.0, 1.0)])
 
     @property
     def run_count(self):
@@ -106,7 +109,7 @@ class Spec:
     @property
     def task_count(self):
         grid = len(self.configurations) * self.draws * len(self.layouts) * len(self.noise_levels) * self.noise_seeds
-        return grid * len(self.profiles) * len(self.mismatch)
+        return grid * len(self.profiles) * len(self.mismatch) * len(self.placements)
 
 
 def load_spec(path):
@@ -204,18 +207,20 @@ def _load(keys):
     """The [load] table's fields of a Spec."""
     doc, source = keys.doc, keys.source
     load_type = keys.get("load", "type", str, "tip")
-    if load_type not in ("tip", "distributed"):
-        raise StudyError(f"{source}: load.type = '{load_type}': expected tip or distributed")
+    if load_type not in ("tip", "point", "distributed"):
+        raise StudyError(f"{source}: load.type = '{load_type}': expected tip, point or distributed")
     if "load" not in doc or "magnitude" not in doc["load"]:
-        raise StudyError(f"{source}: missing key 'load.magnitude' (N for a tip load, N/m for a distributed one)")
+        raise StudyError(
+            f"{source}: missing key 'load.magnitude' (N for a tip or point load, N/m for a distributed one)"
+        )
     draws = keys.get("load", "draws", int, 1)
     if draws < 1:
         raise StudyError(f"{source}: load.draws = {draws}: need at least 1")
     s_range = (keys.get("load", "s_begin", float, 0.0), keys.get("load", "s_end", float, 1.0))
     if not 0 <= s_range[0] < s_range[1] <= 1:
         raise StudyError(f"{source}: load.s_begin, s_end = {s_range}: need 0 <= s_begin < s_end <= 1")
-    if load_type == "tip" and ("s_begin" in doc["load"] or "s_end" in doc["load"]):
-        raise StudyError(f'{source}: load.s_begin / s_end: only for type = "distributed"')
+    if load_type != "distributed" and ({"s_begin", "s_end", "extents"} & set(doc["load"])):
+        raise StudyError(f'{source}: load.s_begin / s_end / extents: only for type = "distributed"')
     profiles = keys.get("load", "profiles", list, ["constant"])
     if not profiles or any(p not in PROFILES for p in profiles) or load_type != "tip" and profiles != ["constant"]:
         raise StudyError(
@@ -229,7 +234,36 @@ def _load(keys):
         "draws": draws,
         "s_range": s_range,
         "profiles": profiles,
+        "placements": _placements(keys, load_type, s_range),
     }
+
+
+def _placements(keys, load_type, s_range):
+    """Where the load acts, one grid axis: a point load at each fraction of load.at, a
+    distributed one over each [s_begin, s_end] of load.extents (or its s_begin, s_end)."""
+    source, load = keys.source, keys.doc["load"]
+    if load_type == "tip":
+        if "at" in load:
+            raise StudyError(f'{source}: load.at: only for type = "point" (a tip load is at 1)')
+        return [(1.0, 1.0)]
+    if load_type == "point":
+        at = keys.get("load", "at", list, [1.0])
+        if not at or not all(isinstance(a, (int, float)) and 0 < a <= 1 for a in at):
+            raise StudyError(f"{source}: load.at = {at!r}: expected a non-empty list of fractions in (0, 1]")
+        return [(float(a), float(a)) for a in at]
+    if "at" in load:
+        raise StudyError(f'{source}: load.at: only for type = "point" (a distributed load has extents)')
+    if "extents" not in load:
+        return [s_range]
+    if "s_begin" in load or "s_end" in load:
+        raise StudyError(f"{source}: load.extents and load.s_begin / s_end: give one of them")
+    ext = keys.get("load", "extents", list)
+    ok = bool(ext) and all(isinstance(e, list) and len(e) == 2 and 0 <= e[0] < e[1] <= 1 for e in ext)
+    if not ok:
+        raise StudyError(
+            f"{source}: load.extents = {ext!r}: expected a list of [s_begin, s_end] with 0 <= s_begin < s_end <= 1"
+        )
+    return [(float(a), float(b)) for a, b in ext]
 
 
 def _noise(keys):
@@ -427,15 +461,32 @@ def _methods(ms, source):
         if not isinstance(label, str) or label in labels:
             raise StudyError(f'{where}: label {label!r}: each method needs its own label (label = "...")')
         labels.add(label)
-        opts = {key: v for key, v in m.items() if key not in ("name", "label")}
+        opts = {key: v for key, v in m.items() if key not in ("name", "label", "forces")}
+        forces = _method_forces(m, where)
+        if forces is not None and forces[1]:
+            opts["locate_forces"] = True
         # The observer-file parser checks every option (names, types, ranges) with its own messages.
         toml = "\n".join([f'method = "{m["name"]}"'] + [f"{key} = {_toml_value(v)}" for key, v in opts.items()])
         try:
             observer, pcs = ctrforce._core.parse_observer_toml(toml, f"{source}: method[{k}]")
         except ctrforce.InputError as e:
             raise StudyError(str(e)) from None
-        out.append((label, m["name"], MethodOptions(observer, pcs, "position_noise" in opts)))
+        out.append((label, m["name"], MethodOptions(observer, pcs, "position_noise" in opts, forces)))
     return out
+
+
+def _method_forces(m, where):
+    """A [[method]]'s forces: None (the default: the tip for a tip load, the sensor layout's
+    fractions otherwise) or (fractions, located) from "tip", N, [f1, ...], "free" or "free:K"."""
+    if "forces" not in m:
+        return None
+    v = m["forces"]
+    text = ",".join(repr(float(f)) for f in v) if isinstance(v, list) else str(v)
+    try:
+        fractions, located = ctrforce._core._parse_force_locations(text, f"{where}: forces")
+    except ctrforce.InputError as e:
+        raise StudyError(str(e)) from None
+    return (list(fractions), bool(located))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -445,6 +496,7 @@ class MethodOptions:
     observer: object  # ctrforce.ObserverOptions
     pcs: object  # ctrforce.PcsOptions
     fixes_noise: bool  # the method sets position_noise (the iekf is then not told the log's)
+    forces: tuple | None = None  # (fractions, located) from the method's forces key; None: the default
 
 
 def _toml_value(v):

@@ -30,8 +30,9 @@ def tasks(spec):
         range(spec.noise_seeds),
         spec.profiles,
         spec.mismatch,
+        enumerate(spec.placements),
     )
-    for c, d, (li, layout), (ni, noise), si, profile, (parameter, level) in grid:
+    for c, d, (li, layout), (ni, noise), si, profile, (parameter, level), (pi, placement) in grid:
         task = len(out)
         # The noise stream of (configuration, draw, noise level, seed): the same for every
         # layout, profile and mismatch, so that they compare on one realisation.
@@ -55,7 +56,8 @@ def tasks(spec):
                 "mismatch_parameter": parameter,
                 "mismatch_level": level,
                 "tell_noise": spec.tell_noise,
-                "s_range": list(spec.s_range),
+                "s_range": list(placement),
+                "placement_index": pi,
                 "robot": robot,
                 "samples": spec.samples,
                 "dt": spec.dt,
@@ -109,10 +111,12 @@ def scenario_toml(task):
         f"waypoints = [{q!r}, {q!r}]",
         "[[load]]",
     ]
-    if task["load_type"] != "tip":
-        lines.append(f'type = "{task["load_type"]}"')
+    if task["load_type"] == "distributed":
+        lines.append('type = "distributed"')
     if task["load_type"] == "tip":
         lines += _profile_lines(task)
+    elif task["load_type"] == "point":
+        lines += ['type = "point_contact"', f"force = {task['load']!r}", f"at = {task['s_range'][0]!r}"]
     else:
         lines += [
             f"per_length = {task['load']!r}",
@@ -201,6 +205,8 @@ SCORES = (
     "coverage_y",
     "coverage_z",
     "no_equilibrium",
+    "location_error_mm",
+    "location_coverage",
 )
 
 
@@ -220,6 +226,8 @@ def _base_row(task):
         "load_z": task["load"][2],
         "load_magnitude": float(np.linalg.norm(task["load"])),
         "profile": task.get("profile", "constant"),
+        "load_s_begin": task["s_range"][0],
+        "load_s_end": task["s_range"][1],
         "mismatch_parameter": task.get("mismatch_parameter", "none"),
         "mismatch_level": task.get("mismatch_level", 0.0),
         "true_tip_x": math.nan,
@@ -242,7 +250,10 @@ def _estimate_run(robot, scenario, sim, task, method, options):
     if method == "iekf" and told:  # the log's noise, as in tracking
         for key, v in tracking.iekf_noise(scenario).items():
             opt.set(key, v)
-    forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
+    if options.forces is not None:
+        forces = list(options.forces[0])
+    else:
+        forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
     est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt, pcs)
     tr = est.run(ctrforce.simulated_tracker_log(sim, orientations=False), shapes=SHAPE_SAMPLES)
     shape_err = [
@@ -263,6 +274,8 @@ def _estimate_run(robot, scenario, sim, task, method, options):
         "coverage_y": cov[1],
         "coverage_z": cov[2],
         "no_equilibrium": int(score["status"].get(str(ctrforce.SampleStatus.NoEquilibrium), 0)),
+        "location_error_mm": score.get("location_error_mm", math.nan),
+        "location_coverage": score.get("location_coverage", math.nan),
     }
     F = tr.resultant_force
     sd = tr.resultant_force_std if tr.error_bars else np.full((len(sim), 3), math.nan)
