@@ -101,12 +101,7 @@ class IteratedKalman final : public EstimationMethod {
 
   /// The reported force covariance: the filter's plus the model error's (kept for
   /// kModelErrorAge samples).
-  Eigen::MatrixXd reported_covariance() const {
-    const int f = model_.load_states();
-    Eigen::MatrixXd out = s_.P.topLeftCorner(f, f);
-    if (model_cache_.covariance.rows() == f) out += model_cache_.covariance;
-    return out;
-  }
+  Eigen::MatrixXd reported_covariance() const { return model_cache_.added_to(s_.P, model_.load_states()); }
 
   ObserverOptions opt_;
   int nf_ = 0, n_ = 0, ns_ = 0;

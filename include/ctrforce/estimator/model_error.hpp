@@ -35,6 +35,12 @@ namespace ctrforce {
 struct ModelErrorCache {
   Eigen::MatrixXd covariance;
   long sample = -1;
+  /// The f x f top-left block of P plus the allowance (where it was made for f states).
+  Eigen::MatrixXd added_to(const Eigen::MatrixXd& P, Eigen::Index f) const {
+    Eigen::MatrixXd out = P.topLeftCorner(f, f);
+    if (covariance.rows() == f) out += covariance;
+    return out;
+  }
 };
 
 class ModelError {
