@@ -7,7 +7,8 @@
 // iekf solves it twice, directly and by continuation on the data: estimator/iekf.hpp).
 // BM_ContactUpdate: a 60 mN contact at 0.55 of the length, three sensors at k/3, 0.5 mm noise
 // (issue 27's setting), the iekf at its defaults with forces 0 = at the tip, 1 = at k/3,
-// 2 = one contact located (locate_forces).
+// 2 = one contact located (locate_forces), 3 = a line load in the default basis (--forces
+// line), on the same log.
 //   build/test/bench_observer --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <map>
 
@@ -16,6 +17,7 @@
 #include "bench_support.hpp"
 #include "ctrforce/cosserat.hpp"
 #include "ctrforce/estimator.hpp"
+#include "ctrforce/io/lists.hpp"
 
 using namespace ctrforce;
 
@@ -125,13 +127,16 @@ void BM_ContactUpdate(benchmark::State& state) {
   const int layout = static_cast<int>(state.range(0));
   ObserverOptions options;
   options.locate_forces = layout == 2;
-  Estimator est(bench::table2_robot(), layout == 1 ? fractions(3) : fractions(1), fractions(3), options);
+  Estimator est =
+      layout == 3
+          ? Estimator::line_load(bench::table2_robot(), ForceLocationSpec::kLineFunctions, fractions(3), options)
+          : Estimator(bench::table2_robot(), layout == 1 ? fractions(3) : fractions(1), fractions(3), options);
   time_updates(state, est, contact_truth(), [](const Estimate&) {});
 }
 
 }  // namespace
 
-BENCHMARK(BM_ContactUpdate)->ArgNames({"forces"})->DenseRange(0, 2)->Unit(benchmark::kMicrosecond)->Iterations(2000);
+BENCHMARK(BM_ContactUpdate)->ArgNames({"forces"})->DenseRange(0, 3)->Unit(benchmark::kMicrosecond)->Iterations(2000);
 BENCHMARK(BM_EstimatorStartUp)
     ->ArgNames({"points", "iekf"})
     ->ArgsProduct({{1, 3, 15, 30, 50}, {0, 1}})

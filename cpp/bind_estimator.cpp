@@ -36,6 +36,19 @@ void bind_estimator(py::module_& m) {
            "pcs_options"_a = PcsOptions{}, "sensor_offsets"_a = py::none(),
            "sensor_offsets: (NS, 3) tracked points off the backbone, innermost tube's material frame, m "
            "(TrackerFrame.sensor_offsets_m); None: on the backbone.")
+      .def_static(
+          "line_load",
+          [](Robot robot, int functions, std::vector<double> sensors, ObserverOptions o, PcsOptions p,
+             const std::optional<Array>& offsets) {
+            const long ns = static_cast<long>(sensors.size());
+            Eigen::Matrix3Xd off = offsets ? points_from_rows(*offsets, "sensor_offsets", ns) : Eigen::Matrix3Xd();
+            return Estimator::line_load(std::move(robot), functions, std::move(sensors), o, p, std::move(off));
+          },
+          "robot"_a, "functions"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{},
+          "pcs_options"_a = PcsOptions{}, "sensor_offsets"_a = py::none(),
+          "An estimator of a distributed load in `functions` (1..16) hats over the robot (ctrforce estimate "
+          "--forces line:K): Estimate.forces are the basis coefficients (each the resultant of its function), "
+          "Estimate.line the resultant, centroid and profile.")
       .def(
           "update",
           [](Estimator& e, double t, const Actuation& q, const Array& measured,
@@ -127,16 +140,17 @@ void bind_estimator(py::module_& m) {
   // The estimates CSV as `ctrforce estimate` writes it, for writers in Python (ctrforce live).
   m.def(
       "estimate_csv_header",
-      [](int forces, bool uncertainty, int sensors, bool located) {
+      [](int forces, bool uncertainty, int sensors, bool located, bool line) {
         if (forces < 1) throw InputError("estimate_csv_header: need at least one force");
         if (sensors < 0) throw InputError("estimate_csv_header: sensors must be >= 0");
         std::ostringstream os;
-        write_estimates_header(os, forces, uncertainty, sensors, located);
+        write_estimates_header(os, forces, uncertainty, sensors, located, line);
         return os.str();
       },
-      "force_count"_a, "uncertainty"_a, "sensors"_a = 0, "located"_a = false,
+      "force_count"_a, "uncertainty"_a, "sensors"_a = 0, "located"_a = false, "line"_a = false,
       "The header line (with newline) of the estimates CSV; uncertainty: the sf* and iekf columns, with the "
-      "noise_k column of each of `sensors` sensors; located: the s_k, ss_k columns of located forces.");
+      "noise_k column of each of `sensors` sensors; located: the s_k, ss_k columns of located forces; line: "
+      "a line load's Fx, Fy, Fz, sFx, sFy, sFz, s_c, ss_c instead of the forces.");
   m.def(
       "estimate_csv_row",
       [](const Estimate& e) {

@@ -68,6 +68,23 @@ void bind_observer(py::module_& m) {
                ", theta=" + Robot::num(o.theta) + ")";
       });
 
+  py::class_<LineLoadEstimate>(m, "LineLoadEstimate",
+                               "A line load at one sample (--forces line[:K]): resultant, centroid, profile.")
+      .def_readonly("resultant", &LineLoadEstimate::resultant, "(3,) the load's resultant, base frame, N")
+      .def_readonly("resultant_std", &LineLoadEstimate::resultant_std, "(3,) its 1-sigma, N (zeros for kpcs)")
+      .def_readonly("centroid", &LineLoadEstimate::centroid,
+                    "arc length from the base at which the resultant acts, m (s_c)")
+      .def_readonly("centroid_std", &LineLoadEstimate::centroid_std,
+                    "its 1-sigma, m (at most 0.3 of the length: a load too small to place)")
+      .def_readonly("node_s", &LineLoadEstimate::node_s, "(K,) the basis nodes' arc lengths, m")
+      .def_property_readonly(
+          "profile", [](const LineLoadEstimate& e) { return Eigen::MatrixXd(e.profile.transpose()); },
+          "(K, 3) the load per length at the nodes, base frame, N/m (linear between)")
+      .def("__repr__", [](const LineLoadEstimate& e) {
+        return "LineLoadEstimate(resultant=" + detail::format_vector(e.resultant) +
+               " N, centroid=" + Robot::num(e.centroid) + " m)";
+      });
+
   py::class_<Estimate>(m, "Estimate", "The estimate at one sample (forces, torsions, shape, error bars).")
       .def_readonly("t", &Estimate::t, "sample time, s")
       .def_readonly("sample", &Estimate::sample, "sample index, 0 first")
@@ -95,6 +112,9 @@ void bind_observer(py::module_& m) {
                     "(NF,) arc length of each located force from the base, m (ObserverOptions.locate_forces; empty "
                     "otherwise)")
       .def_readonly("location_std", &Estimate::location_std, "(NF,) 1-sigma of locations, m (empty without)")
+      .def_property_readonly(
+          "line", [](const Estimate& e) -> py::object { return e.line.empty() ? py::none() : py::cast(e.line); },
+          "LineLoadEstimate of a line load (Estimator.line_load; forces then are its basis coefficients), or None")
       .def_property_readonly("resultant_force_std", &Estimate::resultant_force_std,
                              "(3,) standard deviation of the resultant force (the sum of the forces), N (iekf; zeros "
                              "for kpcs)")

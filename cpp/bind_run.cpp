@@ -50,6 +50,13 @@ void bind_run(py::module_& m) {
       .def_readonly("locations", &T::locations,
                     "(N, NF) arc length of each located force from the base, m (locate_forces; (N, 0) otherwise)")
       .def_readonly("location_std", &T::location_std, "(N, NF) 1-sigma of locations, m ((N, 0) without)")
+      .def_readonly("centroid", &T::centroid,
+                    "(N,) a line load's centroid: the arc length its resultant acts at, m ((0,) otherwise)")
+      .def_readonly("centroid_std", &T::centroid_std, "(N,) 1-sigma of centroid, m ((0,) without a line load)")
+      .def_readonly("load_s", &T::load_s, "(N, K) a line load's basis nodes, arc length from the base, m")
+      .def_property_readonly(
+          "load_profile", [](const T& r) { return row_blocks(r.load_profile, 3); },
+          "(N, K, 3) a line load's estimated load per length at its nodes, base frame, N/m")
       .def_readonly("tau0", &T::tau0, "(N, n) estimated proximal torsions, 1/m")
       .def_readonly("tip", &T::tip, "(N, 3) estimated tip position, m")
       .def_property_readonly(
@@ -72,10 +79,11 @@ void bind_run(py::module_& m) {
             return py::make_tuple(r.samples, r.error_bars, r.t, r.forces, r.force_std, r.resultant_force_std, r.tau0,
                                   r.tip, r.sensors, r.residual, r.status, r.position_noise, r.omega_F,
                                   r.normalized_innovation, r.weakest_singular_value, r.update_seconds, r.shape_rows,
-                                  r.shapes, r.warnings, r.locations, r.location_std);
+                                  r.shapes, r.warnings, r.locations, r.location_std, r.centroid, r.centroid_std,
+                                  r.load_s, r.load_profile);
           },
           [](const py::tuple& t) {
-            if (t.size() != 21) throw InputError("Trajectory: a pickled trajectory has 21 values");
+            if (t.size() != 25) throw InputError("Trajectory: a pickled trajectory has 25 values");
             T r;
             r.samples = t[0].cast<long>();
             r.error_bars = t[1].cast<bool>();
@@ -98,6 +106,10 @@ void bind_run(py::module_& m) {
             r.warnings = t[18].cast<std::vector<SampleWarning>>();
             r.locations = t[19].cast<Eigen::MatrixXd>();
             r.location_std = t[20].cast<Eigen::MatrixXd>();
+            r.centroid = t[21].cast<Eigen::VectorXd>();
+            r.centroid_std = t[22].cast<Eigen::VectorXd>();
+            r.load_s = t[23].cast<Eigen::MatrixXd>();
+            r.load_profile = t[24].cast<Eigen::MatrixXd>();
             return r;
           }))
       .def("__repr__", [](const T& r) {

@@ -12,7 +12,7 @@ namespace ctrforce::cli {
 namespace {
 
 struct EstimateArgs {
-  std::string robot, log, sensors, forces = "tip", config, out, shape_out, method, tracker;
+  std::string robot, log, sensors, forces = "tip", config, out, shape_out, load_out, method, tracker;
   bool print_config = false;
   PlausibilityOptions plausibility;
 };
@@ -38,9 +38,12 @@ int run(const EstimateArgs& a) {
     obs.locate_forces = true;
     obs.validate("--forces " + a.forces);
   }
+  if (!a.load_out.empty() && !forces.line) throw InputError("--load-out needs a line load (--forces line[:K])");
   const TrackerFrame frame = a.tracker.empty() ? TrackerFrame{} : load_tracker(a.tracker);
   frame.check_sizes(static_cast<int>(sensors.size()), robot.tube_count(), a.tracker);
-  Estimator estimator(robot, forces.fractions, sensors, obs, pcs, frame.sensor_offsets_m);
+  Estimator estimator = forces.line
+                            ? Estimator::line_load(robot, forces.line, sensors, obs, pcs, frame.sensor_offsets_m)
+                            : Estimator(robot, forces.fractions, sensors, obs, pcs, frame.sensor_offsets_m);
 
   std::ifstream file;
   const bool live = a.log == "-";
@@ -59,9 +62,14 @@ int run(const EstimateArgs& a) {
     shapes = std::make_unique<Output>(a.shape_out);
     shapes->stream() << "t,s,x,y,z\n";
   }
+  std::unique_ptr<Output> loads;
+  if (!a.load_out.empty()) {
+    loads = std::make_unique<Output>(a.load_out);
+    loads->stream() << "t,s,wx,wy,wz\n";
+  }
   const CsvColumns<Estimate> columns =
       estimate_columns(estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf,
-                       estimator.model().sensor_count(), obs.locate_forces);
+                       estimator.model().sensor_count(), obs.locate_forces, forces.line > 0);
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
   long count = 0, warnings = 0;
@@ -85,6 +93,8 @@ int run(const EstimateArgs& a) {
       const PcsState backbone = step.session.estimator().shape();
       write_shape_rows(shapes->stream(), step.estimate.t, backbone.s, backbone.position);
     }
+    if (loads)
+      write_shape_rows(loads->stream(), step.estimate.t, step.estimate.line.node_s, step.estimate.line.profile);
     if (live) out.check();  // behind a tracker: every estimate as soon as it exists
     ++count;
     if (progress && count % 100 == 0) std::cerr << "\rsample " << count << std::flush;
@@ -92,6 +102,7 @@ int run(const EstimateArgs& a) {
   if (progress) std::cerr << "\rsamples: " << count << "\n";
   out.check();
   if (shapes) shapes->check();
+  if (loads) loads->check();
   if (const int sig = StopOnSignal::received()) {
     std::cerr << "ctrforce estimate: stopped by signal " << sig << " after " << count
               << " samples; every processed row is written\n";
@@ -109,7 +120,8 @@ Command add_estimate(CLI::App& c) {
   c.add_option("--sensors", a->sensors, "Sensor locations f1,f2,.. (fractions of beta_1); default: robot file");
   c.add_option("--forces", a->forces,
                "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. | free | free:K (K contacts at unknown points, "
-               "located too: columns s_k, ss_k) (default tip)");
+               "located too: columns s_k, ss_k) | line | line:K (a distributed load in K basis functions: its "
+               "resultant Fx,Fy,Fz and centroid s_c) (default tip)");
   c.add_option("--tracker", a->tracker,
                "Tracker file (TOML): registration, units, sensor offsets, encoder zeros (ctrforce calibrate "
                "--registration-out); default: the log is in the base frame, in m");
@@ -117,6 +129,8 @@ Command add_estimate(CLI::App& c) {
   c.add_option("--config", a->config, "Estimator TOML (keys: ctrforce estimate --print-config)");
   c.add_option("--out", a->out, "Estimates CSV (default or -: stdout)");
   c.add_option("--shape-out", a->shape_out, "Estimated backbones, long form t,s,x,y,z");
+  c.add_option("--load-out", a->load_out,
+               "Line loads: the estimated load per length at the basis nodes, long form t,s,wx,wy,wz (m, N/m)");
   c.add_option("--warn-distance", a->plausibility.max_distance,
                "Warn when a sensor is farther than this from the estimated robot, in robot lengths (default 5; 0: "
                "off)")

@@ -36,15 +36,19 @@ def _load_events(samples):
     return onsets, releases
 
 
-def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=True, shapes=0, **options):
+def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=True, shapes=0, line=0, **options):
     """Run the estimator over simulated samples (``Estimator.run``): a ``ctrforce.Trajectory``.
     ``orientations``: pass the sensor orientations when the scenario writes them; ``shapes``: keep
-    the estimated backbones of the last ``shapes`` samples (-1: all)."""
+    the estimated backbones of the last ``shapes`` samples (-1: all); ``line``: a line load in that
+    many basis functions (``--forces line:K``) instead of point forces."""
     opt = ctrforce.ObserverOptions()
     opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     for k, v in options.items():
         opt.set(k, v)  # the option table's rule, InputError naming the key
-    est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
+    if line:
+        est = ctrforce.Estimator.line_load(robot, line, list(scenario.sensors), opt)
+    else:
+        est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
     log = ctrforce.simulated_tracker_log(samples, orientations=bool(orientations and scenario.orientations))
     return est.run(log, shapes=shapes)
 
@@ -82,7 +86,9 @@ def score(samples, trajectory, skip=SKIP):
     if trajectory.error_bars:
         out["coverage"] = list(m.coverage(F, Ft, trajectory.resultant_force_std, mask))
     if trajectory.locations.shape[1] == 1:
-        out.update(_location_scores(samples, trajectory, mask))
+        out.update(_location_scores(samples, trajectory, mask, trajectory.locations[:, 0], trajectory.location_std))
+    elif len(trajectory.centroid):
+        out.update(_location_scores(samples, trajectory, mask, trajectory.centroid, trajectory.centroid_std))
     return out
 
 
@@ -100,15 +106,16 @@ def _true_location(sample):
     return float(np.dot(weights, where) / total) if total > 0 else np.nan
 
 
-def _location_scores(samples, trajectory, mask):
-    """One located force: location_error_mm (median |s - s_true| over the scored samples with a
+def _location_scores(samples, trajectory, mask, where, band):
+    """Where the load acts (one located force's s, or a line load's centroid: ``where`` (N,) with
+    its 1-sigma ``band``): location_error_mm (median |s - s_true| over the scored samples with a
     load) and location_coverage (the fraction whose 1-sigma band holds s_true)."""
     s_true = np.array([_true_location(x) for x in samples])
     use = mask & np.isfinite(s_true)
     if not use.any():
         return {}
-    err = np.abs(trajectory.locations[:, 0] - s_true)[use]
-    band = trajectory.location_std[:, 0][use] if trajectory.location_std.shape[1] else np.zeros_like(err)
+    err = np.abs(np.asarray(where) - s_true)[use]
+    band = np.asarray(band).reshape(len(s_true), -1)[:, 0][use] if np.size(band) else np.zeros_like(err)
     return {"location_error_mm": 1e3 * float(np.median(err)), "location_coverage": float(np.mean(err <= band))}
 
 
@@ -221,6 +228,7 @@ def table_task(item):
 # the tip). The located estimator has one free contact (--forces free), at its defaults.
 LOCATED_SCENARIOS = [
     ("tracking_point_contact", 3),
+    ("tracking_line_load", 3),
     ("tracking_point_contact_sliding", 3),
     ("tracking_moving_distributed_3", 3),
     ("tracking_moving_distributed_15", 15),
@@ -234,8 +242,9 @@ LOCATED_HEADER = [
 
 
 def located_table(root, scenarios=None, samples=None):
-    """Markdown table of the iekf at its defaults with one located contact (``--forces free``)
-    against fixed locations (k/N and the tip) on LOCATED_SCENARIOS."""
+    """Markdown table of the iekf at its defaults with one located contact (``--forces free``) and
+    a line load (``--forces line``; its location is its centroid) against fixed locations (k/N and
+    the tip) on LOCATED_SCENARIOS."""
     from pathlib import Path
 
     robot = ctrforce.load_robot(str(Path(root) / "robots" / "paper_table2.toml"))
@@ -247,6 +256,7 @@ def located_table(root, scenarios=None, samples=None):
         sim = ctrforce.simulate(robot, scenario)
         runs = [
             ("free (located)", [1.0], {"locate_forces": True}),
+            ("line (located)", None, {"line": ctrforce._core._parse_force_locations("line", "--forces")[2]}),
             (f"fixed at k/{count}", [k / count for k in range(1, count + 1)], {}),
             ("fixed at the tip", [1.0], {}),
         ]

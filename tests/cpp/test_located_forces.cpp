@@ -65,16 +65,6 @@ ContactRun run_contact(double fraction, const std::vector<double>& sensors, doub
   return r;
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-double mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
-}
-
 }  // namespace
 
 TEST(LocatedForces, FindAContactAtMidLengthNoiseFree) {
@@ -185,6 +175,6 @@ TEST(LocatedForces, ParseFreeAndFreeK) {
   const ForceLocationSpec two = parse_force_locations("free:2", "--forces");
   EXPECT_EQ(two.fractions, (std::vector<double>{0.5, 1.0}));
   EXPECT_FALSE(parse_force_locations("3", "--forces").located);
-  for (const char* bad : {"free:", "free:0", "free:x", "freeze", "line:4"})
+  for (const char* bad : {"free:", "free:0", "free:x", "freeze"})
     EXPECT_THROW(parse_force_locations(bad, "--forces"), InputError) << bad;
 }

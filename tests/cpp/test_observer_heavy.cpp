@@ -31,11 +31,6 @@ struct HeavyRun {
   double median_je_est = 0.0, median_je_known = 0.0;
 };
 
-double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 // Paper sec. 5.4 analogue: the two-tube prototype carrying a hung weight on Table 3's path 1
 // (first 200 samples). The estimator has the nominal robot and starts force-free (20 g: 0.2 N,
 // a 6 cm tip deflection, away from the truth); statistics after the load transient (sample 100).

@@ -235,7 +235,7 @@ TEST(ShippedScenarios, LoadValidateAndStartSimulating) {
     EXPECT_EQ(n, 3) << path;
     ++count;
   }
-  EXPECT_EQ(count, 27);
+  EXPECT_EQ(count, 28);
 }
 
 TEST(Paper, BuiltInScenarioMatchesTheShippedFile) {

@@ -51,6 +51,7 @@ inline CosseratOptions tight_options(CosseratIntegrator integrator = CosseratInt
 
 }  // namespace ctrforce::test
 
+#include <algorithm>
 #include <functional>
 #include <random>
 
@@ -74,6 +75,18 @@ using testing::at_arc_length;
 using testing::mean_shape_error;
 using testing::paper_path;
 using SimSample = testing::TruthSample;
+
+/// The middle value (the upper one of an even count; 0 for none) and the mean of a run's scores.
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+inline double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
 
 /// Cosserat truth along the paper path (the test kit's truth_along).
 inline std::vector<SimSample> simulate(const Robot& robot, int samples, double dt,

@@ -71,7 +71,7 @@ def test_the_cli_writes_the_location_columns(contact, tmp_path, cli):
     assert len(lines) == 31
     s = [float(r.split(",")[header.index("s_1")]) for r in lines[1:]]
     assert all(0 < v <= max(x.q.beta[0] for x in samples[:30]) + 1e-9 for v in s)
-    for spec, words in (("free:0", "1..16"), ("line:4", "line loads"), ("freeze", "free or free:K")):
+    for spec, words in (("free:0", "1..16"), ("line:0", "basis functions"), ("freeze", "free or free:K")):
         r = subprocess.run(
             [cli, "estimate", "--robot", str(robot_file), "--log", str(log), "--sensors", sensors, "--forces", spec],
             capture_output=True,
@@ -93,7 +93,8 @@ def test_the_tracking_table_has_the_located_rows():
     root = Path(__file__).resolve().parents[2]
     text = tracking.located_table(root, scenarios=[("tracking_point_contact", 3)], samples=80)
     rows = [r for r in text.splitlines() if r.startswith("| tracking_point_contact")]
-    assert len(rows) == 3 and "free (located)" in rows[0]
+    assert len(rows) == 4 and "free (located)" in rows[0] and "line" in rows[1]
     location = float(rows[0].split("|")[5])
     assert 0 <= location < 10  # mm; the fixed rows have none
-    assert rows[1].split("|")[5].strip() == "-"
+    assert float(rows[1].split("|")[5]) >= 0  # a line load's centroid
+    assert rows[2].split("|")[5].strip() == "-"

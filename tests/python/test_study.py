@@ -442,3 +442,26 @@ def test_contact_location_and_extent_are_axes(table2_path):
     assert spec.placements == [(0.3, 0.6), (0.5, 1.0)]
     scenarios = [t["scenario"] for t in study.tasks(spec)[:2]]
     assert ctrforce.format_scenario_toml(scenarios[0]) != ctrforce.format_scenario_toml(scenarios[1])
+
+
+def test_a_line_load_method_scores_its_centroid(table2_path):
+    """Issue 27: a [[method]] with forces = "line" estimates a distributed load as a line load;
+    its location_error_mm is its centroid's, against the load's middle."""
+    text = spec_text(
+        table2_path,
+        configurations='[configurations]\nsource = "random"\ncount = 1\n',
+        load='[load]\ntype = "distributed"\nmagnitude = 0.7\nextents = [[0.35, 0.75]]\n',
+        sensors="[sensors]\nlayouts = [[0.333333, 0.666667, 1.0]]\n",
+        noise="[noise]\nlevels_rms_3d = [0.0]\n",
+        method='[[method]]\nname = "iekf"\nlabel = "line"\nforces = "line"\n'
+        '[[method]]\nname = "iekf"\nlabel = "thirds"\nforces = 3\n',
+    )
+    text = "samples = 60\n" + text.replace("samples = 30\n", "")
+    result = study.run(study.parse_spec(text, "line.toml"), workers=0)
+    assert all(r["status"] == "ok" for r in result.runs)
+    runs = {r["method"]: r for r in result.runs}
+    assert runs["line"]["location_error_mm"] < 10.0
+    assert np.isnan(runs["thirds"]["location_error_mm"])
+    assert runs["line"]["force_error_pct"] < 30.0
+    with pytest.raises(study.StudyError, match="line:0"):
+        study.parse_spec(text.replace('forces = "line"', 'forces = "line:0"'), "line.toml")

@@ -36,6 +36,18 @@ class Estimator {
   /// `sensor_offsets_m` (3, NS) or empty: the tracked points off the backbone (TrackerFrame).
   Estimator(Robot robot, std::vector<double> force_fractions, std::vector<double> sensor_fractions,
             ObserverOptions observer = {}, PcsOptions pcs = {}, Eigen::Matrix3Xd sensor_offsets_m = {});
+  /// On a model made elsewhere, for example a line load's (PcsModel::with_load_basis).
+  Estimator(PcsModel model, ObserverOptions observer);
+  /// A distributed load in `functions` hats over the robot (`--forces line:K`,
+  /// pcs/load_basis.hpp): the forces are its coefficients, Estimate::line what they say.
+  static Estimator line_load(Robot robot, int functions, std::vector<double> sensor_fractions,
+                             ObserverOptions observer = {}, PcsOptions pcs = {},
+                             Eigen::Matrix3Xd sensor_offsets_m = {}) {
+    return Estimator(PcsModel(std::move(robot), {}, limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs,
+                              std::move(sensor_offsets_m))
+                         .with_load_basis(pcs::LoadBasis::hats(functions)),
+                     observer);
+  }
 
   const PcsModel& model() const { return tracker_.model(); }
   const ObserverOptions& options() const { return opt_; }
@@ -91,10 +103,16 @@ class Estimator {
 CTRFORCE_INLINE Estimator::Estimator(Robot robot, std::vector<double> force_fractions,
                                      std::vector<double> sensor_fractions, ObserverOptions observer, PcsOptions pcs,
                                      Eigen::Matrix3Xd sensor_offsets_m)
-    : tracker_(PcsModel(std::move(robot), limited(std::move(force_fractions), "force locations", kMaxForceLocations),
-                        limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs,
-                        std::move(sensor_offsets_m))),
-      opt_(validated(observer)) {
+    : Estimator(
+          PcsModel(std::move(robot), limited(std::move(force_fractions), "force locations", kMaxForceLocations),
+                   limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs, std::move(sensor_offsets_m)),
+          observer) {}
+
+CTRFORCE_INLINE Estimator::Estimator(PcsModel model, ObserverOptions observer)
+    : tracker_(std::move(model)), opt_(validated(observer)) {
+  if (static_cast<std::size_t>(tracker_.model().point_count()) > kMaxForceLocations)
+    throw InputError("Estimator: " + std::to_string(tracker_.model().point_count()) + " force points (at most " +
+                     std::to_string(kMaxForceLocations) + " are supported)");
   if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
   if (tracker_.model().sensor_count() < 1) throw InputError("Estimator: need at least one sensor location");
   reset();
@@ -190,6 +208,8 @@ CTRFORCE_INLINE Estimate Estimator::update(double t, const Actuation& q, const E
     e.linearisations = u->linearisations;
     e.evaluations = u->evaluations;
   }
+  if (!model().load_basis().empty())
+    e.line = LineLoadEstimate::of(model().load_basis(), q.robot_length(), e.forces, e.force_covariance);
   return e;
 }
 

@@ -203,7 +203,8 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   // Warm start for the new actuation: the force points continue their last motion (the
   // tangents have no derivative in beta; a smooth path makes this second order).
   const std::vector<Eigen::Matrix3Xd>& points = s_.points;
-  if (points.size() == 2 && points[1].cols() == nf_) tracker.set_force_point_guess(2 * points[1] - points[0]);
+  if (points.size() == 2 && points[1].cols() == tracker.model().point_count())
+    tracker.set_force_point_guess(2 * points[1] - points[0]);
   try {
     it.st = model_.evaluate(tracker, where, q, it.x, it.tau);
   } catch (const ConvergenceError&) {  // no equilibrium at the prior: hold the last estimate
@@ -283,9 +284,10 @@ CTRFORCE_INLINE void IteratedKalman::after_update(PcsTracker& tracker, const Sam
     mc.sample = where.sample;
     try {
       const Eigen::Matrix3Xd F = Eigen::Map<const Eigen::Matrix3Xd>(it.x.data(), 3, nf_);
-      const std::vector<double> at = model_.locates() ? model_.fractions(q, it.x) : tracker.model().force_fractions();
-      mc.covariance = model_error_.covariance(model_error_.sensitivity(
-          q, F, it.tau, it.st, residual, lin, ridge, tracker.chord(), model_.fixed_point_tolerance(tracker), &at));
+      const std::vector<double> at = model_.locates() ? model_.fractions(q, it.x) : std::vector<double>();
+      mc.covariance = model_error_.covariance(
+          model_error_.sensitivity(q, F, it.tau, it.st, residual, lin, ridge, tracker.chord(),
+                                   model_.fixed_point_tolerance(tracker), model_.locates() ? &at : nullptr));
     } catch (const ConvergenceError&) {  // keep the last allowance until the next
     }
   }

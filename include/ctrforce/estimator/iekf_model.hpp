@@ -106,9 +106,8 @@ CTRFORCE_INLINE void IekfModel::refresh_chord(PcsTracker& tracker, const Actuati
                                               const Eigen::VectorXd& tau, const PcsState& st) const {
   if (tracker.has_chord() && tracker.last_iterations() <= kChordIterations) return;
   place(tracker, q, x);
-  const int nf = static_cast<int>(st.force_points.cols());
   const Eigen::MatrixXd chord =
-      tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf), tau, st.force_points);
+      tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
   if (chord.size() && chord.allFinite()) tracker.set_chord(chord);
 }
 #endif

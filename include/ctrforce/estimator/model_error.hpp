@@ -93,8 +93,7 @@ CTRFORCE_INLINE ModelError::ModelError(const PcsModel& nominal, double relative_
   const Robot& robot = nominal.robot();
   std::vector<int> kind;  // 0: precurvature, 1: stiffness
   auto add = [&](const Robot& r, int k, int tube) {
-    models_.emplace_back(r, nominal.force_fractions(), nominal.sensor_fractions(), nominal.options(),
-                         nominal.sensor_offsets());
+    models_.push_back(nominal.with_robot(r));
     kind.push_back(k);
     names_.push_back((k == 0 ? "precurvature_" : "stiffness_") + std::to_string(tube + 1));
   };

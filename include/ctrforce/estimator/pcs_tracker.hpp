@@ -58,7 +58,7 @@ class PcsTracker {
   }
   /// A chord (I - d xi/dP)^{-1} for the fixed point (simplified Newton with Broyden updates).
   void set_chord(const Eigen::MatrixXd& chord) { chord_ = chord; }
-  bool has_chord() const { return chord_.rows() == 3 * model_.force_count() && chord_.rows() > 0; }
+  bool has_chord() const { return chord_.rows() == 3 * model_.point_count() && chord_.rows() > 0; }
   const Eigen::MatrixXd* chord() const { return has_chord() ? &chord_ : nullptr; }
   /// Fixed-point iterations of the last converged evaluation.
   int last_iterations() const { return last_iterations_; }
@@ -134,7 +134,7 @@ CTRFORCE_INLINE PcsState PcsTracker::evaluate(const Actuation& q, const Eigen::M
                                               const Eigen::VectorXd& tau0, const SampleId& where, double tolerance,
                                               int max_sweeps) {
   PcsState st = model_.evaluate(q, F, tau0, P_.cols() ? &P_ : nullptr, false, &chord_, tolerance, max_sweeps);
-  if (!ok(st) && max_sweeps <= 0 && anchor_P_.cols() == model_.force_count() && model_.force_count() > 0)
+  if (!ok(st) && max_sweeps <= 0 && anchor_P_.cols() == model_.point_count() && model_.point_count() > 0)
     st = homotopy(q, F, tau0);
   if (!ok(st)) {
     std::ostringstream os;

@@ -26,14 +26,18 @@ struct RunOptions {
 
 /// The estimates of a run, one row per sample (N rows; none when RunOptions::record is false).
 struct Trajectory {
-  long samples = 0;                        ///< samples processed
-  bool error_bars = false;                 ///< the method reports covariances (iekf)
-  Eigen::VectorXd t;                       ///< (N) s
-  Eigen::MatrixXd forces;                  ///< (N, 3 NF) F_1x, F_1y, F_1z, F_2x, ..; base frame, N
-  Eigen::MatrixXd force_std;               ///< (N, 3 NF) 1-sigma, N (zeros without error bars)
-  Eigen::MatrixXd resultant_force_std;     ///< (N, 3) 1-sigma of the sum of the forces, N
-  Eigen::MatrixXd locations;               ///< (N, NF) arc length of each located force, m ((N, 0): fixed)
-  Eigen::MatrixXd location_std;            ///< (N, NF) its 1-sigma, m ((N, 0): fixed)
+  long samples = 0;                     ///< samples processed
+  bool error_bars = false;              ///< the method reports covariances (iekf)
+  Eigen::VectorXd t;                    ///< (N) s
+  Eigen::MatrixXd forces;               ///< (N, 3 NF) F_1x, F_1y, F_1z, F_2x, ..; base frame, N
+  Eigen::MatrixXd force_std;            ///< (N, 3 NF) 1-sigma, N (zeros without error bars)
+  Eigen::MatrixXd resultant_force_std;  ///< (N, 3) 1-sigma of the sum of the forces, N
+  Eigen::MatrixXd locations;            ///< (N, NF) arc length of each located force, m ((N, 0): fixed)
+  Eigen::MatrixXd location_std;         ///< (N, NF) its 1-sigma, m ((N, 0): fixed)
+  /// A line load (Estimate::line; empty otherwise): its centroid and 1-sigma (N, m), the
+  /// basis nodes' arc lengths (N, K; m) and the load per length there (N, 3 K; N/m).
+  Eigen::VectorXd centroid, centroid_std;
+  Eigen::MatrixXd load_s, load_profile;
   Eigen::MatrixXd tau0;                    ///< (N, n) proximal torsions, 1/m
   Eigen::MatrixXd tip;                     ///< (N, 3) m
   Eigen::MatrixXd sensors;                 ///< (N, 3 NS) estimated sensor positions, m
@@ -88,7 +92,9 @@ CTRFORCE_INLINE void fill_trajectory(Trajectory& out, const std::vector<Estimate
   const auto n = static_cast<Eigen::Index>(e.size());
   if (n == 0) return;
   const Eigen::Index nf = e[0].forces.cols(), ns = e[0].sensors.cols(), nt = e[0].tau0.size();
-  const Eigen::Index nn = e[0].position_noise.size(), nl = e[0].locations.size();
+  const Eigen::Index nn = e[0].position_noise.size(), nl = e[0].locations.size(), nk = e[0].line.node_s.size();
+  out.centroid.resize(nk ? n : 0), out.centroid_std.resize(nk ? n : 0);
+  out.load_s.resize(n, nk), out.load_profile.resize(n, 3 * nk);
   out.locations.resize(n, nl), out.location_std.resize(n, e[0].location_std.size() == nl ? nl : 0);
   out.t.resize(n), out.residual.resize(n), out.omega_F.resize(n), out.normalized_innovation.resize(n);
   out.weakest_singular_value.resize(n), out.update_seconds.resize(n);
@@ -110,6 +116,11 @@ CTRFORCE_INLINE void fill_trajectory(Trajectory& out, const std::vector<Estimate
     if (nn > 0) out.position_noise.row(i) = s.position_noise.transpose();
     if (nl > 0) out.locations.row(i) = s.locations.transpose();
     if (out.location_std.cols() > 0) out.location_std.row(i) = s.location_std.transpose();
+    if (nk > 0) {
+      out.centroid(i) = s.line.centroid, out.centroid_std(i) = s.line.centroid_std;
+      out.load_s.row(i) = s.line.node_s.transpose();
+      out.load_profile.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.line.profile.data(), 3 * nk);
+    }
     out.status[static_cast<std::size_t>(i)] = s.status;
   }
 }

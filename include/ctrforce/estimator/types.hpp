@@ -12,6 +12,7 @@
 #include "ctrforce/core/config.hpp"
 #include "ctrforce/core/errors.hpp"
 #include "ctrforce/core/robot.hpp"
+#include "ctrforce/estimator/line_load.hpp"
 #include "ctrforce/schema/options.hpp"
 
 namespace ctrforce {
@@ -217,6 +218,9 @@ struct Estimate {
   /// Located forces (ObserverOptions::locate_forces; empty otherwise): each force's arc
   /// length from the base along the backbone and its 1-sigma, m (NF each).
   Eigen::VectorXd locations, location_std;
+  /// A line load (`--forces line[:K]`; empty otherwise): its resultant, centroid and profile
+  /// (`forces` then holds its basis coefficients, each the resultant of its function).
+  LineLoadEstimate line;
   /// Normalised innovation squared per measurement, nu^T S^-1 nu / (3 NS): ~1 when the noise
   /// levels are right (iekf; 0 otherwise).
   double normalized_innovation = 0.0;

@@ -33,17 +33,26 @@ CTRFORCE_INLINE int dominant_force(const Eigen::VectorXd& v) {
 }  // namespace detail
 
 /// `sensors`: with `uncertainty`, the noise_k columns of the tracker noise per sensor.
-/// `located`: the forces' arc lengths s_k and their 1-sigma ss_k.
+/// `located`: the forces' arc lengths s_k and their 1-sigma ss_k. `line`: the forces are a
+/// line load's coefficients; its resultant Fx, Fy, Fz (sFx, sFy, sFz) and centroid s_c (ss_c)
+/// are written instead (Estimate::line).
 CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty = false, int sensors = 0,
-                                                      bool located = false);
+                                                      bool located = false, bool line = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
-CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty, int sensors, bool located) {
+CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertainty, int sensors, bool located,
+                                                      bool line) {
   CsvColumns<Estimate> c;
   c.add("t", [](const Estimate& e) { return e.t; });
-  for (int k = 0; k < forces; ++k)
+  if (line) {
+    c.add_xyz("F", "", [](const Estimate& e, int a) { return e.line.resultant(a); });
+    if (uncertainty) c.add_xyz("sF", "", [](const Estimate& e, int a) { return e.line.resultant_std(a); });
+    c.add("s_c", [](const Estimate& e) { return e.line.centroid; });
+    if (uncertainty) c.add("ss_c", [](const Estimate& e) { return e.line.centroid_std; });
+  }
+  for (int k = 0; k < forces && !line; ++k)
     c.add_xyz("f", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) { return e.forces(a, k); });
   if (uncertainty)
-    for (int k = 0; k < forces; ++k)
+    for (int k = 0; k < forces && !line; ++k)
       c.add_xyz("sf", "_" + std::to_string(k + 1), [k](const Estimate& e, int a) { return e.force_std(k, a); });
   if (located)
     for (int k = 0; k < forces; ++k) {
@@ -79,10 +88,11 @@ CTRFORCE_INLINE CsvColumns<Estimate> estimate_columns(int forces, bool uncertain
 #endif
 
 CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty = false, int sensors = 0,
-                                            bool located = false);
+                                            bool located = false, bool line = false);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
-CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty, int sensors, bool located) {
-  estimate_columns(forces, uncertainty, sensors, located).write_header(os);
+CTRFORCE_INLINE void write_estimates_header(std::ostream& os, int forces, bool uncertainty, int sensors, bool located,
+                                            bool line) {
+  estimate_columns(forces, uncertainty, sensors, located, line).write_header(os);
 }
 #endif
 
@@ -91,7 +101,7 @@ CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_IO_ESTIMATES_CSV)
 CTRFORCE_INLINE void write_estimate_row(std::ostream& os, const Estimate& e) {
   estimate_columns(static_cast<int>(e.forces.cols()), e.force_covariance.size() > 0,
-                   static_cast<int>(e.position_noise.size()), e.locations.size() > 0)
+                   static_cast<int>(e.position_noise.size()), e.locations.size() > 0, !e.line.empty())
       .write_row(os, e, 12);
 }
 #endif

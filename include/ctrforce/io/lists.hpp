@@ -72,11 +72,14 @@ CTRFORCE_INLINE std::vector<double> parse_locations(const std::string& spec, con
 }
 #endif
 
-/// `--forces`: fixed locations (parse_locations) or `free` / `free:K`: K contacts whose arc
-/// lengths are estimated (starting at k/K; ObserverOptions::locate_forces).
+/// `--forces`: fixed locations (parse_locations), `free` / `free:K`: K contacts whose arc
+/// lengths are estimated (starting at k/K; ObserverOptions::locate_forces), or `line` /
+/// `line:K`: a distributed load in K basis functions (pcs/load_basis.hpp; `line`: kLineFunctions).
 struct ForceLocationSpec {
+  static constexpr int kLineFunctions = 6;
   std::vector<double> fractions;
   bool located = false;
+  int line = 0;  ///< basis functions of a line load (0: point forces)
 };
 
 CTRFORCE_INLINE ForceLocationSpec parse_force_locations(const std::string& spec, const std::string& what);
@@ -94,8 +97,19 @@ CTRFORCE_INLINE ForceLocationSpec parse_force_locations(const std::string& spec,
     if (k < 1 || k > 16) throw InputError(what + ": free:" + count + " contacts: need 1..16");
     return {parse_locations(count, what), true};
   }
-  if (spec.rfind("line", 0) == 0)
-    throw InputError(what + ": '" + spec + "': line loads are not supported in this version (use free:K or N)");
+  const std::string line = "line";
+  if (spec.rfind(line, 0) == 0) {
+    const std::string rest = spec.substr(line.size());
+    if (!rest.empty() &&
+        (rest[0] != ':' || rest.size() == 1 || rest.find_first_not_of("0123456789", 1) != std::string::npos))
+      throw InputError(what + ": '" + spec + "': expected line or line:K (K basis functions, a whole number)");
+    const long k = rest.empty() ? ForceLocationSpec::kLineFunctions : std::strtol(rest.c_str() + 1, nullptr, 10);
+    if (k < 1 || k > 16)
+      throw InputError(what + ": line:" + rest.substr(rest.empty() ? 0 : 1) + ": need 1..16 basis functions");
+    ForceLocationSpec out;
+    out.line = static_cast<int>(k);
+    return out;
+  }
   return {parse_locations(spec, what), false};
 }
 #endif

@@ -18,6 +18,7 @@
 #include "ctrforce/core/loads.hpp"
 #include "ctrforce/core/robot.hpp"
 #include "ctrforce/pcs/jacobians.hpp"
+#include "ctrforce/pcs/load_basis.hpp"
 #include "ctrforce/pcs/tangent.hpp"
 #include "ctrforce/solver/continuation.hpp"
 #include "ctrforce/solver/newton.hpp"
@@ -36,9 +37,15 @@ class PcsModel {
 
   const Robot& robot() const { return d_.robot; }
   const PcsOptions& options() const { return d_.options; }
-  int force_count() const { return d_.force_count(); }
+  /// The load inputs F (3, force_count()): point forces, or a line load's coefficients.
+  int force_count() const { return basis_.empty() ? d_.force_count() : basis_.functions(); }
+  /// The point forces the model applies (force_count() without a load basis).
+  int point_count() const { return d_.force_count(); }
   int sensor_count() const { return d_.sensor_count(); }
+  /// The point forces' locations, fractions of beta_1 (a line load's quadrature points).
   const std::vector<double>& force_fractions() const { return d_.force_fractions; }
+  /// A line load's basis (pcs/load_basis.hpp), or empty: the inputs are the point forces.
+  const pcs::LoadBasis& load_basis() const { return basis_; }
   const std::vector<double>& sensor_fractions() const { return d_.sensor_fractions; }
   /// (3, NS) sensor offsets, m (empty: the tracked points are on the backbone).
   const Eigen::Matrix3Xd& sensor_offsets() const { return d_.sensor_offsets; }
@@ -75,6 +82,12 @@ class PcsModel {
   /// The same model with its forces at other fractions of beta_1 (as many, each in (0, 1]):
   /// an estimator that locates its contacts moves them with every step.
   PcsModel with_force_fractions(std::vector<double> fractions) const;
+  /// The same model loaded by a distributed load in `basis`: its inputs are the coefficients
+  /// (pcs/load_basis.hpp), applied as point forces at the basis's points; every derivative is
+  /// w.r.t. the coefficients. Force points (PcsState, P) stay the basis's points.
+  PcsModel with_load_basis(pcs::LoadBasis basis) const;
+  /// The same forces, sensors and options on another robot (same tube count).
+  PcsModel with_robot(Robot robot) const;
 
   /// (I - d xi/dP)^{-1} at a converged evaluation (P = its force points): a chord for the
   /// fixed point near it, from one explicit tangent pass.
@@ -86,35 +99,39 @@ class PcsModel {
   PcsState pcc(const Actuation& q, bool record = true) const;
 
  private:
-  void check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const;
+  /// This model with its point forces at `fractions` (each checked to be in (0, 1]).
+  PcsModel placed(std::vector<double> fractions) const;
+  /// Checks the inputs and returns the point forces they apply (3, point_count()).
+  Eigen::Matrix3Xd check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0) const;
 
   pcs::Definition d_;
+  pcs::LoadBasis basis_;
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_PCS_MODEL)
 CTRFORCE_INLINE PcsState PcsModel::explicit_pass(const Actuation& q, const Eigen::Matrix3Xd& F,
                                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P,
                                                  bool record) const {
-  check_inputs(q, F, tau0);
+  const Eigen::Matrix3Xd Fp = check_inputs(q, F, tau0);
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
   PcsState out;
-  pcs::sweep(d_, q, g, F, tau0, P, false, record, out);
+  pcs::sweep(d_, q, g, Fp, tau0, P, false, record, out);
   return out;
 }
 
 CTRFORCE_INLINE PcsState PcsModel::evaluate(const Actuation& q, const Eigen::Matrix3Xd& F, const Eigen::VectorXd& tau0,
                                             const Eigen::Matrix3Xd* P_guess, bool record, const Eigen::MatrixXd* chord,
                                             double tolerance, int max_sweeps) const {
-  check_inputs(q, F, tau0);
+  const Eigen::Matrix3Xd Fp = check_inputs(q, F, tau0);
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-  return pcs::fixed_point(d_, q, g, F, tau0, P_guess, record, chord, tolerance, max_sweeps);
+  return pcs::fixed_point(d_, q, g, Fp, tau0, P_guess, record, chord, tolerance, max_sweeps);
 }
 
-CTRFORCE_INLINE PcsState PcsModel::solve(const Actuation& q, const Eigen::Matrix3Xd& F, Eigen::VectorXd& tau0,
+CTRFORCE_INLINE PcsState PcsModel::solve(const Actuation& q, const Eigen::Matrix3Xd& loads, Eigen::VectorXd& tau0,
                                          bool record) const {
-  check_inputs(q, F, tau0);
+  const Eigen::Matrix3Xd F = check_inputs(q, loads, tau0);
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
   // Newton differentiates through the fixed point: converge it far below the FD step.
@@ -172,32 +189,44 @@ CTRFORCE_INLINE PcsState PcsModel::solve(const Actuation& q, const Eigen::Matrix
 
 CTRFORCE_INLINE PcsJacobians PcsModel::jacobians(const Actuation& q, const Eigen::Matrix3Xd& F,
                                                  const Eigen::VectorXd& tau0, bool with_q, bool central) const {
-  check_inputs(q, F, tau0);
+  const Eigen::Matrix3Xd Fp = check_inputs(q, F, tau0);
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-  const PcsState base = pcs::fixed_point(d_, q, g, F, tau0, nullptr, false);
-  return pcs::jacobians(d_, q, g, F, tau0, base.force_points, with_q,
-                        central ? solver::DifferenceScheme::Central : solver::DifferenceScheme::Forward);
+  const PcsState base = pcs::fixed_point(d_, q, g, Fp, tau0, nullptr, false);
+  PcsJacobians J = pcs::jacobians(d_, q, g, Fp, tau0, base.force_points, with_q,
+                                  central ? solver::DifferenceScheme::Central : solver::DifferenceScheme::Forward);
+  if (!basis_.empty())
+    for (Eigen::MatrixXd* M : {&J.J_tauF, &J.J_PF, &J.J_forcepoints_F}) *M = basis_.coefficient_columns(*M);
+  return J;
 }
 
 CTRFORCE_INLINE pcs::Tangents PcsModel::tangents(const Actuation& q, const Eigen::Matrix3Xd& F,
                                                  const Eigen::VectorXd& tau0, const Eigen::Matrix3Xd& P,
                                                  bool with_chord, bool with_locations) const {
-  check_inputs(q, F, tau0);
-  if (P.cols() != force_count())
-    throw InputError("PCS tangents: expected " + std::to_string(force_count()) + " force points, got " +
+  const Eigen::Matrix3Xd Fp = check_inputs(q, F, tau0);
+  if (P.cols() != point_count())
+    throw InputError("PCS tangents: expected " + std::to_string(point_count()) + " force points, got " +
                      std::to_string(P.cols()));
+  if (with_locations && !basis_.empty()) throw InputError("PCS tangents: a line load has no force locations");
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-  pcs::Tangents t = pcs::tangents(d_, q, g, F, tau0, P, with_locations);
-  if (with_chord && force_count() > 0) t.fixed_point_inverse = pcs::fixed_point_chord(d_, q, g, F, tau0, P);
+  pcs::Tangents t = pcs::tangents(d_, q, g, Fp, tau0, P, with_locations);
+  if (with_chord && point_count() > 0) t.fixed_point_inverse = pcs::fixed_point_chord(d_, q, g, Fp, tau0, P);
+  if (!basis_.empty())
+    for (Eigen::MatrixXd* M : {&t.tau_L, &t.sensors, &t.sensor_rotations, &t.force_points})
+      *M = basis_.coefficient_columns(*M);
   return t;
 }
 
 CTRFORCE_INLINE PcsModel PcsModel::with_force_fractions(std::vector<double> fractions) const {
+  if (!basis_.empty()) throw InputError("PcsModel: a line load's points are its basis's");
   if (fractions.size() != d_.force_fractions.size())
     throw InputError("PcsModel: " + std::to_string(fractions.size()) + " force locations for " +
                      std::to_string(d_.force_fractions.size()) + " forces");
+  return placed(std::move(fractions));
+}
+
+CTRFORCE_INLINE PcsModel PcsModel::placed(std::vector<double> fractions) const {
   PcsModel out = *this;
   for (double f : fractions)
     if (!std::isfinite(f) || f <= 0.0 || f > 1.0)
@@ -209,18 +238,32 @@ CTRFORCE_INLINE PcsModel PcsModel::with_force_fractions(std::vector<double> frac
 CTRFORCE_INLINE Eigen::MatrixXd PcsModel::fixed_point_chord(const Actuation& q, const Eigen::Matrix3Xd& F,
                                                             const Eigen::VectorXd& tau0,
                                                             const Eigen::Matrix3Xd& P) const {
-  check_inputs(q, F, tau0);
-  if (P.cols() != force_count() || force_count() == 0) return Eigen::MatrixXd();
+  const Eigen::Matrix3Xd Fp = check_inputs(q, F, tau0);
+  if (P.cols() != point_count() || point_count() == 0) return Eigen::MatrixXd();
   pcs::Grid g;
   pcs::make_grid(d_, q, d_.options.pieces_per_section, g);
-  return pcs::fixed_point_chord(d_, q, g, F, tau0, P);
+  return pcs::fixed_point_chord(d_, q, g, Fp, tau0, P);
+}
+
+CTRFORCE_INLINE PcsModel PcsModel::with_load_basis(pcs::LoadBasis basis) const {
+  if (basis.empty() || static_cast<int>(basis.point_fractions.size()) != basis.points())
+    throw InputError("PcsModel: an empty line-load basis");
+  PcsModel out = placed(basis.point_fractions);
+  out.basis_ = std::move(basis);
+  return out;
+}
+
+CTRFORCE_INLINE PcsModel PcsModel::with_robot(Robot robot) const {
+  PcsModel out(std::move(robot), d_.force_fractions, d_.sensor_fractions, d_.options, d_.sensor_offsets);
+  out.basis_ = basis_;
+  return out;
 }
 
 CTRFORCE_INLINE PcsState PcsModel::pcc(const Actuation& q, bool record) const {
   q.validate(d_.robot);
   pcs::Grid g;
   pcs::make_grid(d_, q, 1, g);
-  const int nf = force_count();
+  const int nf = point_count();
   PcsState out;
   pcs::sweep(d_, q, g, Eigen::Matrix3Xd::Zero(3, nf), Eigen::VectorXd::Zero(d_.robot.tube_count()),
              Eigen::Matrix3Xd::Zero(3, nf), true, record, out);
@@ -228,8 +271,8 @@ CTRFORCE_INLINE PcsState PcsModel::pcc(const Actuation& q, bool record) const {
   return out;
 }
 
-CTRFORCE_INLINE void PcsModel::check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F,
-                                            const Eigen::VectorXd& tau0) const {
+CTRFORCE_INLINE Eigen::Matrix3Xd PcsModel::check_inputs(const Actuation& q, const Eigen::Matrix3Xd& F,
+                                                        const Eigen::VectorXd& tau0) const {
   q.validate(d_.robot);
   if (F.cols() != force_count())
     throw InputError("PCS: expected " + std::to_string(force_count()) + " forces, got " + std::to_string(F.cols()));
@@ -237,6 +280,7 @@ CTRFORCE_INLINE void PcsModel::check_inputs(const Actuation& q, const Eigen::Mat
     throw InputError("PCS: expected " + std::to_string(d_.robot.tube_count()) + " proximal torsions, got " +
                      std::to_string(tau0.size()));
   if (!F.allFinite() || !tau0.allFinite()) throw InputError("PCS: non-finite force or torsion");
+  return basis_.empty() ? F : basis_.point_forces(F);
 }
 #endif  // CTRFORCE_DEFINE_PCS_MODEL
 

@@ -477,16 +477,17 @@ def _methods(ms, source):
 
 def _method_forces(m, where):
     """A [[method]]'s forces: None (the default: the tip for a tip load, the sensor layout's
-    fractions otherwise) or (fractions, located) from "tip", N, [f1, ...], "free" or "free:K"."""
+    fractions otherwise) or (fractions, located, line) from "tip", N, [f1, ...], "free", "free:K",
+    "line" or "line:K" (line: the basis functions of a line load, 0 for point forces)."""
     if "forces" not in m:
         return None
     v = m["forces"]
     text = ",".join(repr(float(f)) for f in v) if isinstance(v, list) else str(v)
     try:
-        fractions, located = ctrforce._core._parse_force_locations(text, f"{where}: forces")
+        fractions, located, line = ctrforce._core._parse_force_locations(text, f"{where}: forces")
     except ctrforce.InputError as e:
         raise StudyError(str(e)) from None
-    return (list(fractions), bool(located))
+    return (list(fractions), bool(located), int(line))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -496,7 +497,7 @@ class MethodOptions:
     observer: object  # ctrforce.ObserverOptions
     pcs: object  # ctrforce.PcsOptions
     fixes_noise: bool  # the method sets position_noise (the iekf is then not told the log's)
-    forces: tuple | None = None  # (fractions, located) from the method's forces key; None: the default
+    forces: tuple | None = None  # (fractions, located, line) from the method's forces key; None: the default
 
 
 def _toml_value(v):
