@@ -12,7 +12,7 @@ units, sensor offsets, encoder zeros) is applied as in ``ctrforce estimate``.
 Output per estimate, to every client of ``--serve-port``, in the base frame and in mm (what
 Slicer shows): TRANSFORM ``CtrTip`` (estimated tip and its frame), TRANSFORM ``CtrForce<k>``
 (at force location k, z along the force; metadata ``ForceN`` = "fx fy fz" in N and
-``ForceStdN``), POLYDATA ``CtrBackbone`` (the estimated backbone, one polyline) and TRANSFORM
+``ForceStdN``; a line load: ``CtrForce1``, its resultant at its centroid), POLYDATA ``CtrBackbone`` (the estimated backbone, one polyline) and TRANSFORM
 ``CtrBaseToTracker`` (the inverse registration, to place the robot in the tracker's scene).
 """
 
@@ -87,6 +87,7 @@ class LiveSettings:
     sensors: list | None = None  # fractions of beta_1; None: the robot file's [[sensor]] entries
     forces: tuple = (1.0,)  # force locations, fractions of beta_1 (located: where they start)
     located: bool = False  # estimate the forces' arc lengths too (--forces free[:K])
+    line: int = 0  # a line load in this many basis functions instead (--forces line[:K]); 0: none
     sensor_names: list | None = None  # message names per sensor; None: Sensor1ToTracker, ..
     actuation_name: str = "Actuation"  # the actuation STRING message
     actuation_address: tuple | None = None  # (host, port) of a separate actuation server
@@ -262,7 +263,12 @@ class EstimatorStage:
         off = np.asarray(frame.sensor_offsets_m)
         if len(off) not in (0, len(sensors)):
             raise LiveError(f"tracker file: {len(off)} [[sensor]] offsets for {len(sensors)} sensor(s)")
-        self.estimator = _core.Estimator(robot, list(forces), sensors, options, pcs_options, off if len(off) else None)
+        off = off if len(off) else None
+        self.estimator = (
+            _core.Estimator.line_load(robot, st.line, sensors, options, pcs_options, off)
+            if st.line
+            else _core.Estimator(robot, list(forces), sensors, options, pcs_options, off)
+        )
         self.session = _core.EstimatorSession(self.estimator, "tracker", st.warn_distance, st.warn_jump)
         self.stale, self.orientations = st.stale, st.orientations
         self.frames = 0
@@ -299,8 +305,8 @@ class EstimatorStage:
 class CsvSink:
     """The estimates CSV as ``ctrforce estimate`` writes it, flushed per estimate."""
 
-    def __init__(self, out, forces, uncertainty, sensors, located=False):
-        self.out, self.header = out, _core.estimate_csv_header(forces, uncertainty, sensors, located)
+    def __init__(self, out, forces, uncertainty, sensors, located=False, line=False):
+        self.out, self.header = out, _core.estimate_csv_header(forces, uncertainty, sensors, located, line)
 
     def write(self, e, estimator):
         try:
@@ -330,18 +336,15 @@ class IgtlSink:
         tip[:3, 3] = np.asarray(e.tip) * mm
         msgs = [pyigtl.TransformMessage(tip, timestamp=e.t, device_name="CtrTip")]
         s = np.asarray(shape.s)
-        forces = np.asarray(e.forces)
-        std = np.asarray(e.force_std) if self.uncertainty else np.zeros_like(forces)
-        for k, frac in enumerate(self.forces):
+        for k, (force, std, at) in enumerate(self._forces(e, s[-1])):
             m = np.eye(4)
-            m[:3, :3] = _frame_along(forces[k])
-            at = e.locations[k] if len(e.locations) else frac * s[-1]  # located forces: where estimated
+            m[:3, :3] = _frame_along(force)
             m[:3, 3] = [np.interp(at, s, pts[:, c]) for c in range(3)]
             fm = pyigtl.TransformMessage(m, timestamp=e.t, device_name=f"CtrForce{k + 1}")
             fm.header_version = 2
             fm.metadata = {
-                "ForceN": " ".join(f"{v:.6g}" for v in forces[k]),
-                "ForceStdN": " ".join(f"{v:.6g}" for v in std[k]),
+                "ForceN": " ".join(f"{v:.6g}" for v in force),
+                "ForceStdN": " ".join(f"{v:.6g}" for v in std),
             }
             msgs.append(fm)
         lines = np.concatenate([[len(pts)], np.arange(len(pts))]).astype(np.int32)
@@ -354,6 +357,17 @@ class IgtlSink:
         reg[:3, 3] = -R.T @ (t * u * mm)
         msgs.append(pyigtl.TransformMessage(reg, timestamp=e.t, device_name="CtrBaseToTracker"))
         self.server.send(*msgs)
+
+    def _forces(self, e, length):
+        """(force, 1-sigma, arc length) per served force: each force at its location (located:
+        where estimated), or a line load's resultant at its centroid."""
+        if e.line is not None:
+            std = np.asarray(e.line.resultant_std) if self.uncertainty else np.zeros(3)
+            return [(np.asarray(e.line.resultant), std, e.line.centroid)]
+        forces = np.asarray(e.forces)
+        stds = np.asarray(e.force_std) if self.uncertainty else np.zeros_like(forces)
+        at = [e.locations[k] if len(e.locations) else f * length for k, f in enumerate(self.forces)]
+        return list(zip(forces, stds, at))
 
 
 class Live:
@@ -394,7 +408,8 @@ class Live:
         self.source = TrackerSource(robot, tracker_address, names, st, self.status, self._stop, self._on_frame)
         uncertainty = options.method == _core.EstimatorMethod.Iekf
         self.server = igtl.Server(st.serve_port, st.serve_host) if st.serve_port is not None else None
-        self.sinks = [CsvSink(out, len(st.forces), uncertainty, ns, st.located)] if out is not None else []
+        count = st.line or len(st.forces)
+        self.sinks = [CsvSink(out, count, uncertainty, ns, st.located, st.line > 0)] if out is not None else []
         if self.server is not None:
             self.sinks.append(IgtlSink(self.server, self.frame, st.forces, uncertainty))
         self.latency_every = st.latency_every
@@ -536,11 +551,6 @@ def _settings(args):
     """(tracker address, LiveSettings) from the command line, errors naming the option."""
     sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
     forces, located, line = _core._parse_force_locations(args.forces or "tip", "--forces")
-    if line:
-        raise LiveError(
-            f"--forces {args.forces}: ctrforce live takes point forces (tip, N, f1,f2,.., free[:K]); "
-            "estimate a line load from the recorded log with ctrforce estimate --forces line[:K]"
-        )
     for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
         if not value >= 0:
             raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")
@@ -553,6 +563,7 @@ def _settings(args):
         sensors=sensors,
         forces=forces,
         located=located,
+        line=line,
         sensor_names=[s.strip() for s in args.sensor_names.split(",")] if args.sensor_names else None,
         actuation_name=args.actuation_name,
         actuation_address=actuation_address,

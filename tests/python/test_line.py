@@ -106,15 +106,6 @@ def test_the_cli_writes_the_resultant_centroid_and_profile(line_load, tmp_path, 
         assert r.returncode != 0 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
 
 
-def test_live_refuses_a_line_load_in_one_line(cli):
-    r = subprocess.run(
-        [cli, "live", "--robot", str(ROBOT_FILE), "--igtl", "127.0.0.1:1", "--forces", "line"],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode != 0 and "line load" in r.stderr and r.stderr.count("\n") == 1, r.stderr
-
-
 def test_tracking_scores_the_centroid(line_load):
     robot, scenario, samples = line_load
     r = tracking.run(robot, scenario, "iekf", samples=samples, line=K)
