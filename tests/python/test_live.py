@@ -707,13 +707,14 @@ def test_ctrl_c_stops_live_while_its_tracker_stalls_in_the_middle_of_a_message(c
         server.close()
 
 
-def test_live_locates_a_contact_as_estimate_does(cli, coils, table2_path, tmp_path):
-    """`--forces free` in live (its replay the coils' tracker frames): the rows, s_1 and ss_1 of
-    `ctrforce estimate --forces free` on the base-frame log."""
+def _live_and_estimate(cli, coils, table2_path, tmp_path, forces):
+    """`ctrforce live --forces <forces>` on the coils' replayed tracker frames and `ctrforce
+    estimate` with the same options on the base-frame log: (live rows, estimate rows, the
+    CtrForce1 messages served), after checking that the 40 rows agree."""
     host, port = "127.0.0.1", free_port()
     where = ["--igtl", f"{host}:{port}", "--serve-port", 0, "--out", tmp_path / "live.csv"]
     names = ["--sensor-names", "CoilA,CoilB", "--actuation-name", "Encoders"]
-    estimator = ["--sensors", "0.5,1", "--forces", "free", "--config", coils / "no_orientations.toml"]
+    estimator = ["--sensors", "0.5,1", "--forces", forces, "--config", coils / "no_orientations.toml"]
     live = start(cli, "live", "--robot", table2_path, *where, "--tracker", coils / "tracker.toml", *names, *estimator)
     line, _ = first_line_with(live, "serving estimates on")
     collector = Collector(int(line.split(" on ")[1].split()[0].split(":")[1]), host)
@@ -727,38 +728,25 @@ def test_live_locates_a_contact_as_estimate_does(cli, coils, table2_path, tmp_pa
     ref = tmp_path / "ref.csv"
     est = [cli, "estimate", "--robot", table2_path, "--log", coils / "base.csv", *estimator, "--out", ref]
     subprocess.run(est, check=True, capture_output=True)
-    assert_same_rows(tmp_path / "live.csv", ref, 40, 1)
     a, b = rows(tmp_path / "live.csv"), rows(ref)
+    assert_same_rows(tmp_path / "live.csv", ref, 40, 1 if "fx_1" in a[0] else 0)
+    assert all(m.device_name != "CtrForce2" for m in collector.messages)
+    return a, b, [m for m in collector.messages if m.device_name == "CtrForce1"]
+
+
+def test_live_locates_a_contact_as_estimate_does(cli, coils, table2_path, tmp_path):
+    """`--forces free` in live: the rows, s_1 and ss_1 of `ctrforce estimate --forces free`."""
+    a, b, _ = _live_and_estimate(cli, coils, table2_path, tmp_path, "free")
     assert "s_1" in a[0] and "ss_1" in a[0]
     assert max(abs(float(x["s_1"]) - float(y["s_1"])) for x, y in zip(a, b)) < 1e-6
 
 
 def test_live_estimates_a_line_load_as_estimate_does(cli, coils, table2_path, tmp_path):
     """`--forces line:3` in live: the rows of `ctrforce estimate --forces line:3` (Fx.., s_c,
-    ss_c) on the base-frame log, and CtrForce1 the resultant at the centroid."""
-    host, port = "127.0.0.1", free_port()
-    where = ["--igtl", f"{host}:{port}", "--serve-port", 0, "--out", tmp_path / "live.csv"]
-    names = ["--sensor-names", "CoilA,CoilB", "--actuation-name", "Encoders"]
-    estimator = ["--sensors", "0.5,1", "--forces", "line:3", "--config", coils / "no_orientations.toml"]
-    live = start(cli, "live", "--robot", table2_path, *where, "--tracker", coils / "tracker.toml", *names, *estimator)
-    line, _ = first_line_with(live, "serving estimates on")
-    collector = Collector(int(line.split(" on ")[1].split()[0].split(":")[1]), host)
-    replay = [cli, "replay", "--log", coils / "tracker.csv", "--igtl-port", port, "--host", host, "--rate", 100]
-    assert start(*replay, *names).wait(timeout=60) == 0
-    wait_rows(tmp_path / "live.csv", 40)
-    wait_for(lambda: sum(m.device_name == "CtrForce1" for m in collector.messages) >= 40, "the 40th CtrForce1")
-    rc, err = stop(live)
-    collector.done = True
-    assert rc == 130, err
-    ref = tmp_path / "ref.csv"
-    est = [cli, "estimate", "--robot", table2_path, "--log", coils / "base.csv", *estimator, "--out", ref]
-    subprocess.run(est, check=True, capture_output=True)
-    assert_same_rows(tmp_path / "live.csv", ref, 40, 0)
-    a, b = rows(tmp_path / "live.csv"), rows(ref)
+    ss_c), and CtrForce1 the resultant at the centroid."""
+    a, b, forces = _live_and_estimate(cli, coils, table2_path, tmp_path, "line:3")
     assert "s_c" in a[0] and "Fx" in a[0] and "fx_1" not in a[0]
     for c, tol in (("Fx", 2e-6), ("Fy", 2e-6), ("Fz", 2e-6), ("s_c", 1e-4)):
         assert max(abs(float(x[c]) - float(y[c])) for x, y in zip(a, b)) < tol, c
-    forces = [m for m in collector.messages if m.device_name == "CtrForce1"]
-    assert len(forces) >= 40 and all(m.device_name != "CtrForce2" for m in collector.messages)
     served = [float(v) for v in forces[39].metadata["ForceN"].split()]
     assert np.allclose(served, [float(a[39][c]) for c in ("Fx", "Fy", "Fz")], rtol=1e-5, atol=1e-9)
