@@ -323,9 +323,11 @@ def test_cli_errors_are_one_line(cli, tmp_path, table2_path):
 
 
 def test_shipped_specs_parse(root):
-    for name in ("accuracy_table2.toml", "placement_table2.toml", "defaults_table1.toml", "defaults_table2.toml"):
+    shipped = sorted(p.name for p in (root / "studies").glob("*.toml"))
+    assert {"accuracy_table2.toml", "contact_location_table2.toml", "line_load_table2.toml"} <= set(shipped)
+    for name in shipped:
         spec = study.load_spec(root / "studies" / name)
-        assert spec.run_count > 0
+        assert spec.run_count > 0, name
 
 
 def test_without_the_extra_the_command_says_what_to_install(root):

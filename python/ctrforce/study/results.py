@@ -356,7 +356,8 @@ def _by_placement(result):
         "## By load placement",
         "",
         "Where the load acts (fractions of beta_1). Location error: median |s - s_true| of a run's scored "
-        'samples (methods that locate their force: forces = "free").',
+        'samples (methods that locate their force, forces = "free", and line loads, forces = "line": their '
+        "centroid; s_true is the loads' centroid).",
         "",
         "| method | layout | load at | runs ok | force error (%) | location error (mm) | location coverage (%) |",
         "|---|---|---|---|---|---|---|",
