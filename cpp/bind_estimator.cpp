@@ -37,6 +37,19 @@ void bind_estimator(py::module_& m) {
            "sensor_offsets: (NS, 3) tracked points off the backbone, innermost tube's material frame, m "
            "(TrackerFrame.sensor_offsets_m); None: on the backbone.")
       .def_static(
+          "patch_load",
+          [](Robot robot, std::vector<double> sensors, ObserverOptions o, PcsOptions p,
+             const std::optional<Array>& offsets) {
+            const long ns = static_cast<long>(sensors.size());
+            Eigen::Matrix3Xd off = offsets ? points_from_rows(*offsets, "sensor_offsets", ns) : Eigen::Matrix3Xd();
+            return Estimator::patch_load(std::move(robot), std::move(sensors), o, p, std::move(off));
+          },
+          "robot"_a, "sensor_fractions"_a, "options"_a = ObserverOptions{}, "pcs_options"_a = PcsOptions{},
+          "sensor_offsets"_a = py::none(),
+          "An estimator of a line load as one uniform patch at an unknown place (ctrforce estimate --forces "
+          "patch; the iekf): Estimate.forces is its resultant, Estimate.line its centroid and extent (line.node_s "
+          "the patch's ends).")
+      .def_static(
           "line_load",
           [](Robot robot, int functions, std::vector<double> sensors, ObserverOptions o, PcsOptions p,
              const std::optional<Array>& offsets) {

@@ -235,12 +235,12 @@ void bind_robot(py::module_& m) {
       "_parse_force_locations",
       [](const std::string& spec, const std::string& what) {
         const ForceLocationSpec f = parse_force_locations(spec, what);
-        return py::make_tuple(f.fractions, f.located, f.line);
+        return py::make_tuple(f.fractions, f.located, f.line, f.patch);
       },
       "spec"_a, "what"_a,
-      "--forces: (fractions, located, line): 'tip', N, 'f1,f2,..', 'free' / 'free:K' (K contacts whose arc "
-      "lengths are estimated, located = True), or 'line' / 'line:K' (a distributed load in `line` basis "
-      "functions, fractions empty); InputError naming `what`.");
+      "--forces: (fractions, located, line, patch): 'tip', N, 'f1,f2,..', 'free' / 'free:K' (K contacts whose "
+      "arc lengths are estimated, located = True), 'line' / 'line:K' (a distributed load in `line` basis "
+      "functions, fractions empty) or 'patch' (one uniform patch at an unknown place); InputError naming `what`.");
   m.def("_parse_number_list", &parse_number_list, "text"_a, "what"_a, "expected"_a = -1,
         "Comma-separated finite numbers; InputError naming `what` (and the count when expected >= 0).");
 }

@@ -38,10 +38,12 @@ int run(const EstimateArgs& a) {
     obs.locate_forces = true;
     obs.validate("--forces " + a.forces);
   }
-  if (!a.load_out.empty() && !forces.line) throw InputError("--load-out needs a line load (--forces line[:K])");
+  if (!a.load_out.empty() && !forces.line && !forces.patch)
+    throw InputError("--load-out needs a line load (--forces line[:K])");
   const TrackerFrame frame = a.tracker.empty() ? TrackerFrame{} : load_tracker(a.tracker);
   frame.check_sizes(static_cast<int>(sensors.size()), robot.tube_count(), a.tracker);
-  Estimator estimator = forces.line
+  Estimator estimator = forces.patch ? Estimator::patch_load(robot, sensors, obs, pcs, frame.sensor_offsets_m)
+                        : forces.line
                             ? Estimator::line_load(robot, forces.line, sensors, obs, pcs, frame.sensor_offsets_m)
                             : Estimator(robot, forces.fractions, sensors, obs, pcs, frame.sensor_offsets_m);
 
@@ -69,7 +71,7 @@ int run(const EstimateArgs& a) {
   }
   const CsvColumns<Estimate> columns =
       estimate_columns(estimator.model().force_count(), estimator.method() == EstimatorMethod::Iekf,
-                       estimator.model().sensor_count(), obs.locate_forces, forces.line > 0);
+                       estimator.model().sensor_count(), obs.locate_forces, forces.line > 0 || forces.patch);
   columns.write_header(out.stream());
   const bool progress = isatty(fileno(stderr)) && !live;
   long count = 0, warnings = 0;
@@ -121,7 +123,8 @@ Command add_estimate(CLI::App& c) {
   c.add_option("--forces", a->forces,
                "Force locations: tip | N (k/N, k=1..N) | f1,f2,.. | free | free:K (K contacts at unknown points, "
                "located too: columns s_k, ss_k) | line | line:K (a distributed load in K basis functions: its "
-               "resultant Fx,Fy,Fz and centroid s_c) (default tip)");
+               "resultant Fx,Fy,Fz and centroid s_c) | patch (one uniform load at an unknown place: its resultant, "
+               "centroid and extent) (default tip)");
   c.add_option("--tracker", a->tracker,
                "Tracker file (TOML): registration, units, sensor offsets, encoder zeros (ctrforce calibrate "
                "--registration-out); default: the log is in the base frame, in m");

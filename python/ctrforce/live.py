@@ -550,7 +550,9 @@ def main(args):
 def _settings(args):
     """(tracker address, LiveSettings) from the command line, errors naming the option."""
     sensors = _core._parse_locations(args.sensors, "--sensors") if args.sensors else None
-    forces, located, line = _core._parse_force_locations(args.forces or "tip", "--forces")
+    forces, located, line, patch = _core._parse_force_locations(args.forces or "tip", "--forces")
+    if patch:
+        raise LiveError(f"--forces {args.forces}: not in ctrforce live (tip, N, f1,f2,.., free[:K], line[:K])")
     for name, value in (("--warn-distance", args.warn_distance), ("--warn-jump", args.warn_jump)):
         if not value >= 0:
             raise LiveError(f"{name} {value:g}: must be >= 0 (0: off)")

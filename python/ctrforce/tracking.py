@@ -40,12 +40,15 @@ def estimate(robot, scenario, samples, method="iekf", forces=None, orientations=
     """Run the estimator over simulated samples (``Estimator.run``): a ``ctrforce.Trajectory``.
     ``orientations``: pass the sensor orientations when the scenario writes them; ``shapes``: keep
     the estimated backbones of the last ``shapes`` samples (-1: all); ``line``: a line load in that
-    many basis functions (``--forces line:K``) instead of point forces."""
+    many basis functions (``--forces line:K``) instead of point forces, -1: one uniform patch
+    (``--forces patch``)."""
     opt = ctrforce.ObserverOptions()
     opt.set_choice("method", method)  # InputError for a name other than iekf / kpcs
     for k, v in options.items():
         opt.set(k, v)  # the option table's rule, InputError naming the key
-    if line:
+    if line < 0:
+        est = ctrforce.Estimator.patch_load(robot, list(scenario.sensors), opt)
+    elif line:
         est = ctrforce.Estimator.line_load(robot, line, list(scenario.sensors), opt)
     else:
         est = ctrforce.Estimator(robot, forces or [1.0], list(scenario.sensors), opt)
@@ -257,6 +260,7 @@ def located_table(root, scenarios=None, samples=None):
         runs = [
             ("free (located)", [1.0], {"locate_forces": True}),
             ("line (located)", None, {"line": ctrforce._core._parse_force_locations("line", "--forces")[2]}),
+            ("patch (located)", None, {"line": -1}),
             (f"fixed at k/{count}", [k / count for k in range(1, count + 1)], {}),
             ("fixed at the tip", [1.0], {}),
         ]

@@ -111,3 +111,32 @@ def test_tracking_scores_the_centroid(line_load):
     r = tracking.run(robot, scenario, "iekf", samples=samples, line=K)
     assert 0 <= r["location_error_mm"] < 10 and 0 <= r["location_coverage"] <= 1
     assert r["force_error_pct"] < 25
+
+
+def test_a_patch_finds_the_stretch_from_python_and_the_cli(line_load, tmp_path, cli):
+    """Estimator.patch_load / ctrforce estimate --forces patch: the resultant, centroid and
+    extent of a uniform load on [0.35, 0.75] of the length (issue 27's line-load targets: 10 %,
+    10 mm)."""
+    robot, scenario, samples = line_load
+    tr = ctrforce.Estimator.patch_load(robot, list(scenario.sensors)).run(ctrforce.simulated_tracker_log(samples))
+    half = slice(len(samples) // 2, None)
+    truth = np.array([s.true_force for s in samples])
+    err = np.linalg.norm(tr.resultant_force[half] - truth[half], axis=1) / np.linalg.norm(truth[half], axis=1)
+    L = np.array([s.q.beta[0] for s in samples])
+    assert np.median(err) < 0.10
+    assert np.median(np.abs(tr.centroid[half] - 0.55 * L[half])) < 10e-3
+    extent = tr.load_s[half, 1] - tr.load_s[half, 0]
+    assert np.median(np.abs(extent - 0.4 * L[half])) < 20e-3
+    log = tmp_path / "log.csv"
+    ctrforce.simulated_tracker_log(samples[:10]).write(str(log))
+    out, loads = tmp_path / "est.csv", tmp_path / "loads.csv"
+    r = _estimate(
+        cli, log, ",".join(map(str, scenario.sensors)), "--forces", "patch", "--out", str(out), "--load-out", str(loads)
+    )
+    assert r.returncode == 0, r.stderr
+    assert out.read_text().splitlines()[0].startswith("t,Fx,Fy,Fz,sFx,sFy,sFz,s_c,ss_c,")
+    assert len(loads.read_text().splitlines()) == 1 + 2 * 10  # the patch's two ends per sample
+    o = ctrforce.ObserverOptions()
+    o.set_choice("method", "kpcs")
+    with pytest.raises(ctrforce.InputError, match="patch"):
+        ctrforce.Estimator.patch_load(robot, list(scenario.sensors), o)

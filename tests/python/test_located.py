@@ -93,8 +93,8 @@ def test_the_tracking_table_has_the_located_rows():
     root = Path(__file__).resolve().parents[2]
     text = tracking.located_table(root, scenarios=[("tracking_point_contact", 3)], samples=80)
     rows = [r for r in text.splitlines() if r.startswith("| tracking_point_contact")]
-    assert len(rows) == 4 and "free (located)" in rows[0] and "line" in rows[1]
+    assert len(rows) == 5 and "free (located)" in rows[0] and "line" in rows[1] and "patch" in rows[2]
     location = float(rows[0].split("|")[5])
     assert 0 <= location < 10  # mm; the fixed rows have none
-    assert float(rows[1].split("|")[5]) >= 0  # a line load's centroid
-    assert rows[2].split("|")[5].strip() == "-"
+    assert float(rows[1].split("|")[5]) >= 0 and float(rows[2].split("|")[5]) >= 0  # the loads' centroids
+    assert rows[3].split("|")[5].strip() == "-"

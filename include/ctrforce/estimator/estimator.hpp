@@ -38,6 +38,18 @@ class Estimator {
             ObserverOptions observer = {}, PcsOptions pcs = {}, Eigen::Matrix3Xd sensor_offsets_m = {});
   /// On a model made elsewhere, for example a line load's (PcsModel::with_load_basis).
   Estimator(PcsModel model, ObserverOptions observer);
+  /// A line load as one uniform patch at an unknown place (`--forces patch`,
+  /// estimator/load_patch.hpp): the force is its resultant, Estimate::line its centroid and
+  /// extent. The iekf only.
+  static Estimator patch_load(Robot robot, std::vector<double> sensor_fractions, ObserverOptions observer = {},
+                              PcsOptions pcs = {}, Eigen::Matrix3Xd sensor_offsets_m = {}) {
+    observer.patch_load = true;
+    const double c = LoadPatch::kStartCentre, e = LoadPatch::kStartExtent;
+    return Estimator(
+        PcsModel(std::move(robot), LoadPatch::fractions(c, e, 1.0, 0.0),
+                 limited(std::move(sensor_fractions), "sensors", kMaxSensors), pcs, std::move(sensor_offsets_m)),
+        observer);
+  }
   /// A distributed load in `functions` hats over the robot (`--forces line:K`,
   /// pcs/load_basis.hpp): the forces are its coefficients, Estimate::line what they say.
   static Estimator line_load(Robot robot, int functions, std::vector<double> sensor_fractions,
@@ -113,6 +125,12 @@ CTRFORCE_INLINE Estimator::Estimator(PcsModel model, ObserverOptions observer)
   if (static_cast<std::size_t>(tracker_.model().point_count()) > kMaxForceLocations)
     throw InputError("Estimator: " + std::to_string(tracker_.model().point_count()) + " force points (at most " +
                      std::to_string(kMaxForceLocations) + " are supported)");
+  if (opt_.patch_load &&
+      (opt_.method != EstimatorMethod::Iekf || opt_.locate_forces || opt_.force_rate_noise > 0 ||
+       tracker_.model().point_count() != LoadPatch::kPoints || !tracker_.model().load_basis().empty()))
+    throw InputError(
+        "Estimator: a load patch (--forces patch) needs method = \"iekf\", no located contacts and no "
+        "force-rate states");
   if (tracker_.model().force_count() < 1) throw InputError("Estimator: need at least one force location");
   if (tracker_.model().sensor_count() < 1) throw InputError("Estimator: need at least one sensor location");
   reset();
@@ -122,6 +140,11 @@ CTRFORCE_INLINE PcsState Estimator::shape() const {
   if (!started_) throw InputError("Estimator::shape: no sample processed yet");
   const Eigen::VectorXd s = method_->locations();
   if (!s.size()) return tracker_.shape(last_q_, method_->forces(), method_->tau0());
+  if (opt_.patch_load) {
+    const double L = last_q_.robot_length();
+    const std::vector<double> at = LoadPatch::fractions(s(0), s(1), L, 1e-9);
+    return tracker_.shape(last_q_, LoadPatch::point_forces(method_->forces().col(0)), method_->tau0(), &at);
+  }
   std::vector<double> fractions(static_cast<std::size_t>(s.size()));
   for (Eigen::Index k = 0; k < s.size(); ++k) fractions[k] = std::clamp(s(k) / last_q_.robot_length(), 1e-9, 1.0);
   return tracker_.shape(last_q_, method_->forces(), method_->tau0(), &fractions);
@@ -210,6 +233,12 @@ CTRFORCE_INLINE Estimate Estimator::update(double t, const Actuation& q, const E
   }
   if (!model().load_basis().empty())
     e.line = LineLoadEstimate::of(model().load_basis(), q.robot_length(), e.forces, e.force_covariance);
+  if (opt_.patch_load) {
+    const Eigen::MatrixXd cov = method_->uncertainty() ? method_->uncertainty()->covariance : Eigen::MatrixXd();
+    e.line = LineLoadEstimate::patch(e.forces.col(0), e.locations(0), e.locations(1), cov, q.robot_length());
+    e.locations.resize(0);
+    e.location_std.resize(0);
+  }
   return e;
 }
 
@@ -241,7 +270,8 @@ CTRFORCE_INLINE PcsState Estimator::predict_or_hold(const SampleId& where, doubl
 }
 
 CTRFORCE_INLINE std::unique_ptr<EstimationMethod> Estimator::make_method() const {
-  const int nf = model().force_count(), n = model().robot().tube_count(), ns = model().sensor_count();
+  const int nf = opt_.patch_load ? 1 : model().force_count(), n = model().robot().tube_count();
+  const int ns = model().sensor_count();
   switch (opt_.method) {
     case EstimatorMethod::Kpcs: return std::make_unique<KpcsObserver>(opt_, nf, n, ns);
     case EstimatorMethod::Iekf: return std::make_unique<IteratedKalman>(opt_, nf, n, ns);

@@ -19,6 +19,7 @@
 
 #include "ctrforce/core/config.hpp"
 #include "ctrforce/core/robot.hpp"
+#include "ctrforce/estimator/load_patch.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
 
@@ -49,7 +50,9 @@ class ForceLocations {
  public:
   ForceLocations() = default;
   ForceLocations(const ObserverOptions& options, int forces)
-      : nf_(options.locate_forces ? forces : 0), noise_(options.location_noise) {}
+      : nf_(options.locate_forces || options.patch_load ? forces : 0),
+        nl_(options.patch_load ? 2 : nf_),
+        noise_(options.location_noise) {}
   bool active() const { return nf_ > 0; }
 
   /// The start: s_k at the model's fractions of the length at q, as wide as the robot.
@@ -67,7 +70,7 @@ class ForceLocations {
 
  private:
   static double widest(const Actuation& q) { return ObserverOptions::kMaxLocationStd * q.robot_length(); }
-  int nf_ = 0;
+  int nf_ = 0, nl_ = 0;  // forces; location states (a patch: its centroid and extent)
   double noise_ = 0.0;
   LocationEvidence evidence_;
 };
@@ -76,26 +79,38 @@ class ForceLocations {
 CTRFORCE_INLINE void ForceLocations::start(Eigen::VectorXd& x, Eigen::MatrixXd& P, const std::vector<double>& fractions,
                                            const Actuation& q) const {
   const double L = q.robot_length(), w = widest(q);
-  for (int k = 0; k < nf_; ++k) {
-    x(3 * nf_ + k) = fractions[k] * L;
-    P(3 * nf_ + k, 3 * nf_ + k) = w * w;
+  for (int k = 0; k < nl_; ++k) P(3 * nf_ + k, 3 * nf_ + k) = w * w;
+  if (nl_ != nf_) {  // a patch: its centroid and extent from its points' start
+    const auto [lo, hi] = std::minmax_element(fractions.begin(), fractions.end());
+    x(3) = 0.5 * (*lo + *hi) * L;
+    x(4) = (*hi - *lo) * L * LoadPatch::kPoints / (LoadPatch::kPoints - 1);
+    return;
   }
+  for (int k = 0; k < nf_; ++k) x(3 * nf_ + k) = fractions[k] * L;
 }
 
 CTRFORCE_INLINE void ForceLocations::propagate(Eigen::MatrixXd& P, double dt, const Actuation& q) const {
   const double w = widest(q);
-  for (int k = 3 * nf_; k < 4 * nf_; ++k) P(k, k) = std::min(P(k, k) + noise_ * noise_ * dt, w * w);
+  // Held at the widest prior by scaling the row and column (a congruence: P stays a covariance;
+  // clipping the diagonal alone made a patch's correlated centroid and extent indefinite).
+  for (int k = 3 * nf_; k < 3 * nf_ + nl_; ++k) {
+    P(k, k) += noise_ * noise_ * dt;
+    if (P(k, k) <= w * w) continue;
+    const double scale = w / std::sqrt(P(k, k));
+    P.row(k) *= scale;
+    P.col(k) *= scale;
+  }
 }
 
 CTRFORCE_INLINE void ForceLocations::report(Eigen::MatrixXd& covariance, const ReducedLinearisation& lin,
                                             const Actuation& q, const Eigen::VectorXd& x) {
-  if (!active() || lin.H.cols() != 4 * nf_) return;
+  if (!active() || lin.H.cols() != 3 * nf_ + nl_) return;
   if (evidence_.tangents != lin.id) {
     evidence_ = LocationEvidence::of(lin.H, nf_);
     evidence_.tangents = lin.id;
   }
   const double w = widest(q);
-  for (int k = 3 * nf_; k < 4 * nf_; ++k)
+  for (int k = 3 * nf_; k < 3 * nf_ + nl_; ++k)
     if (covariance(k, k) > w * w) {
       const double scale = w / std::sqrt(covariance(k, k));
       covariance.row(k) *= scale;

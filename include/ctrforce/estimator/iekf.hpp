@@ -63,8 +63,8 @@ class IteratedKalman final : public EstimationMethod {
 
   Eigen::Matrix3Xd forces() const override { return Eigen::Map<const Eigen::Matrix3Xd>(s_.x.data(), 3, nf_); }
   Eigen::VectorXd tau0() const override { return s_.tau0; }
-  Eigen::VectorXd locations() const override {
-    return model_.locates() ? Eigen::VectorXd(s_.x.segment(3 * nf_, nf_)) : Eigen::VectorXd();
+  Eigen::VectorXd locations() const override {  // a patch: its centroid and extent
+    return Eigen::VectorXd(s_.x.segment(3 * nf_, model_.load_states() - 3 * nf_));
   }
   double force_diffusion(const PcsState&) const override { return noise_.omega_F(); }
   const ForceUncertainty* uncertainty() const override { return &s_.u; }
@@ -90,7 +90,7 @@ class IteratedKalman final : public EstimationMethod {
                     const Linear& lin, const MapIterate& it, const Eigen::VectorXd& x_prior,
                     const Eigen::MatrixXd& ridge, double gate, bool regular);
 
-  int state_size() const { return (rates_ ? 6 : 3) * nf_ + (model_.locates() ? nf_ : 0); }
+  int state_size() const { return model_.load_states() + (rates_ ? 3 * nf_ : 0); }
 
   /// The prediction: the forces' random walk, and the located forces' arc lengths'.
   void propagate(double dt, const Actuation& q) {
@@ -128,7 +128,7 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
   const int m = state_size();
   s_.x = Eigen::VectorXd::Zero(m);
   s_.tau0 = Eigen::VectorXd::Zero(n_);
-  tracker.model().solve(q, Eigen::Matrix3Xd::Zero(3, nf_), s_.tau0, false);
+  tracker.model().solve(q, Eigen::Matrix3Xd::Zero(3, tracker.model().force_count()), s_.tau0, false);
   s_.P = Eigen::MatrixXd::Identity(m, m) * (opt_.initial_force_std * opt_.initial_force_std);
   locations_ = ForceLocations(opt_, nf_);
   locations_.start(s_.x, s_.P, tracker.model().force_fractions(), q);
@@ -283,7 +283,7 @@ CTRFORCE_INLINE void IteratedKalman::after_update(PcsTracker& tracker, const Sam
       (where.sample - mc.sample >= kModelErrorAge || gate != 1.0 || mc.covariance.rows() != f)) {
     mc.sample = where.sample;
     try {
-      const Eigen::Matrix3Xd F = Eigen::Map<const Eigen::Matrix3Xd>(it.x.data(), 3, nf_);
+      const Eigen::Matrix3Xd F = model_.point_forces(it.x);
       const std::vector<double> at = model_.locates() ? model_.fractions(q, it.x) : std::vector<double>();
       mc.covariance = model_error_.covariance(
           model_error_.sensitivity(q, F, it.tau, it.st, residual, lin, ridge, tracker.chord(),

@@ -10,6 +10,7 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/core/config.hpp"
+#include "ctrforce/estimator/load_patch.hpp"
 #include "ctrforce/estimator/measurement.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
@@ -30,23 +31,35 @@ class IekfModel {
   static constexpr double kMinFraction = ObserverOptions::kMinLocationFraction;
 
   IekfModel(const ObserverOptions& options, int forces, int tubes)
-      : nf_(forces), n_(tubes), locate_(options.locate_forces), start_noise_(options.position_noise_or_start()) {}
+      : nf_(forces),
+        n_(tubes),
+        locate_(options.locate_forces || options.patch_load),
+        patch_(options.patch_load),
+        start_noise_(options.position_noise_or_start()) {}
 
-  /// The load states: 3 NF forces, and NF arc lengths where the forces are located.
-  int load_states() const { return (locate_ ? 4 : 3) * nf_; }
+  /// The load states: 3 NF forces, and NF arc lengths where the forces are located; a patch
+  /// (one force): [F; s_c; e].
+  int load_states() const { return patch_ ? 5 : (locate_ ? 4 : 3) * nf_; }
   bool locates() const { return locate_; }
 
-  /// The force fractions of beta_1 at the arc lengths of x, each in [kMinFraction, 1].
+  /// The point forces' fractions of beta_1 at the arc lengths of x, each in [kMinFraction, 1].
   std::vector<double> fractions(const Actuation& q, const Eigen::VectorXd& x) const {
     const double L = q.robot_length();
+    if (patch_) return LoadPatch::fractions(x(3), x(4), L, kMinFraction);
     std::vector<double> out(static_cast<std::size_t>(nf_));
     for (int k = 0; k < nf_; ++k) out[k] = std::clamp(x(3 * nf_ + k) / L, kMinFraction, 1.0);
     return out;
+  }
+  /// The point forces (3, model points) of x.
+  Eigen::Matrix3Xd point_forces(const Eigen::VectorXd& x) const {
+    if (patch_) return LoadPatch::point_forces(x.head<3>());
+    return Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_);
   }
   /// x with its arc lengths in the robot's length at q.
   void bound(Eigen::VectorXd& x, const Actuation& q) const {
     if (!locate_) return;
     const double L = q.robot_length();
+    if (patch_) return LoadPatch::bound(x(3), x(4), L, kMinFraction);
     for (int k = 0; k < nf_; ++k) x(3 * nf_ + k) = std::clamp(x(3 * nf_ + k), kMinFraction * L, L);
   }
   /// The tracker's forces at the arc lengths of x (located forces; nothing otherwise).
@@ -64,8 +77,7 @@ class IekfModel {
   PcsState evaluate(PcsTracker& tracker, const SampleId& where, const Actuation& q, const Eigen::VectorXd& x,
                     const Eigen::VectorXd& tau, int max_sweeps = -1) const {
     place(tracker, q, x);
-    return tracker.evaluate(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, where,
-                            fixed_point_tolerance(tracker), max_sweeps);
+    return tracker.evaluate(q, point_forces(x), tau, where, fixed_point_tolerance(tracker), max_sweeps);
   }
 
   /// Fresh tangents at the evaluation `st` of (x, tau), with a new id; `count` (the sample's
@@ -80,7 +92,7 @@ class IekfModel {
 
  private:
   int nf_ = 0, n_ = 0;
-  bool locate_ = false;
+  bool locate_ = false, patch_ = false;
   double start_noise_ = 0.0;
   long made_ = 0;  // linearisations so far: their ids
 };
@@ -93,8 +105,10 @@ CTRFORCE_INLINE ReducedLinearisation IekfModel::linearise(PcsTracker& tracker, c
   ++count;
   const long id = ++made_;
   place(tracker, q, x);
-  const pcs::Tangents t = tracker.model().tangents(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau,
-                                                   st.force_points, false, locate_);
+  pcs::Tangents t = tracker.model().tangents(q, point_forces(x), tau, st.force_points, false, locate_);
+  if (patch_)  // the points' columns to the patch's [F; s_c; e]
+    for (Eigen::MatrixXd* M : {&t.tau_L, &t.sensors, &t.sensor_rotations, &t.force_points})
+      *M = LoadPatch::state_columns(*M, 2 * n_);
   const int f = 3 * nf_;
   tracker.set_prediction(ReducedLinearisation::load_columns(t.force_points, nf_, n_), t.force_points.middleCols(f, n_));
   ReducedLinearisation lin = ReducedLinearisation::from(t, st, residual, nf_);
@@ -106,8 +120,7 @@ CTRFORCE_INLINE void IekfModel::refresh_chord(PcsTracker& tracker, const Actuati
                                               const Eigen::VectorXd& tau, const PcsState& st) const {
   if (tracker.has_chord() && tracker.last_iterations() <= kChordIterations) return;
   place(tracker, q, x);
-  const Eigen::MatrixXd chord =
-      tracker.model().fixed_point_chord(q, Eigen::Map<const Eigen::Matrix3Xd>(x.data(), 3, nf_), tau, st.force_points);
+  const Eigen::MatrixXd chord = tracker.model().fixed_point_chord(q, point_forces(x), tau, st.force_points);
   if (chord.size() && chord.allFinite()) tracker.set_chord(chord);
 }
 #endif

@@ -33,6 +33,22 @@ struct LineLoadEstimate {
   /// length `length` (m).
   static LineLoadEstimate of(const pcs::LoadBasis& basis, double length, const Eigen::Matrix3Xd& coefficients,
                              const Eigen::MatrixXd& covariance);
+  /// A uniform patch (estimator/load_patch.hpp): resultant F, centroid s_c and extent e (m),
+  /// `covariance` of [F; s_c; e] (5, 5; or empty); the profile is F / e at both ends.
+  static LineLoadEstimate patch(const Eigen::Vector3d& F, double s_c, double e, const Eigen::MatrixXd& covariance,
+                                double length) {
+    LineLoadEstimate out;
+    out.resultant = F;
+    out.centroid = s_c;
+    out.centroid_std = kMaxCentroidStd * length;
+    if (covariance.rows() == 5) {
+      out.resultant_std = covariance.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt();
+      out.centroid_std = std::min(out.centroid_std, std::sqrt(std::max(0.0, covariance(3, 3))));
+    }
+    out.node_s = Eigen::Vector2d(s_c - 0.5 * e, s_c + 0.5 * e);
+    out.profile = (F / std::max(e, 1e-12)).replicate(1, 2);
+    return out;
+  }
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_ESTIMATOR)

@@ -94,6 +94,10 @@ struct ObserverOptions {
   /// locations are where they start). A force the sensors cannot tell apart from zero cannot
   /// be located: its s_k keeps its prior, at most kMaxLocationStd of the length wide.
   bool locate_forces = false;
+  /// IEKF, located forces: the forces are one uniform patch at an unknown place, its
+  /// resultant, centroid and extent the states (estimator/load_patch.hpp). Set by
+  /// Estimator::patch_load (`--forces patch`), which makes the model it needs; not a file key.
+  bool patch_load = false;
   /// IEKF, located forces: random-walk intensity of each s_k (m/sqrt(s)), the rate a sliding
   /// contact can be followed at: 0.02 lets s_k move 2 mm (1-sigma) per 10 ms sample.
   double location_noise = 0.02;

@@ -79,7 +79,8 @@ struct ForceLocationSpec {
   static constexpr int kLineFunctions = 6;
   std::vector<double> fractions;
   bool located = false;
-  int line = 0;  ///< basis functions of a line load (0: point forces)
+  int line = 0;        ///< basis functions of a line load (0: point forces)
+  bool patch = false;  ///< `patch`: a line load as one uniform patch at an unknown place
 };
 
 CTRFORCE_INLINE ForceLocationSpec parse_force_locations(const std::string& spec, const std::string& what);
@@ -96,6 +97,11 @@ CTRFORCE_INLINE ForceLocationSpec parse_force_locations(const std::string& spec,
     const long k = std::strtol(count.c_str(), nullptr, 10);
     if (k < 1 || k > 16) throw InputError(what + ": free:" + count + " contacts: need 1..16");
     return {parse_locations(count, what), true};
+  }
+  if (spec == "patch") {
+    ForceLocationSpec out;
+    out.patch = true;
+    return out;
   }
   const std::string line = "line";
   if (spec.rfind(line, 0) == 0) {

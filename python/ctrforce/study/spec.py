@@ -478,16 +478,17 @@ def _methods(ms, source):
 def _method_forces(m, where):
     """A [[method]]'s forces: None (the default: the tip for a tip load, the sensor layout's
     fractions otherwise) or (fractions, located, line) from "tip", N, [f1, ...], "free", "free:K",
-    "line" or "line:K" (line: the basis functions of a line load, 0 for point forces)."""
+    "line", "line:K" or "patch" (line: the basis functions of a line load, 0 for point forces, -1
+    for a patch)."""
     if "forces" not in m:
         return None
     v = m["forces"]
     text = ",".join(repr(float(f)) for f in v) if isinstance(v, list) else str(v)
     try:
-        fractions, located, line = ctrforce._core._parse_force_locations(text, f"{where}: forces")
+        fractions, located, line, patch = ctrforce._core._parse_force_locations(text, f"{where}: forces")
     except ctrforce.InputError as e:
         raise StudyError(str(e)) from None
-    return (list(fractions), bool(located), int(line))
+    return (list(fractions), bool(located), -1 if patch else int(line))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -255,11 +255,12 @@ def _estimate_run(robot, scenario, sim, task, method, options):
     else:
         forces = [1.0] if task["load_type"] == "tip" else list(task["layout"])
     line = options.forces[2] if options.forces is not None else 0
-    est = (
-        ctrforce.Estimator.line_load(robot, line, list(task["layout"]), opt, pcs)
-        if line
-        else ctrforce.Estimator(robot, forces, list(task["layout"]), opt, pcs)
-    )
+    if line < 0:
+        est = ctrforce.Estimator.patch_load(robot, list(task["layout"]), opt, pcs)
+    elif line:
+        est = ctrforce.Estimator.line_load(robot, line, list(task["layout"]), opt, pcs)
+    else:
+        est = ctrforce.Estimator(robot, forces, list(task["layout"]), opt, pcs)
     tr = est.run(ctrforce.simulated_tracker_log(sim, orientations=False), shapes=SHAPE_SAMPLES)
     shape_err = [
         np.mean(tracking.errors_along(sh.s, sh.positions, sim[j].truth, BACKBONE)) / sim[j].q.beta[0]
