@@ -21,8 +21,6 @@ using namespace ctrforce::test;
 
 namespace {
 
-const std::vector<double> kThirds{1.0 / 3, 2.0 / 3, 1.0};
-
 struct LineRun {
   std::vector<double> seconds, resultant_error, centroid_error, covered_resultant, covered_centroid, tip_error;
 };

@@ -19,8 +19,6 @@ using namespace ctrforce::test;
 
 namespace {
 
-const std::vector<double> kThirds{1.0 / 3, 2.0 / 3, 1.0};
-
 struct PatchRun {
   std::vector<double> resultant_error, centroid_error, covered_centroid, covered_resultant, tip_error, extent;
 };

@@ -19,7 +19,6 @@ using namespace ctrforce::test;
 
 namespace {
 
-const std::vector<double> kThirds{1.0 / 3, 2.0 / 3, 1.0};
 const Eigen::Vector3d kContact(0.0, 0.06, 0.0);  // N
 
 ObserverOptions located() {

@@ -76,6 +76,9 @@ using testing::mean_shape_error;
 using testing::paper_path;
 using SimSample = testing::TruthSample;
 
+/// Three sensors at 1/3, 2/3 and 1 of the length (issue 27's setting).
+inline const std::vector<double> kThirds{1.0 / 3, 2.0 / 3, 1.0};
+
 /// The middle value (the upper one of an even count; 0 for none) and the mean of a run's scores.
 inline double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
