@@ -80,13 +80,14 @@ void BM_CosseratWarmPath(benchmark::State& state) {
   CosseratSolver solver(robot(), options_for(state));
   CosseratResult r = solver.solve(path(0, samples), load_for(path(0, samples), fy));
   int k = 0, dir = 1;
-  double iters = 0, n = 0, err = 0;
+  double iters = 0, n = 0, err = 0, carried = 0;
   for (auto _ : state) {
     k += dir;
     if (k == samples - 1 || k == 0) dir = -dir;
     const Actuation q = path(k, samples);
     r = solver.solve(q, load_for(q, fy), r.unknowns);
     iters += r.iterations;
+    carried += r.stability.carried;
     n += 1;
     benchmark::DoNotOptimize(r.position.data());
   }
@@ -94,6 +95,7 @@ void BM_CosseratWarmPath(benchmark::State& state) {
   err = tip_error_vs_tight(q, load_for(q, fy), r.tip_position());
   state.counters["iterations"] = iters / n;
   state.counters["tip_err_m"] = err;
+  state.counters["carried"] = carried / n;  // share of stability verdicts carried (stability_reuse)
 }
 
 /// `count` configurations within the sweep's default limits (docs/calibration.md): every

@@ -50,10 +50,21 @@ inline void rod_rhs(const RhsData& d, double s, const double* y, double* dy) {
 
   const Eigen::Vector3d mB = R.transpose() * m;
   double ux = mB.x(), uy = mB.y();
+  // Each tube's sine and cosine once, kept in its output slots until the second loop (they
+  // were a fifth of a solve computed twice); a straight tube here needs neither.
+  double* sin_theta = dy + L.theta;
+  double* cos_theta = dy + L.uz();
   for (int i = 0; i < sec.tube_count; ++i) {
     const double k = d.EI(i) * sec.kappa(i);
-    ux -= k * std::sin(theta[i]);
-    uy += k * std::cos(theta[i]);
+    double sn = 0.0, cs = 0.0;
+    if (sec.kappa(i) != 0.0) {  // one sincos
+      sn = std::sin(theta[i]);
+      cs = std::cos(theta[i]);
+    }
+    sin_theta[i] = sn;
+    cos_theta[i] = cs;
+    ux -= k * sin_theta[i];
+    uy += k * cos_theta[i];
   }
   ux /= sec.sum_EI;
   uy /= sec.sum_EI;
@@ -68,8 +79,8 @@ inline void rod_rhs(const RhsData& d, double s, const double* y, double* dy) {
   Eigen::Map<Eigen::Vector3d>(dy + L.m) = -e3.cross(n);
   for (int i = 0; i < L.n; ++i) {
     if (i < sec.tube_count) {
+      const double uix = cos_theta[i] * ux + sin_theta[i] * uy;
       dy[L.theta + i] = uz[i];
-      const double uix = std::cos(theta[i]) * ux + std::sin(theta[i]) * uy;
       dy[L.uz() + i] = d.EI_over_GJ(i) * sec.kappa(i) * uix;
     } else {
       dy[L.theta + i] = 0.0;

@@ -250,17 +250,18 @@ CTRFORCE_INLINE void Shooting::prepare(const Actuation& q, const Loads& loads_un
   w_.capture_valid_ = false;
   w_.q_ = q;
   w_.sections_geom_ = segment(m_.robot(), q, loads.breakpoints());
-  w_.sections_.clear();
-  for (const auto& sec : w_.sections_geom_) {
-    SectionData d;
+  w_.sections_.resize(w_.sections_geom_.size());  // in place: the solve's storage is kept
+  for (std::size_t j = 0; j < w_.sections_geom_.size(); ++j) {
+    const auto& sec = w_.sections_geom_[j];
+    SectionData& d = w_.sections_[j];
     d.tube_count = sec.tube_count;
     d.kappa = sec.precurvature;
     d.sum_EI = m_.EI().head(sec.tube_count).sum();
     d.s_mid = 0.5 * (sec.s_begin + sec.s_end);
     d.n_mid = loads.internal_force(d.s_mid);
+    d.w.setZero();
     for (const auto& df : loads.distributed_forces)
       if (df.s_begin <= d.s_mid && d.s_mid <= df.s_end) d.w += df.force_per_length_world;
-    w_.sections_.push_back(d);
   }
 }
 

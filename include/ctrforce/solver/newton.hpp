@@ -124,11 +124,15 @@ NewtonSummary newton_solve(Residual&& residual, Jacobian&& jacobian, Eigen::Vect
   Eigen::MatrixXd& J = cache ? cache->J : J_local;
   auto finish = [&](NewtonTermination why, const std::string& text) {
     sum.termination = why;
-    std::ostringstream os;
-    os.precision(3);
-    os << text;
-    if (why != NewtonTermination::EvaluationFailed) os << " at residual " << sum.residual;
-    sum.message = os.str();
+    // Formatted where someone reads it: a stream per converged solve was 2 % of a warm one.
+    if (why == NewtonTermination::Converged || why == NewtonTermination::EvaluationFailed) {
+      sum.message = text;
+    } else {
+      std::ostringstream os;
+      os.precision(3);
+      os << text << " at residual " << sum.residual;
+      sum.message = os.str();
+    }
     if (cache) cache->valid = why == NewtonTermination::Converged;
     return sum;
   };
