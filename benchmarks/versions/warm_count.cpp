@@ -7,7 +7,19 @@
 #include <cstdlib>
 
 #include "ctrforce/cosserat.hpp"
+#if __has_include("ctrforce/simulation/paper.hpp")
 #include "ctrforce/simulation/paper.hpp"
+namespace {
+ctrforce::Robot table2_robot() { return ctrforce::paper_table2_robot(); }
+}  // namespace
+#else  // trees before the header layout of 1fda148 (e002ff8: count.sh's default)
+#include "ctrforce/demo.hpp"
+namespace {
+ctrforce::Robot table2_robot() {
+  return ctrforce::parse_robot_toml(ctrforce::builtin_table2_robot_toml(), "<Table 2 robot>");
+}
+}  // namespace
+#endif
 
 using namespace ctrforce;
 
@@ -30,7 +42,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const double fy = std::atof(argv[1]);
-  const Robot robot = paper_table2_robot();
+  const Robot robot = table2_robot();
   CosseratOptions options;
 #ifdef WARM_COUNT_HAS_STABILITY
   options.stability_check = argc > 2 && std::atoi(argv[2]) == 1;
