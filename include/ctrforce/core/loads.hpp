@@ -42,6 +42,8 @@ struct Loads {
 
   /// Arc lengths where the internal force jumps or kinks (ODE restarts there).
   std::vector<double> breakpoints() const;
+  /// The same into `out` (cleared first), reusing its storage.
+  void breakpoints_into(std::vector<double>& out) const;
 
   /// Internal force n(s) (N, world frame) carried across the cross-section at s: the sum of
   /// all loads distal to s (Rucker 2010: n' = -f, n(L) = tip force). Point forces at exactly s
@@ -68,12 +70,17 @@ CTRFORCE_INLINE Loads Loads::scaled(double factor) const {
 
 CTRFORCE_INLINE std::vector<double> Loads::breakpoints() const {
   std::vector<double> b;
-  for (const auto& f : point_forces) b.push_back(f.s);
-  for (const auto& d : distributed_forces) {
-    b.push_back(d.s_begin);
-    b.push_back(d.s_end);
-  }
+  breakpoints_into(b);
   return b;
+}
+
+CTRFORCE_INLINE void Loads::breakpoints_into(std::vector<double>& out) const {
+  out.clear();
+  for (const auto& f : point_forces) out.push_back(f.s);
+  for (const auto& d : distributed_forces) {
+    out.push_back(d.s_begin);
+    out.push_back(d.s_end);
+  }
 }
 
 CTRFORCE_INLINE Eigen::Vector3d Loads::internal_force(double s) const {

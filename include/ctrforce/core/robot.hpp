@@ -198,19 +198,30 @@ struct Section {
 /// Sorted unique transition points in [0, beta_1]: 0, every tube tip and every
 /// straight-to-curved boundary that lies in front of the base.
 CTRFORCE_INLINE std::vector<double> transition_points(const Robot& robot, const Actuation& q);
+
+/// The transition points and the `extra_breaks` inside (0, beta_1), sorted and merged, into
+/// `out` (its storage reused).
+CTRFORCE_INLINE void break_points_into(const Robot& robot, const Actuation& q, const std::vector<double>& extra_breaks,
+                                       std::vector<double>& out);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
 CTRFORCE_INLINE std::vector<double> transition_points(const Robot& robot, const Actuation& q) {
-  std::vector<double> s{0.0};
-  for (int i = 0; i < robot.tube_count(); ++i) {
-    s.push_back(q.beta(i));
-    s.push_back(curved_start(robot.tubes[i], q.beta(i)));
-  }
-  std::sort(s.begin(), s.end());
   std::vector<double> out;
-  const double merge = 1e-12 * std::max(1.0, q.beta(0));
-  for (double v : s)
-    if (out.empty() || v - out.back() > merge) out.push_back(v);
+  break_points_into(robot, q, {}, out);
   return out;
+}
+
+CTRFORCE_INLINE void break_points_into(const Robot& robot, const Actuation& q, const std::vector<double>& extra_breaks,
+                                       std::vector<double>& out) {
+  const double merge = 1e-12 * std::max(1.0, q.beta(0));
+  out.assign(1, 0.0);
+  for (int i = 0; i < robot.tube_count(); ++i) {
+    out.push_back(q.beta(i));
+    out.push_back(curved_start(robot.tubes[i], q.beta(i)));
+  }
+  for (double b : extra_breaks)
+    if (b > merge && b < q.beta(0) - merge) out.push_back(b);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end(), [&](double a, double b) { return b - a <= merge; }), out.end());
 }
 #endif
 
@@ -218,31 +229,38 @@ CTRFORCE_INLINE std::vector<double> transition_points(const Robot& robot, const 
 /// locations) into sections with a constant tube set and constant precurvatures.
 CTRFORCE_INLINE std::vector<Section> segment(const Robot& robot, const Actuation& q,
                                              const std::vector<double>& extra_breaks = {});
+
+/// segment() into `out`, with `points` as scratch, reusing both one's storage: once they have
+/// grown to the problem's size nothing is allocated (the exact solver segments every solve).
+CTRFORCE_INLINE void segment_into(const Robot& robot, const Actuation& q, const std::vector<double>& extra_breaks,
+                                  std::vector<Section>& out, std::vector<double>& points);
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ROBOT)
 CTRFORCE_INLINE std::vector<Section> segment(const Robot& robot, const Actuation& q,
                                              const std::vector<double>& extra_breaks) {
-  std::vector<double> s = transition_points(robot, q);
-  const double merge = 1e-12 * std::max(1.0, q.beta(0));
-  for (double b : extra_breaks)
-    if (b > merge && b < q.beta(0) - merge) s.push_back(b);
-  std::sort(s.begin(), s.end());
-  s.erase(std::unique(s.begin(), s.end(), [&](double a, double b) { return b - a <= merge; }), s.end());
-  const int n = robot.tube_count();
   std::vector<Section> sections;
-  for (std::size_t j = 0; j + 1 < s.size(); ++j) {
-    Section sec;
-    sec.s_begin = s[j];
-    sec.s_end = s[j + 1];
+  std::vector<double> points;
+  segment_into(robot, q, extra_breaks, sections, points);
+  return sections;
+}
+
+CTRFORCE_INLINE void segment_into(const Robot& robot, const Actuation& q, const std::vector<double>& extra_breaks,
+                                  std::vector<Section>& out, std::vector<double>& points) {
+  const int n = robot.tube_count();
+  break_points_into(robot, q, extra_breaks, points);
+  out.resize(points.size() - 1);
+  for (std::size_t j = 0; j + 1 < points.size(); ++j) {
+    Section& sec = out[j];
+    sec.s_begin = points[j];
+    sec.s_end = points[j + 1];
+    sec.tube_count = 0;
     const double mid = 0.5 * (sec.s_begin + sec.s_end);
-    sec.precurvature = Eigen::VectorXd::Zero(n);
+    sec.precurvature.setZero(n);
     for (int i = 0; i < n; ++i) {
       if (q.beta(i) <= mid) break;  // tubes are nested: beta_i non-increasing
       sec.tube_count = i + 1;
       if (mid >= curved_start(robot.tubes[i], q.beta(i))) sec.precurvature(i) = robot.tubes[i].precurvature;
     }
-    sections.push_back(sec);
   }
-  return sections;
 }
 #endif
 

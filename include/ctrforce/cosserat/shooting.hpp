@@ -111,7 +111,8 @@ class CosseratWorkspace {
   Actuation q_;
   std::vector<detail::SectionData> sections_;
   std::vector<Section> sections_geom_;
-  std::vector<double> rec_s_, rec_y_;  // samples of the last plain integration
+  std::vector<double> breaks_, points_;  // prepare()'s scratch, kept to keep its storage
+  std::vector<double> rec_s_, rec_y_;    // samples of the last plain integration
   Eigen::VectorXd last_x_;
   double last_residual_ = std::numeric_limits<double>::infinity();
   bool capture_valid_ = false;
@@ -245,12 +246,15 @@ class Shooting {
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
 CTRFORCE_INLINE void Shooting::prepare(const Actuation& q, const Loads& loads_unscaled, double scale) {
-  const Loads loads = loads_unscaled.scaled(scale);
+  // Everything in place (sections, their vectors, the break list): a warm solve allocates
+  // nothing here. The scale multiplies forces only, so the unscaled loads serve.
+  const Loads& loads = loads_unscaled;
   w_.prepared_scale_ = scale;
   w_.capture_valid_ = false;
   w_.q_ = q;
-  w_.sections_geom_ = segment(m_.robot(), q, loads.breakpoints());
-  w_.sections_.resize(w_.sections_geom_.size());  // in place: the solve's storage is kept
+  loads.breakpoints_into(w_.breaks_);
+  segment_into(m_.robot(), q, w_.breaks_, w_.sections_geom_, w_.points_);
+  w_.sections_.resize(w_.sections_geom_.size());
   for (std::size_t j = 0; j < w_.sections_geom_.size(); ++j) {
     const auto& sec = w_.sections_geom_[j];
     SectionData& d = w_.sections_[j];
@@ -258,10 +262,10 @@ CTRFORCE_INLINE void Shooting::prepare(const Actuation& q, const Loads& loads_un
     d.kappa = sec.precurvature;
     d.sum_EI = m_.EI().head(sec.tube_count).sum();
     d.s_mid = 0.5 * (sec.s_begin + sec.s_end);
-    d.n_mid = loads.internal_force(d.s_mid);
+    d.n_mid = scale * loads.internal_force(d.s_mid);
     d.w.setZero();
     for (const auto& df : loads.distributed_forces)
-      if (df.s_begin <= d.s_mid && d.s_mid <= df.s_end) d.w += df.force_per_length_world;
+      if (df.s_begin <= d.s_mid && d.s_mid <= df.s_end) d.w += scale * df.force_per_length_world;
   }
 }
 

@@ -26,14 +26,17 @@ namespace ctrforce::detail {
 /// cannot have taken more than half of either value, for a margin of at least kMinMargin, at
 /// most kMaxCarried times in a row and never farther than kMaxDistance. Anything else (a cold
 /// start, a jump of Newton to another branch, a new load, a small margin) is tested. Measured
-/// against fresh tests: `Stability.CarriedVerdictsAgreeWithFreshTests`.
+/// against fresh tests: `Stability.CarriedVerdictsAgreeWithFreshTests`. The distance from the
+/// last test is what bounds the extrapolation; the count only refreshes the rates now and then
+/// (at 16 it, not the distance, ended the carries on the paper's path: tests were 13 % of a
+/// warm solve's instructions at the matched-accuracy settings, BENCHMARKS.md).
 class StabilityReuse {
  public:
   static constexpr double kMinMargin = 0.1;
   static constexpr double kMinRate = 1.0;
   static constexpr double kSafety = 2.0;
   static constexpr double kMaxDistance = 0.1;
-  static constexpr int kMaxCarried = 16;
+  static constexpr int kMaxCarried = 64;
 
   /// The coordinates z of an equilibrium (x: scaled unknowns; ei: their moment scale).
   static Eigen::VectorXd coordinates(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x, double ei);
