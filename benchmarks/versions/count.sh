@@ -3,6 +3,7 @@
 # deterministic; this VM's wall clock varies 10-30 %). Builds warm_count.cpp header-only against
 # each commit's include/ (git archive) with the same flags, then counts 399 warm solves.
 #   bash benchmarks/versions/count.sh [COMMIT ...]      (default: e002ff8 and the work tree)
+#   MATCHED=1 bash benchmarks/versions/count.sh ...     (bench_cosserat's matched-accuracy settings)
 # "work" in the list means the work tree's headers.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -33,9 +34,9 @@ for fy in 0 0.02; do
   for s in 0 1; do
     for c in "${commits[@]}"; do
       [ "$s" = 1 ] && [ "${has_test[$c]}" = 0 ] && continue  # no stability test in that tree
-      out=$(valgrind --tool=callgrind --callgrind-out-file=/dev/null "$tmp/warm_$c" "$fy" "$s" 2>&1)
+      out=$(valgrind --tool=callgrind --callgrind-out-file=/dev/null "$tmp/warm_$c" "$fy" "$s" "${MATCHED:-0}" 2>&1)
       ir=$(grep -o 'Collected : [0-9]*' <<<"$out" | grep -o '[0-9]*$')
-      printf '%-10s FY=%-5s stability=%s  %6.2f M instructions per warm solve  %s\n' "$c" "$fy" "$s" \
+      printf '%-10s FY=%-5s stability=%s  %7.3f M instructions per warm solve  %s\n' "$c" "$fy" "$s" \
         "$(echo "$ir / 399 / 1000000" | bc -l)" "$(grep '^tip' <<<"$out")"
     done
   done

@@ -2,7 +2,8 @@
 // (header-only, no CMake): 399 warm solves along the paper's path (sec. 5.2) on the Table 2
 // robot, each warm-started from the last. Instruction counts of it compare versions where the
 // wall clock of this 2-core VM cannot (see count.sh).
-//   usage: warm_count FY [STABILITY]   (FY: tip force y-component, N; STABILITY: 0 or 1)
+//   usage: warm_count FY [STABILITY [MATCHED]]   (FY: tip force y-component, N; STABILITY: 0 or
+//   1; MATCHED: 1 for bench_cosserat's matched_accuracy() settings, 0.05 mm at the tip)
 #include <cstdio>
 #include <cstdlib>
 
@@ -38,12 +39,19 @@ Actuation path(double u) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: warm_count FY [STABILITY]\n");
+    std::fprintf(stderr, "usage: warm_count FY [STABILITY [MATCHED]]\n");
     return 2;
   }
   const double fy = std::atof(argv[1]);
   const Robot robot = table2_robot();
   CosseratOptions options;
+  if (argc > 3 && std::atoi(argv[3]) == 1) {  // bench_cosserat.cpp's matched_accuracy()
+    options.relative_tolerance = 1e-3;
+    options.absolute_tolerance = 1e-5;
+    options.residual_tolerance = 1e-3;
+    options.output_spacing = 2e-2;
+    options.max_step = 0.1;
+  }
 #ifdef WARM_COUNT_HAS_STABILITY
   options.stability_check = argc > 2 && std::atoi(argv[2]) == 1;
 #endif

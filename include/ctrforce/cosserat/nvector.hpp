@@ -14,12 +14,20 @@
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 
+// The hottest kernels in an AVX2 clone too, picked at load time where the CPU has it (GCC on
+// x86-64 Linux: an ifunc). The arithmetic per element is the same, so are the results, to the bit.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define CTRFORCE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define CTRFORCE_VECTOR_CLONES
+#endif
+
 namespace ctrforce::detail::nvec {
 
 inline sunindextype len(N_Vector v) { return NV_LENGTH_S(v); }
 inline double* d(N_Vector v) { return NV_DATA_S(v); }
 
-inline void linear_sum(double a, N_Vector x, double b, N_Vector y, N_Vector z) {
+CTRFORCE_VECTOR_CLONES inline void linear_sum(double a, N_Vector x, double b, N_Vector y, N_Vector z) {
   const double *xs = d(x), *ys = d(y);
   double* zs = d(z);
   for (sunindextype i = 0, n = len(x); i < n; ++i) zs[i] = a * xs[i] + b * ys[i];
@@ -31,7 +39,7 @@ inline void prod(N_Vector x, N_Vector y, N_Vector z) {
 inline void div(N_Vector x, N_Vector y, N_Vector z) {
   for (sunindextype i = 0, n = len(x); i < n; ++i) d(z)[i] = d(x)[i] / d(y)[i];
 }
-inline void scale(double c, N_Vector x, N_Vector z) {
+CTRFORCE_VECTOR_CLONES inline void scale(double c, N_Vector x, N_Vector z) {
   const double* xs = d(x);
   double* zs = d(z);
   for (sunindextype i = 0, n = len(x); i < n; ++i) zs[i] = c * xs[i];
@@ -117,7 +125,7 @@ inline double min_quotient(N_Vector num, N_Vector den) {
 // X_k (SUNDIALS passes the same vector, never an overlapping one): element i is read before it
 // is written and no iteration touches another's element, which is what `ivdep` promises.
 template <int NV>
-inline void combine(const double* c, const double* const* x, double* z, sunindextype n) {
+__attribute__((always_inline)) inline void combine(const double* c, const double* const* x, double* z, sunindextype n) {
 #pragma GCC ivdep
   for (sunindextype i = 0; i < n; ++i) {
     double s = c[0] * x[0][i];
@@ -125,7 +133,7 @@ inline void combine(const double* c, const double* const* x, double* z, sunindex
     z[i] = s;
   }
 }
-inline int linear_combination(int nv, double* c, N_Vector* X, N_Vector z) {
+CTRFORCE_VECTOR_CLONES inline int linear_combination(int nv, double* c, N_Vector* X, N_Vector z) {
   constexpr int kUnrolled = 8;
   const sunindextype n = len(z);
   double* zs = d(z);
@@ -151,7 +159,7 @@ inline int linear_combination(int nv, double* c, N_Vector* X, N_Vector z) {
   }
   return 0;
 }
-inline int scale_add_multi(int nv, double* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+CTRFORCE_VECTOR_CLONES inline int scale_add_multi(int nv, double* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
   for (sunindextype i = 0, n = len(x); i < n; ++i) {
     const double xi = d(x)[i];
     for (int k = 0; k < nv; ++k) d(Z[k])[i] = a[k] * xi + d(Y[k])[i];

@@ -91,8 +91,8 @@ inline void rod_rhs(const RhsData& d, double s, const double* y, double* dy) {
 
 inline int sundials_rhs(sunrealtype s, N_Vector y, N_Vector ydot, void* user) {
   const auto& d = *static_cast<const RhsData*>(user);
-  const double* yy = N_VGetArrayPointer(y);
-  double* dd = N_VGetArrayPointer(ydot);
+  const double* yy = NV_DATA_S(y);  // serial vectors (nvec::make): no call into the library
+  double* dd = NV_DATA_S(ydot);
   const int dim = d.layout.size();
   if (d.reverse) {
     for (int c = 0; c < d.copies; ++c) rod_rhs(d, d.s_flip - s, yy + c * dim, dd + c * dim);
