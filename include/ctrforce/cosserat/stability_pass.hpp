@@ -71,6 +71,45 @@ CTRFORCE_INLINE void MarginTracker::lower(double D, double s) {
 }
 #endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
 
+/// det(A) of a small square matrix in Eigen's fixed-size code: closed forms up to 4 x 4, a
+/// first-row expansion into those at 5 x 5 (three tubes), an LU beyond. The pass takes a few
+/// dozen per solve, and the dynamic-size LU was a fifth of a cold solve's pass.
+CTRFORCE_INLINE double small_determinant(const Eigen::MatrixXd& A);
+#if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
+template <int N>
+double fixed_determinant(const Eigen::MatrixXd& A) {
+  const Eigen::Matrix<double, N, N> F = A;
+  if constexpr (N <= 4) {
+    return F.determinant();
+  } else if constexpr (N == 5) {
+    double d = 0.0;
+    Eigen::Matrix4d minor;
+    for (int j = 0; j < 5; ++j) {
+      for (int c = 0, k = 0; c < 5; ++c)
+        if (c != j) minor.col(k++) = F.col(c).template tail<4>();
+      d += (j % 2 == 0 ? 1.0 : -1.0) * F(0, j) * minor.determinant();
+    }
+    return d;
+  } else {
+    return F.partialPivLu().determinant();
+  }
+}
+
+CTRFORCE_INLINE double small_determinant(const Eigen::MatrixXd& A) {
+  switch (A.rows()) {
+    case 1: return A(0, 0);
+    case 2: return fixed_determinant<2>(A);
+    case 3: return fixed_determinant<3>(A);
+    case 4: return fixed_determinant<4>(A);
+    case 5: return fixed_determinant<5>(A);
+    case 6: return fixed_determinant<6>(A);
+    case 7: return fixed_determinant<7>(A);
+    case 8: return fixed_determinant<8>(A);
+    default: return A.partialPivLu().determinant();
+  }
+}
+#endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
+
 /// The stability test of the equilibrium whose samples were recorded last (see
 /// CosseratStability): one stacked pass from the tip to the base at the stability tolerance,
 /// carrying the nominal state and one copy per configuration direction (tip tangent about
@@ -105,7 +144,8 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   }
   MarginTracker track(out, L);
   Eigen::MatrixXd U(nu, nu);
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  Eigen::MatrixXd shifted(nu, nu);
+  double last_D = 1.0;
   auto configuration = [&](int present) {  // U(s): columns = copies present, in angle units
     const int size = 2 + present;
     U.setZero(size, size);
@@ -119,8 +159,7 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
       // Material twist of tube i: Bishop-relative twist plus the Bishop frame's own rotation.
       for (int i = 0; i < present; ++i) U(2 + i, j) = (yc[L_.theta + i] - y[L_.theta + i] + phi.z()) / eps;
     }
-    lu.compute(U);
-    return lu.determinant();
+    return small_determinant(U);
   };
   w_.data_.copies = nu + 1;
   w_.data_.reverse = true;
@@ -168,10 +207,11 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   track.kink();
   if (transmission)
     for (int k = 1; k <= 16; ++k) {
-      lu.compute(U0 - (k / 16.0) * T);
-      track.add(L + k / 16.0, 0.0, lu.determinant());
+      shifted = U0 - (k / 16.0) * T;
+      last_D = small_determinant(shifted);
+      track.add(L + k / 16.0, 0.0, last_D);
     }
-  out.base_determinant = transmission ? lu.determinant() : D0;
+  out.base_determinant = transmission ? last_D : D0;
   out.computed = std::isfinite(out.base_determinant);
   out.stable = out.computed && out.margin > m_.options().stability_threshold;
   return out;
