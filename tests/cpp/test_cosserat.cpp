@@ -312,3 +312,36 @@ TEST(Cosserat, ConcurrentUseOfOneSolverIsAnError) {
   EXPECT_GT(errors, 0) << "the second thread's use was never detected";
   EXPECT_GT(done, 0);
 }
+
+TEST(Cosserat, ShootingJacobianMatchesDifferencesOfTheResidual) {
+  // The Jacobi fields' Jacobian against central differences of plain residual passes, at a
+  // generic guess and under point, tip and distributed loads (tight tolerances, so that the
+  // differences resolve the derivative).
+  Robot r;
+  r.tubes = {tube(1.2e-3, 1.0e-3, 0.15, 0.08, 8.0), tube(1.6e-3, 1.3e-3, 0.10, 0.06, 12.0),
+             tube(2.0e-3, 1.7e-3, 0.06, 0.04, 5.0)};
+  CosseratOptions o;
+  o.relative_tolerance = 1e-11;
+  o.absolute_tolerance = 1e-13;
+  const CosseratModel model(r, o);
+  CosseratWorkspace ws(model);
+  detail::Shooting shooting(model, ws);
+  const Actuation q = make_q({0.3, -1.1, 2.0}, {0.2, 0.13, 0.08});
+  Loads loads = Loads::tip(Eigen::Vector3d(0.02, -0.01, 0.005), q.robot_length());
+  loads.point_forces.push_back({0.09, Eigen::Vector3d(-0.01, 0.015, 0.0)});
+  loads.distributed_forces.push_back({0.05, 0.12, Eigen::Vector3d(0.0, 0.05, -0.02)});
+  shooting.prepare(q, loads, 1.0);
+  Eigen::VectorXd x(model.unknown_count());
+  x << 0.8, -1.5, 2.0, -0.7, 0.4;
+  Eigen::VectorXd r0, rp, rm;
+  Eigen::MatrixXd J;
+  ASSERT_TRUE(shooting.integrate(x, r0, &J));
+  for (int j = 0; j < x.size(); ++j) {
+    const double h = 1e-5;
+    ASSERT_TRUE(shooting.residual(x + h * Eigen::VectorXd::Unit(x.size(), j), rp));
+    ASSERT_TRUE(shooting.residual(x - h * Eigen::VectorXd::Unit(x.size(), j), rm));
+    const Eigen::VectorXd fd = (rp - rm) / (2 * h);
+    EXPECT_LT((J.col(j) - fd).norm(), 1e-6 * (1.0 + fd.norm()))
+        << "column " << j << "\nfields " << J.col(j).transpose() << "\ndifferences " << fd.transpose();
+  }
+}

@@ -746,7 +746,9 @@ def test_live_estimates_a_line_load_as_estimate_does(cli, coils, table2_path, tm
     ss_c), and CtrForce1 the resultant at the centroid."""
     a, b, forces = _live_and_estimate(cli, coils, table2_path, tmp_path, "line:3")
     assert "s_c" in a[0] and "Fx" in a[0] and "fx_1" not in a[0]
-    for c, tol in (("Fx", 2e-6), ("Fy", 2e-6), ("Fz", 2e-6), ("s_c", 1e-4)):
+    # Positions travel as float32; the resultant of a line basis amplifies their rounding more
+    # than point forces do (3e-6 N seen on a 60 mN load): 1e-5 N is 0.02 % of it.
+    for c, tol in (("Fx", 1e-5), ("Fy", 1e-5), ("Fz", 1e-5), ("s_c", 1e-4)):
         assert max(abs(float(x[c]) - float(y[c])) for x, y in zip(a, b)) < tol, c
     served = [float(v) for v in forces[39].metadata["ForceN"].split()]
     assert np.allclose(served, [float(a[39][c]) for c in ("Fx", "Fy", "Fz")], rtol=1e-5, atol=1e-9)

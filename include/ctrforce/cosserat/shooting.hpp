@@ -1,6 +1,6 @@
 // ctrforce — Cosserat shooting: the immutable model (robot, options, scalings), the per-solve
 // workspace (SUNDIALS integrators, sections, samples, the cached Jacobian) and one shooting
-// evaluation r(x) (with its Jacobian by internal numerical differentiation).
+// evaluation r(x) (with its Jacobian from the linearised rod equations).
 #pragma once
 
 #include <algorithm>
@@ -20,12 +20,8 @@
 #include "ctrforce/cosserat/stability_reuse.hpp"
 #include "ctrforce/cosserat/types.hpp"
 #include "ctrforce/solver/newton.hpp"
-#include "ctrforce/solver/num_diff.hpp"
 
 namespace ctrforce {
-
-/// Relative difference step of the stacked shooting Jacobian (scaled unknowns are O(1/m)).
-constexpr double kShootingDifferenceStep = 1e-7;
 
 /// The immutable part of the exact model: robot, options, stiffnesses, scalings. Cheap to share
 /// between threads; each thread solves with its own CosseratWorkspace.
@@ -123,6 +119,28 @@ class CosseratWorkspace {
   std::atomic<bool> in_use{false};  // a workspace serves one solve at a time
 };
 
+namespace detail {
+// A nominal copy and one Jacobi field per unknown (VariationLayout).
+inline int field_state_size(const CosseratModel& m) {
+  return m.layout().size() + m.unknown_count() * VariationLayout{m.layout().n}.size();
+}
+// The steps of a pass with fields follow the nominal state alone, as they did when the fields
+// were difference copies sharing its errors: the fields weigh nothing in the error norm, and
+// the nominal's weights are raised so that the norm over the whole state is the nominal's own.
+inline double field_raise(const CosseratModel& m) {
+  return std::sqrt(static_cast<double>(field_state_size(m)) / m.layout().size());
+}
+inline CosseratOptions nominal_steps(CosseratOptions o, const CosseratModel& m) {
+  o.relative_tolerance /= field_raise(m);
+  return o;
+}
+inline Eigen::VectorXd nominal_tolerances(const CosseratModel& m, double factor) {
+  Eigen::VectorXd atol = Eigen::VectorXd::Constant(field_state_size(m), 1e300);
+  atol.head(m.layout().size()) = m.absolute_tolerances() * (factor / field_raise(m));
+  return atol;
+}
+}  // namespace detail
+
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
 CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model) {
   const auto& L = model.layout();
@@ -130,8 +148,9 @@ CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model)
   data_.EI = model.EI();
   data_.EI_over_GJ = model.EI_over_GJ();
   single_ = detail::make_integrator(L.size(), &data_, model.options(), model.absolute_tolerances());
-  stacked_ = detail::make_integrator(L.size() * (model.unknown_count() + 1), &data_, model.options(),
-                                     model.absolute_tolerances());
+  stacked_ =
+      detail::make_integrator(detail::field_state_size(model), &data_, detail::nominal_steps(model.options(), model),
+                              detail::nominal_tolerances(model, 1.0));
   if (model.options().stability_check) {
     // The stability pass needs the sign of a determinant, not 1e-7 shapes: looser tolerances.
     CosseratOptions loose = model.options();
@@ -141,8 +160,9 @@ CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model)
     loose.relative_tolerance = tol;
     // Always Dormand-Prince (cheaper per pass than a lower order at this tolerance, and than
     // Adams, which restarts from order 1 at every section).
-    profile_ = std::make_unique<detail::ErkIntegrator>(L.size() * (model.unknown_count() + 1), &data_, loose,
-                                                       model.absolute_tolerances() * std::max(1.0, ratio));
+    profile_ = std::make_unique<detail::ErkIntegrator>(detail::field_state_size(model), &data_,
+                                                       detail::nominal_steps(loose, model),
+                                                       detail::nominal_tolerances(model, std::max(1.0, ratio)));
   }
 }
 #endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
@@ -165,8 +185,8 @@ class Shooting {
   void boundary_residual(const double* y_tip, const Eigen::VectorXd& uz_end, Eigen::Ref<Eigen::VectorXd> r) const;
 
   /// Integrate from s = 0 to beta_1. With `J` non-null, integrates the nominal copy and one
-  /// perturbed copy per unknown in one system (internal numerical differentiation: all copies
-  /// share the step sequence, so the difference quotients are smooth and accurate). Without `J`,
+  /// Jacobi field per unknown in one system (rod_rhs_with_variations: the residual's exact
+  /// derivatives along the nominal's step sequence). Without `J`,
   /// records samples (at transition points and at most output_spacing apart) so that the last
   /// plain evaluation doubles as the output. False on ODE failure.
   bool integrate(const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd* J);
@@ -175,8 +195,8 @@ class Shooting {
   /// about a third of a recording pass. For Newton's trial points far from convergence.
   bool residual(const Eigen::VectorXd& x, Eigen::VectorXd& r);
 
-  /// One pass from s = 0 to beta_1 of the nominal copy and, if `stacked`, one perturbed copy
-  /// per unknown (steps delta_). `at_point(s, section, y, uz_end)` sees the state at s = 0, at
+  /// One pass from s = 0 to beta_1 of the nominal copy and, if `stacked`, one Jacobi field
+  /// per unknown (VariationLayout, after the nominal). `at_point(s, section, y, uz_end)` sees the state at s = 0, at
   /// most `spacing` apart inside sections (0: no interior points) and at every section end.
   /// Leaves the end torsions per copy in uz_end_. False on ODE failure.
   template <typename AtPoint>
@@ -185,18 +205,12 @@ class Shooting {
     const int dim = L_.size();
     const int nu = m_.unknown_count();
     const int copies = stacked ? nu + 1 : 1;
-    w_.data_.copies = copies;
-    solver::NumDiffOptions nd;
-    nd.relative_step = nd.absolute_step = kShootingDifferenceStep;
-    delta_.resize(nu);
+    w_.data_.copies = 1;
+    w_.data_.variations = stacked ? nu : 0;
     double* y = ode.state();
+    double* v = y + dim;  // field j: the derivative of the state by unknown j
     initial_state(x, y);
-    for (int j = 0; j < copies - 1; ++j) {
-      delta_(j) = nd.step(x(j));
-      Eigen::VectorXd xp = x;
-      xp(j) += delta_(j);
-      initial_state(xp, y + (j + 1) * dim);
-    }
+    if (stacked) initial_fields(v);
     uz_end_.setConstant(L_.n, copies, std::numeric_limits<double>::quiet_NaN());
     at_point(0.0, 0, y, uz_end_);
     ode.begin();
@@ -208,7 +222,10 @@ class Shooting {
       if (len < 1e-9) {
         // Too short for the integrator: one explicit Euler step is exact to O(len^2).
         Eigen::VectorXd dy(ode.size());
-        for (int c = 0; c < copies; ++c) rod_rhs(w_.data_, g.s_begin, y + c * dim, dy.data() + c * dim);
+        if (stacked)
+          rod_rhs_with_variations(w_.data_, g.s_begin, y, dy.data(), v, dy.data() + dim);
+        else
+          rod_rhs(w_.data_, g.s_begin, y, dy.data());
         for (int i = 0; i < ode.size(); ++i) y[i] += len * dy(i);
       } else {
         if (!ode.restart(g.s_begin, g.s_end, record)) return false;
@@ -219,28 +236,33 @@ class Shooting {
           if (p < pieces) at_point(s_out, static_cast<int>(k), y, uz_end_);
         }
       }
-      for (int c = 0; c < copies; ++c) {
-        const double* yc = y + c * dim;
-        if (!Eigen::Map<const Eigen::VectorXd>(yc, dim).allFinite()) return false;
-        for (int i = 0; i < L_.n; ++i)
-          if (std::abs(w_.q_.beta(i) - g.s_end) <= 1e-12 * std::max(1.0, beta1)) uz_end_(i, c) = yc[L_.uz() + i];
-      }
+      if (!Eigen::Map<const Eigen::VectorXd>(y, ode.size()).allFinite()) return false;
+      for (int i = 0; i < L_.n; ++i)
+        if (std::abs(w_.q_.beta(i) - g.s_end) <= 1e-12 * std::max(1.0, beta1))
+          for (int c = 0; c < copies; ++c) uz_end_(i, c) = uz_of(y, c, i);
       at_point(g.s_end, static_cast<int>(k), y, uz_end_);
     }
     for (int i = 0; i < L_.n; ++i)
       for (int c = 0; c < copies; ++c)
-        if (std::isnan(uz_end_(i, c))) uz_end_(i, c) = y[c * dim + L_.uz() + i];  // beta_i == beta_1 merged
+        if (std::isnan(uz_end_(i, c))) uz_end_(i, c) = uz_of(y, c, i);  // beta_i == beta_1 merged
     return true;
   }
 
-  /// Forward-difference Jacobian from the perturbed copies of the last stacked sweep.
-  void difference_jacobian(const double* y, const Eigen::VectorXd& r, Eigen::MatrixXd& J) const;
+  /// The Jacobian of the residual from the fields of the last stacked sweep (uz_end_'s
+  /// columns 1..nu hold the fields' end torsions).
+  void field_jacobian(const double* y, Eigen::MatrixXd& J) const;
+  /// The fields at s = 0: the derivatives of initial_state by each scaled unknown.
+  void initial_fields(double* v) const;
+  /// Torsion uz_i of the nominal (c = 0) or of field c - 1 in a stacked state y.
+  double uz_of(const double* y, int c, int i) const {
+    return c == 0 ? y[L_.uz() + i]
+                  : y[L_.size() + (c - 1) * VariationLayout{L_.n}.size() + VariationLayout{L_.n}.uz() + i];
+  }
 
  private:
   const CosseratModel& m_;
   CosseratWorkspace& w_;
   const CosseratLayout& L_;
-  Eigen::VectorXd delta_;   // difference steps of the last stacked sweep
   Eigen::MatrixXd uz_end_;  // (n, copies) end torsions of the last sweep
 };
 
@@ -312,7 +334,7 @@ CTRFORCE_INLINE bool Shooting::integrate(const Eigen::VectorXd& x, Eigen::Vector
   if (!sweep(x, ode, J != nullptr, record, record ? m_.options().output_spacing : 0.0, capture)) return false;
   r.resize(m_.unknown_count());
   boundary_residual(ode.state(), uz_end_.col(0), r);
-  if (J) difference_jacobian(ode.state(), r, *J);
+  if (J) field_jacobian(ode.state(), *J);
   w_.last_x_ = x;
   w_.capture_valid_ = record && r.allFinite();
   w_.last_residual_ = solver::norm_of(r, solver::Norm::Infinity);
@@ -330,14 +352,37 @@ CTRFORCE_INLINE bool Shooting::residual(const Eigen::VectorXd& x, Eigen::VectorX
   return r.allFinite();
 }
 
-CTRFORCE_INLINE void Shooting::difference_jacobian(const double* y, const Eigen::VectorXd& r,
-                                                   Eigen::MatrixXd& J) const {
-  const int nu = m_.unknown_count();
+CTRFORCE_INLINE void Shooting::field_jacobian(const double* y, Eigen::MatrixXd& J) const {
+  const int nu = m_.unknown_count(), dim = L_.size();
+  const VariationLayout V{L_.n};
+  Eigen::Map<const Eigen::Matrix3d> R(y + L_.R);
+  const Eigen::Vector3d mB = R.transpose() * Eigen::Map<const Eigen::Vector3d>(y + L_.m);
   J.resize(nu, nu);
-  Eigen::VectorXd rp(nu);
+  for (int j = 0; j < nu; ++j) {  // boundary_residual's derivative along field j
+    const double* vj = y + dim + j * V.size();
+    const Eigen::Vector3d dmB = R.transpose() * Eigen::Map<const Eigen::Vector3d>(vj + V.m) +
+                                mB.cross(Eigen::Map<const Eigen::Vector3d>(vj + V.phi));
+    J(0, j) = dmB.x() / m_.tip_moment_scale();
+    J(1, j) = dmB.y() / m_.tip_moment_scale();
+    for (int i = 0; i < L_.n; ++i) J(2 + i, j) = m_.GJ()(i) * uz_end_(i, j + 1) / m_.tip_moment_scale();
+  }
+}
+
+CTRFORCE_INLINE void Shooting::initial_fields(double* v) const {
+  // initial_state is affine in x: each field is the difference of two initial states (exact).
+  const VariationLayout V{L_.n};
+  const int nu = m_.unknown_count(), dim = L_.size();
+  Eigen::VectorXd y0(dim), y1(dim);
+  initial_state(Eigen::VectorXd::Zero(nu), y0.data());
   for (int j = 0; j < nu; ++j) {
-    boundary_residual(y + (j + 1) * L_.size(), uz_end_.col(j + 1), rp);
-    J.col(j) = (rp - r) / delta_(j);
+    initial_state(Eigen::VectorXd::Unit(nu, j), y1.data());
+    double* vj = v + j * V.size();
+    std::fill(vj, vj + V.size(), 0.0);  // the base frame is clamped: no rotation
+    for (int k = 0; k < 3; ++k) vj[V.m + k] = y1(L_.m + k) - y0(L_.m + k);
+    for (int i = 0; i < L_.n; ++i) {
+      vj[V.theta + i] = y1(L_.theta + i) - y0(L_.theta + i);
+      vj[V.uz() + i] = y1(L_.uz() + i) - y0(L_.uz() + i);
+    }
   }
 }
 

@@ -1,6 +1,6 @@
-// ctrforce — the conjugate-point stability test of a Cosserat equilibrium: one stacked pass
-// from the tip to the base over the samples the last recorded shooting pass left in the
-// workspace (docs/explanation/stability.md).
+// ctrforce — the conjugate-point stability test of a Cosserat equilibrium: one pass with its
+// Jacobi fields from the tip to the base over the samples the last recorded shooting pass left
+// in the workspace (docs/explanation/stability.md).
 #pragma once
 
 #include <algorithm>
@@ -111,12 +111,13 @@ CTRFORCE_INLINE double small_determinant(const Eigen::MatrixXd& A) {
 #endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
 
 /// The stability test of the equilibrium whose samples were recorded last (see
-/// CosseratStability): one stacked pass from the tip to the base at the stability tolerance,
-/// carrying the nominal state and one copy per configuration direction (tip tangent about
-/// the Bishop x and y axes, each tube's twist where the tube ends). D(s) is the determinant of
-/// the copies' configuration variations at s (tangent rotation, material twist of the tubes
-/// present), evaluated at every section end and at most `stability_spacing` apart, then
-/// continued through the transmissions behind the base. Does not touch the recorded samples.
+/// CosseratStability): one pass from the tip to the base at the stability tolerance, carrying
+/// the nominal state and one linearised variation (Jacobi field, rod_rhs_with_variations) per
+/// configuration direction (tip tangent about the Bishop x and y axes, each tube's twist
+/// where the tube ends). D(s) is the determinant of the fields' configuration parts at s
+/// (tangent rotation, material twist of the tubes present), evaluated at every section end
+/// and at most `stability_spacing` apart, then continued through the transmissions behind the
+/// base. Does not touch the recorded samples.
 class StabilityPass {
  public:
   StabilityPass(const CosseratModel& model, CosseratWorkspace& ws) : m_(model), w_(ws), L_(model.layout()) {}
@@ -133,40 +134,41 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   CosseratStability out;
   if (!w_.profile_ || w_.rec_s_.empty()) return out;
   const int dim = L_.size(), n = L_.n, nu = m_.unknown_count();
-  const double L = w_.q_.beta(0), eps = 1e-7;
+  const VariationLayout V{n};
+  const int vdim = V.size();
+  const double L = w_.q_.beta(0);
   OdeIntegrator& ode = *w_.profile_;
   double* y = ode.state();
+  double* v = y + dim;  // column j: the Jacobi field started by configuration direction j
   const double* tip = w_.rec_y_.data() + (w_.rec_s_.size() - 1) * dim;
-  for (int c = 0; c <= nu; ++c) std::copy(tip, tip + dim, y + c * dim);
-  for (int j = 0; j < 2; ++j) {  // tip tangent rotated about Bishop x, y
-    Eigen::Map<Eigen::Matrix3d> R(y + (j + 1) * dim + L_.R);
-    R = R * Eigen::AngleAxisd(eps, Eigen::Vector3d::Unit(j)).toRotationMatrix();
-  }
+  std::copy(tip, tip + dim, y);
+  std::fill(v, v + nu * vdim, 0.0);
+  for (int j = 0; j < 2; ++j) v[j * vdim + V.phi + j] = 1.0;  // tip tangent rotated about Bishop x, y
   MarginTracker track(out, L);
   Eigen::MatrixXd U(nu, nu);
   Eigen::MatrixXd shifted(nu, nu);
   double last_D = 1.0;
-  auto configuration = [&](int present) {  // U(s): columns = copies present, in angle units
+  auto configuration = [&](int present) {  // U(s): columns = fields started so far, in angle units
     const int size = 2 + present;
     U.setZero(size, size);
-    Eigen::Map<const Eigen::Matrix3d> R0(y + L_.R);
     for (int j = 0; j < size; ++j) {
-      const double* yc = y + (j + 1) * dim;
-      const Eigen::Matrix3d dR = R0.transpose() * Eigen::Map<const Eigen::Matrix3d>(yc + L_.R);
-      const Eigen::Vector3d phi(0.5 * (dR(2, 1) - dR(1, 2)), 0.5 * (dR(0, 2) - dR(2, 0)), 0.5 * (dR(1, 0) - dR(0, 1)));
-      U(0, j) = phi.x() / eps;
-      U(1, j) = phi.y() / eps;
+      const double* vc = v + j * vdim;
+      U(0, j) = vc[V.phi + 0];
+      U(1, j) = vc[V.phi + 1];
       // Material twist of tube i: Bishop-relative twist plus the Bishop frame's own rotation.
-      for (int i = 0; i < present; ++i) U(2 + i, j) = (yc[L_.theta + i] - y[L_.theta + i] + phi.z()) / eps;
+      for (int i = 0; i < present; ++i) U(2 + i, j) = vc[V.theta + i] + vc[V.phi + 2];
     }
     return small_determinant(U);
   };
-  w_.data_.copies = nu + 1;
+  w_.data_.variations = nu;
   w_.data_.reverse = true;
   w_.data_.s_flip = L;
   struct Restore {  // the forward passes must not see the reversal
     RhsData& d;
-    ~Restore() { d.reverse = false; }
+    ~Restore() {
+      d.reverse = false;
+      d.variations = 0;
+    }
   } restore{w_.data_};
   ode.begin();
   // Points no denser than the shape's own output.
@@ -175,11 +177,11 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   for (int k = static_cast<int>(w_.sections_.size()) - 1; k >= 0; --k) {
     const Section& g = w_.sections_geom_[k];
     w_.data_.section = &w_.sections_[k];
-    for (; present < g.tube_count; ++present) y[(present + 3) * dim + L_.theta + present] += eps;  // tube ends here
+    for (; present < g.tube_count; ++present) v[(present + 2) * vdim + V.theta + present] = 1.0;  // tube ends here
     const double t0 = L - g.s_end, t1 = L - g.s_begin, len = g.length();
     if (len < 1e-9) {
       Eigen::VectorXd dy(ode.size());
-      for (int c = 0; c <= nu; ++c) rod_rhs(w_.data_, g.s_end, y + c * dim, dy.data() + c * dim);
+      rod_rhs_with_variations(w_.data_, g.s_end, y, dy.data(), v, dy.data() + dim);
       for (int i = 0; i < ode.size(); ++i) y[i] -= len * dy(i);
       continue;
     }
@@ -202,7 +204,7 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
     const double lt = m_.robot().tubes[i].length() - w_.q_.beta(i);
     if (lt <= 0.0) continue;
     transmission = true;
-    for (int j = 0; j < nu; ++j) T(2 + i, j) = lt * (y[(j + 1) * dim + L_.uz() + i] - y[L_.uz() + i]) / eps;
+    for (int j = 0; j < nu; ++j) T(2 + i, j) = lt * v[j * vdim + V.uz() + i];
   }
   track.kink();
   if (transmission)
