@@ -128,7 +128,8 @@ std::vector<Actuation> sweep_configurations(const Robot& robot, int count, unsig
 
 /// A cold solve under a 0.05 N lateral tip force at each of 30 random configurations of a
 /// paper robot (1: Table 1, 2: Table 2), defaults. Counters: the per-configuration times
-/// (the fastest of the benchmark's iterations) as median, 90th percentile and maximum, and the
+/// (the fastest of the benchmark's 10 iterations, so that one busy moment of this noisy
+/// machine does not set the maximum) as median, 90th percentile and maximum, and the
 /// configurations whose first equilibrium was unstable (the stable-branch search ran).
 void BM_CosseratColdLoaded(benchmark::State& state) {
   const std::string file = state.range(0) == 1 ? "/robots/paper_table1.toml" : "/robots/paper_table2.toml";
@@ -173,5 +174,5 @@ BENCHMARK(BM_CosseratWarmPath)
     ->ArgsProduct({{0, 20}, {0, 1}, {0, 1}, {0, 1}})
     ->ArgNames({"mN", "adams", "stability", "matched"})
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_CosseratColdLoaded)->Arg(1)->Arg(2)->ArgName("table")->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_CosseratColdLoaded)->Arg(1)->Arg(2)->ArgName("table")->Unit(benchmark::kMillisecond)->Iterations(10);
 BENCHMARK_MAIN();
