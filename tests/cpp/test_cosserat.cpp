@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "ctrforce/cosserat.hpp"
+#include "ctrforce/simulation/paper.hpp"
 #include "ctrforce/simulation/testing.hpp"
 #include "test_support.hpp"
 
@@ -344,4 +345,25 @@ TEST(Cosserat, ShootingJacobianMatchesDifferencesOfTheResidual) {
     EXPECT_LT((J.col(j) - fd).norm(), 1e-6 * (1.0 + fd.norm()))
         << "column " << j << "\nfields " << J.col(j).transpose() << "\ndifferences " << fd.transpose();
   }
+}
+
+TEST(Cosserat, SectionsTooShortToIntegrateMatchMergedBreaks) {
+  // A point force 5e-10 m beyond a tube's end leaves a section too short for the integrator
+  // (the explicit Euler step of every pass, the Jacobi fields' included): the same shape,
+  // Newton count and stability verdict as with the force at the end itself.
+  CosseratSolver solver(paper_table2_robot());
+  const Actuation q = make_q({0.4, -0.9, 1.7}, {0.2, 0.12, 0.06});
+  auto solve_with_force_at = [&](double s) {
+    Loads loads = Loads::tip(Eigen::Vector3d(0.01, -0.02, 0.0), q.robot_length());
+    loads.point_forces.push_back({s, Eigen::Vector3d(0.0, 0.03, 0.01)});
+    return solver.solve(q, loads);
+  };
+  const CosseratResult merged = solve_with_force_at(0.12);
+  const CosseratResult tiny = solve_with_force_at(0.12 + 5e-10);
+  ASSERT_TRUE(merged.converged() && tiny.converged());
+  EXPECT_LT((merged.tip_position() - tiny.tip_position()).norm(), 1e-9);
+  EXPECT_EQ(merged.stability.stable, tiny.stability.stable);
+  EXPECT_NEAR(merged.stability.margin, tiny.stability.margin, 1e-6);
+  EXPECT_NEAR(merged.stability.base_determinant / tiny.stability.base_determinant, 1.0, 1e-6);
+  EXPECT_EQ(merged.stability.conjugate_points, tiny.stability.conjugate_points);
 }
