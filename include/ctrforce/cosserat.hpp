@@ -24,6 +24,7 @@
 //   cosserat/rod.hpp         state layout and right-hand side
 //   cosserat/integrator.hpp  SUNDIALS ARKODE / CVODE integrators
 //   cosserat/shooting.hpp    CosseratModel (immutable), CosseratWorkspace (per thread), one shot
+//   cosserat/unloaded.hpp    the unloaded problem's residual on its equilibria's manifold (m = 0)
 //   cosserat/samples.hpp     the recorded backbone read back (positions, force, energy, result)
 //   cosserat/stability_pass.hpp   the conjugate-point stability test
 //   cosserat/stability_reuse.hpp  carrying a stability verdict along a warm path

@@ -137,3 +137,51 @@ TEST(Rod, ReversedVariationsChangeSign) {
   N_VDestroy(B);
   SUNContext_Free(&ctx);
 }
+
+TEST(Rod, UnloadedVariationsAreTheFullOnesWithoutMoments) {
+  // With no force and no moment in the nominal, variations without a moment part keep none:
+  // the fields without moments (VariationLayout::without_moments) and the torsion state's
+  // fields (TorsionLayout) are the full linearisation's parts, and the torsion state's
+  // right-hand side is the full one's tail.
+  for (const auto& [n, present] : {std::pair{1, 1}, {2, 2}, {3, 3}, {3, 2}}) {
+    RodCase c = random_case(n, present, 41 + n * 7 + present);
+    c.section.n_mid.setZero();
+    c.section.w.setZero();
+    const CosseratLayout& L = c.data.layout;
+    c.y.segment<3>(L.m).setZero();
+    const VariationLayout V{n}, W = VariationLayout::without_moments(n);
+    const TorsionLayout T{n};
+    const int count = 3;
+    std::mt19937 rng(3 * n + present);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    Eigen::MatrixXd v = Eigen::MatrixXd::Zero(V.size(), count), w(W.size(), count), t(T.size(), count);
+    for (int j = 0; j < count; ++j) {
+      for (int k = 0; k < V.size(); ++k)
+        if (k < V.m || k >= V.theta) v(k, j) = u(rng);  // no moment part
+      w.col(j) << v.col(j).head<3>(), v.col(j).tail(2 * n);
+      t.col(j) = v.col(j).tail(2 * n);
+    }
+    const double s = 0.02;
+    Eigen::VectorXd dy(L.size()), dy_w(L.size());
+    Eigen::MatrixXd dv(V.size(), count), dw(W.size(), count), dt(T.size(), count);
+    c.data.variations = count;
+    rod_rhs_with_variations(c.data, s, c.y.data(), dy.data(), v.data(), dv.data());
+    c.data.unloaded = true;
+    rod_rhs_with_variations(c.data, s, c.y.data(), dy_w.data(), w.data(), dw.data());
+    c.data.unloaded = false;
+    c.data.torsion = true;
+    Eigen::VectorXd yt = c.y.tail(2 * n), state(T.size() * (1 + count)), rate(T.size() * (1 + count));
+    state << yt, Eigen::Map<const Eigen::VectorXd>(t.data(), t.size());
+    state_rhs(c.data, s, state.data(), rate.data());
+    EXPECT_EQ((dy_w - dy).norm(), 0.0) << "n = " << n;
+    EXPECT_LT((rate.head(2 * n) - dy.tail(2 * n)).norm(), 1e-14 * (1.0 + dy.norm())) << "n = " << n;
+    for (int j = 0; j < count; ++j) {
+      EXPECT_LT(dv.col(j).segment<3>(V.m).norm(), 1e-15) << "a moment variation appeared, field " << j;
+      Eigen::VectorXd expect_w(W.size());
+      expect_w << dv.col(j).head<3>(), dv.col(j).tail(2 * n);
+      EXPECT_LT((dw.col(j) - expect_w).norm(), 1e-13 * (1.0 + expect_w.norm())) << "n = " << n << ", field " << j;
+      EXPECT_LT((rate.segment(T.size() * (1 + j), T.size()) - dv.col(j).tail(2 * n)).norm(), 1e-13 * (1.0 + dv.norm()))
+          << "torsion field " << j << ", n = " << n;
+    }
+  }
+}

@@ -19,6 +19,7 @@
 #include "ctrforce/cosserat/rod.hpp"
 #include "ctrforce/cosserat/stability_reuse.hpp"
 #include "ctrforce/cosserat/types.hpp"
+#include "ctrforce/cosserat/unloaded.hpp"
 #include "ctrforce/solver/newton.hpp"
 
 namespace ctrforce {
@@ -103,7 +104,9 @@ class CosseratWorkspace {
   CosseratWorkspace& operator=(const CosseratWorkspace&) = delete;
 
   detail::RhsData data_;
-  std::unique_ptr<detail::OdeIntegrator> single_, stacked_, profile_;
+  // Index 1: the passes of an unloaded problem (the torsion state for Newton, fewer and
+  // smaller fields: FieldPass).
+  std::unique_ptr<detail::OdeIntegrator> single_[2], stacked_[2], profile_[2];
   Actuation q_;
   std::vector<detail::SectionData> sections_;
   std::vector<Section> sections_geom_;
@@ -112,6 +115,8 @@ class CosseratWorkspace {
   Eigen::VectorXd last_x_;
   double last_residual_ = std::numeric_limits<double>::infinity();
   bool capture_valid_ = false;
+  bool unloaded_ = false;           // the prepared problem carries no force (UnloadedShooting)
+  bool jacobian_unloaded_ = false;  // the cached Jacobian is of the unloaded formulation
   double prepared_scale_ = 1.0;
   double first_converged_rate_ = 0.0;  // running share of solves converged at their first residual
   solver::JacobianCache jacobian;
@@ -120,23 +125,42 @@ class CosseratWorkspace {
 };
 
 namespace detail {
-// A nominal copy and one Jacobi field per unknown (VariationLayout).
-inline int field_state_size(const CosseratModel& m) {
-  return m.layout().size() + m.unknown_count() * VariationLayout{m.layout().n}.size();
-}
+/// What a pass integrates: a nominal copy (CosseratLayout, or an unloaded problem's
+/// TorsionLayout), then `fields` Jacobi fields of `field_size` values each. Newton's Jacobian
+/// takes one field per unknown; unloaded, the torsion state and one torsion field per torsion
+/// unknown (UnloadedShooting). The stability test takes one per configuration direction
+/// (2 + n); unloaded, its fields have no moment part (VariationLayout::without_moments) and
+/// its two tip rotations are not integrated: with no force they rotate the whole rod
+/// rigidly, so their fields are the frame's own R(s)^T R(L) e_x, e_y.
+struct FieldPass {
+  int nominal = 0, fields = 0, field_size = 0;
+  int size() const { return nominal + fields * field_size; }
+
+  static FieldPass plain(const CosseratLayout& L, bool unloaded) {
+    return {unloaded ? TorsionLayout{L.n}.size() : L.size(), 0, 0};
+  }
+  static FieldPass jacobian(const CosseratLayout& L, bool unloaded) {
+    const TorsionLayout T{L.n};
+    return unloaded ? FieldPass{T.size(), L.n, T.size()} : FieldPass{L.size(), L.n + 2, VariationLayout{L.n}.size()};
+  }
+  static FieldPass stability(const CosseratLayout& L, bool unloaded) {
+    return unloaded ? FieldPass{L.size(), L.n, VariationLayout::without_moments(L.n).size()}
+                    : FieldPass{L.size(), L.n + 2, VariationLayout{L.n}.size()};
+  }
+};
 // The steps of a pass with fields follow the nominal state alone, as they did when the fields
 // were difference copies sharing its errors: the fields weigh nothing in the error norm, and
 // the nominal's weights are raised so that the norm over the whole state is the nominal's own.
-inline double field_raise(const CosseratModel& m) {
-  return std::sqrt(static_cast<double>(field_state_size(m)) / m.layout().size());
-}
-inline CosseratOptions nominal_steps(CosseratOptions o, const CosseratModel& m) {
-  o.relative_tolerance /= field_raise(m);
+inline double field_raise(const FieldPass& f) { return std::sqrt(static_cast<double>(f.size()) / f.nominal); }
+inline CosseratOptions nominal_steps(CosseratOptions o, const FieldPass& f) {
+  o.relative_tolerance /= field_raise(f);
   return o;
 }
-inline Eigen::VectorXd nominal_tolerances(const CosseratModel& m, double factor) {
-  Eigen::VectorXd atol = Eigen::VectorXd::Constant(field_state_size(m), 1e300);
-  atol.head(m.layout().size()) = m.absolute_tolerances() * (factor / field_raise(m));
+/// The absolute tolerances of a pass: the model's for the nominal (the torsion state's part of
+/// them when that is the nominal), raised, times `factor`.
+inline Eigen::VectorXd nominal_tolerances(const CosseratModel& m, const FieldPass& f, double factor) {
+  Eigen::VectorXd atol = Eigen::VectorXd::Constant(f.size(), 1e300);
+  atol.head(f.nominal) = m.absolute_tolerances().tail(f.nominal) * (factor / field_raise(f));
   return atol;
 }
 }  // namespace detail
@@ -147,10 +171,13 @@ CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model)
   data_.layout = L;
   data_.EI = model.EI();
   data_.EI_over_GJ = model.EI_over_GJ();
-  single_ = detail::make_integrator(L.size(), &data_, model.options(), model.absolute_tolerances());
-  stacked_ =
-      detail::make_integrator(detail::field_state_size(model), &data_, detail::nominal_steps(model.options(), model),
-                              detail::nominal_tolerances(model, 1.0));
+  for (int unloaded = 0; unloaded < 2; ++unloaded) {
+    const auto p = detail::FieldPass::plain(L, unloaded == 1), f = detail::FieldPass::jacobian(L, unloaded == 1);
+    single_[unloaded] =
+        detail::make_integrator(p.size(), &data_, model.options(), detail::nominal_tolerances(model, p, 1.0));
+    stacked_[unloaded] = detail::make_integrator(f.size(), &data_, detail::nominal_steps(model.options(), f),
+                                                 detail::nominal_tolerances(model, f, 1.0));
+  }
   if (model.options().stability_check) {
     // The stability pass needs the sign of a determinant, not 1e-7 shapes: looser tolerances.
     CosseratOptions loose = model.options();
@@ -160,9 +187,12 @@ CTRFORCE_INLINE CosseratWorkspace::CosseratWorkspace(const CosseratModel& model)
     loose.relative_tolerance = tol;
     // Always Dormand-Prince (cheaper per pass than a lower order at this tolerance, and than
     // Adams, which restarts from order 1 at every section).
-    profile_ = std::make_unique<detail::ErkIntegrator>(detail::field_state_size(model), &data_,
-                                                       detail::nominal_steps(loose, model),
-                                                       detail::nominal_tolerances(model, std::max(1.0, ratio)));
+    for (int unloaded = 0; unloaded < 2; ++unloaded) {
+      const auto f = detail::FieldPass::stability(L, unloaded == 1);
+      profile_[unloaded] =
+          std::make_unique<detail::ErkIntegrator>(f.size(), &data_, detail::nominal_steps(loose, f),
+                                                  detail::nominal_tolerances(model, f, std::max(1.0, ratio)));
+    }
   }
 }
 #endif  // CTRFORCE_DEFINE_COSSERAT_SHOOTING
@@ -175,8 +205,9 @@ class Shooting {
  public:
   Shooting(const CosseratModel& model, CosseratWorkspace& ws) : m_(model), w_(ws), L_(model.layout()) {}
 
-  /// Sections and their constant data for this actuation and load.
-  void prepare(const Actuation& q, const Loads& loads_unscaled, double scale);
+  /// Sections and their constant data for this actuation and load. With no force anywhere
+  /// (at this scale) and `reduce`, Newton's residual and Jacobian are UnloadedShooting's.
+  void prepare(const Actuation& q, const Loads& loads_unscaled, double scale, bool reduce = true);
 
   void initial_state(const Eigen::VectorXd& x, double* y) const;
 
@@ -184,32 +215,44 @@ class Shooting {
   /// where each tube ended.
   void boundary_residual(const double* y_tip, const Eigen::VectorXd& uz_end, Eigen::Ref<Eigen::VectorXd> r) const;
 
-  /// Integrate from s = 0 to beta_1. With `J` non-null, integrates the nominal copy and one
-  /// Jacobi field per unknown in one system (rod_rhs_with_variations: the residual's exact
-  /// derivatives along the nominal's step sequence). Without `J`,
+  /// Integrate from s = 0 to beta_1. With `J` non-null, integrates the nominal copy and its
+  /// Jacobi fields (FieldPass::jacobian) in one system (rod_rhs_with_variations: the residual's
+  /// exact derivatives along the nominal's step sequence). Without `J`,
   /// records samples (at transition points and at most output_spacing apart) so that the last
-  /// plain evaluation doubles as the output. False on ODE failure.
+  /// plain evaluation doubles as the output. r: the residual Newton solves (UnloadedShooting's
+  /// on an unloaded problem); the workspace keeps the full residual's norm. False on ODE failure.
   bool integrate(const Eigen::VectorXd& x, Eigen::VectorXd& r, Eigen::MatrixXd* J);
 
   /// The residual alone: a plain pass that records nothing (no output points, no step cap),
-  /// about a third of a recording pass. For Newton's trial points far from convergence.
+  /// about a third of a recording pass; of the torsion state alone on an unloaded problem. For
+  /// Newton's trial points far from convergence.
   bool residual(const Eigen::VectorXd& x, Eigen::VectorXd& r);
 
-  /// One pass from s = 0 to beta_1 of the nominal copy and, if `stacked`, one Jacobi field
-  /// per unknown (VariationLayout, after the nominal). `at_point(s, section, y, uz_end)` sees the state at s = 0, at
+  /// One pass from s = 0 to beta_1 of the nominal copy and, if `stacked`, its Jacobi fields
+  /// (FieldPass, after the nominal); on an unloaded problem, unless it records, of the torsion
+  /// state alone. `at_point(s, section, y, uz_end)` sees the state at s = 0, at
   /// most `spacing` apart inside sections (0: no interior points) and at every section end.
   /// Leaves the end torsions per copy in uz_end_. False on ODE failure.
   template <typename AtPoint>
   bool sweep(const Eigen::VectorXd& x, OdeIntegrator& ode, bool stacked, bool record, double spacing,
              AtPoint&& at_point) {
-    const int dim = L_.size();
-    const int nu = m_.unknown_count();
-    const int copies = stacked ? nu + 1 : 1;
+    const bool torsion = w_.unloaded_ && !record;
+    const FieldPass f = stacked ? FieldPass::jacobian(L_, torsion) : FieldPass::plain(L_, torsion);
+    const int dim = f.nominal;
+    const int copies = f.fields + 1;
     w_.data_.copies = 1;
-    w_.data_.variations = stacked ? nu : 0;
+    w_.data_.variations = f.fields;
+    w_.data_.torsion = torsion;
+    w_.data_.unloaded = false;
     double* y = ode.state();
     double* v = y + dim;  // field j: the derivative of the state by unknown j
-    initial_state(x, y);
+    if (torsion) {        // the tail of the full initial state
+      y_full_.resize(L_.size());
+      initial_state(x, y_full_.data());
+      std::copy(y_full_.data() + L_.theta, y_full_.data() + L_.size(), y);
+    } else {
+      initial_state(x, y);
+    }
     if (stacked) initial_fields(v);
     uz_end_.setConstant(L_.n, copies, std::numeric_limits<double>::quiet_NaN());
     at_point(0.0, 0, y, uz_end_);
@@ -222,10 +265,7 @@ class Shooting {
       if (len < 1e-9) {
         // Too short for the integrator: one explicit Euler step is exact to O(len^2).
         Eigen::VectorXd dy(ode.size());
-        if (stacked)
-          rod_rhs_with_variations(w_.data_, g.s_begin, y, dy.data(), v, dy.data() + dim);
-        else
-          rod_rhs(w_.data_, g.s_begin, y, dy.data());
+        state_rhs(w_.data_, g.s_begin, y, dy.data());
         for (int i = 0; i < ode.size(); ++i) y[i] += len * dy(i);
       } else {
         if (!ode.restart(g.s_begin, g.s_end, record)) return false;
@@ -251,23 +291,30 @@ class Shooting {
   /// The Jacobian of the residual from the fields of the last stacked sweep (uz_end_'s
   /// columns 1..nu hold the fields' end torsions).
   void field_jacobian(const double* y, Eigen::MatrixXd& J) const;
-  /// The fields at s = 0: the derivatives of initial_state by each scaled unknown.
+  /// The fields at s = 0: the derivatives of initial_state by each scaled unknown (by each
+  /// torsion unknown on an unloaded problem).
   void initial_fields(double* v) const;
   /// Torsion uz_i of the nominal (c = 0) or of field c - 1 in a stacked state y.
   double uz_of(const double* y, int c, int i) const {
-    return c == 0 ? y[L_.uz() + i]
-                  : y[L_.size() + (c - 1) * VariationLayout{L_.n}.size() + VariationLayout{L_.n}.uz() + i];
+    if (w_.data_.torsion) return y[c * TorsionLayout{L_.n}.size() + TorsionLayout{L_.n}.uz() + i];
+    const VariationLayout V = w_.data_.field_layout();
+    return c == 0 ? y[L_.uz() + i] : y[L_.size() + (c - 1) * V.size() + V.uz() + i];
   }
 
  private:
+  /// The full residual of the last sweep, ending in state y (a torsion sweep's: m = 0 at the
+  /// tip), its norm kept in the workspace; then UnloadedShooting's rows on an unloaded problem.
+  void sweep_residual(const Eigen::VectorXd& x, const double* y, Eigen::VectorXd& r);
+
   const CosseratModel& m_;
   CosseratWorkspace& w_;
   const CosseratLayout& L_;
   Eigen::MatrixXd uz_end_;  // (n, copies) end torsions of the last sweep
+  Eigen::VectorXd y_full_;  // a torsion sweep's full initial state
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
-CTRFORCE_INLINE void Shooting::prepare(const Actuation& q, const Loads& loads_unscaled, double scale) {
+CTRFORCE_INLINE void Shooting::prepare(const Actuation& q, const Loads& loads_unscaled, double scale, bool reduce) {
   // Everything in place (sections, their vectors, the break list): a warm solve allocates
   // nothing here. The scale multiplies forces only, so the unscaled loads serve.
   const Loads& loads = loads_unscaled;
@@ -289,6 +336,7 @@ CTRFORCE_INLINE void Shooting::prepare(const Actuation& q, const Loads& loads_un
     for (const auto& df : loads.distributed_forces)
       if (df.s_begin <= d.s_mid && d.s_mid <= df.s_end) d.w += scale * df.force_per_length_world;
   }
+  w_.unloaded_ = reduce && UnloadedShooting::applies(w_.sections_);
 }
 
 CTRFORCE_INLINE void Shooting::initial_state(const Eigen::VectorXd& x, double* y) const {
@@ -330,29 +378,40 @@ CTRFORCE_INLINE bool Shooting::integrate(const Eigen::VectorXd& x, Eigen::Vector
     w_.rec_s_.push_back(s);
     w_.rec_y_.insert(w_.rec_y_.end(), y, y + dim);
   };
-  OdeIntegrator& ode = J ? *w_.stacked_ : *w_.single_;
+  OdeIntegrator& ode = J ? *w_.stacked_[w_.unloaded_] : *w_.single_[0];
   if (!sweep(x, ode, J != nullptr, record, record ? m_.options().output_spacing : 0.0, capture)) return false;
-  r.resize(m_.unknown_count());
-  boundary_residual(ode.state(), uz_end_.col(0), r);
   if (J) field_jacobian(ode.state(), *J);
-  w_.last_x_ = x;
+  sweep_residual(x, ode.state(), r);
   w_.capture_valid_ = record && r.allFinite();
-  w_.last_residual_ = solver::norm_of(r, solver::Norm::Infinity);
   return r.allFinite();
 }
 
 CTRFORCE_INLINE bool Shooting::residual(const Eigen::VectorXd& x, Eigen::VectorXd& r) {
   w_.capture_valid_ = false;
-  OdeIntegrator& ode = *w_.single_;
+  OdeIntegrator& ode = *w_.single_[w_.unloaded_];
   if (!sweep(x, ode, false, false, 0.0, [](double, int, const double*, const Eigen::MatrixXd&) {})) return false;
-  r.resize(m_.unknown_count());
-  boundary_residual(ode.state(), uz_end_.col(0), r);
-  w_.last_x_ = x;
-  w_.last_residual_ = solver::norm_of(r, solver::Norm::Infinity);
+  sweep_residual(x, ode.state(), r);
   return r.allFinite();
 }
 
+CTRFORCE_INLINE void Shooting::sweep_residual(const Eigen::VectorXd& x, const double* y, Eigen::VectorXd& r) {
+  r.resize(m_.unknown_count());
+  if (w_.data_.torsion) {
+    r.head<2>().setZero();
+    for (int i = 0; i < L_.n; ++i) r(2 + i) = m_.GJ()(i) * uz_end_(i, 0) / m_.tip_moment_scale();
+  } else {
+    boundary_residual(y, uz_end_.col(0), r);
+  }
+  w_.last_x_ = x;
+  w_.last_residual_ = solver::norm_of(r, solver::Norm::Infinity);
+  if (w_.unloaded_) UnloadedShooting::residual(x, m_.moment_scale() / m_.tip_moment_scale(), r);
+}
+
 CTRFORCE_INLINE void Shooting::field_jacobian(const double* y, Eigen::MatrixXd& J) const {
+  if (w_.unloaded_) {
+    UnloadedShooting::jacobian(uz_end_, m_.GJ(), m_.tip_moment_scale(), m_.moment_scale() / m_.tip_moment_scale(), J);
+    return;
+  }
   const int nu = m_.unknown_count(), dim = L_.size();
   const VariationLayout V{L_.n};
   Eigen::Map<const Eigen::Matrix3d> R(y + L_.R);
@@ -369,6 +428,12 @@ CTRFORCE_INLINE void Shooting::field_jacobian(const double* y, Eigen::MatrixXd& 
 }
 
 CTRFORCE_INLINE void Shooting::initial_fields(double* v) const {
+  if (w_.unloaded_) {
+    Eigen::VectorXd transmission(L_.n);
+    for (int i = 0; i < L_.n; ++i) transmission(i) = m_.robot().tubes[i].length() - w_.q_.beta(i);
+    UnloadedShooting::initial_fields(m_.GJ(), transmission, m_.moment_scale(), v);
+    return;
+  }
   // initial_state is affine in x: each field is the difference of two initial states (exact).
   const VariationLayout V{L_.n};
   const int nu = m_.unknown_count(), dim = L_.size();

@@ -3,6 +3,7 @@
 // kit); and the CosseratSolver facade that owns a model and one workspace.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -78,7 +79,8 @@ class ShootingSolve {
   Eigen::VectorXd load_moment_guess(const Actuation& q, const Loads& loads);
 
   /// dx/dlambda of the load scale lambda at the unloaded solution x0 of (q, loads x 0), with
-  /// its Jacobian J: -J^{-1} dr/dlambda, the derivative from one plain pass at a small scale.
+  /// its Jacobian J (of the full residual, not UnloadedShooting's): -J^{-1} dr/dlambda, the
+  /// derivative from one plain pass at a small scale.
   /// Leaves (q, loads) prepared at that scale; NaN where the pass or J fails.
   Eigen::VectorXd load_tangent(const Actuation& q, const Loads& loads, const Eigen::VectorXd& x0,
                                const Eigen::MatrixXd& J);
@@ -131,12 +133,17 @@ CTRFORCE_INLINE bool ShootingSolve::newton(Eigen::VectorXd& x, bool reuse) {
   // residual: a recording pass costs about three plain ones, so recording first pays when that
   // happens more than 2/3 of the time (warm paths at loose tolerances; at the defaults a warm
   // solve takes one iteration and the rate stays near zero).
+  // On an unloaded problem a plain pass integrates the torsion state alone, a fifth of a
+  // recording pass, so recording pays only nearer convergence: also within sqrt(tol x 1/m) (a
+  // Newton step from a residual r leaves about r^2 in these curvature units). At the default
+  // tolerance both bounds are 1e-3.
   const double tol = model_.options().residual_tolerance;
+  const double record_below = ws_.unloaded_ ? std::min(kRecordBelow * tol, std::sqrt(tol)) : kRecordBelow * tol;
   double last = std::numeric_limits<double>::infinity();
   bool first = true;
   auto residual = [&](const Eigen::VectorXd& xx, Eigen::VectorXd& r) {
     const bool full = ws_.prepared_scale_ == 1.0;
-    const bool record = full && (last <= kRecordBelow * tol || (first && ws_.first_converged_rate_ > 2.0 / 3.0));
+    const bool record = full && (last <= record_below || (first && ws_.first_converged_rate_ > 2.0 / 3.0));
     const bool ok = record ? shoot_.integrate(xx, r, nullptr) : shoot_.residual(xx, r);
     last = ok ? solver::norm_of(r, solver::Norm::Infinity) : last;
     if (first && full) ws_.first_converged_rate_ += 0.25 * (double(ok && last <= tol) - ws_.first_converged_rate_);
@@ -148,6 +155,9 @@ CTRFORCE_INLINE bool ShootingSolve::newton(Eigen::VectorXd& x, bool reuse) {
     last = ok ? solver::norm_of(r, solver::Norm::Infinity) : last;
     return ok;
   };
+  // A cached Jacobian of the other formulation (UnloadedShooting or the full one) is not this residual's.
+  if (ws_.jacobian_unloaded_ != ws_.unloaded_) ws_.jacobian.valid = false;
+  ws_.jacobian_unloaded_ = ws_.unloaded_;
   const solver::NewtonSummary s = solver::newton_solve(residual, jacobian, x, newton_, &ws_.jacobian, reuse);
   iterations += s.iterations;
   jacobians += s.jacobian_evaluations;
@@ -160,7 +170,8 @@ CTRFORCE_INLINE bool ShootingSolve::solve(const Actuation& q, const Loads& loads
   if (newton(x, reuse)) return true;
   if (!model_.options().continuation || loads.empty()) return false;
   Eigen::VectorXd xc = Eigen::VectorXd::Zero(model_.unknown_count());
-  shoot_.prepare(q, loads, 0.0);
+  // The full formulation, not UnloadedShooting's: load_tangent needs the full residual's Jacobian.
+  shoot_.prepare(q, loads, 0.0, /*reduce=*/false);
   if (!newton(xc, false)) return false;
   const Eigen::VectorXd tangent = load_tangent(q, loads, xc, ws_.jacobian.J);
   solver::ContinuationOptions co;
@@ -530,7 +541,7 @@ CTRFORCE_INLINE Eigen::VectorXd CosseratSolver::shooting_residual(const Actuatio
                      std::to_string(unknowns.size()));
   detail::WorkspaceLock lock(*ws_);
   detail::Shooting shoot(*model_, *ws_);
-  shoot.prepare(q, loads, 1.0);
+  shoot.prepare(q, loads, 1.0, /*reduce=*/false);
   Eigen::VectorXd r(unknown_count());
   if (!shoot.integrate(model_->to_scaled(unknowns), r, nullptr))
     r.setConstant(std::numeric_limits<double>::quiet_NaN());

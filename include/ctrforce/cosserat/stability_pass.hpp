@@ -132,18 +132,23 @@ class StabilityPass {
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)
 CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   CosseratStability out;
-  if (!w_.profile_ || w_.rec_s_.empty()) return out;
+  if (!w_.profile_[0] || w_.rec_s_.empty()) return out;
   const int dim = L_.size(), n = L_.n, nu = m_.unknown_count();
-  const VariationLayout V{n};
+  const FieldPass f = FieldPass::stability(L_, w_.unloaded_);
+  const VariationLayout V = w_.unloaded_ ? VariationLayout::without_moments(n) : VariationLayout{n};
   const int vdim = V.size();
+  // Columns 0 .. rigid - 1 are not integrated (FieldPass::stability: unloaded, a tip rotation
+  // rotates the whole rod); the integrated field of column j is j - rigid.
+  const int rigid = nu - f.fields;
   const double L = w_.q_.beta(0);
-  OdeIntegrator& ode = *w_.profile_;
+  OdeIntegrator& ode = *w_.profile_[w_.unloaded_];
   double* y = ode.state();
-  double* v = y + dim;  // column j: the Jacobi field started by configuration direction j
+  double* v = y + dim;
   const double* tip = w_.rec_y_.data() + (w_.rec_s_.size() - 1) * dim;
+  const Eigen::Matrix3d R_tip = Eigen::Map<const Eigen::Matrix3d>(tip + L_.R);
   std::copy(tip, tip + dim, y);
-  std::fill(v, v + nu * vdim, 0.0);
-  for (int j = 0; j < 2; ++j) v[j * vdim + V.phi + j] = 1.0;  // tip tangent rotated about Bishop x, y
+  std::fill(v, v + f.fields * vdim, 0.0);
+  for (int j = rigid; j < 2; ++j) v[(j - rigid) * vdim + V.phi + j] = 1.0;  // tip tangent rotated about Bishop x, y
   MarginTracker track(out, L);
   Eigen::MatrixXd U(nu, nu);
   Eigen::MatrixXd shifted(nu, nu);
@@ -151,8 +156,14 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   auto configuration = [&](int present) {  // U(s): columns = fields started so far, in angle units
     const int size = 2 + present;
     U.setZero(size, size);
-    for (int j = 0; j < size; ++j) {
-      const double* vc = v + j * vdim;
+    for (int j = 0; j < rigid; ++j) {  // the rotation R(s)^T R(L) e_j, no twist
+      const Eigen::Vector3d phi = Eigen::Map<const Eigen::Matrix3d>(y + L_.R).transpose() * R_tip.col(j);
+      U(0, j) = phi.x();
+      U(1, j) = phi.y();
+      for (int i = 0; i < present; ++i) U(2 + i, j) = phi.z();
+    }
+    for (int j = rigid; j < size; ++j) {
+      const double* vc = v + (j - rigid) * vdim;
       U(0, j) = vc[V.phi + 0];
       U(1, j) = vc[V.phi + 1];
       // Material twist of tube i: Bishop-relative twist plus the Bishop frame's own rotation.
@@ -160,7 +171,9 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
     }
     return small_determinant(U);
   };
-  w_.data_.variations = nu;
+  w_.data_.variations = f.fields;
+  w_.data_.unloaded = w_.unloaded_;
+  w_.data_.torsion = false;
   w_.data_.reverse = true;
   w_.data_.s_flip = L;
   struct Restore {  // the forward passes must not see the reversal
@@ -168,6 +181,7 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
     ~Restore() {
       d.reverse = false;
       d.variations = 0;
+      d.unloaded = false;
     }
   } restore{w_.data_};
   ode.begin();
@@ -177,11 +191,12 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   for (int k = static_cast<int>(w_.sections_.size()) - 1; k >= 0; --k) {
     const Section& g = w_.sections_geom_[k];
     w_.data_.section = &w_.sections_[k];
-    for (; present < g.tube_count; ++present) v[(present + 2) * vdim + V.theta + present] = 1.0;  // tube ends here
+    for (; present < g.tube_count; ++present)  // tube ends here
+      v[(present + 2 - rigid) * vdim + V.theta + present] = 1.0;
     const double t0 = L - g.s_end, t1 = L - g.s_begin, len = g.length();
     if (len < 1e-9) {
       Eigen::VectorXd dy(ode.size());
-      rod_rhs_with_variations(w_.data_, g.s_end, y, dy.data(), v, dy.data() + dim);
+      state_rhs(w_.data_, g.s_end, y, dy.data());
       for (int i = 0; i < ode.size(); ++i) y[i] -= len * dy(i);
       continue;
     }
@@ -204,7 +219,7 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
     const double lt = m_.robot().tubes[i].length() - w_.q_.beta(i);
     if (lt <= 0.0) continue;
     transmission = true;
-    for (int j = 0; j < nu; ++j) T(2 + i, j) = lt * v[j * vdim + V.uz() + i];
+    for (int j = rigid; j < nu; ++j) T(2 + i, j) = lt * v[(j - rigid) * vdim + V.uz() + i];
   }
   track.kink();
   if (transmission)
