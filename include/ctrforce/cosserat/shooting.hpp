@@ -262,11 +262,14 @@ class Shooting {
       const Section& g = w_.sections_geom_[k];
       w_.data_.section = &w_.sections_[k];
       const double len = g.length();
-      if (len < 1e-9) {
-        // Too short for the integrator: one explicit Euler step is exact to O(len^2).
-        Eigen::VectorXd dy(ode.size());
-        state_rhs(w_.data_, g.s_begin, y, dy.data());
-        for (int i = 0; i < ode.size(); ++i) y[i] += len * dy(i);
+      // Too short for the integrator: one explicit Euler step is exact to O(len^2). Where no
+      // tube present is curved, the torsion state's right-hand side (twist rate uz, torsion
+      // rate 0, for the fields too) is constant along the section: the step is exact.
+      const SectionData& sd = w_.sections_[k];
+      if (len < 1e-9 || (torsion && (sd.kappa.head(sd.tube_count).array() == 0.0).all())) {
+        dy_.resize(ode.size());
+        state_rhs(w_.data_, g.s_begin, y, dy_.data());
+        for (int i = 0; i < ode.size(); ++i) y[i] += len * dy_(i);
       } else {
         if (!ode.restart(g.s_begin, g.s_end, record)) return false;
         const int pieces = spacing > 0.0 ? std::max(1, static_cast<int>(std::ceil(len / spacing - 1e-9))) : 1;
@@ -311,6 +314,7 @@ class Shooting {
   const CosseratLayout& L_;
   Eigen::MatrixXd uz_end_;  // (n, copies) end torsions of the last sweep
   Eigen::VectorXd y_full_;  // a torsion sweep's full initial state
+  Eigen::VectorXd dy_;      // an Euler step's rate
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_COSSERAT_SHOOTING)

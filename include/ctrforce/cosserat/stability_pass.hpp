@@ -152,6 +152,7 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
   MarginTracker track(out, L);
   Eigen::MatrixXd U(nu, nu);
   Eigen::MatrixXd shifted(nu, nu);
+  Eigen::VectorXd dy;  // the rate of an exact or Euler step
   double last_D = 1.0;
   auto configuration = [&](int present) {  // U(s): columns = fields started so far, in angle units
     const int size = 2 + present;
@@ -194,18 +195,30 @@ CTRFORCE_INLINE CosseratStability StabilityPass::run() {
     for (; present < g.tube_count; ++present)  // tube ends here
       v[(present + 2 - rigid) * vdim + V.theta + present] = 1.0;
     const double t0 = L - g.s_end, t1 = L - g.s_begin, len = g.length();
-    if (len < 1e-9) {
-      Eigen::VectorXd dy(ode.size());
+    // Unloaded, where no tube present is curved, the right-hand side is constant along the
+    // section (no curvature: a fixed frame, twists at constant rates, fields alike): its steps
+    // are exact. Otherwise a section too short for the integrator takes one Euler step.
+    const SectionData& sd = w_.sections_[k];
+    const bool constant = w_.unloaded_ && (sd.kappa.head(sd.tube_count).array() == 0.0).all();
+    if (len < 1e-9 || constant) {
+      dy.resize(ode.size());
       state_rhs(w_.data_, g.s_end, y, dy.data());
+    }
+    if (len < 1e-9) {
       for (int i = 0; i < ode.size(); ++i) y[i] -= len * dy(i);
       continue;
     }
-    if (!ode.restart(t0, t1, false)) return out;
+    if (!constant && !ode.restart(t0, t1, false)) return out;
     track.kink();
     const int pieces = std::max(1, static_cast<int>(std::ceil(len / spacing - 1e-9)));
+    double t_last = t0;
     for (int p = 1; p <= pieces; ++p) {
       const double t = p == pieces ? t1 : t0 + len * p / pieces;
-      if (!ode.advance(t)) return out;
+      if (constant)
+        for (int i = 0; i < ode.size(); ++i) y[i] -= (t - t_last) * dy(i);
+      else if (!ode.advance(t))
+        return out;
+      t_last = t;
       if (!Eigen::Map<const Eigen::VectorXd>(y, ode.size()).allFinite()) return out;
       track.add(t, L - t, configuration(present));
     }
