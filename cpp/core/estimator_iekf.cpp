@@ -1,6 +1,7 @@
-// ctrforce — the compiled core: the iterated Kalman estimator and its parts (force prior, innovation gate, MAP
-// solve, start-up, model use), its dense SPD algebra and damped step, compiled once for the project's own targets
+// ctrforce — the compiled core: the iterated Kalman estimator and its parts (force and contact priors, innovation gate,
+// MAP solve, start-up, model use), its dense SPD algebra and damped step, compiled once for the project's own targets
 // (include/ctrforce/core/config.hpp).
+#define CTRFORCE_DEFINE_ESTIMATOR_CONTACT_PRIOR
 #define CTRFORCE_DEFINE_ESTIMATOR_FORCE_PRIOR
 #define CTRFORCE_DEFINE_ESTIMATOR_IEKF
 #define CTRFORCE_DEFINE_ESTIMATOR_IEKF_MODEL

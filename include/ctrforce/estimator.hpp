@@ -25,6 +25,7 @@
 //   estimator/noise_learner.hpp  the iekf's tracker noise and force intensity, learned online
 //   estimator/model_error.hpp    the iekf error bars' allowance for model error (consider covariance)
 //   estimator/force_prior.hpp    the iekf's F = 0 prior, faded where the sensors see
+//   estimator/contact_prior.hpp  the iekf's friction bound on a located contact's force along the body
 //   estimator/force_process.hpp  the iekf's process model (Wiener forces, optional rates)
 //   estimator/innovation_gate.hpp  the iekf's innovation statistics and the gate on jumps
 //   estimator/iekf_model.hpp     the PCS model as the iekf uses it (evaluations, linearisations)

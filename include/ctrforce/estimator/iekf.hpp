@@ -8,9 +8,9 @@
 // (Newton on tau0 folded into the same step by eliminating d tau0 with the analytic PCS
 // tangents, pcs/tangent.hpp). Steps that find no equilibrium or raise the cost are shortened.
 // The posterior covariance is the inverse of the information matrix at the final iterate.
-// Its parts: the force prior (force_prior.hpp), the innovation gate (innovation_gate.hpp),
-// the learned noise (noise_learner.hpp), the model-error allowance (model_error.hpp), the
-// first sample's continuation (iekf_start_up.hpp), the PCS model's use (iekf_model.hpp).
+// Its parts: the force prior (force_prior.hpp), located loads' contact prior (contact_prior.hpp), the innovation gate
+// (innovation_gate.hpp), the learned noise (noise_learner.hpp), the model-error allowance (model_error.hpp), the first
+// sample's continuation (iekf_start_up.hpp), the PCS model's use (iekf_model.hpp).
 #pragma once
 
 #include <algorithm>
@@ -20,6 +20,7 @@
 #include <Eigen/Dense>
 
 #include "ctrforce/core/config.hpp"
+#include "ctrforce/estimator/contact_prior.hpp"
 #include "ctrforce/estimator/force_locations.hpp"
 #include "ctrforce/estimator/force_prior.hpp"
 #include "ctrforce/estimator/force_process.hpp"
@@ -227,10 +228,9 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   if (!prior_.compute(s_.P)) throw ConvergenceError(where.describe() + ": prior covariance lost definiteness", 0, 0);
   prior_.take_inverse(P_inv_);
   const int f = model_.load_states();
-  // The information matrix A = P^-1 + H^T H (+ the force prior's rows) of the current
-  // linearisation and prior; the force prior is held for this sample's iterations.
-  const Eigen::MatrixXd ridge =
-      force_prior_.weight(opt_.force_prior_std, noise_.omega_F(), dt, anchored_, lin, 3 * nf_);
+  // The information matrix A = P^-1 + H^T H (+ the force and contact priors' rows) of the current
+  // linearisation and prior; the priors are held for this sample's iterations.
+  Eigen::MatrixXd ridge = force_prior_.weight(opt_.force_prior_std, noise_.omega_F(), dt, anchored_, lin, 3 * nf_);
   const MapSolve map(opt_, model_, tracker, where, q, residual, x_prior, P_inv_, ridge);
   map.information(lin, A_, info_);
   const InnovationGate gate = InnovationGate::at(lin, P_inv_, ridge, info_, opt_.innovation_gate);
@@ -238,8 +238,11 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   if (gate.scale != 1.0) {
     s_.P *= gate.scale;
     P_inv_ /= gate.scale;
-    map.information(lin, A_, info_);
+  } else if (model_.locates()) {  // the contact prior, built at the prior's place and force: not at a jump
+    ContactPrior::add_to(ridge, opt_.contact_friction, model_.load_tangents(it.st), model_.load_places(q, x_prior),
+                         x_prior, s_.P, lin.HtH);
   }
+  if (gate.scale != 1.0 || model_.locates()) map.information(lin, A_, info_);
   const bool regular = x_start == nullptr;  // the sample's own update, not a start-up target
   if (regular && noise_.learns_positions() && noise_.uses_innovations()) {
     const Eigen::VectorXd& sigma = residual.position_noise();

@@ -50,6 +50,16 @@ class IekfModel {
     for (int k = 0; k < nf_; ++k) out[k] = std::clamp(x(3 * nf_ + k) / L, kMinFraction, 1.0);
     return out;
   }
+  /// Each located load's unit tangent (3, NF) in the evaluation `st`, and its place (a patch:
+  /// its centroid's) as a fraction of the length: what the contact prior needs.
+  Eigen::Matrix3Xd load_tangents(const PcsState& st) const {
+    if (!patch_) return st.force_tangents;
+    return st.force_tangents.rowwise().sum().normalized();
+  }
+  std::vector<double> load_places(const Actuation& q, const Eigen::VectorXd& x) const {
+    if (patch_) return {x(3) / q.robot_length()};
+    return fractions(q, x);
+  }
   /// The point forces (3, model points) of x.
   Eigen::Matrix3Xd point_forces(const Eigen::VectorXd& x) const {
     if (patch_) return LoadPatch::point_forces(x.head<3>());

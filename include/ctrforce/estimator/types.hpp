@@ -101,6 +101,10 @@ struct ObserverOptions {
   /// IEKF, located forces: random-walk intensity of each s_k (m/sqrt(s)), the rate a sliding
   /// contact can be followed at: 0.02 lets s_k move 2 mm (1-sigma) per 10 ms sample.
   double location_noise = 0.02;
+  /// IEKF, located forces: the friction coefficient of a contact on the robot's body
+  /// (estimator/contact_prior.hpp): along the backbone a contact pushes at most about this
+  /// times its normal force, which is the prior where the sensors barely see that direction.
+  double contact_friction = 0.3;
   /// Located forces: the widest prior of s_k, as a fraction of the robot's length (the
   /// standard deviation of a location uniform over the robot is 0.29 of it).
   static constexpr double kMaxLocationStd = 0.3;
@@ -301,6 +305,9 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
        "iekf: estimate each force's arc length too (contacts at unknown points)"},
       {"location_noise", &O::location_noise, Bound::positive().up_to(1e3), "m/sqrt(s)",
        "iekf, located forces: random-walk intensity of each contact's arc length"},
+      {"contact_friction", &O::contact_friction, Bound::non_negative().up_to(10), "",
+       "iekf, located forces: friction coefficient of a body contact, its force along the backbone in the prior (0: "
+       "off)"},
       {"gamma", &O::gamma, Bound::positive().up_to(1e6), "1/s", "Theorem 1 gain driving the distal torsions to zero"},
       {"pi", &O::pi, Bound::positive().up_to(1e6), "", "Pi = pi I in Theorem 1 (positive definite weight)"},
       {"omega_F", &O::omega_F, Bound::non_negative().up_to(1e6), "N/sqrt(s)",

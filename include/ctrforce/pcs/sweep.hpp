@@ -114,6 +114,7 @@ CTRFORCE_INLINE void sweep(const Definition& d, const Actuation& q, const Grid& 
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
   out.tau_L.resize(n);
   out.force_points.resize(3, nf);
+  out.force_tangents.resize(3, nf);
   out.sensor_points.resize(3, ns);
   out.sensor_frames.resize(3, 3 * ns);
   std::vector<double> rs;
@@ -127,7 +128,10 @@ CTRFORCE_INLINE void sweep(const Definition& d, const Actuation& q, const Grid& 
   if (record) keep(0.0, p, R);
   std::size_t next_force = 0, next_sensor = 0;
   auto at_corner = [&](int corner) {
-    points_at(g.force_corner, g.force_order, next_force, corner, [&](int k) { out.force_points.col(k) = p; });
+    points_at(g.force_corner, g.force_order, next_force, corner, [&](int k) {
+      out.force_points.col(k) = p;
+      out.force_tangents.col(k) = R.col(2);
+    });
     points_at(g.sensor_corner, g.sensor_order, next_sensor, corner, [&](int k) {
       out.sensor_points.col(k) = p;
       if (d.has_sensor_offsets()) out.sensor_points.col(k) += material_frame(R, theta(0)) * d.sensor_offsets.col(k);

@@ -39,9 +39,10 @@ struct PcsOptions {
 /// One PCS evaluation. Corner arrays have K columns; the dense backbone (`s`, `position`,
 /// `rotation`) is filled only when requested.
 struct PcsState {
-  Eigen::VectorXd tau_L;           ///< (n) distal torsion of each tube, 1/m (paper eq. 10)
-  Eigen::Matrix3Xd force_points;   ///< (3, NF) positions of the force locations, m
-  Eigen::Matrix3Xd sensor_points;  ///< (3, NS) positions of the sensor locations, m
+  Eigen::VectorXd tau_L;            ///< (n) distal torsion of each tube, 1/m (paper eq. 10)
+  Eigen::Matrix3Xd force_points;    ///< (3, NF) positions of the force locations, m
+  Eigen::Matrix3Xd force_tangents;  ///< (3, NF) unit backbone tangent at each force location
+  Eigen::Matrix3Xd sensor_points;   ///< (3, NS) positions of the sensor locations, m
   /// (3, 3 NS) backbone (Bishop) frame at each sensor: columns 3k..3k+2 are R_base_bishop at
   /// sensor k (the third column is the unit tangent).
   Eigen::Matrix3Xd sensor_frames;
