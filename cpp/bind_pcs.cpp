@@ -27,6 +27,9 @@ void bind_pcs(py::module_& m) {
           "force_points", [](const PcsState& s) { return Eigen::MatrixXd(s.force_points.transpose()); },
           "(NF, 3) force-location positions, m")
       .def_property_readonly(
+          "force_tangents", [](const PcsState& s) { return Eigen::MatrixXd(s.force_tangents.transpose()); },
+          "(NF, 3) unit backbone tangent at each force location")
+      .def_property_readonly(
           "sensor_points", [](const PcsState& s) { return Eigen::MatrixXd(s.sensor_points.transpose()); },
           "(NS, 3) sensor positions, m")
       .def_readonly("tip_position", &PcsState::tip, "(3,) tip position, m (alias of tip)")
@@ -43,10 +46,11 @@ void bind_pcs(py::module_& m) {
           [](const PcsState& s) {
             return py::make_tuple(s.tau_L, Eigen::MatrixXd(s.force_points), Eigen::MatrixXd(s.sensor_points),
                                   Eigen::MatrixXd(s.sensor_frames), s.tip, s.fixed_point_iterations,
-                                  s.fixed_point_change, s.converged, s.s, Eigen::MatrixXd(s.position), s.rotation);
+                                  s.fixed_point_change, s.converged, s.s, Eigen::MatrixXd(s.position), s.rotation,
+                                  Eigen::MatrixXd(s.force_tangents));
           },
           [](const py::tuple& t) {
-            if (t.size() != 11) throw InputError("PcsState: a pickled state has 11 values");
+            if (t.size() != 12) throw InputError("PcsState: a pickled state has 12 values");
             PcsState s;
             s.tau_L = t[0].cast<Eigen::VectorXd>();
             s.force_points = t[1].cast<Eigen::MatrixXd>();
@@ -59,6 +63,7 @@ void bind_pcs(py::module_& m) {
             s.s = t[8].cast<Eigen::VectorXd>();
             s.position = t[9].cast<Eigen::MatrixXd>();
             s.rotation = t[10].cast<std::vector<Eigen::Matrix3d>>();
+            s.force_tangents = t[11].cast<Eigen::MatrixXd>();
             return s;
           }))
       .def("__repr__", [](const PcsState& s) {

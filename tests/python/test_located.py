@@ -98,3 +98,29 @@ def test_the_tracking_table_has_the_located_rows():
     assert 0 <= location < 10  # mm; the fixed rows have none
     assert float(rows[1].split("|")[5]) >= 0 and float(rows[2].split("|")[5]) >= 0  # the loads' centroids
     assert rows[3].split("|")[5].strip() == "-"
+
+
+def test_the_contact_prior_is_an_option_that_leaves_a_seen_contact_alone(contact):
+    # contact_friction bounds a located contact's force along the backbone only where the sensors
+    # barely see it; a 60 mN contact bends the robot enough that they do (docs/design.md)
+    robot, scenario, samples = contact
+    sensors, log = list(scenario.sensors), ctrforce.simulated_tracker_log(samples)
+    off = located()
+    off.set("contact_friction", 0.0)
+    with_prior = ctrforce.Estimator(robot, [1.0], sensors, located()).run(log)
+    without = ctrforce.Estimator(robot, [1.0], sensors, off).run(log)
+    assert located().contact_friction == 0.3
+    assert np.allclose(with_prior.forces, without.forces, rtol=0, atol=1e-6)
+    with pytest.raises(ctrforce.InputError, match="contact_friction"):
+        off.set("contact_friction", -1.0)
+
+
+def test_pcs_states_have_the_tangents_at_their_forces():
+    import pickle
+
+    robot = ctrforce.load_robot(str(Path(__file__).resolve().parents[2] / "robots" / "paper_table2.toml"))
+    q = ctrforce.Actuation([0.7854, 0.0, 0.0], [0.2, 0.12, 0.06])  # the paper path's start
+    st, _ = ctrforce.PcsModel(robot, [0.5, 1.0], [1.0]).solve(q, np.array([[0.0, 0.02, 0.0], [0.0, 0.0, 0.0]]))
+    assert st.force_tangents.shape == (2, 3)
+    assert np.allclose(np.linalg.norm(st.force_tangents, axis=1), 1.0)
+    assert np.array_equal(pickle.loads(pickle.dumps(st)).force_tangents, st.force_tangents)
