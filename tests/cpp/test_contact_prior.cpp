@@ -83,19 +83,14 @@ TEST(ContactPrior, ForceTangentsAreTheBackbones) {
 
 namespace {
 
-struct SlidingRun {
-  double error = 0;  // mean |R - R_true| over the RMS true resultant, samples 20..
-  std::vector<double> centroid_std, fy_std, centroid_covered;  // the last half (a patch)
-};
-
-// The iekf with `--forces patch` or `free` on the tracking benchmark's sliding load: 0.14 N/m
-// over 0.3 of the length, its centre moving from 0.25 to 0.85 of it over 4 s.
-SlidingRun sliding_load(bool patch, double friction) {
+// The resultant error (mean over samples 20..) of the iekf with `--forces patch` or `free` on
+// the tracking benchmark's sliding load: 0.14 N/m over 0.3 of the length, its centre moving
+// from 0.25 to 0.85 of it over 4 s.
+double sliding_load_error(bool patch, double friction) {
   const int samples = 400;
-  const auto centre = [&](double t) { return 0.25 + 0.6 * t / (0.01 * (samples - 1)); };
   const auto loads = [&](const Actuation& q, double t) {
     Loads l;
-    const double L = q.robot_length(), c = centre(t);
+    const double L = q.robot_length(), c = 0.25 + 0.6 * t / (0.01 * (samples - 1));
     l.distributed_forces.push_back({(c - 0.15) * L, (c + 0.15) * L, Eigen::Vector3d(0, 0.14, 0)});
     return l;
   };
@@ -105,29 +100,21 @@ SlidingRun sliding_load(bool patch, double friction) {
   if (!patch) opt.locate_forces = true;
   Estimator est = patch ? Estimator::patch_load(table2_robot(), kThirds, opt)
                         : Estimator(table2_robot(), std::vector<double>{1.0}, kThirds, opt);
-  SlidingRun out;
   double err = 0, rms = 0;
   for (std::size_t i = 0; i < sim.size(); ++i) {
     const Estimate e = est.update(sim[i].t, sim[i].q, sim[i].measured);
     if (i < 20) continue;
-    const double L = sim[i].q.robot_length();
-    const Eigen::Vector3d R = 0.14 * 0.3 * L * Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d R = 0.14 * 0.3 * sim[i].q.robot_length() * Eigen::Vector3d::UnitY();
     const Eigen::Vector3d got = patch ? Eigen::Vector3d(e.line.resultant) : Eigen::Vector3d(e.forces.col(0));
     err += (got - R).norm();
     rms += R.squaredNorm();
-    if (!patch || i < sim.size() / 2) continue;
-    out.centroid_std.push_back(e.line.centroid_std);
-    out.fy_std.push_back(e.line.resultant_std(1));
-    out.centroid_covered.push_back(std::abs(e.line.centroid - centre(sim[i].t) * L) <= e.line.centroid_std);
   }
   const double n = static_cast<double>(sim.size() - 20);
-  out.error = (err / n) / std::sqrt(rms / n);
-  return out;
+  return (err / n) / std::sqrt(rms / n);
 }
 
-double sliding_load_error(bool patch, double friction) { return sliding_load(patch, friction).error; }
-
 }  // namespace
+
 TEST(ContactPrior, ASmallLoadSlidingAlongTheBodyKeepsItsResultant) {
   // 8 mN moves the sensors by about the noise; along the backbone they see it hardly at all,
   // and without the prior the estimate there wandered by more than the load.
@@ -138,18 +125,4 @@ TEST(ContactPrior, ASmallLoadSlidingAlongTheBodyKeepsItsResultant) {
   EXPECT_LT(patch, 0.6 * patch_off);
   EXPECT_LT(patch, 0.30);
   EXPECT_LT(free, free_off);
-}
-
-TEST(ContactPrior, ASmallLoadIsPlacedOverManySamplesAndItsBandsSaySo) {
-  // One sample cannot place an 8 mN load (LocationEvidence of one linearisation); a few hundred
-  // do, and the bands follow what the data told over the samples (force_locations.hpp): judged
-  // per sample, the centroid's band stayed at 61 mm and the resultant's at 12-15 mN.
-  const SlidingRun r = sliding_load(true, 0.3);
-  const double band = median(r.centroid_std), fy = median(r.fy_std), held = mean(r.centroid_covered);
-  std::printf("sliding 8 mN patch, last half: centroid 1-sigma %.1f mm (holds %.0f %%), Fy 1-sigma %.2f mN\n",
-              1e3 * band, 100 * held, 1e3 * fy);
-  EXPECT_LT(band, 20e-3);
-  EXPECT_LT(fy, 0.5 * 0.14 * 0.3 * 0.19);  // half the load (beta_1 is about 0.19 m on this path)
-  EXPECT_GT(held, 0.45);
-  EXPECT_LT(held, 0.99);
 }

@@ -40,11 +40,9 @@ struct LocationEvidence {
   static LocationEvidence of(const Eigen::MatrixXd& H, int forces);
 
   /// `covariance` (4 NF) widened along the directions of the arc lengths whose data alone
-  /// (`seen`, 1/m^2, their information accumulated over the samples) leave them wider than
-  /// `prior_std` (m): the variance of s_k raised to unknown_std(k)^2 there (an unlocated
-  /// force's band spans the robot).
-  void widen(Eigen::MatrixXd& covariance, double prior_std, const Eigen::VectorXd& unknown_std,
-             const Eigen::VectorXd& seen) const;
+  /// leave them wider than `prior_std` (m): the variance of s_k raised to unknown_std(k)^2
+  /// there (an unlocated force's band spans the robot).
+  void widen(Eigen::MatrixXd& covariance, double prior_std, const Eigen::VectorXd& unknown_std) const;
 };
 
 /// The located forces' part of the iekf's state and what it reports.
@@ -69,18 +67,12 @@ class ForceLocations {
   /// its tangents are) widened until its band reaches both ends of the robot from s_k.
   void report(Eigen::MatrixXd& covariance, const ReducedLinearisation& lin, const Actuation& q,
               const Eigen::VectorXd& x);
-  /// One sample's evidence (of `lin`) added to what the data alone have told each location so
-  /// far, under its random walk over dt (s): the scalar information filter 1 / (1 / J + q) + I.
-  /// One sample rarely places a small load; a few hundred can.
-  void observe(const ReducedLinearisation& lin, double dt);
 
  private:
   static double widest(const Actuation& q) { return ObserverOptions::kMaxLocationStd * q.robot_length(); }
   int nf_ = 0, nl_ = 0;  // forces; location states (a patch: its centroid and extent)
   double noise_ = 0.0;
   LocationEvidence evidence_;
-  Eigen::VectorXd seen_;  // (NF) the data's information on each location so far, 1/m^2
-  void refresh(const ReducedLinearisation& lin);
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_IEKF)
@@ -113,7 +105,10 @@ CTRFORCE_INLINE void ForceLocations::propagate(Eigen::MatrixXd& P, double dt, co
 CTRFORCE_INLINE void ForceLocations::report(Eigen::MatrixXd& covariance, const ReducedLinearisation& lin,
                                             const Actuation& q, const Eigen::VectorXd& x) {
   if (!active() || lin.H.cols() != 3 * nf_ + nl_) return;
-  refresh(lin);
+  if (evidence_.tangents != lin.id) {
+    evidence_ = LocationEvidence::of(lin.H, nf_);
+    evidence_.tangents = lin.id;
+  }
   const double w = widest(q);
   for (int k = 3 * nf_; k < 3 * nf_ + nl_; ++k)
     if (covariance(k, k) > w * w) {
@@ -127,21 +122,7 @@ CTRFORCE_INLINE void ForceLocations::report(Eigen::MatrixXd& covariance, const R
     const double s = x(3 * nf_ + k);
     reach(k) = std::max(s - lo, L - s);  // to the farther end
   }
-  evidence_.widen(covariance, w, reach.cwiseMax(w), seen_);
-}
-
-CTRFORCE_INLINE void ForceLocations::refresh(const ReducedLinearisation& lin) {
-  if (evidence_.tangents == lin.id) return;
-  evidence_ = LocationEvidence::of(lin.H, nf_);
-  evidence_.tangents = lin.id;
-}
-
-CTRFORCE_INLINE void ForceLocations::observe(const ReducedLinearisation& lin, double dt) {
-  if (!active() || lin.H.cols() != 3 * nf_ + nl_) return;
-  refresh(lin);
-  if (seen_.size() != nf_) seen_ = Eigen::VectorXd::Zero(nf_);
-  const double q = noise_ * noise_ * dt;
-  for (int k = 0; k < nf_; ++k) seen_(k) = seen_(k) / (1.0 + seen_(k) * q) + evidence_.information(k);
+  evidence_.widen(covariance, w, reach.cwiseMax(w));
 }
 
 CTRFORCE_INLINE LocationEvidence LocationEvidence::of(const Eigen::MatrixXd& H, int forces) {
@@ -166,12 +147,11 @@ CTRFORCE_INLINE LocationEvidence LocationEvidence::of(const Eigen::MatrixXd& H, 
 }
 
 CTRFORCE_INLINE void LocationEvidence::widen(Eigen::MatrixXd& covariance, double prior_std,
-                                             const Eigen::VectorXd& unknown_std, const Eigen::VectorXd& seen) const {
+                                             const Eigen::VectorXd& unknown_std) const {
   const Eigen::Index nf = information.size();
   if (covariance.rows() != direction.rows()) return;
   for (Eigen::Index k = 0; k < nf; ++k) {
-    const double told = seen.size() == nf ? seen(k) : information(k);
-    if (told * prior_std * prior_std > 1.0) continue;  // the data narrow it below the prior
+    if (information(k) * prior_std * prior_std > 1.0) continue;  // the data narrow it below the prior
     const Eigen::Index i = 3 * nf + k;
     const double extra = unknown_std(k) * unknown_std(k) - covariance(i, i);
     if (extra > 0.0) covariance.noalias() += extra * direction.col(k) * direction.col(k).transpose();

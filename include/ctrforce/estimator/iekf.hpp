@@ -259,7 +259,6 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   s_.x = it.x;
   s_.tau0 = it.tau;
   s_.u.covariance = reported_covariance();
-  if (regular) locations_.observe(lin, dt);
   locations_.report(s_.u.covariance, lin, q, s_.x);
   lin.identify(s_.u.weakest_direction);
   s_.u.weakest_singular_value = lin.weakest_singular_value;
