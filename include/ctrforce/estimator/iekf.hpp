@@ -49,8 +49,8 @@ class IteratedKalman final : public EstimationMethod {
   static constexpr long kSpreadAge = kMaxTangentAge;
   /// The model error's allowance (a PCS evaluation per uncertain parameter, together about ten
   /// samples' cost) is recomputed after this many samples, or at once when the innovation gate
-  /// fired (a jump of the forces): it moves with the configuration and the forces, slowly
-  /// between (1 s at 100 Hz).
+  /// fired (a jump of the forces) or the learned noise moved (ModelErrorCache::stale): it moves
+  /// with the configuration and the forces, slowly between (1 s at 100 Hz).
   static constexpr long kModelErrorAge = 100;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
@@ -283,8 +283,9 @@ CTRFORCE_INLINE void IteratedKalman::after_update(PcsTracker& tracker, const Sam
   evidence_.walk = regular && gate == 1.0 && !rates_ && std::isfinite(evidence_.process);
   ModelErrorCache& mc = model_cache_;
   if (regular && model_error_.active() &&
-      (where.sample - mc.sample >= kModelErrorAge || gate != 1.0 || mc.covariance.rows() != f)) {
+      mc.stale(where.sample, kModelErrorAge, residual.position_noise(), gate != 1.0, f)) {
     mc.sample = where.sample;
+    mc.noise = residual.position_noise();
     try {
       const Eigen::Matrix3Xd F = model_.point_forces(it.x);
       const std::vector<double> at = model_.locates() ? model_.fractions(q, it.x) : std::vector<double>();

@@ -31,10 +31,26 @@
 
 namespace ctrforce {
 
-/// The allowance's covariance and the sample it was made at (kept between recomputations).
+/// The allowance's covariance, the sample it was made at and the tracker noise it was made
+/// with (kept between recomputations).
 struct ModelErrorCache {
+  /// The allowance is made again where a sensor's noise has moved by this factor. G weighs the
+  /// sensors' information H^T H against the force prior W, and H is whitened by the noise: made
+  /// at the 1 mm start of a learned noise, the prior held the weak directions that the fit at
+  /// the log's 0.1 mm lets the model error move, and the allowance was a tenth of the bias.
+  static constexpr double kNoiseMove = 1.25;
+
   Eigen::MatrixXd covariance;
   long sample = -1;
+  Eigen::VectorXd noise;  // m, per sensor
+
+  /// Whether the allowance is to be made again at `now` for f load states: after `age`
+  /// samples, at a jump of the forces, or where the whitening has moved.
+  bool stale(long now, long age, const Eigen::VectorXd& noise_now, bool jump, Eigen::Index f) const {
+    if (now - sample >= age || jump || covariance.rows() != f || noise.size() != noise_now.size()) return true;
+    const Eigen::ArrayXd ratio = noise_now.array() / noise.array();
+    return !(ratio.maxCoeff() <= kNoiseMove && ratio.minCoeff() >= 1.0 / kNoiseMove);
+  }
   /// The f x f top-left block of P plus the allowance (where it was made for f states).
   Eigen::MatrixXd added_to(const Eigen::MatrixXd& P, Eigen::Index f) const {
     Eigen::MatrixXd out = P.topLeftCorner(f, f);
