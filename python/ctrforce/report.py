@@ -3,6 +3,7 @@
     python -m ctrforce.report --out report/          # full size (about a minute)
     python -m ctrforce.report --out report/ --quick  # reduced experiment analogue (CI)
     python -m ctrforce.report --out report/ --workers 2   # scenario runs on a local Dask cluster
+    python -m ctrforce.report --out report/ --both-studies  # the Table 1 defaults study too
 
 The experiment-analogue runs (with the nominal and the calibrated robot) and the tracking
 benchmark's scenarios are engine tasks (ctrforce.engine): serial by default, on a local Dask
@@ -17,6 +18,7 @@ Everything is computed here: Cosserat ground truth, the unloaded PCC baseline, t
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import pathlib
 
 import numpy as np
@@ -218,6 +220,11 @@ def main(argv=None):
         help="run the scenario tasks on a local Dask cluster of N processes (default 0: serial)",
     )
     ap.add_argument("--scheduler", help="run the scenario tasks on this Dask scheduler (tcp://host:8786)")
+    ap.add_argument(
+        "--both-studies",
+        action="store_true",
+        help="run the defaults study of the Table 1 robot too (about 15 min on 2 workers; default: Table 2's)",
+    )
     args = ap.parse_args(argv)
     with engine.Engine(workers=args.workers, scheduler=args.scheduler, label="report") as eng:
         return _main(args, eng)
@@ -243,6 +250,7 @@ def _main(args, eng):
     lines, exp_rows = experiment_section(out, data, table1, truth_robot, args.quick, eng)
     md += lines
     md += calibration_section(table1, truth_robot, exp_rows, data, quick=args.quick, eng=eng)
+    md += defaults_section(data, args.quick, args.both_studies, eng)
     (out / "report.md").write_text("\n".join(md) + "\n")
     print(f"report written to {out / 'report.md'}")
     return 0
@@ -639,6 +647,51 @@ def force_error(run, method, skip=15):
     f = np.asarray(run["methods"][method]["force"])[skip:]
     t = np.asarray(run["true_force"])[skip : skip + len(f)]
     return 100 * ctrforce.metrics.mean_relative_force_error(f, t) if len(f) else np.nan
+
+
+DEFAULTS_STUDIES = (
+    ("defaults_table2.toml", "Table 2 three-tube robot"),
+    ("defaults_table1.toml", "Table 1 two-tube robot"),
+)
+
+
+def defaults_section(data, quick, both, eng):
+    """Issue 25's defaults study (`studies/defaults_*.toml`): every method at its defaults, told
+    nothing, against the targets; with `quick` a reduced grid of Table 2's. Returns the lines."""
+    from .study import results, spec
+
+    md = [
+        "## At the defaults: the defaults study",
+        "",
+        "Tip forces of 5-400 mN (lateral, oblique), tracker noise 0-2 mm, the simulated robot's "
+        "precurvatures or stiffnesses 0, 5 or 10 % above the given one, one and two sensors, constant, "
+        "contact, turning and Wiener forces; every method at its defaults and told nothing "
+        "(`ctrforce study --spec studies/defaults_table2.toml`; the docs' tutorial on design studies "
+        "explains the columns)."
+        + (
+            " Reduced with `--quick`: one configuration and its two loads, 0.5 mm, "
+            "constant forces, the exact robot and precurvatures +5 %."
+            if quick
+            else ""
+        ),
+        "",
+    ]
+    for file, title in DEFAULTS_STUDIES[: 2 if both and not quick else 1]:
+        sp = spec.load_spec(data / "studies" / file)
+        if quick:
+            sp = dataclasses.replace(
+                sp,
+                configurations=sp.configurations[:1],
+                draws=2,  # 5 and 50 mN
+                noise_levels=[0.5e-3],
+                profiles=["constant"],
+                mismatch=[("none", 0.0), ("precurvature", 0.05)],
+            )
+        result = results.run_on(eng, sp)
+        failed = sum(r["status"] != "ok" for r in result.runs)
+        md += [f"### {title}", "", f"{len(result.runs)} runs, {failed} without a simulated equilibrium.", ""]
+        md += results.targets_table(result)
+    return md
 
 
 if __name__ == "__main__":

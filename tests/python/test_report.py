@@ -35,6 +35,11 @@ def test_report_at_reduced_size(tmp_path):
         pcc, shape, tip, force = (float(v) for v in re.findall(r"\|\s*([0-9.]+)", row)[:4])
         assert 25 < pcc < 35 and tip < 0.5 and force < 5, row
     assert "| tracking_contact_noisy | iekf |" in md and "positions + coil axis" in md
+    # Issue 25: the defaults study against its targets, every method told nothing.
+    assert "## At the defaults: the defaults study" in md and "### Table 2 three-tube robot" in md
+    rows = [x for x in md.split("## At the defaults")[1].splitlines() if x.startswith("| iekf | ")]
+    assert len(rows) == 1 and re.search(r"\| iekf \| [1-9]\d* \| [0-9.]+ \([0-9.]+\) \| \d+/\d+/\d+ \|", rows[0]), rows
+    assert any(x.startswith("| kpcs | ") for x in md.split("## At the defaults")[1].splitlines())
     assert "stopped" not in md  # no run stops on a hard sample
     # Issue 12: the experiment analogue again with a calibrated robot, known weight and estimates.
     assert "## The experiment analogue with a calibrated robot" in md

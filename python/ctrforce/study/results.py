@@ -82,11 +82,16 @@ def run(spec, client=None, workers=None, scheduler=None, progress=False):
     per CPU; 0: serially in this process). Returns a StudyResult; failed runs are rows in it."""
     if not isinstance(spec, Spec):
         spec = load_spec(spec)
+    with engine.Engine(workers=workers, scheduler=scheduler, client=client, progress=progress, label="study") as eng:
+        return run_on(eng, spec)
+
+
+def run_on(eng, spec):
+    """Run a study (a Spec) on an open ``engine.Engine``; returns a StudyResult."""
     items = tasks(spec)
     t0 = time.perf_counter()
-    with engine.Engine(workers=workers, scheduler=scheduler, client=client, progress=progress, label="study") as eng:
-        where = eng.describe()
-        outcomes = eng.map(run_task, items)
+    where = eng.describe()
+    outcomes = eng.map(run_task, items)
     runs, samples = [], []
     for task, o in zip(items, outcomes):
         if o.ok:
@@ -388,11 +393,7 @@ def _by_mismatch(result):
     ok = [r for r in result.runs if r["status"] == "ok"]
 
     def stats(g):
-        e = np.array([r["force_error_pct"] for r in g if r["task"] in ident], float)
-        e = e[np.isfinite(e)]
-        err = f"{np.median(e):.1f} ({np.percentile(e, 90):.1f})" if len(e) else "-"
-        cov = "/".join(_fmt(100 * median_finite([r[f"coverage_{c}"] for r in g]), ".0f") for c in "xyz")
-        return len(e), err, cov
+        return _error_and_coverage(g, ident)
 
     md = [
         "## By model mismatch and load profile",
@@ -417,8 +418,29 @@ def _by_mismatch(result):
                 n, err, cov = stats(g)
                 what = "none" if parameter == "none" else f"{parameter} +{100 * level:g} %"
                 md.append(f"| {label} | {1e3 * noise:g} | {what} | {len(g)} | {n} | {err} | {cov} |")
-    md += [
-        "",
+    return md + [""] + targets_table(result)
+
+
+def _error_and_coverage(g, ident):
+    """(identifiable runs, "median (p90)" force error over them, "x/y/z" median coverage of g)."""
+    e = np.array([r["force_error_pct"] for r in g if r["task"] in ident], float)
+    e = e[np.isfinite(e)]
+    err = f"{np.median(e):.1f} ({np.percentile(e, 90):.1f})" if len(e) else "-"
+    cov = "/".join(_fmt(100 * median_finite([r[f"coverage_{c}"] for r in g]), ".0f") for c in "xyz")
+    return len(e), err, cov
+
+
+def targets_table(result):
+    """The study against issue 25's targets, per method (markdown lines): the force error of the
+    identifiable runs with noise <= 1 mm and mismatch <= 5 %, the coverage of every run ok, and
+    the force error per load profile."""
+    s, ident = result.spec, _identifiable(result)
+    ok = [r for r in result.runs if r["status"] == "ok"]
+
+    def stats(g):
+        return _error_and_coverage(g, ident)
+
+    md = [
         "Against the targets: force error over the identifiable runs with noise <= 1 mm and mismatch <= 5 %; "
         "coverage over every run ok, mismatched included; then the force error per load profile (same runs).",
         "",
