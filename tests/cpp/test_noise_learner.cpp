@@ -1,6 +1,7 @@
 // The iekf's learned noise levels (estimator/noise_learner.hpp): the statistics converge to the
 // values that generated them, given values are held, floors hold; and in the estimator, on
-// Cosserat logs at two noise levels, the learned tracker noise is the log's.
+// Cosserat logs at two noise levels, the learned tracker noise is the log's, and behind a turning
+// force the learned intensity follows the force instead of its start-up.
 #include <cmath>
 #include <random>
 #include <string>
@@ -98,4 +99,37 @@ TEST(NoiseLearner, TheIekfLearnsTheLogsNoiseLevel) {
     EXPECT_GT(last.omega_F, 0.0);
     EXPECT_EQ(last_told.position_noise(0), 0.3e-3);  // a given value is held
   }
+}
+
+TEST(NoiseLearner, BehindATurningForceTheIntensityIsNotLearnedFromTheStartUp) {
+  // Table 2 robot, sensors at 0.5 and 1, 0.5 mm, a 0.29 N tip force turning at 45 deg/s with a
+  // +-25 % ramp (the defaults study's turning profile). Learned from the first samples, where P+
+  // falls from the initial prior, omega_F was at its floor by sample 10; the lag that followed was
+  // learned as tracker noise (0.66 / 1.7 mm per coordinate for the log's 0.29) and the force came
+  // back 21 % off.
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table2.toml");
+  const std::string q = "[3.0842, 1.8029, -2.3796, 0.122577, 0.088341, 0.047921]";
+  const Scenario sc = parse_scenario_toml(
+      "name = \"turning\"\nsamples = 100\ndt = 0.01\nsensors = [0.5, 1.0]\nnoise_rms_3d = 0.0005\n"
+      "noise_seed = 295877275\n[path]\nwaypoints = [" +
+          q + ", " + q +
+          "]\n[[load]]\ntype = \"turning\"\nforce = [-0.290411, -0.0415855, 0.0]\naxis = [0.0, 0.0, 1.0]\n"
+          "rate = 0.785398\nramp_amplitude = 0.25\nramp_period = 2.0\n",
+      "turning");
+  Estimator est(robot, {1.0}, {0.5, 1.0}, ObserverOptions{});
+  Estimate last;
+  double error = 0.0, scale = 0.0, omega_at_10 = 0.0;
+  int k = 0;
+  simulate(robot, sc, [&](const SimulatedSample& s) {
+    last = est.update(s.t, s.q, s.measured);
+    if (k == 10) omega_at_10 = last.omega_F;
+    if (k++ < 20) return;
+    error += (last.forces.col(0) - s.true_force).norm();
+    scale += s.true_force.norm();
+  });
+  EXPECT_GT(omega_at_10, 0.01);  // near its 0.02 start, not at the 0.001 floor
+  const double per_coordinate = 0.5e-3 / std::sqrt(3.0);
+  EXPECT_LT(last.position_noise.maxCoeff(), 2.0 * per_coordinate) << last.position_noise.transpose();
+  EXPECT_LT(error / scale, 0.08);
 }

@@ -47,10 +47,9 @@ class IteratedKalman final : public EstimationMethod {
   /// The spread of the estimate at the sensors (the learned noise's evidence, a cubic product)
   /// is recomputed with new tangents or after this many samples; between, P+ moves little.
   static constexpr long kSpreadAge = kMaxTangentAge;
-  /// The model error's allowance (a PCS evaluation per uncertain parameter, together about ten
-  /// samples' cost) is recomputed after this many samples, or at once when the innovation gate
-  /// fired (a jump of the forces) or the learned noise moved (ModelErrorCache::stale): it moves
-  /// with the configuration and the forces, slowly between (1 s at 100 Hz).
+  /// The model error's allowance (a PCS evaluation per uncertain parameter, about ten samples'
+  /// cost) is recomputed after this many samples (1 s at 100 Hz), at a jump of the forces (the
+  /// gate fired) and where the learned noise moved (ModelErrorCache::stale).
   static constexpr long kModelErrorAge = 100;
 
   IteratedKalman(const ObserverOptions& options, int forces, int tubes, int sensors)
@@ -280,7 +279,8 @@ CTRFORCE_INLINE void IteratedKalman::after_update(PcsTracker& tracker, const Sam
   // The walk seen through the sensors: the directions they barely see (equivalent force sets)
   // wander with model error, and counted like the others they drove the learned intensity up.
   evidence_.process = NoiseEvidence::walk_seen(lin, it.x - x_prior, s_.P, P_before_, 3 * nf_);
-  evidence_.walk = regular && gate == 1.0 && !rates_ && std::isfinite(evidence_.process);
+  evidence_.walk = regular && gate == 1.0 && !rates_ && std::isfinite(evidence_.process) &&
+                   where.sample >= NoiseLearner::kWalkSettle;
   ModelErrorCache& mc = model_cache_;
   if (regular && model_error_.active() &&
       mc.stale(where.sample, kModelErrorAge, residual.position_noise(), gate != 1.0, f)) {

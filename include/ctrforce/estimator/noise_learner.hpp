@@ -41,6 +41,11 @@ class NoiseLearner {
   /// force still leaves the filter a scale to weigh by and a walk to follow.
   static constexpr double kPositionFloor = 1e-3;
   static constexpr double kOmegaFloor = 0.05;
+  /// The force intensity learns from this sample on: before, P+ falls from the wide initial
+  /// prior, and the statistic's P+ - P+_before term is that fall, not a walk (behind a turning
+  /// force it took omega_F to its floor by sample 10, and the lag that followed was learned as
+  /// tracker noise: 21 % force error, 5 % without those samples).
+  static constexpr long kWalkSettle = 10;
 
   NoiseLearner() = default;
   NoiseLearner(const ObserverOptions& options, int sensors) : opt_(options), ns_(sensors) { reset(); }
