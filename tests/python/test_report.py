@@ -40,6 +40,7 @@ def test_report_at_reduced_size(tmp_path):
     rows = [x for x in md.split("## At the defaults")[1].splitlines() if x.startswith("| iekf | ")]
     assert len(rows) == 1 and re.search(r"\| iekf \| [1-9]\d* \| [0-9.]+ \([0-9.]+\) \| \d+/\d+/\d+ \|", rows[0]), rows
     assert any(x.startswith("| kpcs | ") for x in md.split("## At the defaults")[1].splitlines())
+    assert "model floor (%) | above the floor (%)" in md.split("## At the defaults")[1]
     assert "stopped" not in md  # no run stops on a hard sample
     # Issue 12: the experiment analogue again with a calibrated robot, known weight and estimates.
     assert "## The experiment analogue with a calibrated robot" in md

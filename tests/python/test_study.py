@@ -412,6 +412,33 @@ def test_profiles_mismatch_and_nothing_told(table2_path):
     assert "## By model mismatch and load profile" in md and "stiffness +10 %" in md
 
 
+def test_the_model_floor_is_the_given_robots_own_fit(table2_path):
+    """The model floor against two references: a stiffness off by e scales every force the
+    nominal model needs by 1 / (1 + e) (the equilibrium is K^-1-linear in the load), and on a
+    held, noise-free load the iekf converges to the same fit."""
+    text = spec_text(
+        table2_path,
+        configurations='[configurations]\nsource = "random"\ncount = 1\n',
+        load='[load]\ntype = "tip"\nmagnitude = 0.3\ndirection = "lateral"\n',
+        sensors="[sensors]\nlayouts = [[1.0]]\n",
+        noise="[noise]\nlevels_rms_3d = [0.0]\n",
+        method='[mismatch]\nlevels = [0.1]\nparameters = ["stiffness"]\n[[method]]\nname = "iekf"\n',
+    )
+    spec = study.parse_spec(f"model_floor = true\n{text}", "floor.toml")
+    result = study.run(spec, workers=0)
+    runs = {r["mismatch_level"]: r for r in result.runs}
+    assert all(r["status"] == "ok" for r in result.runs)
+    exact, stiff = runs[0.0]["floor_force_error_pct"], runs[0.1]["floor_force_error_pct"]
+    assert exact < 0.5  # the PCS model's own error against Cosserat, at a large load
+    assert stiff == pytest.approx(100 * 0.1 / 1.1, abs=exact + 0.3)
+    for r in result.runs:  # the iekf reaches the floor, no closer
+        assert r["force_error_pct"] == pytest.approx(r["floor_force_error_pct"], abs=0.3)
+    md = study.summary(result)
+    assert "model floor (%)" in md and "above the floor (%)" in md
+    with pytest.raises(study.StudyError, match="model_floor = true: only for tip loads"):
+        study.parse_spec(f"model_floor = true\n{text}".replace('type = "tip"', 'type = "point"\nat = [0.5]'), "f.toml")
+
+
 def test_contact_location_and_extent_are_axes(table2_path):
     """Issue 27: a point contact at several places (one grid axis), a method that locates it
     (forces = "free") against one at fixed points; a distributed load over several extents."""

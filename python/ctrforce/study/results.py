@@ -131,6 +131,7 @@ RUN_COLUMNS = [
     "true_tip_y",
     "true_tip_z",
     "snaps",
+    "floor_force_error_pct",
     *SCORES,
 ]
 SAMPLE_COLUMNS = [
@@ -402,8 +403,9 @@ def _by_mismatch(result):
         f"({len(ident)} of {s.task_count} tasks). Force error: median (90th percentile) over the identifiable "
         "runs; coverage: median over all runs ok.",
         "",
-        "| method | noise (mm) | mismatch | runs ok | identifiable | force error (%) | coverage x/y/z (%) |",
-        "|---|---|---|---|---|---|---|",
+        "| method | noise (mm) | mismatch | runs ok | identifiable | force error (%) | coverage x/y/z (%) |"
+        + (" model floor (%) |" if s.model_floor else ""),
+        "|---|---|---|---|---|---|---|" + ("---|" if s.model_floor else ""),
     ]
     for label, _, _ in s.methods:
         for noise in s.noise_levels:
@@ -417,7 +419,8 @@ def _by_mismatch(result):
                 ]
                 n, err, cov = stats(g)
                 what = "none" if parameter == "none" else f"{parameter} +{100 * level:g} %"
-                md.append(f"| {label} | {1e3 * noise:g} | {what} | {len(g)} | {n} | {err} | {cov} |")
+                floor = f" {_floor(g, ident)[0]} |" if s.model_floor else ""
+                md.append(f"| {label} | {1e3 * noise:g} | {what} | {len(g)} | {n} | {err} | {cov} |{floor}")
     return md + [""] + targets_table(result)
 
 
@@ -428,6 +431,19 @@ def _error_and_coverage(g, ident):
     err = f"{np.median(e):.1f} ({np.percentile(e, 90):.1f})" if len(e) else "-"
     cov = "/".join(_fmt(100 * median_finite([r[f"coverage_{c}"] for r in g]), ".0f") for c in "xyz")
     return len(e), err, cov
+
+
+def _median_p90(v):
+    v = np.asarray(v, float)
+    v = v[np.isfinite(v)]
+    return f"{np.median(v):.1f} ({np.percentile(v, 90):.1f})" if len(v) else "-"
+
+
+def _floor(g, ident):
+    """("median (p90)" of the model floor, and of the force error above it) over g's identifiable runs."""
+    mine = [r for r in g if r["task"] in ident]
+    floor = [r["floor_force_error_pct"] for r in mine]
+    return _median_p90(floor), _median_p90([r["force_error_pct"] - f for r, f in zip(mine, floor)])
 
 
 def targets_table(result):
@@ -444,8 +460,11 @@ def targets_table(result):
         "Against the targets: force error over the identifiable runs with noise <= 1 mm and mismatch <= 5 %; "
         "coverage over every run ok, mismatched included; then the force error per load profile (same runs).",
         "",
-        "| method | runs | force error (%) | coverage x/y/z (%) | " + " | ".join(s.profiles) + " |",
-        "|---|---|---|---|" + "---|" * len(s.profiles),
+        "| method | runs | force error (%) | coverage x/y/z (%) | "
+        + ("model floor (%) | above the floor (%) | " if s.model_floor else "")
+        + " | ".join(s.profiles)
+        + " |",
+        "|---|---|---|---|" + ("---|---|" if s.model_floor else "") + "---|" * len(s.profiles),
     ]
     for label, _, _ in s.methods:
         mine = [r for r in ok if r["method"] == label]
@@ -453,7 +472,15 @@ def targets_table(result):
         n, err, _ = stats(target)
         _, _, cov = stats(mine)
         per = [stats([r for r in target if r["profile"] == p])[1] for p in s.profiles]
-        md.append(f"| {label} | {n} | {err} | {cov} | " + " | ".join(per) + " |")
+        floor = " | ".join(_floor(target, ident)) + " | " if s.model_floor else ""
+        md.append(f"| {label} | {n} | {err} | {cov} | {floor}" + " | ".join(per) + " |")
+    if s.model_floor:
+        md += [
+            "",
+            "Model floor: the force error of the given robot's own least-squares fit to the noise-free sensor "
+            "positions (`ctrforce.study.floor`), what no estimator given that robot can beat; above the floor: a run's "
+            "force error minus its floor.",
+        ]
     return md + [""]
 
 

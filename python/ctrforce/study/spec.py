@@ -47,6 +47,7 @@ KEYS = {
         "placement",
         "tell_noise",
         "mismatch",
+        "model_floor",
     },
     "configurations": {"source", "count", "file", "alpha_limits", "beta_limits"},
     "load": {"type", "magnitude", "direction", "draws", "s_begin", "s_end", "profiles", "at", "extents"},
@@ -98,6 +99,8 @@ class Spec:
     # (parameter, relative error) of the simulated truth against the robot the methods are given
     mismatch: list = dataclasses.field(default_factory=lambda: [("none", 0.0)])
     tell_noise: bool = True  # the iekf is told the log's noise (False: nothing told, its defaults)
+    # score each tip-load task's model floor (study/floor.py): the given robot's noise-free fit
+    model_floor: bool = False
     # where the load acts, one grid axis: (s_begin, s_end) fractions of beta_1; a point load's
     # (at, at); a tip load's (1, 1)
     placements: list = dataclasses.field(default_factory=lambda: [(1.0, 1.0)])
@@ -199,8 +202,22 @@ def parse_spec(text, source="<spec>", base=None):
         rank_by=rank_by,
         mismatch=_mismatch(doc.get("mismatch"), source),
         tell_noise=keys.get("", "tell_noise", bool, True),
+        model_floor=_model_floor(keys),
         **_load(keys),
     )
+
+
+def _model_floor(keys):
+    """The spec's model_floor: its fit is SciPy's (ctrforce[study]), its load a tip load."""
+    on = keys.get("", "model_floor", bool, False)
+    if on:
+        try:
+            import scipy.optimize  # noqa: F401
+        except ImportError:
+            raise StudyError(f"{keys.source}: model_floor = true needs SciPy: pip install 'ctrforce[study]'") from None
+        if keys.doc.get("load", {}).get("type", "tip") != "tip":
+            raise StudyError(f'{keys.source}: model_floor = true: only for tip loads (load.type = "tip")')
+    return on
 
 
 def _load(keys):

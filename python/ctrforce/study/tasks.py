@@ -13,6 +13,7 @@ import ctrforce
 
 from .. import tracking
 from ..calibration import modified_robot
+from .floor import floor_force_error_pct
 
 SHAPE_SAMPLES = 10  # shape error: mean backbone error over the last 10 samples of a run
 BACKBONE = np.linspace(0.0, 1.0, 21)
@@ -56,6 +57,7 @@ def tasks(spec):
                 "mismatch_parameter": parameter,
                 "mismatch_level": level,
                 "tell_noise": spec.tell_noise,
+                "model_floor": spec.model_floor,
                 "s_range": list(placement),
                 "placement_index": pi,
                 "robot": robot,
@@ -182,6 +184,8 @@ def run_task(task):
         "true_tip_z": float(tip[2]),
         "snaps": int(sum(s.snapped for s in sim)),
     }
+    if task.get("model_floor"):
+        base["floor_force_error_pct"] = floor_force_error_pct(robot, sim, task["layout"], task["skip"])
     runs, rows = [], []
     for k, (label, method, options) in enumerate(task["methods"]):
         try:
@@ -234,6 +238,7 @@ def _base_row(task):
         "true_tip_y": math.nan,
         "true_tip_z": math.nan,
         "snaps": 0,
+        "floor_force_error_pct": math.nan,
     }
 
 
