@@ -37,6 +37,18 @@ NoiseLearner fed_positions(const ObserverOptions& o, int samples) {
   return learner;
 }
 
+// The defaults study's turning profile on the Table 2 robot: a 0.29 N tip force turning at
+// 45 deg/s about the base z axis with a +-25 % ramp, 1 s at 100 Hz, one configuration held.
+Scenario turning_scenario(const std::string& sensors, double noise_rms_3d, long seed) {
+  const std::string q = "[3.0842, 1.8029, -2.3796, 0.122577, 0.088341, 0.047921]";
+  return parse_scenario_toml("name = \"turning\"\nsamples = 100\ndt = 0.01\nsensors = " + sensors +
+                                 "\nnoise_rms_3d = " + std::to_string(noise_rms_3d) +
+                                 "\nnoise_seed = " + std::to_string(seed) + "\n[path]\nwaypoints = [" + q + ", " + q +
+                                 "]\n[[load]]\ntype = \"turning\"\nforce = [-0.290411, -0.0415855, 0.0]\n"
+                                 "axis = [0.0, 0.0, 1.0]\nrate = 0.785398\nramp_amplitude = 0.25\nramp_period = 2.0\n",
+                             "turning");
+}
+
 }  // namespace
 
 TEST(NoiseLearner, StartsAtTheStartValuesAndLearnsEachSensorsNoise) {
@@ -109,14 +121,7 @@ TEST(NoiseLearner, BehindATurningForceTheIntensityIsNotLearnedFromTheStartUp) {
   // back 21 % off.
   const std::string root = CTRFORCE_SOURCE_DIR;
   const Robot robot = load_robot(root + "/robots/paper_table2.toml");
-  const std::string q = "[3.0842, 1.8029, -2.3796, 0.122577, 0.088341, 0.047921]";
-  const Scenario sc = parse_scenario_toml(
-      "name = \"turning\"\nsamples = 100\ndt = 0.01\nsensors = [0.5, 1.0]\nnoise_rms_3d = 0.0005\n"
-      "noise_seed = 295877275\n[path]\nwaypoints = [" +
-          q + ", " + q +
-          "]\n[[load]]\ntype = \"turning\"\nforce = [-0.290411, -0.0415855, 0.0]\naxis = [0.0, 0.0, 1.0]\n"
-          "rate = 0.785398\nramp_amplitude = 0.25\nramp_period = 2.0\n",
-      "turning");
+  const Scenario sc = turning_scenario("[0.5, 1.0]", 0.5e-3, 295877275);
   Estimator est(robot, {1.0}, {0.5, 1.0}, ObserverOptions{});
   Estimate last;
   double error = 0.0, scale = 0.0, omega_at_10 = 0.0;
@@ -132,4 +137,33 @@ TEST(NoiseLearner, BehindATurningForceTheIntensityIsNotLearnedFromTheStartUp) {
   const double per_coordinate = 0.5e-3 / std::sqrt(3.0);
   EXPECT_LT(last.position_noise.maxCoeff(), 2.0 * per_coordinate) << last.position_noise.transpose();
   EXPECT_LT(error / scale, 0.08);
+}
+
+TEST(NoiseLearner, TheSecondDifferencesDoNotCountTheLagAsNoise) {
+  // Table 2 robot, one tip sensor, 0.25 mm, a 0.29 N tip force turning at 45 deg/s with a +-25 %
+  // ramp (a defaults study task). From post-fit residuals the filter's lag behind the force was
+  // learned as noise: 0.52 mm per coordinate for the log's 0.144, so the gain fell, the lag grew,
+  // and the force came back 10 % off.
+  const std::string root = CTRFORCE_SOURCE_DIR;
+  const Robot robot = load_robot(root + "/robots/paper_table2.toml");
+  const Scenario sc = turning_scenario("[1.0]", 0.25e-3, 12345);
+  ObserverOptions residual;
+  residual.noise_learning = NoiseLearning::Residual;
+  Estimator est(robot, {1.0}, {1.0}, ObserverOptions{}), old(robot, {1.0}, {1.0}, residual);
+  Estimate last, last_old;
+  double error = 0.0, error_old = 0.0, scale = 0.0;
+  int k = 0;
+  simulate(robot, sc, [&](const SimulatedSample& s) {
+    last = est.update(s.t, s.q, s.measured);
+    last_old = old.update(s.t, s.q, s.measured);
+    if (k++ < 20) return;
+    error += (last.forces.col(0) - s.true_force).norm();
+    error_old += (last_old.forces.col(0) - s.true_force).norm();
+    scale += s.true_force.norm();
+  });
+  const double per_coordinate = 0.25e-3 / std::sqrt(3.0);
+  EXPECT_NEAR(last.position_noise(0), per_coordinate, 0.25 * per_coordinate);
+  EXPECT_GT(last_old.position_noise(0), 2.0 * per_coordinate);  // the lag, learned as noise
+  EXPECT_LT(error / scale, 0.05);
+  EXPECT_GT(error_old / scale, 2.0 * error / scale);
 }

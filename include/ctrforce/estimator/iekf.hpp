@@ -33,6 +33,7 @@
 #include "ctrforce/estimator/model_error.hpp"
 #include "ctrforce/estimator/noise_learner.hpp"
 #include "ctrforce/estimator/pcs_tracker.hpp"
+#include "ctrforce/estimator/position_evidence.hpp"
 #include "ctrforce/estimator/reduced_linearisation.hpp"
 #include "ctrforce/estimator/types.hpp"
 #include "ctrforce/solver/damped_step.hpp"
@@ -88,7 +89,7 @@ class IteratedKalman final : public EstimationMethod {
   /// What the posterior tells the noise learner (evidence_) and the model-error allowance.
   void after_update(PcsTracker& tracker, const SampleId& where, const Actuation& q, const WhitenedResidual& residual,
                     const Linear& lin, const MapIterate& it, const Eigen::VectorXd& x_prior,
-                    const Eigen::MatrixXd& ridge, double gate, bool regular);
+                    const Eigen::MatrixXd& ridge, double gate, bool regular, const SensorReadings& measured);
 
   int state_size() const { return model_.load_states() + (rates_ ? 3 * nf_ : 0); }
 
@@ -114,13 +115,13 @@ class IteratedKalman final : public EstimationMethod {
   bool started_ = false;       // the first update (IekfStartUp) is done
   bool anchored_ = false;      // an update succeeded: the prior has entered in full
   ForcePrior force_prior_;
-  SensorSpread spread_;  // the learned noise's evidence: the estimate's spread at the sensors
   IekfModel model_;
   ModelError model_error_;    // the error bars' allowance for model error (model_uncertainty)
   ForceLocations locations_;  // located forces: their arc lengths' prior, walk and evidence
   ModelErrorCache model_cache_;
   NoiseLearner noise_;
   NoiseEvidence evidence_;
+  PositionEvidence positions_;  // the learned tracker noise's evidence
 };
 
 #if !defined(CTRFORCE_COMPILED) || defined(CTRFORCE_DEFINE_ESTIMATOR_IEKF)
@@ -138,10 +139,10 @@ CTRFORCE_INLINE void IteratedKalman::start(PcsTracker& tracker, const Actuation&
   started_ = false;
   anchored_ = false;
   force_prior_.reset();
-  spread_ = SensorSpread{};
   model_cache_ = ModelErrorCache{};
   model_error_ = ModelError(tracker.model(), opt_.model_uncertainty);
   noise_.reset();
+  positions_.reset();
   s_.u.position_noise = noise_.position_noise();
 }
 
@@ -179,8 +180,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update(PcsTracker& tracker, const Sampl
     st = update_from(tracker, where, dt, q, measured, nullptr, nullptr);
   }
   anchored_ = true;
-  if (!first && evidence_.positions) noise_.observe_positions(evidence_.squared, evidence_.coordinates);
-  if (!first && evidence_.walk) noise_.observe_process(evidence_.process, 1, dt);
+  if (!first) noise_.observe(evidence_, dt);
   return st;
 }
 
@@ -214,6 +214,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   }
   s_.u.linearisations = 0;
   s_.u.evaluations = 1;
+  positions_.prior(it.st);
   model_.refresh_chord(tracker, q, it.x, it.tau, it.st);
   // The forces and q move little per sample: the last sample's tangents predict this one's
   // step, and the step's check re-linearises when they no longer do.
@@ -254,7 +255,7 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
   if (s_.points.size() == 2) s_.points.erase(s_.points.begin());
   s_.points.push_back(it.st.force_points);
   info_.take_inverse(s_.P);  // the posterior at the final linearisation, exactly symmetric
-  after_update(tracker, where, q, residual, lin, it, x_prior, ridge, gate.scale, regular);
+  after_update(tracker, where, q, residual, lin, it, x_prior, ridge, gate.scale, regular, measured);
   s_.x = it.x;
   s_.tau0 = it.tau;
   s_.u.covariance = reported_covariance();
@@ -269,12 +270,12 @@ CTRFORCE_INLINE PcsState IteratedKalman::update_from(PcsTracker& tracker, const 
 CTRFORCE_INLINE void IteratedKalman::after_update(PcsTracker& tracker, const SampleId& where, const Actuation& q,
                                                   const WhitenedResidual& residual, const Linear& lin,
                                                   const MapIterate& it, const Eigen::VectorXd& x_prior,
-                                                  const Eigen::MatrixXd& ridge, double gate, bool regular) {
+                                                  const Eigen::MatrixXd& ridge, double gate, bool regular,
+                                                  const SensorReadings& measured) {
   const int f = model_.load_states();
-  if (regular && noise_.learns_positions() && !noise_.uses_innovations()) {
-    evidence_.squared = NoiseEvidence::per_sensor_squares(residual.at(it.st), residual.position_noise());
-    evidence_.coordinates = 3.0 - spread_.at(lin, ns_, s_.P.topLeftCorner(f, f), where.sample, kSpreadAge).array();
-  }
+  if (regular)
+    positions_.collect(noise_, lin, residual, it.st, measured, s_.P.topLeftCorner(f, f), gate != 1.0, where.sample,
+                       kSpreadAge, ns_, evidence_);
   evidence_.positions = regular && evidence_.squared.size() == ns_;
   // The walk seen through the sensors: the directions they barely see (equivalent force sets)
   // wander with model error, and counted like the others they drove the learned intensity up.

@@ -21,8 +21,9 @@ enum class Switching { Dwell, State };
 
 /// How the iekf learns the tracker noise (estimator/noise_learner.hpp).
 enum class NoiseLearning {
-  Residual,    ///< post-fit residuals plus the estimate's spread (variational Bayes; default)
-  Innovation,  ///< prior innovations minus the prior's spread (covariance matching)
+  Residual,     ///< post-fit residuals plus the estimate's spread (variational Bayes)
+  Innovation,   ///< prior innovations minus the prior's spread (covariance matching)
+  Differences,  ///< second differences less the actuation's, and the misfit (noise_differences.hpp; default)
 };
 
 enum class EstimatorMethod {
@@ -138,7 +139,7 @@ struct ObserverOptions {
   /// IEKF, learned noise levels: the forgetting horizon (samples; older samples weigh e^-1
   /// after this many) and the tracker-noise estimator (NoiseLearning).
   double noise_window = 200.0;
-  NoiseLearning noise_learning = NoiseLearning::Residual;
+  NoiseLearning noise_learning = NoiseLearning::Differences;
   static constexpr double kStartPositionNoise = 1e-3;  ///< m
   static constexpr double kStartOmegaF = 0.02;         ///< N/sqrt(s)
   /// position_noise, or where it is learned its start value.
@@ -334,12 +335,13 @@ CTRFORCE_INLINE const std::vector<schema::Field<ObserverOptions>>& ObserverOptio
       {"noise_window", &O::noise_window, Bound::at_least(1.0).up_to(1e9), "samples",
        "iekf: forgetting horizon of the learned noise levels"},
       {"noise_learning",
-       schema::Choice<O>{{"residual", "innovation"},
+       schema::Choice<O>{{"residual", "innovation", "differences"},
                          [](const O& o) { return static_cast<int>(o.noise_learning); },
                          [](O& o, int v) { o.noise_learning = static_cast<NoiseLearning>(v); }},
        {},
        "",
-       "iekf: tracker noise from post-fit residuals (variational Bayes) or prior innovations"},
+       "iekf: tracker noise from post-fit residuals (variational Bayes), prior innovations or the measurements' second "
+       "differences"},
       {"orientation_noise", &O::orientation_noise, Bound::non_negative().up_to(1.0), "rad",
        "iekf: 1-sigma of a measured coil axis per direction (0: orientations unused)"},
       {"torsion_scale", &O::torsion_scale, Bound::closed(1e-9, 1e6), "1/m",
